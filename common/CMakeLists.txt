@@ -1,0 +1,29 @@
+# common/: what every service uses.
+
+# Geometry, point clouds, codecs, options loading, logging: no gRPC runtime needed beyond the messages.
+rackscan_add_library(rackscan_common
+  SOURCES
+    cloud_codec.cc
+    config_loader.cc
+    image_codec.cc
+    logging.cc
+    proto_geometry.cc
+  DEPS rackscan_proto Eigen3::Eigen absl::status absl::statusor absl::strings spdlog::spdlog
+       opencv_core opencv_imgproc opencv_imgcodecs)
+
+# The gRPC edge: status conversion, server bootstrap, metrics, the shared command line.
+rackscan_add_library(rackscan_server
+  SOURCES
+    metrics.cc
+    server_bootstrap.cc
+    service_main.cc
+    status_conversion.cc
+  DEPS rackscan_common rackscan_proto gRPC::grpc++ gRPC::grpc++_reflection ${HTTPLIB_LIBRARIES}
+       absl::flags absl::flags_parse absl::flags_usage)
+target_include_directories(rackscan_server SYSTEM PUBLIC ${HTTPLIB_INCLUDE_DIRS})
+
+rackscan_add_test(common_codec_test SOURCES cloud_codec_test.cc image_codec_test.cc proto_geometry_test.cc
+  DEPS rackscan_common)
+rackscan_add_test(common_config_test SOURCES config_loader_test.cc server_options_test.cc
+  DEPS rackscan_server)
+rackscan_add_test(common_status_test SOURCES status_conversion_test.cc metrics_test.cc DEPS rackscan_server)

@@ -1,0 +1,115 @@
+#include "common/cloud_codec.h"
+
+#include <cmath>
+#include <cstring>
+
+#include "absl/strings/str_cat.h"
+
+namespace rackscan {
+namespace {
+
+static_assert(sizeof(float) == 4, "packed clouds need 32-bit floats");
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "packed clouds are little-endian; add byte swapping");
+
+constexpr uint32_t kFloatBytes = 4;
+
+}  // namespace
+
+uint32_t PointStrideBytes(v1::PointLayout layout) {
+  switch (layout) {
+    case v1::POINT_LAYOUT_XYZI:
+      return 4 * kFloatBytes;
+    case v1::POINT_LAYOUT_XYZIR:
+    case v1::POINT_LAYOUT_XYZI_ID:
+      return 5 * kFloatBytes;
+    default:
+      return 0;
+  }
+}
+
+absl::StatusOr<v1::PointCloud> EncodeCloud(const PointCloud& cloud) {
+  const size_t n = cloud.points.size();
+  if (!cloud.rings.empty() && cloud.rings.size() != n) {
+    return absl::InvalidArgumentError(absl::StrCat("cloud has ", n, " points but ", cloud.rings.size(), " rings"));
+  }
+  if (!cloud.object_ids.empty() && cloud.object_ids.size() != n) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cloud has ", n, " points but ", cloud.object_ids.size(), " object ids"));
+  }
+  v1::PointLayout layout = v1::POINT_LAYOUT_XYZI;
+  const std::vector<int32_t>* extra = nullptr;
+  if (!cloud.object_ids.empty()) {
+    layout = v1::POINT_LAYOUT_XYZI_ID;
+    extra = &cloud.object_ids;
+  } else if (!cloud.rings.empty()) {
+    layout = v1::POINT_LAYOUT_XYZIR;
+    extra = &cloud.rings;
+  }
+  const uint32_t stride = PointStrideBytes(layout);
+  v1::PointCloud message;
+  message.set_frame(cloud.frame);
+  message.set_layout(layout);
+  message.set_point_count(static_cast<uint32_t>(n));
+  std::string* data = message.mutable_data();
+  data->resize(n * stride);
+  char* out = data->data();
+  for (size_t i = 0; i < n; ++i) {
+    std::memcpy(out, &cloud.points[i], 4 * kFloatBytes);
+    if (extra != nullptr) {
+      const float value = static_cast<float>((*extra)[i]);
+      std::memcpy(out + 4 * kFloatBytes, &value, kFloatBytes);
+    }
+    out += stride;
+  }
+  return message;
+}
+
+absl::StatusOr<PointCloud> DecodeCloud(const v1::PointCloud& message, const CloudLimits& limits) {
+  const uint32_t stride = PointStrideBytes(message.layout());
+  if (stride == 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cloud layout ", v1::PointLayout_Name(message.layout()), " is not a known point layout"));
+  }
+  const uint64_t n = message.point_count();
+  if (n > limits.max_points) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cloud has ", n, " points, more than the limit of ", limits.max_points));
+  }
+  if (message.data().size() != n * stride) {
+    return absl::InvalidArgumentError(absl::StrCat("cloud data is ", message.data().size(), " bytes but ", n,
+                                                   " points of ", stride, " bytes need ", n * stride));
+  }
+  PointCloud cloud;
+  cloud.frame = message.frame();
+  cloud.points.resize(n);
+  std::vector<int32_t>* extra = nullptr;
+  if (message.layout() == v1::POINT_LAYOUT_XYZIR) extra = &cloud.rings;
+  if (message.layout() == v1::POINT_LAYOUT_XYZI_ID) extra = &cloud.object_ids;
+  if (extra != nullptr) extra->resize(n);
+  const char* in = message.data().data();
+  for (uint64_t i = 0; i < n; ++i) {
+    CloudPoint& point = cloud.points[i];
+    std::memcpy(&point, in, 4 * kFloatBytes);
+    if (!std::isfinite(point.x) || !std::isfinite(point.y) || !std::isfinite(point.z) ||
+        !std::isfinite(point.intensity)) {
+      return absl::InvalidArgumentError(absl::StrCat("cloud point ", i, " has a NaN or infinite value"));
+    }
+    if (std::fabs(point.x) > limits.max_abs_coordinate_m || std::fabs(point.y) > limits.max_abs_coordinate_m ||
+        std::fabs(point.z) > limits.max_abs_coordinate_m) {
+      return absl::InvalidArgumentError(absl::StrCat("cloud point ", i, " is farther than ",
+                                                     limits.max_abs_coordinate_m, " m from the frame origin"));
+    }
+    if (extra != nullptr) {
+      float value = 0.0f;
+      std::memcpy(&value, in + 4 * kFloatBytes, kFloatBytes);
+      if (!std::isfinite(value) || value != std::floor(value)) {
+        return absl::InvalidArgumentError(absl::StrCat("cloud point ", i, " has a ring or id that is not a whole number"));
+      }
+      (*extra)[i] = static_cast<int32_t>(value);
+    }
+    in += stride;
+  }
+  return cloud;
+}
+
+}  // namespace rackscan

@@ -1,0 +1,75 @@
+#ifndef RACKSCAN_COMMON_GEOMETRY_H_
+#define RACKSCAN_COMMON_GEOMETRY_H_
+
+// The one pose type family of the project (Eigen based). Frames: right-handed, z up; the world frame is
+// the warehouse map frame; the vehicle frame has x forward; camera frames follow OpenCV (x right, y down,
+// z forward).
+
+#include <cmath>
+
+#include <Eigen/Geometry>
+
+namespace rackscan {
+
+// A rigid 3D transform target <- source, e.g. map_from_vehicle maps vehicle-frame points into the map.
+using Rigid3 = Eigen::Isometry3d;
+
+// Wraps an angle to (-pi, pi].
+inline double WrapAngleRad(double angle_rad) {
+  angle_rad = std::fmod(angle_rad + M_PI, 2.0 * M_PI);
+  if (angle_rad <= 0.0) angle_rad += 2.0 * M_PI;
+  return angle_rad - M_PI;
+}
+
+// A planar pose in the floor plane: x, y in metres and yaw in radians (counter-clockwise from +x).
+struct Pose2 {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double yaw_rad = 0.0;
+
+  // The planar transform as a 3D rigid transform (rotation about z, no height).
+  Rigid3 ToRigid3() const {
+    Rigid3 transform = Rigid3::Identity();
+    transform.translation() = Eigen::Vector3d(x_m, y_m, 0.0);
+    transform.linear() = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    return transform;
+  }
+
+  // this * other: `other` expressed in this pose's frame, mapped to the parent frame.
+  Pose2 Compose(const Pose2& other) const {
+    const double c = std::cos(yaw_rad);
+    const double s = std::sin(yaw_rad);
+    return Pose2{x_m + c * other.x_m - s * other.y_m, y_m + s * other.x_m + c * other.y_m,
+                 WrapAngleRad(yaw_rad + other.yaw_rad)};
+  }
+
+  Pose2 Inverse() const {
+    const double c = std::cos(yaw_rad);
+    const double s = std::sin(yaw_rad);
+    return Pose2{-c * x_m - s * y_m, s * x_m - c * y_m, WrapAngleRad(-yaw_rad)};
+  }
+
+  // Maps a point given in this pose's frame to the parent frame.
+  Eigen::Vector2d Apply(const Eigen::Vector2d& point) const {
+    const double c = std::cos(yaw_rad);
+    const double s = std::sin(yaw_rad);
+    return Eigen::Vector2d(x_m + c * point.x() - s * point.y(), y_m + s * point.x() + c * point.y());
+  }
+};
+
+// The planar part of a 3D pose: translation x, y and the yaw of the rotation's x axis.
+inline Pose2 ToPose2(const Rigid3& transform) {
+  const Eigen::Vector3d x_axis = transform.linear().col(0);
+  return Pose2{transform.translation().x(), transform.translation().y(), std::atan2(x_axis.y(), x_axis.x())};
+}
+
+// An oriented box: centre, full extents (x = length along yaw, y = width, z = height) and yaw about +z.
+struct Cuboid {
+  Eigen::Vector3d center_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d size_m = Eigen::Vector3d::Zero();
+  double yaw_rad = 0.0;
+};
+
+}  // namespace rackscan
+
+#endif  // RACKSCAN_COMMON_GEOMETRY_H_

@@ -1,0 +1,27 @@
+#include "common/status_conversion.h"
+
+#include <gtest/gtest.h>
+
+namespace rackscan {
+namespace {
+
+TEST(StatusConversionTest, KeepsCodeAndMessageBothWays) {
+  const absl::Status cases[] = {
+      absl::InvalidArgumentError("cloud point 3 has a NaN coordinate"), absl::NotFoundError("no session s1"),
+      absl::FailedPreconditionError("session ended"), absl::UnavailableError("sensing down"),
+      absl::DeadlineExceededError("too slow"), absl::ResourceExhaustedError("queue full")};
+  for (const absl::Status& status : cases) {
+    const grpc::Status grpc_status = ToGrpcStatus(status);
+    EXPECT_EQ(static_cast<int>(grpc_status.error_code()), static_cast<int>(status.code()));
+    EXPECT_EQ(grpc_status.error_message(), status.message());
+    EXPECT_EQ(FromGrpcStatus(grpc_status), status);
+  }
+}
+
+TEST(StatusConversionTest, OkStaysOk) {
+  EXPECT_TRUE(ToGrpcStatus(absl::OkStatus()).ok());
+  EXPECT_TRUE(FromGrpcStatus(grpc::Status::OK).ok());
+}
+
+}  // namespace
+}  // namespace rackscan

@@ -1,0 +1,6 @@
+add_subdirectory(simulator)
+add_subdirectory(sensing)
+add_subdirectory(inventory_mapping)
+add_subdirectory(vehicle_detection)
+add_subdirectory(navigation)
+add_subdirectory(speech_intent)

@@ -1,0 +1,2 @@
+add_subdirectory(eval)
+add_subdirectory(integration)

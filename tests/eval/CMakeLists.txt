@@ -1,0 +1,9 @@
+# build/bin/rackscan-eval: one binary, one subcommand per area. Areas add themselves with rackscan_add_eval.
+rackscan_add_library(rackscan_eval_framework
+  SOURCES eval_args.cc eval_registry.cc
+  DEPS absl::status absl::statusor absl::strings nlohmann_json::nlohmann_json)
+
+get_property(eval_areas GLOBAL PROPERTY RACKSCAN_EVAL_AREAS)
+rackscan_add_executable(rackscan-eval
+  SOURCES eval_main.cc
+  DEPS rackscan_eval_framework ${eval_areas})

@@ -1,0 +1,40 @@
+#ifndef RACKSCAN_TESTS_EVAL_EVAL_ARGS_H_
+#define RACKSCAN_TESTS_EVAL_EVAL_ARGS_H_
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+
+namespace rackscan::eval {
+
+// The flags of one subcommand: `--name value`, `--name=value`, or a bare `--name` (a boolean true).
+// Each getter marks its flag as known; Finish() then rejects flags nobody asked for, so a typo such as
+// `--sead 3` fails loudly instead of silently using the default.
+class EvalArgs {
+ public:
+  // Parses argv[first..argc). Returns INVALID_ARGUMENT for positional arguments.
+  static absl::StatusOr<EvalArgs> Parse(int argc, const char* const* argv, int first);
+
+  std::string GetString(const std::string& name, const std::string& default_value) const;
+  // The value, or INVALID_ARGUMENT naming the flag when it does not parse.
+  absl::StatusOr<int64_t> GetInt(const std::string& name, int64_t default_value) const;
+  absl::StatusOr<double> GetDouble(const std::string& name, double default_value) const;
+  bool GetBool(const std::string& name) const;
+  bool Has(const std::string& name) const;
+
+  // INVALID_ARGUMENT listing every flag given that no getter asked for.
+  absl::Status Finish() const;
+
+ private:
+  std::map<std::string, std::string> values_;
+  mutable std::set<std::string> asked_;
+};
+
+}  // namespace rackscan::eval
+
+#endif  // RACKSCAN_TESTS_EVAL_EVAL_ARGS_H_

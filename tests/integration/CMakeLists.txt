@@ -1,0 +1,15 @@
+# Integration tests: real binaries on loopback ports.
+rackscan_add_library(rackscan_test_process
+  SOURCES test_process.cc
+  DEPS absl::status absl::statusor absl::strings)
+
+rackscan_add_executable(rackscan-bootstrap-test-server
+  SOURCES bootstrap_test_server_main.cc
+  DEPS rackscan_server)
+
+rackscan_add_test(bootstrap_server_test
+  SOURCES bootstrap_server_test.cc
+  DEPS rackscan_test_process rackscan_reflection_client_proto ${HTTPLIB_LIBRARIES}
+  LABEL integration)
+target_include_directories(bootstrap_server_test SYSTEM PRIVATE ${HTTPLIB_INCLUDE_DIRS})
+add_dependencies(bootstrap_server_test rackscan-bootstrap-test-server rackscan-probe)
