@@ -1,0 +1,4 @@
+# services/inventory_mapping: detector, tracker, lidar depth, the 3D map creator, sessions in SQLite.
+add_subdirectory(detection)
+add_subdirectory(tracking)
+add_subdirectory(depth)

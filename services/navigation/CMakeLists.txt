@@ -1,0 +1,1 @@
+# services/navigation: targets are listed here as they are built.

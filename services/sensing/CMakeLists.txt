@@ -1,0 +1,1 @@
+# services/sensing: targets are listed here as they are built.

@@ -1,0 +1,2 @@
+# services/simulator: the warehouse digital twin.
+add_subdirectory(camera)

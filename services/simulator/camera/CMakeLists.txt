@@ -1,0 +1,1 @@
+# services/simulator/camera: the camera renderer.

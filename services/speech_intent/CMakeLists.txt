@@ -1,0 +1,1 @@
+# services/speech_intent: targets are listed here as they are built.

@@ -1,0 +1,1 @@
+# services/vehicle_detection: targets are listed here as they are built.
