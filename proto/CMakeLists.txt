@@ -4,6 +4,7 @@ set(RACKSCAN_PROTO_FILES
   rackscan/v1/sensor.proto
   rackscan/v1/service_options.proto
   rackscan/v1/sensing.proto
+  rackscan/v1/sensing_options.proto
   rackscan/v1/vehicle_detection.proto
   rackscan/v1/inventory_mapping.proto
   rackscan/v1/navigation.proto
@@ -20,11 +21,13 @@ set(RACKSCAN_GRPC_PROTO_FILES
 
 set(out_dir ${CMAKE_BINARY_DIR}/proto)
 file(MAKE_DIRECTORY ${out_dir})
-get_target_property(grpc_cpp_plugin gRPC::grpc_cpp_plugin LOCATION)
 
 # rackscan_generate_protos(OUT_VAR GRPC_FILES FILES...): runs protoc (+ the gRPC plugin for GRPC_FILES).
+# Callable from any folder: paths are relative to the calling folder, outputs land in build/proto.
 function(rackscan_generate_protos out_var)
   cmake_parse_arguments(ARG "" "" "GRPC_FILES;FILES" ${ARGN})
+  set(out_dir ${CMAKE_BINARY_DIR}/proto)
+  get_target_property(grpc_cpp_plugin gRPC::grpc_cpp_plugin LOCATION)
   set(generated)
   foreach(proto ${ARG_FILES})
     string(REGEX REPLACE "\\.proto$" "" stem ${proto})

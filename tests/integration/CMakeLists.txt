@@ -13,3 +13,9 @@ rackscan_add_test(bootstrap_server_test
   LABEL integration)
 target_include_directories(bootstrap_server_test SYSTEM PRIVATE ${HTTPLIB_INCLUDE_DIRS})
 add_dependencies(bootstrap_server_test rackscan-bootstrap-test-server rackscan-probe)
+
+rackscan_add_test(sensing_integration_test
+  SOURCES sensing_integration_test.cc
+  DEPS rackscan_test_process rackscan_sensing_client rackscan_sensing_test_frames
+  LABEL integration)
+add_dependencies(sensing_integration_test rackscan-sensing rackscan-replay rackscan-probe)

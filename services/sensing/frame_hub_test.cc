@@ -1,0 +1,128 @@
+#include "services/sensing/frame_hub.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "services/sensing/test_frames.h"
+
+namespace rackscan::sensing {
+namespace {
+
+using ::testing::HasSubstr;
+
+v1::Frame FrameAt(int64_t stamp_ns, const std::string& vehicle = "agv-1") {
+  TestFrameSpec spec;
+  spec.vehicle_id = vehicle;
+  spec.stamp_ns = stamp_ns;
+  spec.sequence = static_cast<uint64_t>(stamp_ns);
+  spec.points = 16;
+  spec.image_width = 16;
+  spec.image_height = 12;
+  return MakeTestFrame(spec);
+}
+
+TEST(FrameHubTest, RejectsAndCountsLateStamps) {
+  FrameHub hub({});
+  EXPECT_TRUE(hub.Publish(FrameAt(10)).accepted);
+  const FrameVerdict same = hub.Publish(FrameAt(10));
+  EXPECT_FALSE(same.accepted);
+  EXPECT_EQ(same.rejection, v1::FRAME_REJECTION_LATE_STAMP);
+  EXPECT_FALSE(hub.Publish(FrameAt(5)).accepted);
+  EXPECT_TRUE(hub.Publish(FrameAt(11)).accepted);
+  // Stamps are per vehicle: another vehicle may start lower.
+  EXPECT_TRUE(hub.Publish(FrameAt(1, "agv-2")).accepted);
+  const auto vehicles = hub.Vehicles();
+  ASSERT_EQ(vehicles.size(), 2u);
+  EXPECT_EQ(vehicles[0].vehicle_id(), "agv-1");
+  EXPECT_EQ(vehicles[0].accepted(), 2u);
+  EXPECT_EQ(vehicles[0].late(), 2u);
+  EXPECT_EQ(vehicles[0].rejected(), 2u);
+  EXPECT_EQ(vehicles[0].last_stamp_ns(), 11);
+}
+
+TEST(FrameHubTest, SlowSubscriberLosesOldestFramesAndIsToldHowMany) {
+  FrameHub hub({});
+  auto slow = hub.Subscribe("agv-1", ChannelMask(), 2);
+  auto fast = hub.Subscribe("", ChannelMask(), 16);
+  ASSERT_TRUE(slow.ok() && fast.ok());
+  for (int64_t stamp = 1; stamp <= 5; ++stamp) {
+    ASSERT_TRUE(hub.Publish(FrameAt(stamp)).accepted);
+    // The fast subscriber keeps up.
+    auto delivery = (*fast)->Next(std::chrono::milliseconds(100));
+    ASSERT_TRUE(delivery.has_value());
+    EXPECT_EQ(delivery->frame->stamp_ns(), stamp);
+    EXPECT_EQ(delivery->dropped_since_last, 0u);
+  }
+  auto first = (*slow)->Next(std::chrono::milliseconds(100));
+  ASSERT_TRUE(first.has_value());
+  EXPECT_EQ(first->frame->stamp_ns(), 4);  // frames 1..3 were dropped, oldest first
+  EXPECT_EQ(first->dropped_since_last, 3u);
+  auto second = (*slow)->Next(std::chrono::milliseconds(100));
+  ASSERT_TRUE(second.has_value());
+  EXPECT_EQ(second->frame->stamp_ns(), 5);
+  EXPECT_EQ(second->dropped_since_last, 0u);
+  EXPECT_EQ((*slow)->dropped_total(), 3u);
+  EXPECT_EQ((*fast)->dropped_total(), 0u);
+  EXPECT_EQ(hub.Vehicles()[0].dropped(), 3u);
+}
+
+TEST(FrameHubTest, SubscribersGetOnlyTheirVehicleAndChannels) {
+  FrameHub hub({});
+  ChannelMask pose_only{true, false, false};
+  auto poses = hub.Subscribe("agv-2", pose_only, 4);
+  ASSERT_TRUE(poses.ok());
+  ASSERT_TRUE(hub.Publish(FrameAt(1, "agv-1")).accepted);
+  ASSERT_TRUE(hub.Publish(FrameAt(2, "agv-2")).accepted);
+  auto delivery = (*poses)->Next(std::chrono::milliseconds(100));
+  ASSERT_TRUE(delivery.has_value());
+  EXPECT_EQ(delivery->frame->vehicle_id(), "agv-2");
+  EXPECT_TRUE(delivery->frame->has_pose());
+  EXPECT_FALSE(delivery->frame->has_image());
+  EXPECT_FALSE(delivery->frame->has_cloud());
+  EXPECT_FALSE((*poses)->Next(std::chrono::milliseconds(10)).has_value());
+}
+
+TEST(FrameHubTest, LatestAndFleetList) {
+  FrameHubOptions options;
+  options.fleet = {"agv-1"};
+  FrameHub hub(options);
+  EXPECT_EQ(hub.Latest("agv-1", ChannelMask()).status().code(), absl::StatusCode::kNotFound);
+  const FrameVerdict stranger = hub.Publish(FrameAt(1, "agv-9"));
+  EXPECT_EQ(stranger.rejection, v1::FRAME_REJECTION_UNKNOWN_VEHICLE);
+  EXPECT_THAT(stranger.reason, HasSubstr("fleet"));
+  ASSERT_TRUE(hub.Publish(FrameAt(3)).accepted);
+  auto latest = hub.Latest("agv-1", ChannelMask{false, false, true});
+  ASSERT_TRUE(latest.ok());
+  EXPECT_EQ((*latest)->stamp_ns(), 3);
+  EXPECT_TRUE((*latest)->has_cloud());
+  EXPECT_FALSE((*latest)->has_image());
+  // The fleet vehicle is listed; the stranger never is.
+  const auto vehicles = hub.Vehicles();
+  ASSERT_EQ(vehicles.size(), 1u);
+  EXPECT_EQ(vehicles[0].vehicle_id(), "agv-1");
+}
+
+TEST(FrameHubTest, RejectsAbsurdQueueAndWakesOnClose) {
+  FrameHub hub({});
+  EXPECT_EQ(hub.Subscribe("agv-1", ChannelMask(), 5000).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(hub.Subscribe("Bad Id", ChannelMask(), 1).status().code(), absl::StatusCode::kInvalidArgument);
+  auto subscription = hub.Subscribe("agv-1", ChannelMask(), 1);
+  ASSERT_TRUE(subscription.ok());
+  hub.CloseAll();
+  EXPECT_FALSE((*subscription)->Next(std::chrono::seconds(5)).has_value());
+  EXPECT_TRUE((*subscription)->closed());
+}
+
+TEST(FrameHubTest, QueueMemoryIsBoundedUnderAFlood) {
+  FrameHub hub({});
+  auto subscription = hub.Subscribe("agv-1", ChannelMask(), 3);
+  ASSERT_TRUE(subscription.ok());
+  for (int64_t stamp = 1; stamp <= 200; ++stamp) ASSERT_TRUE(hub.Publish(FrameAt(stamp)).accepted);
+  int delivered = 0;
+  while ((*subscription)->Next(std::chrono::milliseconds(1)).has_value()) ++delivered;
+  EXPECT_EQ(delivered, 3);
+  EXPECT_EQ((*subscription)->dropped_total(), 197u);
+}
+
+}  // namespace
+}  // namespace rackscan::sensing

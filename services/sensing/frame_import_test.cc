@@ -1,0 +1,103 @@
+#include "services/sensing/frame_import.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "common/cloud_codec.h"
+
+namespace rackscan::sensing {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+fs::path FreshDir(const std::string& name) {
+  const fs::path dir = fs::path(::testing::TempDir()) / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+TEST(FrameImportTest, ReadsKittiRawSequence) {
+  const fs::path root = FreshDir("kitti_seq");
+  fs::create_directories(root / "velodyne_points/data");
+  fs::create_directories(root / "image_02/data");
+  fs::create_directories(root / "oxts/data");
+  std::ofstream(root / "velodyne_points/timestamps.txt")
+      << "2011-09-26 13:02:25.964389445\n2011-09-26 13:02:26.064389445\n";
+  for (int i = 0; i < 2; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%010d", i);
+    const float points[8] = {1.0f + i, 2, 3, 0.5f, -1, -2, -3, 0.25f};
+    std::ofstream(root / "velodyne_points/data" / (std::string(name) + ".bin"), std::ios::binary)
+        .write(reinterpret_cast<const char*>(points), sizeof(points));
+    cv::imwrite((root / "image_02/data" / (std::string(name) + ".png")).string(), cv::Mat(6, 8, CV_8UC3, cv::Scalar(i)));
+    // lat lon alt roll pitch yaw, then the rest of the 30 oxts values.
+    std::ofstream(root / "oxts/data" / (std::string(name) + ".txt"))
+        << "49.0 " << (8.4 + i * 1e-5) << " 112.0 0.0 0.0 0.5 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0\n";
+  }
+  auto frames = ImportKittiRaw(root.string(), "kitti", 0);
+  ASSERT_TRUE(frames.ok()) << frames.status();
+  ASSERT_EQ(frames->size(), 2u);
+  const v1::Frame& second = (*frames)[1];
+  EXPECT_EQ(second.stamp_ns() - (*frames)[0].stamp_ns(), 100000000);
+  auto cloud = DecodeCloud(second.cloud());
+  ASSERT_TRUE(cloud.ok());
+  ASSERT_EQ(cloud->size(), 2u);
+  EXPECT_FLOAT_EQ(cloud->points[0].x, 2.0f);
+  EXPECT_EQ(second.image().width(), 8u);
+  // 1e-5 degrees of longitude at 49 degrees north is about 0.73 m east of the first pose.
+  EXPECT_NEAR(second.pose().pose().translation().x(), 0.73, 0.01);
+  EXPECT_NEAR((*frames)[0].pose().pose().translation().x(), 0.0, 1e-9);
+}
+
+TEST(FrameImportTest, ReadsAsciiAndBinaryPcdAndRefusesCompressed) {
+  const fs::path dir = FreshDir("pcd");
+  std::ofstream(dir / "a.pcd") << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\n"
+                                  "COUNT 1 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3 0.5\n4 5 6 1\n";
+  {
+    std::ofstream binary(dir / "b.pcd", std::ios::binary);
+    binary << "VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F U\nCOUNT 1 1 1 1\nWIDTH 1\nHEIGHT 1\n"
+              "POINTS 1\nDATA binary\n";
+    const float xyz[3] = {7, 8, 9};
+    const uint32_t rgb = 0xffffff;
+    binary.write(reinterpret_cast<const char*>(xyz), sizeof(xyz));
+    binary.write(reinterpret_cast<const char*>(&rgb), sizeof(rgb));
+  }
+  auto ascii = ReadPcd((dir / "a.pcd").string());
+  ASSERT_TRUE(ascii.ok()) << ascii.status();
+  EXPECT_FLOAT_EQ(ascii->points[1].y, 5.0f);
+  EXPECT_FLOAT_EQ(ascii->points[0].intensity, 0.5f);
+  auto binary = ReadPcd((dir / "b.pcd").string());
+  ASSERT_TRUE(binary.ok()) << binary.status();
+  EXPECT_FLOAT_EQ(binary->points[0].z, 9.0f);
+  auto frames = ImportPcdFolder(dir.string(), "agv-1", 10.0, 0);
+  ASSERT_TRUE(frames.ok());
+  EXPECT_EQ(frames->size(), 2u);
+
+  std::ofstream(dir / "c.pcd") << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA binary_compressed\n";
+  EXPECT_EQ(ReadPcd((dir / "c.pcd").string()).status().code(), absl::StatusCode::kUnimplemented);
+  std::ofstream(dir / "d.pcd") << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 3\nDATA ascii\n1 2 3\n";
+  EXPECT_THAT(ReadPcd((dir / "d.pcd").string()).status().message(), HasSubstr("ends after 1"));
+}
+
+TEST(FrameImportTest, ReadsImageSequenceWithPoses) {
+  const fs::path dir = FreshDir("images");
+  cv::imwrite((dir / "f0.png").string(), cv::Mat(4, 4, CV_8UC3, cv::Scalar(9)));
+  std::ofstream(dir / "poses.csv") << "stamp_ns,image,x,y,z,qw,qx,qy,qz\n1000,f0.png,1,2,0,1,0,0,0\n";
+  auto frames = ImportImageSequence((dir / "poses.csv").string(), "agv-1", 0);
+  ASSERT_TRUE(frames.ok()) << frames.status();
+  ASSERT_EQ(frames->size(), 1u);
+  EXPECT_EQ((*frames)[0].stamp_ns(), 1000);
+  EXPECT_DOUBLE_EQ((*frames)[0].pose().pose().translation().y(), 2.0);
+  std::ofstream(dir / "bad.csv") << "time,file\n";
+  EXPECT_EQ(ImportImageSequence((dir / "bad.csv").string(), "agv-1", 0).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace rackscan::sensing

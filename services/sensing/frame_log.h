@@ -1,0 +1,51 @@
+#ifndef RACKSCAN_SERVICES_SENSING_FRAME_LOG_H_
+#define RACKSCAN_SERVICES_SENSING_FRAME_LOG_H_
+
+// The frame log file: the 8-byte magic "RSCNLOG1", then records, each a little-endian uint32 byte length
+// followed by one serialized rackscan.v1.Frame. Appending is crash-safe in the sense that a torn last record
+// is detected and reported by the reader (DATA_LOSS) while every record before it stays readable.
+
+#include <cstdint>
+#include <fstream>
+#include <optional>
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "rackscan/v1/sensor.pb.h"
+
+namespace rackscan::sensing {
+
+inline constexpr char kFrameLogMagic[] = "RSCNLOG1";
+inline constexpr uint32_t kMaxFrameLogRecordBytes = 256u * 1024u * 1024u;
+
+class FrameLogWriter {
+ public:
+  // Creates or truncates `path` and writes the magic.
+  static absl::StatusOr<FrameLogWriter> Create(const std::string& path);
+  absl::Status Append(const v1::Frame& frame);
+  absl::Status Flush();
+
+ private:
+  explicit FrameLogWriter(std::string path) : path_(std::move(path)) {}
+  std::string path_;
+  std::ofstream file_;
+};
+
+class FrameLogReader {
+ public:
+  // INVALID_ARGUMENT when the file does not start with the magic; NOT_FOUND when it cannot be opened.
+  static absl::StatusOr<FrameLogReader> Open(const std::string& path);
+  // The next frame, nullopt at a clean end of file, DATA_LOSS for a torn or corrupt record.
+  absl::StatusOr<std::optional<v1::Frame>> Next();
+
+ private:
+  explicit FrameLogReader(std::string path) : path_(std::move(path)) {}
+  std::string path_;
+  std::ifstream file_;
+  uint64_t records_read_ = 0;
+};
+
+}  // namespace rackscan::sensing
+
+#endif  // RACKSCAN_SERVICES_SENSING_FRAME_LOG_H_

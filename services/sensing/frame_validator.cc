@@ -1,0 +1,85 @@
+#include "services/sensing/frame_validator.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "common/proto_geometry.h"
+
+namespace rackscan::sensing {
+namespace {
+
+constexpr size_t kMaxVehicleIdLength = 63;
+
+bool PositiveFinite(double value) { return std::isfinite(value) && value > 0; }
+
+}  // namespace
+
+bool IsValidVehicleId(const std::string& vehicle_id) {
+  if (vehicle_id.empty() || vehicle_id.size() > kMaxVehicleIdLength || vehicle_id[0] == '-') return false;
+  for (char c : vehicle_id) {
+    if (!((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-')) return false;
+  }
+  return true;
+}
+
+FrameVerdict ValidateFrame(const v1::Frame& frame, const FrameLimits& limits) {
+  if (!IsValidVehicleId(frame.vehicle_id())) {
+    return FrameVerdict::Reject(v1::FRAME_REJECTION_UNKNOWN_VEHICLE,
+                                absl::StrCat("vehicle id '", frame.vehicle_id(),
+                                             "' must be 1..63 lowercase letters, digits or '-'"));
+  }
+  if (frame.stamp_ns() <= 0) {
+    return FrameVerdict::Reject(v1::FRAME_REJECTION_LATE_STAMP,
+                                absl::StrCat("frame stamp_ns ", frame.stamp_ns(), " must be positive"));
+  }
+  if (!frame.has_pose() && !frame.has_image() && !frame.has_cloud()) {
+    return FrameVerdict::Reject(v1::FRAME_REJECTION_EMPTY, "frame carries no pose, image or cloud");
+  }
+  if (frame.has_pose()) {
+    const absl::StatusOr<Rigid3> pose = FromProto(frame.pose().pose());
+    if (!pose.ok()) return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_POSE, std::string(pose.status().message()));
+    if (!std::isfinite(frame.pose().position_sigma_m()) || frame.pose().position_sigma_m() < 0) {
+      return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_POSE, "pose position_sigma_m must be finite and >= 0");
+    }
+  }
+  if (frame.has_cloud()) {
+    if (frame.cloud().point_count() > limits.cloud.max_points) {
+      return FrameVerdict::Reject(v1::FRAME_REJECTION_TOO_LARGE,
+                                  absl::StrCat("cloud has ", frame.cloud().point_count(), " points, more than the limit of ",
+                                               limits.cloud.max_points));
+    }
+    const absl::StatusOr<PointCloud> cloud = DecodeCloud(frame.cloud(), limits.cloud);
+    if (!cloud.ok()) {
+      return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_CLOUD, std::string(cloud.status().message()));
+    }
+  }
+  if (frame.has_image()) {
+    if (frame.image().width() > limits.image.max_width || frame.image().height() > limits.image.max_height) {
+      return FrameVerdict::Reject(v1::FRAME_REJECTION_TOO_LARGE,
+                                  absl::StrCat("image ", frame.image().width(), "x", frame.image().height(),
+                                               " exceeds the limit of ", limits.image.max_width, "x",
+                                               limits.image.max_height));
+    }
+    const absl::StatusOr<cv::Mat> image = DecodeImage(frame.image(), limits.image);
+    if (!image.ok()) {
+      return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_IMAGE, std::string(image.status().message()));
+    }
+    if (frame.has_camera()) {
+      const v1::CameraModel& camera = frame.camera();
+      if (camera.width() != frame.image().width() || camera.height() != frame.image().height()) {
+        return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_IMAGE,
+                                    absl::StrCat("camera model is ", camera.width(), "x", camera.height(),
+                                                 " but the image is ", frame.image().width(), "x",
+                                                 frame.image().height()));
+      }
+      if (!PositiveFinite(camera.fx()) || !PositiveFinite(camera.fy()) || !std::isfinite(camera.cx()) ||
+          !std::isfinite(camera.cy())) {
+        return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_IMAGE,
+                                    "camera intrinsics fx, fy must be positive and cx, cy finite");
+      }
+    }
+  }
+  return FrameVerdict::Accept();
+}
+
+}  // namespace rackscan::sensing

@@ -1,0 +1,264 @@
+// rackscan-sensing as a real binary on loopback: reconnecting subscribers, slow and fast subscribers,
+// record and replay, malformed frames on a live stream, and error codes.
+
+#include <signal.h>
+
+#include <atomic>
+#include <chrono>
+#include <fstream>
+#include <mutex>
+#include <thread>
+
+#include <gmock/gmock.h>
+#include <google/protobuf/util/message_differencer.h>
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include "common/sensing_client.h"
+#include "services/sensing/test_frames.h"
+#include "tests/integration/test_process.h"
+
+namespace rackscan::testing {
+namespace {
+
+using ::testing::HasSubstr;
+using sensing::MakeTestFrame;
+using sensing::TestFrameSpec;
+
+v1::Frame Frame(int64_t stamp, const std::string& vehicle = "agv-1") {
+  TestFrameSpec spec;
+  spec.vehicle_id = vehicle;
+  spec.stamp_ns = stamp;
+  spec.sequence = static_cast<uint64_t>(stamp);
+  spec.points = 2048;
+  spec.image_width = 64;
+  spec.image_height = 48;
+  spec.seed = static_cast<uint64_t>(stamp);
+  return MakeTestFrame(spec);
+}
+
+template <typename Predicate>
+bool WaitFor(Predicate predicate, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (predicate()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return predicate();
+}
+
+auto In(int seconds) { return std::chrono::system_clock::now() + std::chrono::seconds(seconds); }
+
+class SensingIntegrationTest : public ::testing::Test {
+ protected:
+  void SetUp() override { dir_ = MakeTempDir("sensing"); }
+
+  // Starts sensing with extra config lines; listen "127.0.0.1:0" unless `address` is given.
+  ServerPorts StartSensing(const std::string& extra_config = "", const std::string& address = "127.0.0.1:0") {
+    const std::string ports_file = dir_ + "/ports" + std::to_string(++starts_);
+    const std::string config = dir_ + "/sensing" + std::to_string(starts_) + ".pbtxt";
+    std::ofstream(config) << "server { listen_address: \"" << address << "\" shutdown_grace_s: 2 ports_file: \""
+                          << ports_file << "\" }\n"
+                          << extra_config;
+    auto child = ChildProcess::Start(BinaryPath("rackscan-sensing"), {"--config", config}, dir_ + "/sensing.log");
+    EXPECT_TRUE(child.ok()) << child.status();
+    sensing_.emplace(std::move(*child));
+    auto ports = WaitForPortsFile(ports_file, std::chrono::seconds(20));
+    EXPECT_TRUE(ports.ok()) << ports.status();
+    return ports.ok() ? *ports : ServerPorts();
+  }
+
+  void StopSensing() {
+    sensing_->Signal(SIGTERM);
+    ASSERT_EQ(sensing_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+  }
+
+  std::string dir_;
+  int starts_ = 0;
+  std::optional<ChildProcess> sensing_;
+};
+
+ReconnectOptions FastReconnect() {
+  ReconnectOptions options;
+  options.initial_backoff = std::chrono::milliseconds(20);
+  options.max_backoff = std::chrono::milliseconds(200);
+  options.jitter_seed = 7;
+  return options;
+}
+
+TEST_F(SensingIntegrationTest, SubscriberReconnectsAfterSensingRestarts) {
+  const ServerPorts ports = StartSensing();
+  std::atomic<int64_t> last_stamp{0};
+  FrameSubscriber::Options options;
+  options.address = ports.grpc_address;
+  options.reconnect = FastReconnect();
+  FrameSubscriber subscriber(options, [&](const v1::Frame& frame, uint64_t) { last_stamp = frame.stamp_ns(); });
+  subscriber.Start();
+  ASSERT_TRUE(WaitFor([&] { return subscriber.connections() == 1; }, std::chrono::seconds(10)));
+  {
+    FramePublisher publisher(ports.grpc_address, FastReconnect());
+    ASSERT_TRUE(publisher.Publish(Frame(1), In(10)).ok());
+    ASSERT_TRUE(publisher.Close().ok());
+  }
+  ASSERT_TRUE(WaitFor([&] { return last_stamp == 1; }, std::chrono::seconds(10)));
+
+  StopSensing();
+  // Same port, new process: the subscriber must find it again by itself.
+  StartSensing("", ports.grpc_address);
+  ASSERT_TRUE(WaitFor([&] { return subscriber.connections() == 2; }, std::chrono::seconds(20)));
+  FramePublisher publisher(ports.grpc_address, FastReconnect());
+  ASSERT_TRUE(publisher.Publish(Frame(2), In(10)).ok());
+  ASSERT_TRUE(publisher.Close().ok());
+  EXPECT_TRUE(WaitFor([&] { return last_stamp == 2; }, std::chrono::seconds(10)));
+  subscriber.Stop();
+}
+
+TEST_F(SensingIntegrationTest, SlowSubscriberDropsButFastOneDoesNot) {
+  const ServerPorts ports = StartSensing();
+  std::atomic<uint64_t> fast_frames{0};
+  std::atomic<uint64_t> slow_frames{0};
+  FrameSubscriber::Options fast_options;
+  fast_options.address = ports.grpc_address;
+  fast_options.queue_frames = 256;
+  FrameSubscriber fast(fast_options, [&](const v1::Frame&, uint64_t) { ++fast_frames; });
+  FrameSubscriber::Options slow_options = fast_options;
+  slow_options.queue_frames = 2;
+  FrameSubscriber slow(slow_options, [&](const v1::Frame&, uint64_t) {
+    ++slow_frames;
+    std::this_thread::sleep_for(std::chrono::milliseconds(40));
+  });
+  fast.Start();
+  slow.Start();
+  ASSERT_TRUE(WaitFor([&] { return fast.connections() == 1 && slow.connections() == 1; }, std::chrono::seconds(10)));
+  constexpr int kFrames = 60;
+  FramePublisher publisher(ports.grpc_address, FastReconnect());
+  for (int i = 1; i <= kFrames; ++i) ASSERT_TRUE(publisher.Publish(Frame(i), In(10)).ok());
+  ASSERT_TRUE(publisher.Close().ok());
+  EXPECT_EQ(publisher.rejected(), 0u);
+  ASSERT_TRUE(WaitFor([&] { return fast_frames == kFrames; }, std::chrono::seconds(20)));
+  ASSERT_TRUE(WaitFor([&] { return slow_frames + slow.frames_dropped() == kFrames; }, std::chrono::seconds(20)));
+  EXPECT_EQ(fast.frames_dropped(), 0u);
+  EXPECT_GT(slow.frames_dropped(), 0u);
+  fast.Stop();
+  slow.Stop();
+}
+
+TEST_F(SensingIntegrationTest, ReplayOfARecordedLogGivesTheSameFrames) {
+  const std::string log = dir_ + "/recorded.rscnlog";
+  ServerPorts ports = StartSensing("record_path: \"" + log + "\"\n");
+  std::vector<v1::Frame> sent;
+  {
+    FramePublisher publisher(ports.grpc_address, FastReconnect());
+    for (int i = 1; i <= 8; ++i) {
+      sent.push_back(Frame(i * 100));
+      ASSERT_TRUE(publisher.Publish(sent.back(), In(10)).ok());
+    }
+    ASSERT_TRUE(publisher.Close().ok());
+  }
+  StopSensing();
+
+  ports = StartSensing();
+  std::mutex mutex;
+  std::vector<v1::Frame> received;
+  FrameSubscriber::Options options;
+  options.address = ports.grpc_address;
+  options.queue_frames = 64;
+  FrameSubscriber subscriber(options, [&](const v1::Frame& frame, uint64_t) {
+    std::lock_guard<std::mutex> lock(mutex);
+    received.push_back(frame);
+  });
+  subscriber.Start();
+  ASSERT_TRUE(WaitFor([&] { return subscriber.connections() == 1; }, std::chrono::seconds(10)));
+  std::string output;
+  ASSERT_EQ(RunCommand(BinaryPath("rackscan-replay"), {"--log", log, "--sensing", ports.grpc_address, "--speed", "0"},
+                       &output),
+            0)
+      << output;
+  EXPECT_THAT(output, HasSubstr("replayed 8 frames"));
+  ASSERT_TRUE(WaitFor([&] {
+    std::lock_guard<std::mutex> lock(mutex);
+    return received.size() == sent.size();
+  }, std::chrono::seconds(10)));
+  subscriber.Stop();
+  for (size_t i = 0; i < sent.size(); ++i) {
+    EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(received[i], sent[i])) << "frame " << i;
+  }
+}
+
+TEST_F(SensingIntegrationTest, MalformedFramesAreRejectedOnALiveStreamAndErrorsHaveTheRightCodes) {
+  const ServerPorts ports = StartSensing("fleet: \"agv-1\"\n");
+  std::mutex mutex;
+  std::vector<v1::PublishFramesResponse> acks;
+  {
+    FramePublisher publisher(ports.grpc_address, FastReconnect(), [&](const v1::PublishFramesResponse& ack) {
+      std::lock_guard<std::mutex> lock(mutex);
+      acks.push_back(ack);
+    });
+    v1::Frame bad = Frame(1);
+    bad.mutable_cloud()->mutable_data()->resize(5);
+    ASSERT_TRUE(publisher.Publish(bad, In(10)).ok());
+    ASSERT_TRUE(publisher.Publish(Frame(2, "agv-7"), In(10)).ok());
+    ASSERT_TRUE(publisher.Publish(Frame(3), In(10)).ok());
+    ASSERT_TRUE(publisher.Publish(Frame(3), In(10)).ok());
+    ASSERT_TRUE(publisher.Close().ok());
+  }
+  ASSERT_EQ(acks.size(), 4u);
+  EXPECT_EQ(acks[0].rejection(), v1::FRAME_REJECTION_MALFORMED_CLOUD);
+  EXPECT_THAT(acks[0].reason(), HasSubstr("bytes"));
+  EXPECT_EQ(acks[1].rejection(), v1::FRAME_REJECTION_UNKNOWN_VEHICLE);
+  EXPECT_TRUE(acks[2].accepted());
+  EXPECT_EQ(acks[3].rejection(), v1::FRAME_REJECTION_LATE_STAMP);
+
+  auto stub = v1::SensingService::NewStub(grpc::CreateChannel(ports.grpc_address, grpc::InsecureChannelCredentials()));
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::GetLatestRequest request;
+    request.set_vehicle_id("agv-1");
+    v1::GetLatestResponse response;
+    ASSERT_TRUE(stub->GetLatest(&context, request, &response).ok());
+    EXPECT_EQ(response.frame().stamp_ns(), 3);
+  }
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::GetLatestRequest request;
+    request.set_vehicle_id("agv-2");
+    v1::GetLatestResponse response;
+    EXPECT_EQ(stub->GetLatest(&context, request, &response).error_code(), grpc::NOT_FOUND);
+  }
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::ListVehiclesRequest request;
+    request.set_page_size(100000);
+    v1::ListVehiclesResponse response;
+    EXPECT_EQ(stub->ListVehicles(&context, request, &response).error_code(), grpc::INVALID_ARGUMENT);
+  }
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::ListVehiclesResponse response;
+    ASSERT_TRUE(stub->ListVehicles(&context, v1::ListVehiclesRequest(), &response).ok());
+    ASSERT_EQ(response.vehicles_size(), 1);
+    EXPECT_EQ(response.vehicles(0).accepted(), 1u);
+    EXPECT_EQ(response.vehicles(0).rejected(), 2u);
+    EXPECT_EQ(response.vehicles(0).late(), 1u);
+  }
+  // Still serving after all of that.
+  EXPECT_EQ(RunCommand(BinaryPath("rackscan-probe"), {"--address", ports.grpc_address}), 0);
+}
+
+TEST_F(SensingIntegrationTest, BadConfigStopsStartupAndNamesTheField) {
+  const std::string config = dir_ + "/bad.pbtxt";
+  std::ofstream(config) << "default_queue_frames: 99999\n";
+  std::string output;
+  EXPECT_EQ(RunCommand(BinaryPath("rackscan-sensing"), {"--config", config}, &output), 2);
+  EXPECT_THAT(output, HasSubstr("default_queue_frames"));
+  std::ofstream(config) << "server { listen_adress: \"x\" }\n";
+  EXPECT_EQ(RunCommand(BinaryPath("rackscan-sensing"), {"--config", config}, &output), 2);
+  EXPECT_THAT(output, HasSubstr("listen_adress"));
+}
+
+}  // namespace
+}  // namespace rackscan::testing
