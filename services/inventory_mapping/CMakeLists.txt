@@ -2,3 +2,5 @@
 add_subdirectory(detection)
 add_subdirectory(tracking)
 add_subdirectory(depth)
+add_subdirectory(map)
+add_subdirectory(store)

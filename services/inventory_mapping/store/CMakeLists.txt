@@ -1,0 +1,1 @@
+# services/inventory_mapping/store
