@@ -9,7 +9,7 @@ rackscan_add_library(rackscan_common
     logging.cc
     proto_geometry.cc
   DEPS rackscan_proto Eigen3::Eigen absl::status absl::statusor absl::strings spdlog::spdlog
-       opencv_core opencv_imgproc opencv_imgcodecs)
+       opencv_core opencv_imgproc opencv_imgcodecs ZLIB::ZLIB)
 
 # The gRPC edge: status conversion, server bootstrap, metrics, the shared command line.
 rackscan_add_library(rackscan_server

@@ -64,7 +64,7 @@ absl::StatusOr<v1::PointCloud> EncodeCloud(const PointCloud& cloud) {
   return message;
 }
 
-absl::StatusOr<PointCloud> DecodeCloud(const v1::PointCloud& message, const CloudLimits& limits) {
+absl::Status ValidateCloud(const v1::PointCloud& message, const CloudLimits& limits) {
   const uint32_t stride = PointStrideBytes(message.layout());
   if (stride == 0) {
     return absl::InvalidArgumentError(
@@ -79,6 +79,36 @@ absl::StatusOr<PointCloud> DecodeCloud(const v1::PointCloud& message, const Clou
     return absl::InvalidArgumentError(absl::StrCat("cloud data is ", message.data().size(), " bytes but ", n,
                                                    " points of ", stride, " bytes need ", n * stride));
   }
+  const uint32_t floats_per_point = stride / kFloatBytes;
+  const char* in = message.data().data();
+  for (uint64_t i = 0; i < n; ++i) {
+    float values[5];
+    std::memcpy(values, in, stride);
+    in += stride;
+    // NaN fails every comparison, so one range test per coordinate catches NaN, Inf and absurd values.
+    for (int k = 0; k < 3; ++k) {
+      if (!(std::fabs(values[k]) <= limits.max_abs_coordinate_m)) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "cloud point ", i,
+            std::isfinite(values[k]) ? absl::StrCat(" is farther than ", limits.max_abs_coordinate_m,
+                                                    " m from the frame origin")
+                                     : std::string(" has a NaN or infinite value")));
+      }
+    }
+    if (!std::isfinite(values[3])) {
+      return absl::InvalidArgumentError(absl::StrCat("cloud point ", i, " has a NaN or infinite value"));
+    }
+    if (floats_per_point == 5 && !(std::isfinite(values[4]) && values[4] == std::floor(values[4]))) {
+      return absl::InvalidArgumentError(absl::StrCat("cloud point ", i, " has a ring or id that is not a whole number"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<PointCloud> DecodeCloud(const v1::PointCloud& message, const CloudLimits& limits) {
+  if (absl::Status status = ValidateCloud(message, limits); !status.ok()) return status;
+  const uint32_t stride = PointStrideBytes(message.layout());
+  const uint64_t n = message.point_count();
   PointCloud cloud;
   cloud.frame = message.frame();
   cloud.points.resize(n);
@@ -88,23 +118,10 @@ absl::StatusOr<PointCloud> DecodeCloud(const v1::PointCloud& message, const Clou
   if (extra != nullptr) extra->resize(n);
   const char* in = message.data().data();
   for (uint64_t i = 0; i < n; ++i) {
-    CloudPoint& point = cloud.points[i];
-    std::memcpy(&point, in, 4 * kFloatBytes);
-    if (!std::isfinite(point.x) || !std::isfinite(point.y) || !std::isfinite(point.z) ||
-        !std::isfinite(point.intensity)) {
-      return absl::InvalidArgumentError(absl::StrCat("cloud point ", i, " has a NaN or infinite value"));
-    }
-    if (std::fabs(point.x) > limits.max_abs_coordinate_m || std::fabs(point.y) > limits.max_abs_coordinate_m ||
-        std::fabs(point.z) > limits.max_abs_coordinate_m) {
-      return absl::InvalidArgumentError(absl::StrCat("cloud point ", i, " is farther than ",
-                                                     limits.max_abs_coordinate_m, " m from the frame origin"));
-    }
+    std::memcpy(&cloud.points[i], in, 4 * kFloatBytes);
     if (extra != nullptr) {
       float value = 0.0f;
       std::memcpy(&value, in + 4 * kFloatBytes, kFloatBytes);
-      if (!std::isfinite(value) || value != std::floor(value)) {
-        return absl::InvalidArgumentError(absl::StrCat("cloud point ", i, " has a ring or id that is not a whole number"));
-      }
       (*extra)[i] = static_cast<int32_t>(value);
     }
     in += stride;

@@ -27,6 +27,10 @@ absl::StatusOr<v1::PointCloud> EncodeCloud(const PointCloud& cloud);
 // every coordinate and intensity finite, coordinates within limits. An empty cloud is valid.
 absl::StatusOr<PointCloud> DecodeCloud(const v1::PointCloud& message, const CloudLimits& limits = CloudLimits());
 
+// The same checks as DecodeCloud without building a PointCloud: reads the packed floats in place (no
+// allocation), for ingress paths that forward the message untouched.
+absl::Status ValidateCloud(const v1::PointCloud& message, const CloudLimits& limits = CloudLimits());
+
 // Bytes per point of a layout, 0 for UNSPECIFIED or unknown values.
 uint32_t PointStrideBytes(v1::PointLayout layout);
 

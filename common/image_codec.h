@@ -24,6 +24,13 @@ absl::StatusOr<v1::Image> EncodeImage(const cv::Mat& bgr, v1::ImageEncoding enco
 
 absl::StatusOr<cv::Mat> DecodeImage(const v1::Image& image, const ImageLimits& limits = ImageLimits());
 
+// Checks an image without decoding its pixels, in time linear in its bytes and far cheaper than DecodeImage:
+// the stated size within the limits; raw: the byte count; PNG: signature, IHDR first with the stated size,
+// every chunk's CRC, at least one IDAT, IEND last; JPEG: SOI, a frame header (SOF) with the stated size
+// before the first scan, EOI last. Catches truncation, corruption and size lies; a crafted deflate or
+// entropy stream with valid checksums is only caught by DecodeImage.
+absl::Status ValidateImageStructure(const v1::Image& image, const ImageLimits& limits = ImageLimits());
+
 }  // namespace rackscan
 
 #endif  // RACKSCAN_COMMON_IMAGE_CODEC_H_

@@ -88,3 +88,33 @@ TEST(ImageCodecTest, EncodeRejectsWrongMatrixType) {
 
 }  // namespace
 }  // namespace rackscan
+
+namespace rackscan {
+namespace {
+
+TEST(ImageStructureTest, AcceptsWhatDecodesAndRejectsWhatDoesNot) {
+  const cv::Mat original(48, 64, CV_8UC3, cv::Scalar(10, 200, 30));
+  for (v1::ImageEncoding encoding : {v1::IMAGE_ENCODING_PNG, v1::IMAGE_ENCODING_JPEG, v1::IMAGE_ENCODING_BGR8}) {
+    auto encoded = EncodeImage(original, encoding, "c");
+    ASSERT_TRUE(encoded.ok());
+    EXPECT_TRUE(ValidateImageStructure(*encoded).ok()) << v1::ImageEncoding_Name(encoding);
+    v1::Image truncated = *encoded;
+    truncated.mutable_data()->resize(truncated.data().size() - 5);
+    EXPECT_EQ(ValidateImageStructure(truncated).code(), absl::StatusCode::kInvalidArgument);
+    v1::Image lying = *encoded;
+    lying.set_height(47);
+    EXPECT_EQ(ValidateImageStructure(lying).code(), absl::StatusCode::kInvalidArgument);
+  }
+}
+
+TEST(ImageStructureTest, PngWithAFlippedByteFailsItsCrc) {
+  auto encoded = EncodeImage(cv::Mat(48, 64, CV_8UC3, cv::Scalar(1, 2, 3)), v1::IMAGE_ENCODING_PNG, "c");
+  ASSERT_TRUE(encoded.ok());
+  (*encoded->mutable_data())[encoded->data().size() / 2] ^= 0x40;
+  const absl::Status status = ValidateImageStructure(*encoded);
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(status.message()).find("CRC"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace rackscan

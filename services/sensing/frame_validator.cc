@@ -48,10 +48,8 @@ FrameVerdict ValidateFrame(const v1::Frame& frame, const FrameLimits& limits) {
                                   absl::StrCat("cloud has ", frame.cloud().point_count(), " points, more than the limit of ",
                                                limits.cloud.max_points));
     }
-    const absl::StatusOr<PointCloud> cloud = DecodeCloud(frame.cloud(), limits.cloud);
-    if (!cloud.ok()) {
-      return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_CLOUD, std::string(cloud.status().message()));
-    }
+    const absl::Status cloud = ValidateCloud(frame.cloud(), limits.cloud);
+    if (!cloud.ok()) return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_CLOUD, std::string(cloud.message()));
   }
   if (frame.has_image()) {
     if (frame.image().width() > limits.image.max_width || frame.image().height() > limits.image.max_height) {
@@ -60,10 +58,9 @@ FrameVerdict ValidateFrame(const v1::Frame& frame, const FrameLimits& limits) {
                                                " exceeds the limit of ", limits.image.max_width, "x",
                                                limits.image.max_height));
     }
-    const absl::StatusOr<cv::Mat> image = DecodeImage(frame.image(), limits.image);
-    if (!image.ok()) {
-      return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_IMAGE, std::string(image.status().message()));
-    }
+    const absl::Status image = limits.full_image_decode ? DecodeImage(frame.image(), limits.image).status()
+                                                        : ValidateImageStructure(frame.image(), limits.image);
+    if (!image.ok()) return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_IMAGE, std::string(image.message()));
     if (frame.has_camera()) {
       const v1::CameraModel& camera = frame.camera();
       if (camera.width() != frame.image().width() || camera.height() != frame.image().height()) {

@@ -17,6 +17,9 @@ namespace rackscan::sensing {
 struct FrameLimits {
   CloudLimits cloud;
   ImageLimits image;
+  // false: images are checked structurally (common/image_codec.h ValidateImageStructure: sizes, checksums,
+  // truncation) at a fraction of the cost; true: every image is fully decoded as well.
+  bool full_image_decode = false;
 };
 
 struct FrameVerdict {

@@ -94,3 +94,18 @@ TEST(FrameValidatorTest, VehicleIdRules) {
 
 }  // namespace
 }  // namespace rackscan::sensing
+
+namespace rackscan::sensing {
+namespace {
+
+TEST(FrameValidatorTest, FullDecodeModeAlsoRejectsTruncatedImages) {
+  v1::Frame frame = MakeTestFrame({});
+  frame.mutable_image()->mutable_data()->resize(frame.image().data().size() - 20);
+  FrameLimits limits;
+  limits.full_image_decode = true;
+  EXPECT_EQ(ValidateFrame(frame, limits).rejection, v1::FRAME_REJECTION_MALFORMED_IMAGE);
+  EXPECT_TRUE(ValidateFrame(MakeTestFrame({}), limits).accepted);
+}
+
+}  // namespace
+}  // namespace rackscan::sensing

@@ -3,6 +3,7 @@
 // subscribers, and the same bytes through a bare gRPC relay with the same fan-out, in one run; then sends
 // malformed frames between good ones and reports each rejection with its reason.
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -294,16 +295,18 @@ int RunSensingEval(const eval::EvalArgs& args) {
   const auto points_flag = args.GetInt("points", 2 * 64 * 1024);
   const auto subscribers_flag = args.GetInt("subscribers", 3);
   const auto seed_flag = args.GetInt("seed", 1);
+  const auto rounds_flag = args.GetInt("rounds", 3);
   const bool json = args.GetBool("json");
   for (const absl::Status& status :
-       {frames_flag.status(), points_flag.status(), subscribers_flag.status(), seed_flag.status(), args.Finish()}) {
+       {frames_flag.status(), points_flag.status(), subscribers_flag.status(), seed_flag.status(),
+        rounds_flag.status(), args.Finish()}) {
     if (!status.ok()) {
       std::cerr << "rackscan-eval sensing: " << status.message() << "\n";
       return 2;
     }
   }
-  if (*frames_flag < 1 || *points_flag < 1 || *subscribers_flag < 1) {
-    std::cerr << "rackscan-eval sensing: --frames, --points and --subscribers must be positive\n";
+  if (*frames_flag < 1 || *points_flag < 1 || *subscribers_flag < 1 || *rounds_flag < 1) {
+    std::cerr << "rackscan-eval sensing: --frames, --points, --subscribers and --rounds must be positive\n";
     return 2;
   }
   InitLogging("sensing-eval", "warn");
@@ -326,8 +329,27 @@ int RunSensingEval(const eval::EvalArgs& args) {
   std::cerr << "sensing eval: " << frames.size() << " frames of " << frame_megabytes << " MB to " << *subscribers_flag
             << " subscribers\n";
   const int subscribers = static_cast<int>(*subscribers_flag);
-  const RunFigures raw = RunThroughRawRelay(payloads, subscribers);
-  const RunFigures sensing = RunThroughSensing(frames, subscribers);
+  // Rounds alternate baseline and sensing so load from other processes hits both alike; medians are reported.
+  std::vector<RunFigures> raw_rounds;
+  std::vector<RunFigures> sensing_rounds;
+  for (int64_t round = 0; round < *rounds_flag; ++round) {
+    raw_rounds.push_back(RunThroughRawRelay(payloads, subscribers));
+    sensing_rounds.push_back(RunThroughSensing(frames, subscribers));
+    std::cerr << "round " << round + 1 << ": raw " << raw_rounds.back().seconds << " s, sensing "
+              << sensing_rounds.back().seconds << " s\n";
+  }
+  auto median = [](std::vector<RunFigures> rounds) {
+    std::sort(rounds.begin(), rounds.end(), [](const RunFigures& a, const RunFigures& b) { return a.seconds < b.seconds; });
+    return rounds[rounds.size() / 2];
+  };
+  const RunFigures raw = median(raw_rounds);
+  const RunFigures sensing = median(sensing_rounds);
+  uint64_t dropped_total = 0;
+  uint64_t rejected_total = 0;
+  for (const RunFigures& round : sensing_rounds) {
+    dropped_total += round.dropped;
+    rejected_total += round.rejected;
+  }
   const nlohmann::json malformed = CheckMalformedFrames(template_frame);
   bool malformed_ok = !malformed.empty();
   for (const auto& entry : malformed) malformed_ok = malformed_ok && entry["as_expected"].get<bool>();
@@ -344,9 +366,10 @@ int RunSensingEval(const eval::EvalArgs& args) {
       {"raw_grpc_frames_per_second", raw_fps},
       {"ratio_vs_raw_grpc", raw_fps > 0 ? sensing_fps / raw_fps : 0},
       {"delivered", sensing.delivered},
-      {"dropped", sensing.dropped},
+      {"dropped", dropped_total},
+      {"rounds", *rounds_flag},
       {"raw_grpc_dropped", raw.dropped},
-      {"rejected", sensing.rejected},
+      {"rejected", rejected_total},
       {"malformed", malformed},
       {"malformed_all_as_expected", malformed_ok},
       {"seed", *seed_flag},
@@ -360,7 +383,7 @@ int RunSensingEval(const eval::EvalArgs& args) {
     std::cerr << "rackscan-eval sensing: no frame was delivered; the run is not valid\n";
     return 1;
   }
-  return malformed_ok && sensing.rejected == 0 ? 0 : 1;
+  return malformed_ok && rejected_total == 0 ? 0 : 1;
 }
 
 RACKSCAN_EVAL_SUBCOMMAND("sensing", "sensing throughput vs a bare gRPC relay, and malformed-frame rejection",

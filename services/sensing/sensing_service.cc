@@ -54,6 +54,7 @@ FrameHubOptions ToHubOptions(const v1::SensingOptions& options) {
   hub.limits.cloud.max_abs_coordinate_m = static_cast<float>(options.max_abs_coordinate_m());
   hub.limits.image.max_width = options.max_image_width();
   hub.limits.image.max_height = options.max_image_height();
+  hub.limits.full_image_decode = options.full_image_decode();
   hub.default_queue_frames = options.default_queue_frames();
   hub.fleet = std::set<std::string>(options.fleet().begin(), options.fleet().end());
   return hub;

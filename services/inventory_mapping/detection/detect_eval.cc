@@ -1,0 +1,193 @@
+// `rackscan-eval detect`: scores a box detector against labelled images (see ../shared/docs/EVAL.md).
+//
+//   rackscan-eval detect --detector yolo:CFG:WEIGHTS --image PNG --kitti-label TXT [--json]
+//       [--label-types Car,Van] [--keep-classes 2,7] [--conf 0.25] [--nms 0.45] [--iou 0.5]
+//       [--input-width W --input-height H] [--resize auto|letterbox|stretch] [--agnostic-nms] [--repeat 10]
+//
+// Precision and recall at IoU >= --iou between the detections (of the kept classes) and the labelled
+// objects of --label-types; detections on KITTI DontCare regions count as neither. ms_per_frame is the mean
+// wall time of Detect() (letterbox, forward pass, decode, NMS) over --repeat calls after one warm-up call.
+//
+// The issue also plans `--detector builtin --seed S --frames N` (simulator frames) and `--detector oracle:...`;
+// those backends are not built yet, and asking for them fails with a message and exit code 2.
+
+#include <algorithm>
+#include <chrono>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
+#include "services/inventory_mapping/detection/box_matching.h"
+#include "services/inventory_mapping/detection/detector.h"
+#include "services/inventory_mapping/detection/kitti_label.h"
+#include "tests/eval/eval_registry.h"
+
+namespace rackscan::detection {
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitError = 1;
+constexpr int kExitNotBuilt = 2;
+constexpr double kDefaultIouThreshold = 0.5;
+constexpr int kDefaultRepeat = 10;
+// COCO car and truck: KITTI's Car and Van labels.
+constexpr char kDefaultKeepClasses[] = "2,7";
+constexpr char kDefaultLabelTypes[] = "Car,Van";
+constexpr char kDontCareType[] = "DontCare";
+
+int Fail(const std::string& message) {
+  std::cerr << "rackscan-eval detect: " << message << "\n";
+  return kExitError;
+}
+
+bool ParseIntList(const std::string& text, std::vector<int>* values) {
+  for (absl::string_view part : absl::StrSplit(text, ',', absl::SkipWhitespace())) {
+    int value = 0;
+    if (!absl::SimpleAtoi(absl::StripAsciiWhitespace(part), &value)) return false;
+    values->push_back(value);
+  }
+  return true;
+}
+
+// The yolo backend scored on one labelled image (--image, --kitti-label).
+int RunYoloOnLabelledImage(const eval::EvalArgs& args, const std::string& spec) {
+  absl::StatusOr<DetectorOptions> options = ParseDetectorSpec(spec);
+  if (!options.ok()) return Fail(std::string(options.status().message()));
+
+  const std::string image_path = args.GetString("image", "");
+  const std::string label_path = args.GetString("kitti-label", "");
+  const std::string label_types_text = args.GetString("label-types", kDefaultLabelTypes);
+  const std::string keep_classes_text = args.GetString("keep-classes", kDefaultKeepClasses);
+  const std::string resize_text = args.GetString("resize", "auto");
+  const bool agnostic_nms = args.GetBool("agnostic-nms");
+  const absl::StatusOr<double> confidence = args.GetDouble("conf", options->yolo.confidence_threshold);
+  const absl::StatusOr<double> nms = args.GetDouble("nms", options->yolo.nms_iou_threshold);
+  const absl::StatusOr<double> iou_threshold = args.GetDouble("iou", kDefaultIouThreshold);
+  const absl::StatusOr<int64_t> input_width = args.GetInt("input-width", 0);
+  const absl::StatusOr<int64_t> input_height = args.GetInt("input-height", 0);
+  const absl::StatusOr<int64_t> repeat = args.GetInt("repeat", kDefaultRepeat);
+  const bool json = args.GetBool("json");
+  if (absl::Status status = args.Finish(); !status.ok()) return Fail(std::string(status.message()));
+  for (const absl::Status& status : {confidence.status(), nms.status(), iou_threshold.status(), input_width.status(),
+                                     input_height.status(), repeat.status()}) {
+    if (!status.ok()) return Fail(std::string(status.message()));
+  }
+  if (image_path.empty() || label_path.empty()) {
+    return Fail("the yolo backend is scored on a labelled image: give --image PNG and --kitti-label TXT");
+  }
+  if (*repeat < 1) return Fail("--repeat must be >= 1");
+  if (!(*iou_threshold > 0.0 && *iou_threshold <= 1.0)) return Fail("--iou must be in (0, 1]");
+  if (resize_text == "auto") {
+    options->yolo.resize_mode = ResizeMode::kAuto;
+  } else if (resize_text == "letterbox") {
+    options->yolo.resize_mode = ResizeMode::kLetterbox;
+  } else if (resize_text == "stretch") {
+    options->yolo.resize_mode = ResizeMode::kStretch;
+  } else {
+    return Fail("--resize must be auto, letterbox or stretch");
+  }
+  options->yolo.class_agnostic_nms = agnostic_nms;
+  options->yolo.confidence_threshold = static_cast<float>(*confidence);
+  options->yolo.nms_iou_threshold = static_cast<float>(*nms);
+  options->yolo.input_width_px = static_cast<int>(*input_width);
+  options->yolo.input_height_px = static_cast<int>(*input_height);
+  if (!ParseIntList(keep_classes_text, &options->yolo.class_ids_to_keep)) {
+    return Fail("--keep-classes must be a comma-separated list of class ids, e.g. 2,7");
+  }
+  const std::vector<std::string> label_types = absl::StrSplit(label_types_text, ',', absl::SkipWhitespace());
+
+  const cv::Mat image = cv::imread(image_path, cv::IMREAD_COLOR);
+  if (image.empty()) return Fail("cannot read image '" + image_path + "'");
+  absl::StatusOr<std::vector<KittiObject>> labels = ReadKittiLabels(label_path);
+  if (!labels.ok()) return Fail(std::string(labels.status().message()));
+  std::vector<Detection> truth;
+  std::vector<Detection> ignore_regions;
+  for (const KittiObject& object : *labels) {
+    if (object.type == kDontCareType) {
+      ignore_regions.push_back(object.box);
+    } else if (std::find(label_types.begin(), label_types.end(), object.type) != label_types.end()) {
+      truth.push_back(object.box);
+    }
+  }
+  if (truth.empty()) return Fail("the label file holds no object of the types " + label_types_text);
+
+  absl::StatusOr<std::unique_ptr<BoxDetector>> detector = CreateDetector(*options);
+  if (!detector.ok()) return Fail(std::string(detector.status().message()));
+  std::cerr << "detector " << (*detector)->Name() << ", image " << image.cols << "x" << image.rows << ", "
+            << truth.size() << " labelled objects\n";
+
+  absl::StatusOr<std::vector<Detection>> detections = (*detector)->Detect(image);  // warm-up, and the result
+  if (!detections.ok()) return Fail(std::string(detections.status().message()));
+  const auto start = std::chrono::steady_clock::now();
+  for (int64_t i = 0; i < *repeat; ++i) {
+    absl::StatusOr<std::vector<Detection>> again = (*detector)->Detect(image);
+    if (!again.ok()) return Fail(std::string(again.status().message()));
+  }
+  const double ms_per_frame =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count() / *repeat;
+
+  const MatchResult match = MatchDetections(*detections, truth, ignore_regions, *iou_threshold);
+  nlohmann::json detections_json = nlohmann::json::array();
+  for (size_t i = 0; i < detections->size(); ++i) {
+    const Detection& d = (*detections)[i];
+    detections_json.push_back({{"x_min", d.x_min},
+                               {"y_min", d.y_min},
+                               {"x_max", d.x_max},
+                               {"y_max", d.y_max},
+                               {"confidence", d.confidence},
+                               {"class_id", d.class_id},
+                               {"matched_label", match.matched_truth[i]}});
+  }
+  const nlohmann::json result = {{"detector", (*detector)->Name()},
+                                 {"image", image_path},
+                                 {"labels", truth.size()},
+                                 {"ignore_regions", ignore_regions.size()},
+                                 {"iou_threshold", *iou_threshold},
+                                 {"confidence_threshold", options->yolo.confidence_threshold},
+                                 {"precision", match.Precision()},
+                                 {"recall", match.Recall()},
+                                 {"true_positives", match.true_positives},
+                                 {"false_positives", match.false_positives},
+                                 {"false_negatives", match.false_negatives},
+                                 {"ignored_detections", match.ignored},
+                                 {"ms_per_frame", ms_per_frame},
+                                 {"frames_timed", *repeat},
+                                 {"detections", detections_json}};
+  if (json) {
+    std::cout << result.dump() << "\n";
+  } else {
+    std::cout << "detector " << (*detector)->Name() << "\nprecision " << match.Precision() << " recall "
+              << match.Recall() << " (TP " << match.true_positives << ", FP " << match.false_positives << ", FN "
+              << match.false_negatives << ", ignored " << match.ignored << ") at IoU " << *iou_threshold
+              << "\nms_per_frame " << ms_per_frame << "\n";
+  }
+  return kExitOk;
+}
+
+// Dispatches on the backend named by --detector. A new backend (builtin on simulator frames with --seed and
+// --frames, oracle) adds its own Run* function here, next to the yolo one.
+int RunDetectEval(const eval::EvalArgs& args) {
+  const std::string spec = args.GetString("detector", "");
+  if (spec.empty()) {
+    return Fail("--detector is required: yolo:CFG:WEIGHTS or yolo:MODEL.onnx (builtin and oracle are planned)");
+  }
+  const std::string backend = spec.substr(0, spec.find(':'));
+  if (backend == "builtin" || backend == "oracle") {
+    std::cerr << "rackscan-eval detect: the '" << backend
+              << "' detector backend is not built yet (issue 5); only yolo:CFG:WEIGHTS and yolo:MODEL.onnx run "
+                 "today\n";
+    return kExitNotBuilt;
+  }
+  return RunYoloOnLabelledImage(args, spec);
+}
+
+}  // namespace
+}  // namespace rackscan::detection
+
+RACKSCAN_EVAL_SUBCOMMAND("detect", "score a box detector: --detector yolo:CFG:WEIGHTS --image PNG --kitti-label TXT",
+                         rackscan::detection::RunDetectEval);

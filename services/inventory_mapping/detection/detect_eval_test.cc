@@ -1,0 +1,85 @@
+// `rackscan-eval detect` as a process: the JSON contract of ../shared/docs/EVAL.md and its failure modes.
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+
+namespace rackscan::detection {
+namespace {
+
+using ::testing::HasSubstr;
+
+struct ProcessResult {
+  int exit_code = -1;
+  std::string output;  // stdout, plus stderr when asked for
+};
+
+ProcessResult RunEval(const std::string& arguments, bool with_stderr) {
+  const char* bin_dir = std::getenv("RACKSCAN_BIN_DIR");
+  ProcessResult result;
+  if (bin_dir == nullptr) return result;
+  const std::string command =
+      std::string("'") + bin_dir + "/rackscan-eval' detect " + arguments + (with_stderr ? " 2>&1" : " 2>/dev/null");
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return result;
+  char buffer[4096];
+  size_t read = 0;
+  while ((read = fread(buffer, 1, sizeof(buffer), pipe)) > 0) result.output.append(buffer, read);
+  const int status = pclose(pipe);
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return result;
+}
+
+std::string YoloFastestOnKitti() {
+  const std::string data = std::getenv("RACKSCAN_SHARED_DATA_DIR") ? std::getenv("RACKSCAN_SHARED_DATA_DIR") : "";
+  const std::string model = data + "/models/yolo-fastest-1.1-coco/yolo-fastest-1.1";
+  return "--detector yolo:" + model + ".cfg:" + model + ".weights --image " + data +
+         "/kitti_image/002155.png --kitti-label " + data + "/kitti_image/002155.txt";
+}
+
+TEST(DetectEvalTest, PrintsPrecisionRecallAndTimingAsOneJsonObjectOnTheLastLine) {
+  ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
+  const ProcessResult run = RunEval(YoloFastestOnKitti() + " --repeat 1 --json", /*with_stderr=*/false);
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::string last_line = run.output.substr(0, run.output.find_last_not_of('\n') + 1);
+  last_line = last_line.substr(last_line.find_last_of('\n') + 1);
+  const nlohmann::json result = nlohmann::json::parse(last_line, nullptr, /*allow_exceptions=*/false);
+  ASSERT_TRUE(result.is_object()) << last_line;
+  EXPECT_EQ(result["labels"], 13);
+  EXPECT_EQ(result["true_positives"], 4);  // the same figure as yolo_detector_kitti_test
+  EXPECT_NEAR(result["recall"].get<double>(), 4.0 / 13.0, 1e-9);
+  EXPECT_GT(result["precision"].get<double>(), 0.0);
+  EXPECT_GT(result["ms_per_frame"].get<double>(), 0.0);
+  ASSERT_TRUE(result["detections"].is_array());
+  EXPECT_EQ(result["detections"].size(), result["true_positives"].get<size_t>() +
+                                             result["false_positives"].get<size_t>() +
+                                             result["ignored_detections"].get<size_t>());
+}
+
+TEST(DetectEvalTest, BackendsThatAreNotBuiltYetFailLoudly) {
+  ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
+  for (const char* arguments : {"--detector builtin --seed 3 --frames 10 --json", "--detector oracle:miss=0.1"}) {
+    const ProcessResult run = RunEval(arguments, /*with_stderr=*/true);
+    EXPECT_EQ(run.exit_code, 2) << arguments;
+    EXPECT_THAT(run.output, HasSubstr("not built yet")) << arguments;
+  }
+}
+
+TEST(DetectEvalTest, UnknownDetectorsAndFlagsFail) {
+  ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
+  const ProcessResult unknown = RunEval("--detector ssd:model.onnx", /*with_stderr=*/true);
+  EXPECT_EQ(unknown.exit_code, 1);
+  EXPECT_THAT(unknown.output, HasSubstr("known backends: yolo"));
+  const ProcessResult typo = RunEval(YoloFastestOnKitti() + " --repaet 3", /*with_stderr=*/true);
+  EXPECT_EQ(typo.exit_code, 1);
+  EXPECT_THAT(typo.output, HasSubstr("--repaet"));
+}
+
+}  // namespace
+}  // namespace rackscan::detection
