@@ -1,1 +1,21 @@
-# services/inventory_mapping/store
+# services/inventory_mapping/store: count sessions and the inventory map persisted in SQLite, and the queries
+# behind the WMS API. No gRPC here; the service adapter converts to and from the proto messages.
+rackscan_add_library(rackscan_inventory_store
+  SOURCES
+    inventory_schema.cc
+    inventory_store.cc
+    request_syntax.cc
+    sqlite_connection.cc
+    warehouse_layout.cc
+  DEPS SQLite::SQLite3 Eigen3::Eigen nlohmann_json::nlohmann_json absl::status absl::statusor absl::strings
+       absl::str_format absl::time)
+
+rackscan_add_test(inventory_store_test
+  SOURCES inventory_store_test.cc
+  DEPS rackscan_inventory_store
+  LABEL unit
+  TIMEOUT 120)
+
+rackscan_add_benchmark(inventory_store_benchmark
+  SOURCES inventory_store_benchmark.cc
+  DEPS rackscan_inventory_store)
