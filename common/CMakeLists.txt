@@ -32,3 +32,4 @@ rackscan_add_test(common_codec_test SOURCES cloud_codec_test.cc image_codec_test
 rackscan_add_test(common_config_test SOURCES config_loader_test.cc server_options_test.cc
   DEPS rackscan_server)
 rackscan_add_test(common_status_test SOURCES status_conversion_test.cc metrics_test.cc DEPS rackscan_server)
+add_subdirectory(kinematics)

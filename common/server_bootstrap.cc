@@ -71,6 +71,16 @@ absl::Status ValidateServerOptions(const v1::ServerOptions& options, const std::
   return absl::OkStatus();
 }
 
+bool TakePendingTerminationSignal() {
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  const timespec no_wait{0, 0};
+  const int signal = sigtimedwait(&signals, nullptr, &no_wait);
+  return signal == SIGTERM || signal == SIGINT;
+}
+
 void ServerBootstrap::BlockTerminationSignals() {
   sigset_t signals;
   sigemptyset(&signals);

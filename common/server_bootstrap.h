@@ -30,6 +30,10 @@ v1::ServerOptions WithServerDefaults(v1::ServerOptions options);
 // INVALID_ARGUMENT naming the bad field, prefixed by `field_path` (e.g. "server").
 absl::Status ValidateServerOptions(const v1::ServerOptions& options, const std::string& field_path);
 
+// For processes that are not servers (the simulator, tools) but stop the same way: true once SIGTERM or SIGINT
+// is pending (after BlockTerminationSignals), consuming it. Never blocks.
+bool TakePendingTerminationSignal();
+
 class ServerBootstrap {
  public:
   // Blocks SIGTERM and SIGINT in the calling thread and every thread it creates afterwards, so that only

@@ -19,3 +19,15 @@ rackscan_add_test(sensing_integration_test
   DEPS rackscan_test_process rackscan_sensing_client rackscan_sensing_test_frames
   LABEL integration)
 add_dependencies(sensing_integration_test rackscan-sensing rackscan-replay rackscan-probe)
+
+rackscan_add_test(sim_vehicle_test
+  SOURCES sim_vehicle_test.cc
+  DEPS rackscan_test_process rackscan_sensing_client rackscan_common nlohmann_json::nlohmann_json
+  LABEL integration)
+add_dependencies(sim_vehicle_test rackscan-sensing rackscan-sim)
+
+rackscan_add_test(inventory_integration_test
+  SOURCES inventory_integration_test.cc
+  DEPS rackscan_test_process rackscan_proto ${OpenCV_LIBS}
+  LABEL integration TIMEOUT 600)
+add_dependencies(inventory_integration_test rackscan-sensing rackscan-sim rackscan-inventory-mapping)

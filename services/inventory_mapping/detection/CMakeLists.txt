@@ -4,6 +4,12 @@ rackscan_add_library(rackscan_detection
   SOURCES detector.cc yolo_detector.cc box_matching.cc kitti_label.cc
   DEPS absl::status absl::statusor absl::strings ${OpenCV_LIBS})
 
+# The evaluation-only oracle: degraded simulator ground truth (never a service default).
+rackscan_add_library(rackscan_oracle_detector
+  SOURCES oracle_detector.cc
+  DEPS rackscan_detection absl::status absl::statusor absl::strings)
+rackscan_add_test(oracle_detector_test SOURCES oracle_detector_test.cc DEPS rackscan_oracle_detector LABEL unit)
+
 rackscan_add_eval(rackscan_detection_eval
   SOURCES detect_eval.cc
   DEPS rackscan_detection nlohmann_json::nlohmann_json)

@@ -1,0 +1,661 @@
+#include "services/inventory_mapping/map/map_creator.h"
+
+#include <pcl/ModelCoefficients.h>
+#include <pcl/console/print.h>
+#include <pcl/PointIndices.h>
+#include <pcl/filters/passthrough.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/sample_consensus/method_types.h>
+#include <pcl/sample_consensus/model_types.h>
+#include <pcl/segmentation/sac_segmentation.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <set>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "services/inventory_mapping/map/statistical_outlier_removal.h"
+
+namespace rackscan::mapping {
+namespace {
+
+constexpr double kDegToRad = M_PI / 180.0;
+// Box faces are at right angles: face normal yaws vote modulo 90 degrees, i.e. on the 4th harmonic.
+constexpr double kYawVoteHarmonic = 4.0;
+// A rotation is accepted as rigid when ||R^T R - I|| and |det R - 1| stay below this (poses often come
+// through float32 messages).
+constexpr double kRigidTolerance = 1e-4;
+// Below this the squared norm of a vector is treated as zero (yaw votes, view rays).
+constexpr double kTinySquaredNorm = 1e-18;
+
+using CloudXYZ = pcl::PointCloud<pcl::PointXYZ>;
+
+bool IsRigid(const Rigid3& transform) {
+  if (!transform.matrix().allFinite()) return false;
+  const Eigen::Matrix3d rotation = transform.linear();
+  const double orthogonality_error = (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).norm();
+  return orthogonality_error < kRigidTolerance && std::abs(rotation.determinant() - 1.0) < kRigidTolerance &&
+         transform.matrix().row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1));
+}
+
+// ---- Floor-plane geometry of yaw-only cuboids --------------------------------------------------------
+
+using Polygon = std::vector<Eigen::Vector2d>;
+
+// Counter-clockwise corners of the cuboid's footprint.
+Polygon Footprint(const Cuboid& cuboid) {
+  const Eigen::Vector2d center = cuboid.center_m.head<2>();
+  const Eigen::Vector2d u(std::cos(cuboid.yaw_rad), std::sin(cuboid.yaw_rad));
+  const Eigen::Vector2d v(-u.y(), u.x());
+  const double half_x = 0.5 * cuboid.size_m.x();
+  const double half_y = 0.5 * cuboid.size_m.y();
+  return {center - half_x * u - half_y * v, center + half_x * u - half_y * v, center + half_x * u + half_y * v,
+          center - half_x * u + half_y * v};
+}
+
+double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+double PolygonArea(const Polygon& polygon) {
+  double twice_area = 0.0;
+  for (size_t i = 0; i < polygon.size(); ++i) {
+    twice_area += Cross(polygon[i], polygon[(i + 1) % polygon.size()]);
+  }
+  return 0.5 * std::abs(twice_area);
+}
+
+// Sutherland-Hodgman: the part of `subject` inside the convex counter-clockwise polygon `clip`.
+Polygon ClipConvex(Polygon subject, const Polygon& clip) {
+  for (size_t i = 0; i < clip.size() && !subject.empty(); ++i) {
+    const Eigen::Vector2d& a = clip[i];
+    const Eigen::Vector2d& b = clip[(i + 1) % clip.size()];
+    const Eigen::Vector2d edge = b - a;
+    Polygon output;
+    output.reserve(subject.size() + 2);
+    for (size_t j = 0; j < subject.size(); ++j) {
+      const Eigen::Vector2d& p = subject[j];
+      const Eigen::Vector2d& q = subject[(j + 1) % subject.size()];
+      const double side_p = Cross(edge, p - a);
+      const double side_q = Cross(edge, q - a);
+      if (side_p >= 0.0) output.push_back(p);
+      if ((side_p >= 0.0) != (side_q >= 0.0)) {
+        const double t = side_p / (side_p - side_q);
+        output.push_back(p + t * (q - p));
+      }
+    }
+    subject = std::move(output);
+  }
+  return subject;
+}
+
+double Volume(const Cuboid& cuboid) { return cuboid.size_m.prod(); }
+
+// Overlap volume over the smaller volume, 0..1.
+double OverlapFraction(const Cuboid& a, const Cuboid& b) {
+  const double smaller = std::min(Volume(a), Volume(b));
+  if (smaller <= 0.0) return 0.0;
+  return CuboidOverlapVolume(a, b) / smaller;
+}
+
+// ---- Cuboid fit --------------------------------------------------------------------------------------
+
+double YawFromVotes(const Eigen::Vector2d& votes) {
+  if (votes.squaredNorm() < kTinySquaredNorm) return 0.0;
+  return std::atan2(votes.y(), votes.x()) / kYawVoteHarmonic;
+}
+
+Eigen::Vector2d YawVote(double yaw_rad, double weight) {
+  return weight * Eigen::Vector2d(std::cos(kYawVoteHarmonic * yaw_rad), std::sin(kYawVoteHarmonic * yaw_rad));
+}
+
+// Extends [low, high] to at least min_size, away from the viewpoint coordinate `view`: the far side moves
+// when the viewpoint is outside the interval, both sides when it is inside.
+void ExtendAway(double view, double min_size, double* low, double* high) {
+  const double deficit = min_size - (*high - *low);
+  if (deficit <= 0.0) return;
+  if (view <= *low) {
+    *high += deficit;
+  } else if (view >= *high) {
+    *low -= deficit;
+  } else {
+    *low -= 0.5 * deficit;
+    *high += 0.5 * deficit;
+  }
+}
+
+// The box with the given yaw that encloses the points, each dimension extended to min_size away from the
+// viewpoint (world frame). `points` must not be empty.
+Cuboid FitCuboid(const std::vector<Eigen::Vector3f>& points, double yaw_rad, const Eigen::Vector3d& viewpoint,
+                 double min_size_m) {
+  const Eigen::Vector2d u(std::cos(yaw_rad), std::sin(yaw_rad));
+  const Eigen::Vector2d v(-u.y(), u.x());
+  Eigen::Vector3d low = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d high = -low;
+  for (const Eigen::Vector3f& point : points) {
+    const Eigen::Vector2d xy = point.head<2>().cast<double>();
+    const Eigen::Vector3d local(xy.dot(u), xy.dot(v), point.z());
+    low = low.cwiseMin(local);
+    high = high.cwiseMax(local);
+  }
+  const Eigen::Vector2d view_xy = viewpoint.head<2>();
+  const Eigen::Vector3d view_local(view_xy.dot(u), view_xy.dot(v), viewpoint.z());
+  for (int axis = 0; axis < 3; ++axis) ExtendAway(view_local[axis], min_size_m, &low[axis], &high[axis]);
+  const Eigen::Vector3d center_local = 0.5 * (low + high);
+  Cuboid cuboid;
+  cuboid.center_m.head<2>() = center_local.x() * u + center_local.y() * v;
+  cuboid.center_m.z() = center_local.z();
+  cuboid.size_m = high - low;
+  cuboid.yaw_rad = yaw_rad;
+  return cuboid;
+}
+
+std::vector<Eigen::Vector3f> Voxelize(const std::vector<Eigen::Vector3f>& points, double voxel_size_m) {
+  CloudXYZ::Ptr cloud(new CloudXYZ);
+  cloud->reserve(points.size());
+  for (const Eigen::Vector3f& point : points) cloud->push_back(pcl::PointXYZ(point.x(), point.y(), point.z()));
+  pcl::VoxelGrid<pcl::PointXYZ> grid;
+  grid.setInputCloud(cloud);
+  const float leaf = static_cast<float>(voxel_size_m);
+  grid.setLeafSize(leaf, leaf, leaf);
+  CloudXYZ filtered;
+  grid.filter(filtered);
+  std::vector<Eigen::Vector3f> result;
+  result.reserve(filtered.size());
+  for (const pcl::PointXYZ& point : filtered) result.emplace_back(point.x, point.y, point.z);
+  return result;
+}
+
+template <typename T>
+void InsertSorted(const T& value, std::vector<T>* values) {
+  auto it = std::lower_bound(values->begin(), values->end(), value);
+  if (it == values->end() || !(*it == value)) values->insert(it, value);
+}
+
+// One track after filtering, in the world frame, ready for the overlap test.
+struct Detection {
+  TrackKey key;
+  double confidence = 0.0;
+  bool uncertain_in_detection = false;
+  uint32_t position_issues = 0;
+  std::vector<Eigen::Vector3f> points_world;  // plane inliers
+  double face_yaw_rad = 0.0;                  // yaw of the plane normal in the world
+  Cuboid cuboid;
+  bool certain() const { return !uncertain_in_detection && position_issues == 0; }
+};
+
+}  // namespace
+
+double CuboidOverlapVolume(const Cuboid& a, const Cuboid& b) {
+  const double z_overlap = std::min(a.center_m.z() + 0.5 * a.size_m.z(), b.center_m.z() + 0.5 * b.size_m.z()) -
+                           std::max(a.center_m.z() - 0.5 * a.size_m.z(), b.center_m.z() - 0.5 * b.size_m.z());
+  if (z_overlap <= 0.0) return 0.0;
+  // Footprints farther apart than their half diagonals cannot intersect.
+  const double reach = 0.5 * (a.size_m.head<2>().norm() + b.size_m.head<2>().norm());
+  if ((a.center_m.head<2>() - b.center_m.head<2>()).squaredNorm() >= reach * reach) return 0.0;
+  return PolygonArea(ClipConvex(Footprint(a), Footprint(b))) * z_overlap;
+}
+
+const char* UncertaintyKindName(UncertaintyKind kind) {
+  switch (kind) {
+    case UncertaintyKind::kCertain:
+      return "certain";
+    case UncertaintyKind::kDetection:
+      return "detection";
+    case UncertaintyKind::kPosition:
+      return "position";
+  }
+  return "unknown";
+}
+
+const char* SkipReasonName(SkipReason reason) {
+  switch (reason) {
+    case SkipReason::kNone:
+      return "none";
+    case SkipReason::kInvalidTrack:
+      return "invalid_track";
+    case SkipReason::kTooFewPoints:
+      return "too_few_points";
+    case SkipReason::kFilteredOut:
+      return "filtered_out";
+    case SkipReason::kNoPlane:
+      return "no_plane";
+    case SkipReason::kPlaneNotVertical:
+      return "plane_not_vertical";
+    case SkipReason::kTrackAlreadyCertain:
+      return "track_already_certain";
+    case SkipReason::kCoveredByCertain:
+      return "covered_by_certain";
+  }
+  return "unknown";
+}
+
+const char* RemovalReasonName(RemovalReason reason) {
+  switch (reason) {
+    case RemovalReason::kBecameCertain:
+      return "became_certain";
+    case RemovalReason::kNearCertain:
+      return "near_certain";
+    case RemovalReason::kDiscardedClose:
+      return "discarded_close";
+  }
+  return "unknown";
+}
+
+class MapCreator::Impl {
+ public:
+  explicit Impl(MapCreatorOptions options)
+      : options_(std::move(options)), options_status_(ValidateMapCreatorOptions(options_)) {}
+
+  absl::StatusOr<MapUpdate> Update(const FrameObservation& frame);
+  absl::Status Restore(std::vector<MapObject> objects);
+
+  const std::vector<MapObject>& objects() const { return objects_; }
+  const MapObject* FindObject(int64_t id) const {
+    const int index = IndexOf(id);
+    return index < 0 ? nullptr : &objects_[index];
+  }
+  int64_t certain_count() const {
+    return std::count_if(objects_.begin(), objects_.end(), [](const MapObject& o) { return o.certain(); });
+  }
+  const MapCreatorOptions& options() const { return options_; }
+
+ private:
+  // Per-call bookkeeping for the net MapUpdate.
+  struct CallChanges {
+    std::set<int64_t> created;
+    std::set<int64_t> merged;
+    std::map<int64_t, RemovalReason> removed;
+  };
+
+  // Algorithm 1 lines 7-11: filters one track and lifts it into the world. Returns false and fills the
+  // skip fields of `result` when the track is not usable.
+  bool Filter(const FrameObservation& frame, const TrackObservation& track, Detection* detection, TrackResult* result);
+  // Lines 12-19: the overlap test, merge or add, and the deletion of uncertain areas.
+  void Integrate(const FrameObservation& frame, Detection detection, TrackResult* result, CallChanges* changes);
+  void DeleteUncertainNear(const MapObject& certain, const TrackKey& key, CallChanges* changes);
+  void DiscardCloseUncertain(const FrameObservation& frame, CallChanges* changes);
+  void Remove(const std::vector<int64_t>& ids, RemovalReason reason, CallChanges* changes);
+  void Refit(MapObject* object, const Eigen::Vector3d& viewpoint) const;
+  bool NearOrOverlapping(const Cuboid& a, const Cuboid& b) const {
+    return (a.center_m - b.center_m).norm() <= options_.uncertain_delete_radius_m ||
+           OverlapFraction(a, b) >= options_.overlap_threshold;
+  }
+  int IndexOf(int64_t id) const {
+    for (size_t i = 0; i < objects_.size(); ++i) {
+      if (objects_[i].id == id) return static_cast<int>(i);
+    }
+    return -1;
+  }
+
+  MapCreatorOptions options_;
+  absl::Status options_status_;
+  std::vector<MapObject> objects_;
+  // The latest certain / uncertain object each (vehicle, track) went into.
+  std::map<TrackKey, int64_t> certain_owner_;
+  std::map<TrackKey, int64_t> uncertain_owner_;
+  int64_t next_certain_id_ = 1;
+  int64_t next_uncertain_id_ = 1;                // magnitude of the next negative id
+  std::vector<Eigen::Vector3f> scratch_points_;  // reused by Filter() to spare allocations
+};
+
+bool MapCreator::Impl::Filter(const FrameObservation& frame, const TrackObservation& track, Detection* detection,
+                              TrackResult* result) {
+  auto skip = [result](SkipReason reason, std::string detail) {
+    result->skip_reason = reason;
+    result->detail = std::move(detail);
+    return false;
+  };
+  const bool box_finite = std::isfinite(track.x_min) && std::isfinite(track.x_max) && std::isfinite(track.y_min) &&
+                          std::isfinite(track.y_max);
+  if (track.track_id < 1) return skip(SkipReason::kInvalidTrack, absl::StrCat("track_id ", track.track_id, " < 1"));
+  if (!std::isfinite(track.confidence) || track.confidence < 0.0f || track.confidence > 1.0f) {
+    return skip(SkipReason::kInvalidTrack, absl::StrCat("confidence ", track.confidence, " outside [0, 1]"));
+  }
+  if (!box_finite || !(track.x_min < track.x_max) || !(track.y_min < track.y_max)) {
+    return skip(SkipReason::kInvalidTrack, absl::StrCat("box (", track.x_min, ", ", track.y_min, ", ", track.x_max,
+                                                        ", ", track.y_max, ") is not finite with min < max"));
+  }
+
+  // to_pointcloud_object: the finite points.
+  std::vector<Eigen::Vector3f>& finite = scratch_points_;
+  finite.clear();
+  for (const Eigen::Vector3f& point : track.points_camera) {
+    if (point.allFinite()) finite.push_back(point);
+  }
+  if (static_cast<int>(finite.size()) < options_.min_points) {
+    return skip(SkipReason::kTooFewPoints, absl::StrCat(finite.size(), " finite of ", track.points_camera.size(),
+                                                        " points, need ", options_.min_points));
+  }
+
+  // filter_pointcloud: SOR, passthrough, SAC plane.
+  const std::vector<int> kept = StatisticalOutlierInliers(finite, options_.sor_mean_k, options_.sor_stddev_multiplier);
+  CloudXYZ::Ptr inlying(new CloudXYZ);
+  inlying->reserve(kept.size());
+  for (const int index : kept)
+    inlying->push_back(pcl::PointXYZ(finite[index].x(), finite[index].y(), finite[index].z()));
+
+  CloudXYZ::Ptr near(new CloudXYZ);
+  pcl::PassThrough<pcl::PointXYZ> passthrough;
+  passthrough.setInputCloud(inlying);
+  passthrough.setFilterFieldName("z");
+  passthrough.setFilterLimits(static_cast<float>(options_.passthrough_min_depth_m),
+                              static_cast<float>(options_.passthrough_max_depth_m));
+  passthrough.filter(*near);
+  if (static_cast<int>(near->size()) < options_.min_points) {
+    return skip(SkipReason::kFilteredOut, absl::StrCat(inlying->size(), " points after SOR, ", near->size(),
+                                                       " after passthrough, need ", options_.min_points));
+  }
+
+  pcl::SACSegmentation<pcl::PointXYZ> segmentation;  // not randomly seeded: deterministic
+  segmentation.setOptimizeCoefficients(true);
+  segmentation.setModelType(pcl::SACMODEL_PLANE);
+  segmentation.setMethodType(pcl::SAC_RANSAC);
+  segmentation.setDistanceThreshold(options_.plane_inlier_distance_m);
+  segmentation.setMaxIterations(options_.plane_max_iterations);
+  segmentation.setInputCloud(near);
+  pcl::PointIndices inliers;
+  pcl::ModelCoefficients coefficients;
+  segmentation.segment(inliers, coefficients);
+  const int inlier_count = static_cast<int>(inliers.indices.size());
+  result->inliers = inlier_count;
+  if (inlier_count < options_.min_points || coefficients.values.size() != 4) {
+    return skip(SkipReason::kNoPlane, absl::StrCat("plane fit kept ", inlier_count, " inliers of ", near->size(),
+                                                   ", need ", options_.min_points));
+  }
+  Eigen::Vector3d normal_camera(coefficients.values[0], coefficients.values[1], coefficients.values[2]);
+  if (!normal_camera.allFinite() || normal_camera.squaredNorm() < kTinySquaredNorm) {
+    return skip(SkipReason::kNoPlane, "plane fit returned a degenerate normal");
+  }
+  normal_camera.normalize();
+  const Eigen::Vector3d normal_world = frame.world_from_camera.linear() * normal_camera;
+  const double tilt_deg = std::asin(std::min(1.0, std::abs(normal_world.z()))) / kDegToRad;
+  if (tilt_deg > options_.max_plane_tilt_deg) {
+    return skip(
+        SkipReason::kPlaneNotVertical,
+        absl::StrCat("plane normal is ", tilt_deg, " deg out of the floor plane, max ", options_.max_plane_tilt_deg));
+  }
+
+  Eigen::Vector3d centroid_camera = Eigen::Vector3d::Zero();
+  for (const int index : inliers.indices) centroid_camera += near->points[index].getVector3fMap().cast<double>();
+  centroid_camera /= inlier_count;
+
+  // Uncertainty: detection (Td) and position (Tp).
+  const PositionThresholds& tp = options_.position;
+  uint32_t issues = 0;
+  const double plane_distance_m = centroid_camera.norm();
+  if (plane_distance_m > tp.max_plane_distance_m) issues |= kPlaneTooFar;
+  const double inlier_fraction = static_cast<double>(inlier_count) / static_cast<double>(near->size());
+  if (inlier_count < tp.min_inliers || inlier_fraction < tp.min_inlier_fraction) issues |= kTooFewInliers;
+  const double cos_view =
+      plane_distance_m > 0.0 ? std::abs(normal_camera.dot(centroid_camera) / plane_distance_m) : 0.0;
+  const double view_angle_deg = std::acos(std::min(1.0, cos_view)) / kDegToRad;
+  if (view_angle_deg > tp.max_view_angle_deg) issues |= kNotFrontal;
+  if (track.x_min < tp.image_side_margin_px || track.x_max > frame.image_width - tp.image_side_margin_px) {
+    issues |= kAtImageSide;
+  }
+
+  // to_world and compute_cuboid.
+  detection->key = TrackKey{frame.vehicle_id, track.track_id};
+  detection->confidence = track.confidence;
+  detection->uncertain_in_detection = track.confidence < options_.detection_threshold;
+  detection->position_issues = issues;
+  detection->points_world.reserve(inliers.indices.size());
+  const Eigen::Isometry3f world_from_camera = frame.world_from_camera.cast<float>();
+  for (const int index : inliers.indices) {
+    detection->points_world.push_back(world_from_camera * near->points[index].getVector3fMap());
+  }
+  detection->face_yaw_rad = std::atan2(normal_world.y(), normal_world.x());
+  detection->cuboid = FitCuboid(detection->points_world, YawFromVotes(YawVote(detection->face_yaw_rad, 1.0)),
+                                frame.world_from_camera.translation(), options_.min_object_size_m);
+  result->uncertain_in_detection = detection->uncertain_in_detection;
+  result->position_issues = issues;
+  return true;
+}
+
+void MapCreator::Impl::Refit(MapObject* object, const Eigen::Vector3d& viewpoint) const {
+  object->cuboid =
+      FitCuboid(object->points_world, YawFromVotes(object->yaw_votes), viewpoint, options_.min_object_size_m);
+}
+
+void MapCreator::Impl::Remove(const std::vector<int64_t>& ids, RemovalReason reason, CallChanges* changes) {
+  if (ids.empty()) return;
+  const std::set<int64_t> doomed(ids.begin(), ids.end());
+  for (const int64_t id : ids) changes->removed.emplace(id, reason);
+  for (auto* owners : {&certain_owner_, &uncertain_owner_}) {
+    for (auto it = owners->begin(); it != owners->end();) {
+      it = doomed.count(it->second) ? owners->erase(it) : std::next(it);
+    }
+  }
+  objects_.erase(std::remove_if(objects_.begin(), objects_.end(),
+                                [&doomed](const MapObject& object) { return doomed.count(object.id) > 0; }),
+                 objects_.end());
+}
+
+void MapCreator::Impl::DeleteUncertainNear(const MapObject& certain, const TrackKey& key, CallChanges* changes) {
+  std::vector<int64_t> became_certain;
+  std::vector<int64_t> near_certain;
+  for (const MapObject& object : objects_) {
+    if (object.certain()) continue;
+    if (std::binary_search(object.tracks.begin(), object.tracks.end(), key)) {
+      became_certain.push_back(object.id);
+    } else if (NearOrOverlapping(object.cuboid, certain.cuboid)) {
+      near_certain.push_back(object.id);
+    }
+  }
+  Remove(became_certain, RemovalReason::kBecameCertain, changes);
+  Remove(near_certain, RemovalReason::kNearCertain, changes);
+}
+
+void MapCreator::Impl::Integrate(const FrameObservation& frame, Detection detection, TrackResult* result,
+                                 CallChanges* changes) {
+  const bool certain = detection.certain();
+  if (!certain) {
+    if (certain_owner_.count(detection.key)) {
+      result->skip_reason = SkipReason::kTrackAlreadyCertain;
+      result->detail = "an uncertain detection of a track that is already counted";
+      return;
+    }
+    if (options_.suppress_uncertain_near_certain) {
+      for (const MapObject& object : objects_) {
+        if (object.certain() && NearOrOverlapping(object.cuboid, detection.cuboid)) {
+          result->skip_reason = SkipReason::kCoveredByCertain;
+          result->detail = absl::StrCat("an uncertain detection on counted object ", object.id);
+          return;
+        }
+      }
+    }
+  }
+
+  // overlap_test against every map object of the same certainty; the tracker's id lowers the bar.
+  const std::map<TrackKey, int64_t>& owners = certain ? certain_owner_ : uncertain_owner_;
+  const auto owner = owners.find(detection.key);
+  const int64_t same_track_id = owner == owners.end() ? 0 : owner->second;
+  int best_index = -1;
+  double best_fraction = -1.0;
+  for (size_t i = 0; i < objects_.size(); ++i) {
+    const MapObject& object = objects_[i];
+    if (object.certain() != certain) continue;
+    const double fraction = OverlapFraction(object.cuboid, detection.cuboid);
+    const double threshold =
+        object.id == same_track_id ? options_.same_track_overlap_threshold : options_.overlap_threshold;
+    if (fraction >= threshold && fraction > best_fraction) {
+      best_fraction = fraction;
+      best_index = static_cast<int>(i);
+    }
+  }
+
+  const Eigen::Vector3d viewpoint = frame.world_from_camera.translation();
+  const double weight = static_cast<double>(detection.points_world.size());
+  MapObject* target = nullptr;
+  if (best_index >= 0) {
+    // merge_to_map: concatenate, voxel grid, confidence = max, refit.
+    target = &objects_[best_index];
+    target->points_world.insert(target->points_world.end(), detection.points_world.begin(),
+                                detection.points_world.end());
+    target->points_world = Voxelize(target->points_world, options_.voxel_size_m);
+    target->confidence = std::max(target->confidence, detection.confidence);
+    target->first_stamp_ns = std::min(target->first_stamp_ns, frame.stamp_ns);
+    target->last_stamp_ns = std::max(target->last_stamp_ns, frame.stamp_ns);
+    result->decision = TrackDecision::kMerged;
+    if (!changes->created.count(target->id)) changes->merged.insert(target->id);
+  } else {
+    // add_to_map.
+    MapObject object;
+    object.id = certain ? next_certain_id_++ : -(next_uncertain_id_++);
+    object.confidence = detection.confidence;
+    object.points_world = Voxelize(detection.points_world, options_.voxel_size_m);
+    object.first_stamp_ns = frame.stamp_ns;
+    object.last_stamp_ns = frame.stamp_ns;
+    objects_.push_back(std::move(object));
+    target = &objects_.back();
+    result->decision = TrackDecision::kAdded;
+    changes->created.insert(target->id);
+  }
+  target->observations += 1;
+  if (detection.uncertain_in_detection) target->detection_uncertain_observations += 1;
+  if (detection.position_issues != 0) target->position_uncertain_observations += 1;
+  InsertSorted(detection.key.vehicle_id, &target->vehicle_ids);
+  InsertSorted(detection.key, &target->tracks);
+  target->yaw_votes += YawVote(detection.face_yaw_rad, weight);
+  target->kind = certain                                             ? UncertaintyKind::kCertain
+                 : target->confidence < options_.detection_threshold ? UncertaintyKind::kDetection
+                                                                     : UncertaintyKind::kPosition;
+  Refit(target, viewpoint);
+  result->object_id = target->id;
+  (certain ? certain_owner_ : uncertain_owner_)[detection.key] = target->id;
+
+  if (certain) {
+    // delete_uncertain_areas: the track's own uncertain past, and uncertain areas next to the counted box.
+    const MapObject counted = *target;  // Remove() may move objects_ around.
+    DeleteUncertainNear(counted, detection.key, changes);
+  }
+}
+
+void MapCreator::Impl::DiscardCloseUncertain(const FrameObservation& frame, CallChanges* changes) {
+  if (options_.close_discard_distance_m <= 0.0) return;
+  const Eigen::Vector2d vehicle_xy = frame.world_from_vehicle.translation().head<2>();
+  const Rigid3 camera_from_world = frame.world_from_camera.inverse();
+  const double cos_max_angle = std::cos(options_.close_discard_max_view_angle_deg * kDegToRad);
+  std::vector<int64_t> discarded;
+  for (const MapObject& object : objects_) {
+    if (object.certain()) continue;
+    if ((object.cuboid.center_m.head<2>() - vehicle_xy).norm() > options_.close_discard_distance_m) continue;
+    const Eigen::Vector3d in_camera = camera_from_world * object.cuboid.center_m;
+    const double range = in_camera.norm();
+    if (range * range < kTinySquaredNorm || in_camera.z() <= 0.0) continue;
+    if (in_camera.z() / range >= cos_max_angle) discarded.push_back(object.id);
+  }
+  Remove(discarded, RemovalReason::kDiscardedClose, changes);
+}
+
+absl::StatusOr<MapUpdate> MapCreator::Impl::Update(const FrameObservation& frame) {
+  if (!options_status_.ok()) return options_status_;
+  if (frame.vehicle_id.empty()) return absl::InvalidArgumentError("FrameObservation.vehicle_id is empty");
+  if (frame.image_width <= 0 || frame.image_height <= 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("FrameObservation image size ", frame.image_width, "x", frame.image_height, " must be positive"));
+  }
+  if (!IsRigid(frame.world_from_camera)) {
+    return absl::InvalidArgumentError("FrameObservation.world_from_camera is not a finite rigid transform");
+  }
+  if (!IsRigid(frame.world_from_vehicle)) {
+    return absl::InvalidArgumentError("FrameObservation.world_from_vehicle is not a finite rigid transform");
+  }
+
+  MapUpdate update;
+  CallChanges changes;
+  update.tracks.reserve(frame.tracks.size());
+  for (const TrackObservation& track : frame.tracks) {
+    TrackResult result;
+    result.track_id = track.track_id;
+    Detection detection;
+    if (Filter(frame, track, &detection, &result)) Integrate(frame, std::move(detection), &result, &changes);
+    if (result.skip_reason != SkipReason::kNone) result.decision = TrackDecision::kSkipped;
+    update.tracks.push_back(std::move(result));
+  }
+  DiscardCloseUncertain(frame, &changes);
+
+  for (const int64_t id : changes.created) {
+    if (!changes.removed.count(id)) update.added_ids.push_back(id);
+  }
+  for (const int64_t id : changes.merged) {
+    if (!changes.removed.count(id)) update.updated_ids.push_back(id);
+  }
+  for (const auto& [id, reason] : changes.removed) {
+    if (!changes.created.count(id)) update.removed.push_back(RemovedObject{id, reason});
+  }
+  return update;
+}
+
+absl::Status MapCreator::Impl::Restore(std::vector<MapObject> objects) {
+  std::set<int64_t> ids;
+  int64_t max_certain = 0;
+  int64_t max_uncertain = 0;
+  for (const MapObject& object : objects) {
+    if (object.id == 0) return absl::InvalidArgumentError("MapObject.id 0 is not a valid map id");
+    if (!ids.insert(object.id).second) {
+      return absl::InvalidArgumentError(absl::StrCat("MapObject.id ", object.id, " appears twice"));
+    }
+    if (object.certain() != (object.kind == UncertaintyKind::kCertain)) {
+      return absl::InvalidArgumentError(absl::StrCat("MapObject ", object.id, " has kind ",
+                                                     UncertaintyKindName(object.kind),
+                                                     ": positive ids are certain, negative ids uncertain"));
+    }
+    const bool finite = object.cuboid.center_m.allFinite() && object.cuboid.size_m.allFinite() &&
+                        std::isfinite(object.cuboid.yaw_rad) && object.yaw_votes.allFinite() &&
+                        std::all_of(object.points_world.begin(), object.points_world.end(),
+                                    [](const Eigen::Vector3f& p) { return p.allFinite(); });
+    if (!finite || (object.cuboid.size_m.array() < 0.0).any()) {
+      return absl::InvalidArgumentError(absl::StrCat("MapObject ", object.id, " has non-finite geometry"));
+    }
+    max_certain = std::max(max_certain, object.id);
+    max_uncertain = std::max(max_uncertain, -object.id);
+  }
+  objects_ = std::move(objects);
+  certain_owner_.clear();
+  uncertain_owner_.clear();
+  for (MapObject& object : objects_) {
+    std::sort(object.vehicle_ids.begin(), object.vehicle_ids.end());
+    object.vehicle_ids.erase(std::unique(object.vehicle_ids.begin(), object.vehicle_ids.end()),
+                             object.vehicle_ids.end());
+    std::sort(object.tracks.begin(), object.tracks.end());
+    object.tracks.erase(std::unique(object.tracks.begin(), object.tracks.end()), object.tracks.end());
+    if (object.yaw_votes.squaredNorm() < kTinySquaredNorm) {
+      object.yaw_votes = YawVote(object.cuboid.yaw_rad, std::max<double>(1.0, object.points_world.size()));
+    }
+    for (const TrackKey& key : object.tracks) (object.certain() ? certain_owner_ : uncertain_owner_)[key] = object.id;
+  }
+  next_certain_id_ = max_certain + 1;
+  next_uncertain_id_ = max_uncertain + 1;
+  return absl::OkStatus();
+}
+
+MapCreator::MapCreator(MapCreatorOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {
+  // A failed plane fit on a degenerate sample is an ordinary outcome here (the track is skipped with a
+  // reason); PCL would print a warning per sample to stderr.
+  pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
+}
+MapCreator::~MapCreator() = default;
+MapCreator::MapCreator(MapCreator&&) noexcept = default;
+MapCreator& MapCreator::operator=(MapCreator&&) noexcept = default;
+
+absl::StatusOr<std::unique_ptr<MapCreator>> MapCreator::Create(MapCreatorOptions options) {
+  if (absl::Status status = ValidateMapCreatorOptions(options); !status.ok()) return status;
+  return std::make_unique<MapCreator>(std::move(options));
+}
+
+absl::StatusOr<MapUpdate> MapCreator::Update(const FrameObservation& frame) { return impl_->Update(frame); }
+absl::Status MapCreator::Restore(std::vector<MapObject> objects) { return impl_->Restore(std::move(objects)); }
+const std::vector<MapObject>& MapCreator::objects() const { return impl_->objects(); }
+const MapObject* MapCreator::FindObject(int64_t id) const { return impl_->FindObject(id); }
+int64_t MapCreator::certain_count() const { return impl_->certain_count(); }
+int64_t MapCreator::uncertain_count() const {
+  return static_cast<int64_t>(impl_->objects().size()) - impl_->certain_count();
+}
+const MapCreatorOptions& MapCreator::options() const { return impl_->options(); }
+
+}  // namespace rackscan::mapping

@@ -1,0 +1,125 @@
+// Map update per frame (Algorithm 1 lines 6-20, detector and tracker excluded): ~10 tracks of ~300 lidar
+// points each against a map of a few hundred boxes, in the steady state of a revisit (every track merges).
+//
+//   build-*/bin/map_creator_benchmark
+
+#include <algorithm>
+#include <random>
+#include <vector>
+
+#include "benchmark/benchmark.h"
+#include "services/inventory_mapping/map/map_creator.h"
+#include "services/inventory_mapping/map/statistical_outlier_removal.h"
+#include "services/inventory_mapping/map/synthetic_scene.h"
+
+namespace rackscan::mapping {
+namespace {
+
+using testing::LookingCameraPose;
+using testing::MakeFrame;
+using testing::ObserveBox;
+using testing::SyntheticCamera;
+
+constexpr uint32_t kSeed = 7;
+constexpr int kRows = 10;
+constexpr int kColumns = 9;
+constexpr int kLevels = 3;
+constexpr double kRowSpacingM = 3.0;
+constexpr double kColumnSpacingM = 0.55;
+constexpr double kLevelSpacingM = 0.5;
+constexpr double kBoxSizeM = 0.45;
+constexpr double kCameraHeightM = 0.8;
+constexpr double kCameraToRowM = 2.0;
+constexpr int kPointsPerTrack = 300;
+constexpr int kMinPointsToTrack = 150;
+constexpr int kTracksPerFrame = 10;
+constexpr double kNoiseM = 0.005;
+constexpr int kFramesPerRow = 7;
+constexpr int kTimedFrames = 16;
+
+std::vector<Cuboid> RackScene() {
+  std::vector<Cuboid> boxes;
+  for (int row = 0; row < kRows; ++row) {
+    for (int column = 0; column < kColumns; ++column) {
+      for (int level = 0; level < kLevels; ++level) {
+        Cuboid box;
+        box.center_m =
+            Eigen::Vector3d(3.0 + kRowSpacingM * row, -2.2 + kColumnSpacingM * column, 0.3 + kLevelSpacingM * level);
+        box.size_m = Eigen::Vector3d::Constant(kBoxSizeM);
+        boxes.push_back(box);
+      }
+    }
+  }
+  return boxes;
+}
+
+// The frame seen from in front of `row`, lateral offset y: the kTracksPerFrame boxes with most points.
+FrameObservation FrameAt(const std::vector<Cuboid>& boxes, int row, double y_m, int64_t stamp_ns, std::mt19937* rng) {
+  const SyntheticCamera camera;
+  const Rigid3 pose = LookingCameraPose(
+      Eigen::Vector3d(3.0 + kRowSpacingM * row - kCameraToRowM - 0.5 * kBoxSizeM, y_m, kCameraHeightM), 0.0);
+  FrameObservation frame = MakeFrame("agv1", stamp_ns, pose, camera);
+  for (int index = row * kColumns * kLevels; index < (row + 1) * kColumns * kLevels; ++index) {
+    auto track = ObserveBox(boxes, index, pose, camera, index + 1, 0.9f, kPointsPerTrack, kNoiseM, rng);
+    if (track && static_cast<int>(track->points_camera.size()) >= kMinPointsToTrack) {
+      frame.tracks.push_back(std::move(*track));
+    }
+  }
+  std::sort(frame.tracks.begin(), frame.tracks.end(), [](const TrackObservation& a, const TrackObservation& b) {
+    return a.points_camera.size() > b.points_camera.size();
+  });
+  if (static_cast<int>(frame.tracks.size()) > kTracksPerFrame) frame.tracks.resize(kTracksPerFrame);
+  return frame;
+}
+
+void BM_MapUpdatePerFrame(benchmark::State& state) {
+  std::mt19937 rng(kSeed);
+  const std::vector<Cuboid> boxes = RackScene();
+  MapCreator map(MapCreatorOptions{});
+  int64_t stamp_ns = 0;
+  // Warm-up (not timed): drive along every row so the map holds its boxes.
+  for (int row = 0; row < kRows; ++row) {
+    for (int step = 0; step < kFramesPerRow; ++step) {
+      const double y = -2.4 + 0.8 * step;
+      if (!map.Update(FrameAt(boxes, row, y, stamp_ns += 1, &rng)).ok()) {
+        state.SkipWithError("warm-up update failed");
+        return;
+      }
+    }
+  }
+  std::vector<FrameObservation> frames;
+  for (int i = 0; i < kTimedFrames; ++i) {
+    frames.push_back(FrameAt(boxes, i % kRows, -1.5 + 0.2 * (i % kFramesPerRow), 0, &rng));
+  }
+  int64_t tracks = 0;
+  size_t next = 0;
+  for (auto _ : state) {
+    FrameObservation& frame = frames[next++ % frames.size()];
+    frame.stamp_ns = stamp_ns += 1;
+    auto update = map.Update(frame);
+    benchmark::DoNotOptimize(update);
+    tracks += static_cast<int64_t>(frame.tracks.size());
+  }
+  state.counters["tracks_per_frame"] = static_cast<double>(tracks) / static_cast<double>(state.iterations());
+  state.counters["map_objects"] = static_cast<double>(map.objects().size());
+  state.counters["certain"] = static_cast<double>(map.certain_count());
+}
+BENCHMARK(BM_MapUpdatePerFrame)->Unit(benchmark::kMillisecond);
+
+// The SOR step alone on one track of kPointsPerTrack points (k = the default sor_mean_k).
+void BM_StatisticalOutlierRemovalPerTrack(benchmark::State& state) {
+  std::mt19937 rng(kSeed);
+  const std::vector<Cuboid> boxes = RackScene();
+  const FrameObservation frame = FrameAt(boxes, 0, 0.0, 0, &rng);
+  const MapCreatorOptions options;
+  size_t next = 0;
+  for (auto _ : state) {
+    const TrackObservation& track = frame.tracks[next++ % frame.tracks.size()];
+    benchmark::DoNotOptimize(
+        StatisticalOutlierInliers(track.points_camera, options.sor_mean_k, options.sor_stddev_multiplier));
+  }
+}
+BENCHMARK(BM_StatisticalOutlierRemovalPerTrack)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace rackscan::mapping

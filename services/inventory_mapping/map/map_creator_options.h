@@ -1,0 +1,106 @@
+#ifndef RACKSCAN_SERVICES_INVENTORY_MAPPING_MAP_MAP_CREATOR_OPTIONS_H_
+#define RACKSCAN_SERVICES_INVENTORY_MAPPING_MAP_MAP_CREATOR_OPTIONS_H_
+
+// Options of the 3D map creator (paper III.E, Algorithm 1). Plain structs with documented units and
+// defaults; the lead maps them to typed proto options later. ValidateMapCreatorOptions() names the first
+// field that is out of range.
+
+#include <string>
+
+#include "absl/status/status.h"
+
+namespace rackscan::mapping {
+
+// The position-certainty thresholds Tp (paper III.E "uncertainty in the object location"). A detection whose
+// fitted plane breaks any of them is uncertain in position.
+struct PositionThresholds {
+  // The plane is "too far away" when the distance from the camera centre to the centroid of the plane's
+  // inliers exceeds this (metres, > 0).
+  double max_plane_distance_m = 4.0;
+  // The plane has "a low number of inliers" when it has fewer than this many inlier points (>= 3) ...
+  int min_inliers = 60;
+  // ... or when its inliers are a smaller fraction than this of the points that reached the plane fit
+  // (0..1).
+  double min_inlier_fraction = 0.7;
+  // The plane is "not seen frontally" when the angle between the camera's view ray to the inlier centroid
+  // and the plane normal exceeds this (degrees, 0..90).
+  double max_view_angle_deg = 40.0;
+  // The box is "at the side of the image" when its 2D box comes closer than this to the left or right image
+  // border (pixels, >= 0).
+  double image_side_margin_px = 40.0;
+};
+
+// Table 1's "H": strict thresholds, few detections counted but precise positions.
+PositionThresholds HighPositionThresholds();
+// Table 1's "L": lax thresholds, more detections counted, positions less sure.
+PositionThresholds LowPositionThresholds();
+
+// "high" | "low" (case-sensitive) -> the preset; INVALID_ARGUMENT otherwise.
+absl::Status PositionThresholdsFromName(const std::string& name, PositionThresholds* thresholds);
+
+struct MapCreatorOptions {
+  // Tt: the tracker's detection threshold (0..1). The map creator does not use it: the service passes it to
+  // the tracker (0 means "no tracker": every detection gets a fresh track id). Stored here so one options
+  // message carries the whole of Algorithm 1's input.
+  double tracking_threshold = 0.3;
+  // Td: a detection with a detector confidence below this is uncertain in detection (0..1).
+  double detection_threshold = 0.5;
+  // Tp: the position-certainty thresholds, default the strict preset.
+  PositionThresholds position = HighPositionThresholds();
+
+  // Input guard: tracks with fewer finite points than this, or fewer left after a filter, are skipped
+  // (points, >= 3).
+  int min_points = 15;
+
+  // Statistical Outlier Removal: a point is an outlier when its mean distance to its k nearest neighbours is
+  // more than stddev_multiplier standard deviations above the cloud's mean of that distance.
+  int sor_mean_k = 8;                  // neighbours, >= 1
+  double sor_stddev_multiplier = 1.5;  // > 0
+
+  // Passthrough: points whose camera depth (z, OpenCV frame) is outside [min, max] are dropped (metres,
+  // 0 <= min < max).
+  double passthrough_min_depth_m = 0.2;
+  double passthrough_max_depth_m = 8.0;
+
+  // SAC plane fit (RANSAC, plane model): a point is an inlier within this distance of the plane (metres, > 0)
+  double plane_inlier_distance_m = 0.03;
+  int plane_max_iterations = 100;  // >= 1
+  // The plane must be vertical in the world: the angle between its normal and the floor plane must not
+  // exceed this (degrees, 0..90). A plane that fails is rejected (boxes are never seen from above).
+  double max_plane_tilt_deg = 15.0;
+
+  // Edge of the cubic voxels of the merged object clouds (metres, > 0).
+  double voxel_size_m = 0.03;
+  // Each cuboid dimension is extended to at least this, away from the viewpoint (metres, > 0): one face of a
+  // box is seen, so its depth is unknown.
+  double min_object_size_m = 0.3;
+
+  // Overlap test: a detection is merged into the map object it overlaps most when the overlap volume is at
+  // least this fraction of the smaller of the two cuboid volumes (0..1].
+  double overlap_threshold = 0.3;
+  // An object that already carries the detection's (vehicle, track id) is merged with a lower bar: this
+  // fraction (0..overlap_threshold). The tracker's id is a hint, the overlap still decides; an id switch
+  // onto a neighbouring box therefore does not merge two boxes.
+  double same_track_overlap_threshold = 0.05;
+
+  // When a certain detection is added or merged, uncertain objects whose cuboid centre is within this of the
+  // certain cuboid's centre (metres, >= 0), or that overlap it by at least overlap_threshold, are deleted.
+  double uncertain_delete_radius_m = 0.3;
+  // An uncertain detection that overlaps a certain object (overlap_threshold) or lies within
+  // uncertain_delete_radius_m of one is dropped instead of added: the box is already counted.
+  bool suppress_uncertain_near_certain = true;
+
+  // An uncertain object still uncertain after a frame in which the vehicle (world_from_vehicle origin) came
+  // within this floor-plane distance of its cuboid centre, with the centre in front of the camera and within
+  // close_discard_max_view_angle_deg of its optical axis, is discarded as a false positive (metres, >= 0;
+  // 0 disables).
+  double close_discard_distance_m = 1.5;
+  double close_discard_max_view_angle_deg = 45.0;  // 0..90
+};
+
+// OK, or INVALID_ARGUMENT naming the first field out of range.
+absl::Status ValidateMapCreatorOptions(const MapCreatorOptions& options);
+
+}  // namespace rackscan::mapping
+
+#endif  // RACKSCAN_SERVICES_INVENTORY_MAPPING_MAP_MAP_CREATOR_OPTIONS_H_

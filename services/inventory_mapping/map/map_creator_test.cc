@@ -1,0 +1,383 @@
+#include "services/inventory_mapping/map/map_creator.h"
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "services/inventory_mapping/map/synthetic_scene.h"
+
+namespace rackscan::mapping {
+namespace {
+
+using ::testing::ElementsAre;
+using testing::LookingCameraPose;
+using testing::MakeFrame;
+using testing::ObserveBox;
+using testing::SyntheticCamera;
+
+constexpr double kCuboidToleranceM = 0.04;
+constexpr int kPointsPerTrack = 300;
+constexpr double kNoiseM = 0.005;
+constexpr uint32_t kSeed = 20240611;
+constexpr int64_t kFrameStepNs = 100'000'000;
+
+Cuboid Box(double x, double y, double z, double length, double width, double height, double yaw = 0.0) {
+  Cuboid box;
+  box.center_m = Eigen::Vector3d(x, y, z);
+  box.size_m = Eigen::Vector3d(length, width, height);
+  box.yaw_rad = yaw;
+  return box;
+}
+
+// Feeds the map one frame of `vehicle` in which the given boxes are seen with the given track ids.
+class Feeder {
+ public:
+  explicit Feeder(MapCreator* map, std::vector<Cuboid> boxes) : map_(map), boxes_(std::move(boxes)) {}
+
+  MapUpdate See(const std::string& vehicle, const Rigid3& camera_pose, const std::vector<int>& targets,
+                const std::vector<int64_t>& track_ids, float confidence) {
+    FrameObservation frame = MakeFrame(vehicle, stamp_ns_ += kFrameStepNs, camera_pose, camera_);
+    for (size_t i = 0; i < targets.size(); ++i) {
+      auto track = ObserveBox(boxes_, targets[i], camera_pose, camera_, track_ids[i], confidence, kPointsPerTrack,
+                              kNoiseM, &rng_);
+      EXPECT_TRUE(track.has_value()) << "box " << targets[i] << " is not visible from the test pose";
+      if (track) frame.tracks.push_back(std::move(*track));
+    }
+    absl::StatusOr<MapUpdate> update = map_->Update(frame);
+    EXPECT_TRUE(update.ok()) << update.status();
+    return update.ok() ? *update : MapUpdate{};
+  }
+
+  // An empty frame: the vehicle is there, no detections.
+  MapUpdate Pass(const std::string& vehicle, const Rigid3& camera_pose) {
+    absl::StatusOr<MapUpdate> update =
+        map_->Update(MakeFrame(vehicle, stamp_ns_ += kFrameStepNs, camera_pose, camera_));
+    EXPECT_TRUE(update.ok()) << update.status();
+    return update.ok() ? *update : MapUpdate{};
+  }
+
+  const SyntheticCamera& camera() const { return camera_; }
+  std::mt19937* rng() { return &rng_; }
+
+ private:
+  MapCreator* map_;
+  std::vector<Cuboid> boxes_;
+  SyntheticCamera camera_;
+  std::mt19937 rng_{kSeed};
+  int64_t stamp_ns_ = 0;
+};
+
+Rigid3 CameraAt(double x, double y, double yaw = 0.0, double height = 0.6) {
+  return LookingCameraPose(Eigen::Vector3d(x, y, height), yaw);
+}
+
+// Yaw folded into (-45, 45] degrees, as the map reports it.
+double FoldedYaw(double yaw) { return std::remainder(yaw, M_PI / 2.0); }
+
+TEST(MapCreatorTest, FrontFaceSeenInFiveFramesFromAMovingCameraBecomesOneCertainObject) {
+  MapCreatorOptions options;
+  MapCreator map(options);
+  // Front face at x = 2.75, 0.6 wide, 0.4 high; the box is 0.5 deep, more than one face reveals.
+  Feeder feeder(&map, {Box(3.0, 0.0, 0.5, 0.5, 0.6, 0.4)});
+  for (int frame = 0; frame < 5; ++frame) {
+    const MapUpdate update = feeder.See("agv1", CameraAt(1.0 + 0.1 * frame, -0.1 + 0.05 * frame), {0}, {7}, 0.9f);
+    ASSERT_EQ(update.tracks.size(), 1u);
+    EXPECT_EQ(update.tracks[0].skip_reason, SkipReason::kNone) << update.tracks[0].detail;
+    if (frame == 0) {
+      EXPECT_THAT(update.added_ids, ElementsAre(1));
+    } else {
+      EXPECT_THAT(update.updated_ids, ElementsAre(1));
+      EXPECT_TRUE(update.added_ids.empty());
+    }
+  }
+  ASSERT_EQ(map.objects().size(), 1u);
+  const MapObject& object = map.objects()[0];
+  EXPECT_EQ(object.id, 1);
+  EXPECT_EQ(object.kind, UncertaintyKind::kCertain);
+  EXPECT_EQ(object.observations, 5);
+  EXPECT_FLOAT_EQ(object.confidence, 0.9f);
+  EXPECT_THAT(object.vehicle_ids, ElementsAre("agv1"));
+  EXPECT_NEAR(FoldedYaw(object.cuboid.yaw_rad), 0.0, 0.03);
+  // The face is seen, the depth is the minimum size behind it (away from the camera).
+  EXPECT_NEAR(object.cuboid.center_m.x() - 0.5 * object.cuboid.size_m.x(), 2.75, kCuboidToleranceM);
+  EXPECT_NEAR(object.cuboid.size_m.x(), options.min_object_size_m, kCuboidToleranceM);
+  EXPECT_NEAR(object.cuboid.center_m.y(), 0.0, kCuboidToleranceM);
+  EXPECT_NEAR(object.cuboid.size_m.y(), 0.6, kCuboidToleranceM);
+  EXPECT_NEAR(object.cuboid.center_m.z(), 0.5, kCuboidToleranceM);
+  EXPECT_NEAR(object.cuboid.size_m.z(), 0.4, kCuboidToleranceM);
+  EXPECT_GT(object.points_world.size(), 50u);
+}
+
+TEST(MapCreatorTest, BoxSeenAgainAfterARevisitWithAnotherTrackIdIsMergedNotDoubleCounted) {
+  MapCreator map(MapCreatorOptions{});
+  Feeder feeder(&map, {Box(3.0, 0.0, 0.5, 0.5, 0.6, 0.4)});
+  for (int frame = 0; frame < 3; ++frame) feeder.See("agv1", CameraAt(1.2 + 0.1 * frame, 0.0), {0}, {3}, 0.9f);
+  // The vehicle drives away, comes back from the side at an angle, the tracker gives a new id.
+  feeder.Pass("agv1", CameraAt(-5.0, 4.0, M_PI));
+  const Rigid3 revisit = CameraAt(1.4, 0.45, std::atan2(-0.45, 1.35));
+  const MapUpdate update = feeder.See("agv1", revisit, {0}, {41}, 0.8f);
+  ASSERT_EQ(update.tracks.size(), 1u);
+  EXPECT_EQ(update.tracks[0].decision, TrackDecision::kMerged) << update.tracks[0].detail;
+  EXPECT_EQ(update.tracks[0].object_id, 1);
+  EXPECT_TRUE(update.added_ids.empty());
+  EXPECT_EQ(map.certain_count(), 1);
+  EXPECT_EQ(map.objects()[0].observations, 4);
+  EXPECT_EQ(map.objects()[0].tracks.size(), 2u);
+  EXPECT_NEAR(map.objects()[0].cuboid.center_m.y(), 0.0, 0.1);
+}
+
+TEST(MapCreatorTest, TwoVehiclesSeeingTheSameBoxGiveOneObject) {
+  MapCreator map(MapCreatorOptions{});
+  Feeder feeder(&map, {Box(3.0, 0.0, 0.5, 0.5, 0.6, 0.4), Box(3.0, 3.0, 0.5, 0.5, 0.6, 0.4)});
+  feeder.See("agv1", CameraAt(1.5, -0.3), {0}, {1}, 0.9f);
+  feeder.See("agv2", CameraAt(1.2, 0.4, -0.2), {0}, {5}, 0.85f);
+  feeder.See("agv1", CameraAt(1.6, -0.2), {0}, {1}, 0.9f);
+  ASSERT_EQ(map.objects().size(), 1u);
+  EXPECT_THAT(map.objects()[0].vehicle_ids, ElementsAre("agv1", "agv2"));
+  EXPECT_EQ(map.objects()[0].observations, 3);
+  // Track ids are per vehicle: agv2's track 1 on another box is another object.
+  const MapUpdate update = feeder.See("agv2", CameraAt(1.5, 3.0), {1}, {1}, 0.9f);
+  EXPECT_EQ(update.tracks[0].decision, TrackDecision::kAdded);
+  EXPECT_EQ(map.certain_count(), 2);
+}
+
+TEST(MapCreatorTest, LowConfidenceDetectionIsUncertainAndDeletedWhenItsTrackBecomesCertain) {
+  MapCreatorOptions options;
+  options.detection_threshold = 0.5;
+  MapCreator map(options);
+  Feeder feeder(&map, {Box(4.0, 0.0, 0.5, 0.5, 0.6, 0.4)});
+  MapUpdate update = feeder.See("agv1", CameraAt(1.5, 0.0), {0}, {9}, 0.3f);
+  ASSERT_THAT(update.added_ids, ElementsAre(-1));
+  EXPECT_TRUE(update.tracks[0].uncertain_in_detection);
+  EXPECT_EQ(update.tracks[0].position_issues, 0u);
+  feeder.See("agv1", CameraAt(1.6, 0.0), {0}, {9}, 0.35f);
+  ASSERT_EQ(map.objects().size(), 1u);
+  EXPECT_EQ(map.objects()[0].id, -1);
+  EXPECT_EQ(map.objects()[0].kind, UncertaintyKind::kDetection);
+  EXPECT_EQ(map.objects()[0].observations, 2);
+  EXPECT_EQ(map.certain_count(), 0);
+
+  update = feeder.See("agv1", CameraAt(1.7, 0.0), {0}, {9}, 0.8f);
+  EXPECT_THAT(update.added_ids, ElementsAre(1));
+  ASSERT_EQ(update.removed.size(), 1u);
+  EXPECT_EQ(update.removed[0].id, -1);
+  EXPECT_EQ(update.removed[0].reason, RemovalReason::kBecameCertain);
+  ASSERT_EQ(map.objects().size(), 1u);
+  EXPECT_EQ(map.objects()[0].id, 1);
+  // Later uncertain detections of the counted track are not turned into uncertain areas again.
+  update = feeder.See("agv1", CameraAt(1.8, 0.0), {0}, {9}, 0.2f);
+  EXPECT_EQ(update.tracks[0].skip_reason, SkipReason::kTrackAlreadyCertain);
+  EXPECT_EQ(map.uncertain_count(), 0);
+}
+
+TEST(MapCreatorTest, UncertainAreaIsDeletedWhenACertainDetectionOfAnotherTrackIsAddedNearby) {
+  MapCreator map(MapCreatorOptions{});
+  Feeder feeder(&map, {Box(4.0, 0.0, 0.5, 0.5, 0.6, 0.4)});
+  feeder.See("agv1", CameraAt(1.5, 0.0), {0}, {2}, 0.3f);
+  ASSERT_EQ(map.uncertain_count(), 1);
+  // The tracker lost the box; a new track sees it certainly.
+  const MapUpdate update = feeder.See("agv1", CameraAt(1.6, 0.1), {0}, {3}, 0.9f);
+  ASSERT_EQ(update.removed.size(), 1u);
+  EXPECT_EQ(update.removed[0].reason, RemovalReason::kNearCertain);
+  EXPECT_EQ(map.certain_count(), 1);
+  EXPECT_EQ(map.uncertain_count(), 0);
+}
+
+TEST(MapCreatorTest, UncertainAreaIsDiscardedWhenTheVehicleGetsCloseAndItStaysUncertain) {
+  MapCreatorOptions options;
+  options.close_discard_distance_m = 1.5;
+  MapCreator map(options);
+  Feeder feeder(&map, {Box(4.0, 0.0, 0.5, 0.5, 0.6, 0.4)});
+  feeder.See("agv1", CameraAt(1.5, 0.0), {0}, {2}, 0.3f);
+  ASSERT_EQ(map.uncertain_count(), 1);
+  // Close, but looking away: the area stays.
+  MapUpdate update = feeder.Pass("agv1", CameraAt(3.0, 0.0, M_PI));
+  EXPECT_TRUE(update.removed.empty());
+  EXPECT_EQ(map.uncertain_count(), 1);
+  // Close and looking at it, still a low confidence: a false positive, discarded.
+  update = feeder.See("agv1", CameraAt(2.9, 0.0), {0}, {2}, 0.3f);
+  ASSERT_EQ(update.removed.size(), 1u);
+  EXPECT_EQ(update.removed[0].id, -1);
+  EXPECT_EQ(update.removed[0].reason, RemovalReason::kDiscardedClose);
+  EXPECT_TRUE(map.objects().empty());
+}
+
+TEST(MapCreatorTest, PlaneSeenFromAboveFailsTheVerticalTest) {
+  MapCreator map(MapCreatorOptions{});
+  SyntheticCamera camera;
+  // A flat, 2 cm high slab on the floor 3 m ahead of a camera at 1 m: mostly its top is seen.
+  const std::vector<Cuboid> boxes = {Box(3.0, 0.0, 0.01, 0.8, 0.8, 0.02)};
+  const Rigid3 pose = CameraAt(0.0, 0.0, 0.0, 1.0);
+  std::mt19937 rng(kSeed);
+  FrameObservation frame = MakeFrame("agv1", 1, pose, camera);
+  auto track = ObserveBox(boxes, 0, pose, camera, 1, 0.95f, kPointsPerTrack, kNoiseM, &rng);
+  ASSERT_TRUE(track.has_value());
+  frame.tracks.push_back(*track);
+  const absl::StatusOr<MapUpdate> update = map.Update(frame);
+  ASSERT_TRUE(update.ok()) << update.status();
+  EXPECT_EQ(update->tracks[0].decision, TrackDecision::kSkipped);
+  EXPECT_EQ(update->tracks[0].skip_reason, SkipReason::kPlaneNotVertical) << update->tracks[0].detail;
+  EXPECT_TRUE(map.objects().empty());
+}
+
+TEST(MapCreatorTest, DetectionAtTheImageSideIsUncertainInPosition) {
+  MapCreator map(MapCreatorOptions{});
+  Feeder feeder(&map, {Box(4.0, 0.0, 0.5, 0.5, 0.6, 0.4)});
+  // Yawed so that the box lands on the right border of the image.
+  const Rigid3 pose = CameraAt(1.5, 0.0, 0.62);
+  const MapUpdate update = feeder.See("agv1", pose, {0}, {4}, 0.9f);
+  ASSERT_EQ(update.tracks.size(), 1u);
+  ASSERT_EQ(update.tracks[0].skip_reason, SkipReason::kNone) << update.tracks[0].detail;
+  EXPECT_FALSE(update.tracks[0].uncertain_in_detection);
+  EXPECT_TRUE(update.tracks[0].position_issues & kAtImageSide);
+  ASSERT_EQ(map.objects().size(), 1u);
+  EXPECT_LT(map.objects()[0].id, 0);
+  EXPECT_EQ(map.objects()[0].kind, UncertaintyKind::kPosition);
+  EXPECT_EQ(map.objects()[0].position_uncertain_observations, 1);
+}
+
+TEST(MapCreatorTest, FarPlaneIsUncertainWithTheStrictPresetAndCountedWithTheLaxOne) {
+  const std::vector<Cuboid> boxes = {Box(6.25, 0.0, 0.5, 0.5, 0.8, 0.6)};  // face 5 m from the camera
+  for (const bool strict : {true, false}) {
+    MapCreatorOptions options;
+    options.position = strict ? HighPositionThresholds() : LowPositionThresholds();
+    options.position.min_inliers = 20;
+    options.position.min_inlier_fraction = 0.3;
+    MapCreator map(options);
+    Feeder feeder(&map, boxes);
+    const MapUpdate update = feeder.See("agv1", CameraAt(1.0, 0.0), {0}, {1}, 0.9f);
+    ASSERT_EQ(update.tracks[0].skip_reason, SkipReason::kNone) << update.tracks[0].detail;
+    EXPECT_EQ(update.tracks[0].position_issues & kPlaneTooFar, strict ? kPlaneTooFar : 0u);
+    EXPECT_EQ(map.certain_count(), strict ? 0 : 1);
+  }
+}
+
+TEST(MapCreatorTest, TwoAdjacentBoxesWithAFiveCentimetreGapStayTwoObjects) {
+  MapCreator map(MapCreatorOptions{});
+  // 0.5 wide faces at y = -0.275 and y = +0.275: a 5 cm gap.
+  Feeder feeder(&map, {Box(3.0, -0.275, 0.5, 0.5, 0.5, 0.4), Box(3.0, 0.275, 0.5, 0.5, 0.5, 0.4)});
+  for (int frame = 0; frame < 5; ++frame) {
+    feeder.See("agv1", CameraAt(1.0 + 0.1 * frame, -0.2 + 0.1 * frame), {0, 1}, {1, 2}, 0.9f);
+  }
+  ASSERT_EQ(map.certain_count(), 2);
+  // An id switch of the tracker (each id now on the other box) must not merge the two boxes.
+  const MapUpdate update = feeder.See("agv1", CameraAt(1.6, 0.0), {0, 1}, {2, 1}, 0.9f);
+  EXPECT_EQ(update.tracks[0].decision, TrackDecision::kMerged);
+  EXPECT_EQ(update.tracks[1].decision, TrackDecision::kMerged);
+  EXPECT_NE(update.tracks[0].object_id, update.tracks[1].object_id);
+  ASSERT_EQ(map.certain_count(), 2);
+  for (const MapObject& object : map.objects()) {
+    EXPECT_NEAR(std::abs(object.cuboid.center_m.y()), 0.275, kCuboidToleranceM);
+    EXPECT_NEAR(object.cuboid.size_m.y(), 0.5, kCuboidToleranceM);
+  }
+  EXPECT_NEAR(CuboidOverlapVolume(map.objects()[0].cuboid, map.objects()[1].cuboid), 0.0, 1e-9);
+}
+
+TEST(MapCreatorTest, EmptyAndNaNPointListsAreSkippedWithAReason) {
+  MapCreator map(MapCreatorOptions{});
+  SyntheticCamera camera;
+  const std::vector<Cuboid> boxes = {Box(3.0, 0.0, 0.5, 0.5, 0.6, 0.4)};
+  const Rigid3 pose = CameraAt(1.5, 0.0);
+  std::mt19937 rng(kSeed);
+  auto good = ObserveBox(boxes, 0, pose, camera, 4, 0.9f, kPointsPerTrack, kNoiseM, &rng);
+  ASSERT_TRUE(good.has_value());
+  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+  FrameObservation frame = MakeFrame("agv1", 1, pose, camera);
+  TrackObservation empty = *good;
+  empty.track_id = 1;
+  empty.points_camera.clear();
+  TrackObservation all_nan = *good;
+  all_nan.track_id = 2;
+  for (Eigen::Vector3f& point : all_nan.points_camera) point.x() = kNaN;
+  TrackObservation bad_box = *good;
+  bad_box.track_id = 3;
+  bad_box.x_max = bad_box.x_min - 1.0f;
+  TrackObservation some_nan = *good;  // a few NaN points among good ones: used
+  for (size_t i = 0; i < some_nan.points_camera.size(); i += 10) some_nan.points_camera[i].z() = kNaN;
+  frame.tracks = {empty, all_nan, bad_box, some_nan};
+
+  const absl::StatusOr<MapUpdate> update = map.Update(frame);
+  ASSERT_TRUE(update.ok()) << update.status();
+  ASSERT_EQ(update->tracks.size(), 4u);
+  EXPECT_EQ(update->tracks[0].skip_reason, SkipReason::kTooFewPoints);
+  EXPECT_EQ(update->tracks[1].skip_reason, SkipReason::kTooFewPoints);
+  EXPECT_FALSE(update->tracks[1].detail.empty());
+  EXPECT_EQ(update->tracks[2].skip_reason, SkipReason::kInvalidTrack);
+  EXPECT_EQ(update->tracks[3].decision, TrackDecision::kAdded) << update->tracks[3].detail;
+  EXPECT_EQ(map.certain_count(), 1);
+}
+
+TEST(MapCreatorTest, BadFramesAreRejectedAndLeaveTheMapUnchanged) {
+  MapCreator map(MapCreatorOptions{});
+  SyntheticCamera camera;
+  FrameObservation frame = MakeFrame("agv1", 1, CameraAt(0.0, 0.0), camera);
+  frame.vehicle_id.clear();
+  EXPECT_EQ(map.Update(frame).status().code(), absl::StatusCode::kInvalidArgument);
+  frame = MakeFrame("agv1", 1, CameraAt(0.0, 0.0), camera);
+  frame.world_from_camera.matrix()(0, 0) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(map.Update(frame).status().code(), absl::StatusCode::kInvalidArgument);
+  frame = MakeFrame("agv1", 1, CameraAt(0.0, 0.0), camera);
+  frame.world_from_vehicle.linear() *= 2.0;  // not rigid
+  EXPECT_EQ(map.Update(frame).status().code(), absl::StatusCode::kInvalidArgument);
+  frame = MakeFrame("agv1", 1, CameraAt(0.0, 0.0), camera);
+  frame.image_width = 0;
+  EXPECT_EQ(map.Update(frame).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(map.objects().empty());
+}
+
+TEST(MapCreatorTest, InvalidOptionsAreRefusedNamingTheField) {
+  MapCreatorOptions options;
+  options.overlap_threshold = 1.5;
+  const auto created = MapCreator::Create(options);
+  ASSERT_FALSE(created.ok());
+  EXPECT_EQ(created.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(created.status().message()), ::testing::HasSubstr("overlap_threshold"));
+  MapCreator map(options);
+  EXPECT_EQ(map.Update(MakeFrame("agv1", 1, CameraAt(0.0, 0.0), SyntheticCamera{})).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  PositionThresholds thresholds;
+  EXPECT_FALSE(PositionThresholdsFromName("medium", &thresholds).ok());
+  ASSERT_TRUE(PositionThresholdsFromName("low", &thresholds).ok());
+  EXPECT_GT(thresholds.max_plane_distance_m, HighPositionThresholds().max_plane_distance_m);
+}
+
+TEST(MapCreatorTest, RestoredMapKeepsItsObjectsAndMergesIntoThem) {
+  MapCreator first(MapCreatorOptions{});
+  Feeder feeder(&first, {Box(3.0, 0.0, 0.5, 0.5, 0.6, 0.4), Box(3.0, 2.0, 0.5, 0.5, 0.6, 0.4)});
+  feeder.See("agv1", CameraAt(1.5, 0.0), {0}, {1}, 0.9f);
+  ASSERT_EQ(first.certain_count(), 1);
+
+  MapCreator restored(MapCreatorOptions{});
+  ASSERT_TRUE(restored.Restore(first.objects()).ok());
+  Feeder again(&restored, {Box(3.0, 0.0, 0.5, 0.5, 0.6, 0.4), Box(3.0, 2.0, 0.5, 0.5, 0.6, 0.4)});
+  MapUpdate update = again.See("agv9", CameraAt(1.4, 0.1), {0}, {1}, 0.9f);
+  EXPECT_THAT(update.updated_ids, ElementsAre(1));
+  update = again.See("agv9", CameraAt(1.5, 2.0), {1}, {2}, 0.9f);
+  EXPECT_THAT(update.added_ids, ElementsAre(2));  // ids continue after the restored ones
+
+  std::vector<MapObject> duplicate = {first.objects()[0], first.objects()[0]};
+  EXPECT_EQ(restored.Restore(duplicate).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(restored.certain_count(), 2);
+}
+
+TEST(CuboidOverlapVolumeTest, MeasuresIdenticalRotatedAndDisjointBoxes) {
+  const Cuboid unit = Box(0.0, 0.0, 0.0, 1.0, 1.0, 1.0);
+  EXPECT_NEAR(CuboidOverlapVolume(unit, unit), 1.0, 1e-9);
+  // Shifted by half along x: half the volume.
+  EXPECT_NEAR(CuboidOverlapVolume(unit, Box(0.5, 0.0, 0.0, 1.0, 1.0, 1.0)), 0.5, 1e-9);
+  // Rotated 45 degrees about the same centre: the octagon of area 2 (sqrt 2 - 1).
+  EXPECT_NEAR(CuboidOverlapVolume(unit, Box(0.0, 0.0, 0.0, 1.0, 1.0, 1.0, M_PI / 4.0)), 2.0 * (std::sqrt(2.0) - 1.0),
+              1e-9);
+  // Half the height overlap.
+  EXPECT_NEAR(CuboidOverlapVolume(unit, Box(0.0, 0.0, 0.5, 1.0, 1.0, 1.0)), 0.5, 1e-9);
+  EXPECT_NEAR(CuboidOverlapVolume(unit, Box(1.05, 0.0, 0.0, 1.0, 1.0, 1.0)), 0.0, 1e-12);
+  EXPECT_EQ(CuboidOverlapVolume(unit, Box(0.0, 0.0, 1.5, 1.0, 1.0, 1.0)), 0.0);
+}
+
+}  // namespace
+}  // namespace rackscan::mapping

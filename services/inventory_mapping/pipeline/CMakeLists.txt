@@ -1,0 +1,8 @@
+# services/inventory_mapping/pipeline: Algorithm 1 end to end (detector -> tracker -> depth -> map creator).
+rackscan_add_library(rackscan_inventory_pipeline
+  SOURCES inventory_pipeline.cc
+  DEPS rackscan_detection rackscan_tracking rackscan_depth rackscan_map_creator rackscan_inventory_store)
+
+rackscan_add_eval(rackscan_inventory_eval
+  SOURCES inventory_eval.cc
+  DEPS rackscan_inventory_pipeline rackscan_oracle_detector rackscan_simulator nlohmann_json::nlohmann_json)

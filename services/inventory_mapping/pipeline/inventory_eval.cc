@@ -1,0 +1,401 @@
+// rackscan-eval inventory: the whole inventory pipeline (Algorithm 1) on a simulated sequence, in process,
+// scored against the simulator's ground truth. rackscan-eval table1: the paper's Table 1 ablations.
+//
+//   rackscan-eval inventory --seed S --warehouse small|medium --agvs N --detector oracle[:...]|yolo:CFG:WEIGHTS
+//                           --tt T --td D --tp high|low --nav route [--seconds T] [--frames N] --json
+//
+// Scoring (docs: services/inventory_mapping/README.md): counted boxes are matched one to one to ground-truth
+// boxes, nearest unclaimed box whose centre is within 0.5 m in the floor plane and whose height band
+// overlaps; a second counted box on an already matched box is a double count (and a false positive).
+// Recall is over the boxes the route could have seen (visible in at least one frame with at least
+// min_visible_fraction). detector_alone_* score per-frame 2D detections at IoU 0.5 against the visible boxes.
+
+#include <chrono>
+#include <cmath>
+#include <iostream>
+#include <map>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "common/logging.h"
+#include "services/inventory_mapping/detection/box_matching.h"
+#include "services/inventory_mapping/detection/oracle_detector.h"
+#include "services/inventory_mapping/pipeline/inventory_pipeline.h"
+#include "services/simulator/simulator.h"
+#include "tests/eval/eval_registry.h"
+
+namespace rackscan::inventory {
+namespace {
+
+constexpr double kMatchRadiusM = 0.5;
+constexpr double kDetectorIou = 0.5;
+constexpr double kVisibleForRecall = 0.3;
+constexpr double kFramePeriodS = 0.1;
+
+struct EvalConfig {
+  uint64_t seed = 1;
+  std::string warehouse = "small";
+  int agvs = 1;
+  std::string detector = "oracle";
+  double tt = 0.3;
+  double td = 0.5;
+  std::string tp = "high";
+  double seconds = 0;  // 0: one pass of the sweep route
+  int64_t max_frames = 0;
+};
+
+struct EvalFigures {
+  nlohmann::json json;
+  bool ok = false;
+  std::string error;
+};
+
+double RouteLengthM(const std::vector<Eigen::Vector2d>& route) {
+  double length = 0;
+  for (size_t i = 0; i + 1 < route.size(); ++i) length += (route[i + 1] - route[i]).norm();
+  if (route.size() > 2) length += (route.front() - route.back()).norm();
+  return length;
+}
+
+bool HeightBandsOverlap(const Cuboid& a, const Cuboid& b) {
+  const double a_min = a.center_m.z() - a.size_m.z() / 2, a_max = a.center_m.z() + a.size_m.z() / 2;
+  const double b_min = b.center_m.z() - b.size_m.z() / 2, b_max = b.center_m.z() + b.size_m.z() / 2;
+  return a_min <= b_max && b_min <= a_max;
+}
+
+// Index of the nearest unclaimed ground-truth box within the match radius, -1 when none; `any_claimed` is
+// set when the nearest box within the radius (claimed or not) was already claimed.
+int MatchBox(const Cuboid& counted, const std::vector<sim::BoxTruth>& truth, const std::vector<bool>& claimed,
+             bool* nearest_was_claimed) {
+  int best = -1;
+  int best_any = -1;
+  double best_distance = kMatchRadiusM;
+  double best_any_distance = kMatchRadiusM;
+  for (size_t i = 0; i < truth.size(); ++i) {
+    if (!HeightBandsOverlap(counted, truth[i].cuboid)) continue;
+    const double d = (counted.center_m.head<2>() - truth[i].cuboid.center_m.head<2>()).norm();
+    if (d <= best_any_distance) {
+      best_any_distance = d;
+      best_any = static_cast<int>(i);
+    }
+    if (!claimed[i] && d <= best_distance) {
+      best_distance = d;
+      best = static_cast<int>(i);
+    }
+  }
+  *nearest_was_claimed = best == -1 && best_any >= 0;
+  return best;
+}
+
+EvalFigures RunInventoryEval(const EvalConfig& config) {
+  EvalFigures figures;
+  absl::StatusOr<sim::WarehousePreset> preset = sim::ParseWarehousePreset(config.warehouse);
+  if (!preset.ok()) {
+    figures.error = std::string(preset.status().message());
+    return figures;
+  }
+  sim::SimulatorOptions sim_options;
+  sim_options.seed = config.seed;
+  sim_options.warehouse = *preset;
+  sim_options.num_agvs = config.agvs;
+  sim_options.start_on_route = true;
+  absl::StatusOr<std::unique_ptr<sim::Simulator>> simulator = sim::Simulator::Create(sim_options);
+  if (!simulator.ok()) {
+    figures.error = std::string(simulator.status().message());
+    return figures;
+  }
+  const sim::Warehouse& warehouse = (*simulator)->warehouse();
+
+  PipelineOptions options;
+  options.map.tracking_threshold = config.tt;
+  options.map.detection_threshold = config.td;
+  if (config.tp == "low") {
+    options.map.position = mapping::LowPositionThresholds();
+  } else if (config.tp == "high") {
+    options.map.position = mapping::HighPositionThresholds();
+  } else {
+    figures.error = "--tp must be high or low";
+    return figures;
+  }
+  std::unique_ptr<detection::BoxDetector> detector;
+  std::optional<detection::OracleDetector> oracle;
+  if (config.detector.rfind("oracle", 0) == 0) {
+    absl::StatusOr<detection::OracleOptions> oracle_options = detection::ParseOracleSpec(config.detector);
+    if (!oracle_options.ok()) {
+      figures.error = std::string(oracle_options.status().message());
+      return figures;
+    }
+    oracle_options->seed ^= config.seed;
+    oracle.emplace(*oracle_options);
+  } else {
+    absl::StatusOr<detection::DetectorOptions> detector_options = detection::ParseDetectorSpec(config.detector);
+    if (!detector_options.ok()) {
+      figures.error = std::string(detector_options.status().message());
+      return figures;
+    }
+    absl::StatusOr<std::unique_ptr<detection::BoxDetector>> created = detection::CreateDetector(*detector_options);
+    if (!created.ok()) {
+      figures.error = std::string(created.status().message());
+      return figures;
+    }
+    detector = std::move(*created);
+  }
+  absl::StatusOr<std::unique_ptr<InventoryPipeline>> pipeline = InventoryPipeline::Create(options, std::move(detector));
+  if (!pipeline.ok()) {
+    figures.error = std::string(pipeline.status().message());
+    return figures;
+  }
+
+  const double route_s = RouteLengthM(warehouse.sweep_route) / sim_options.route.cruise_speed_mps * 1.15;
+  const double duration_s = config.seconds > 0 ? config.seconds : route_s;
+  std::set<int32_t> seen_boxes;
+  detection::MatchResult alone;
+  int64_t frames = 0;
+  double map_ms_total = 0;
+  double detector_ms_total = 0;
+  const auto wall_start = std::chrono::steady_clock::now();
+  while ((*simulator)->time_s() < duration_s && (config.max_frames == 0 || frames < config.max_frames)) {
+    absl::StatusOr<std::vector<sim::SensorFrame>> step = (*simulator)->Step(kFramePeriodS);
+    if (!step.ok()) {
+      figures.error = std::string(step.status().message());
+      return figures;
+    }
+    for (const sim::SensorFrame& frame : *step) {
+      if (!frame.has_image || !frame.has_lidar) continue;
+      PipelineFrame input;
+      input.vehicle_id = frame.vehicle_id;
+      input.stamp_ns = static_cast<int64_t>(std::llround(frame.stamp_s * 1e9)) + 1;
+      input.bgr = frame.image_bgr;
+      input.cloud_vehicle = frame.lidar;
+      input.world_from_vehicle = frame.localization_pose.ToRigid3();
+      input.intrinsics = depth::PinholeIntrinsics{frame.camera.fx, frame.camera.fy, frame.camera.cx, frame.camera.cy,
+                                                  frame.camera.width, frame.camera.height};
+      input.vehicle_from_camera = frame.base_from_camera;
+      std::vector<detection::Detection> truth_boxes;
+      std::vector<detection::TruthBox> oracle_input;
+      for (const sim::VisibleBox& visible : frame.truth.visible_boxes) {
+        const detection::Detection box{visible.x_min, visible.y_min, visible.x_max, visible.y_max, 1.0f, 0};
+        oracle_input.push_back(detection::TruthBox{box, visible.visible_fraction});
+        if (visible.visible_fraction >= kVisibleForRecall) {
+          seen_boxes.insert(visible.box_id);
+          truth_boxes.push_back(box);
+        }
+      }
+      const auto detect_start = std::chrono::steady_clock::now();
+      std::vector<detection::Detection> oracle_detections;
+      if (oracle.has_value()) oracle_detections = oracle->Detect(oracle_input, frame.camera.width, frame.camera.height);
+      absl::StatusOr<PipelineResult> result =
+          (*pipeline)->Process(input, oracle.has_value() ? &oracle_detections : nullptr);
+      if (!result.ok()) {
+        figures.error = std::string(result.status().message());
+        return figures;
+      }
+      detector_ms_total +=
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - detect_start).count() -
+          result->map_ms;
+      map_ms_total += result->map_ms;
+      const detection::MatchResult match = detection::MatchDetections(result->detections, truth_boxes, {}, kDetectorIou);
+      alone.true_positives += match.true_positives;
+      alone.false_positives += match.false_positives;
+      alone.false_negatives += match.false_negatives;
+      ++frames;
+    }
+  }
+  if (frames == 0) {
+    figures.error = "the simulation produced no camera + lidar frame";
+    return figures;
+  }
+
+  // Score the map.
+  std::vector<bool> claimed(warehouse.boxes.size(), false);
+  int true_positives = 0;
+  int false_positives = 0;
+  int double_counts = 0;
+  double position_error_sum = 0;
+  int counted = 0;
+  std::vector<const mapping::MapObject*> certain;
+  std::vector<const mapping::MapObject*> uncertain;
+  for (const mapping::MapObject& object : (*pipeline)->map().objects()) {
+    (object.certain() ? certain : uncertain).push_back(&object);
+  }
+  // Most confident first, so a weak duplicate is the one called a double count.
+  std::sort(certain.begin(), certain.end(), [](auto* a, auto* b) { return a->confidence > b->confidence; });
+  for (const mapping::MapObject* object : certain) {
+    ++counted;
+    bool nearest_was_claimed = false;
+    const int match = MatchBox(object->cuboid, warehouse.boxes, claimed, &nearest_was_claimed);
+    if (match >= 0) {
+      claimed[match] = true;
+      ++true_positives;
+      position_error_sum +=
+          (object->cuboid.center_m.head<2>() - warehouse.boxes[match].cuboid.center_m.head<2>()).norm();
+    } else {
+      ++false_positives;
+      if (nearest_was_claimed) ++double_counts;
+    }
+  }
+  int uncertain_true = 0;
+  int uncertain_false = 0;
+  std::vector<bool> uncertain_claimed = claimed;
+  for (const mapping::MapObject* object : uncertain) {
+    bool nearest_was_claimed = false;
+    const int match = MatchBox(object->cuboid, warehouse.boxes, uncertain_claimed, &nearest_was_claimed);
+    if (match >= 0) {
+      uncertain_claimed[match] = true;
+      ++uncertain_true;
+    } else {
+      ++uncertain_false;
+    }
+  }
+  int seen_and_counted = 0;
+  for (size_t i = 0; i < warehouse.boxes.size(); ++i) {
+    if (claimed[i] && seen_boxes.count(warehouse.boxes[i].id)) ++seen_and_counted;
+  }
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  figures.json = {
+      {"seed", config.seed},
+      {"warehouse", config.warehouse},
+      {"agvs", config.agvs},
+      {"detector", config.detector},
+      {"tt", config.tt},
+      {"td", config.td},
+      {"tp", config.tp},
+      {"nav", "route"},
+      {"frames", frames},
+      {"simulated_seconds", (*simulator)->time_s()},
+      {"ground_truth_boxes", warehouse.boxes.size()},
+      {"boxes_seen", seen_boxes.size()},
+      {"counted", counted},
+      {"true_positives", true_positives},
+      {"false_positives", false_positives},
+      {"double_counts", double_counts},
+      {"precision", counted > 0 ? static_cast<double>(true_positives) / counted : 0.0},
+      {"recall", seen_boxes.empty() ? 0.0 : static_cast<double>(seen_and_counted) / seen_boxes.size()},
+      {"uncertain_true", uncertain_true},
+      {"uncertain_false", uncertain_false},
+      {"detector_alone_precision", alone.Precision()},
+      {"detector_alone_recall", alone.Recall()},
+      {"mean_position_error_m", true_positives > 0 ? position_error_sum / true_positives : 0.0},
+      {"ms_per_frame_map", map_ms_total / frames},
+      {"ms_per_frame_detector", detector_ms_total / frames},
+      {"wall_seconds", wall_s},
+  };
+  figures.ok = true;
+  return figures;
+}
+
+absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
+  EvalConfig config;
+  const auto seed = args.GetInt("seed", 101);
+  const auto agvs = args.GetInt("agvs", 1);
+  const auto tt = args.GetDouble("tt", 0.3);
+  const auto td = args.GetDouble("td", 0.5);
+  const auto seconds = args.GetDouble("seconds", 0);
+  const auto frames = args.GetInt("frames", 0);
+  for (const absl::Status& status : {seed.status(), agvs.status(), tt.status(), td.status(), seconds.status(),
+                                     frames.status()}) {
+    if (!status.ok()) return status;
+  }
+  config.seed = static_cast<uint64_t>(*seed);
+  config.agvs = static_cast<int>(*agvs);
+  config.tt = *tt;
+  config.td = *td;
+  config.seconds = *seconds;
+  config.max_frames = *frames;
+  config.warehouse = args.GetString("warehouse", "small");
+  config.detector = args.GetString("detector", "oracle");
+  config.tp = args.GetString("tp", "high");
+  const std::string nav = args.GetString("nav", "route");
+  if (nav != "route") {
+    return absl::InvalidArgumentError("--nav route is the only navigation of this evaluation; exploration is scored by "
+                                      "rackscan-eval explore");
+  }
+  if (config.detector == "builtin") {
+    return absl::UnimplementedError("the builtin detector is not built yet; use --detector oracle[:...] or yolo:...");
+  }
+  if (config.agvs < 1 || config.agvs > 8) return absl::InvalidArgumentError("--agvs must be 1..8");
+  return config;
+}
+
+void Emit(const nlohmann::json& json, bool as_json) { std::cout << (as_json ? json.dump() : json.dump(2)) << std::endl; }
+
+int RunInventory(const eval::EvalArgs& args) {
+  absl::StatusOr<EvalConfig> config = ReadConfig(args);
+  const bool as_json = args.GetBool("json");
+  absl::Status finish = args.Finish();
+  if (!config.ok() || !finish.ok()) {
+    std::cerr << "rackscan-eval inventory: " << (config.ok() ? finish.message() : config.status().message()) << "\n";
+    return 2;
+  }
+  InitLogging("inventory-eval", "warn");
+  const EvalFigures figures = RunInventoryEval(*config);
+  if (!figures.ok) {
+    std::cerr << "rackscan-eval inventory: " << figures.error << "\n";
+    return 1;
+  }
+  Emit(figures.json, as_json);
+  return 0;
+}
+
+int RunTable1(const eval::EvalArgs& args) {
+  absl::StatusOr<EvalConfig> base = ReadConfig(args);
+  const bool as_json = args.GetBool("json");
+  absl::Status finish = args.Finish();
+  if (!base.ok() || !finish.ok()) {
+    std::cerr << "rackscan-eval table1: " << (base.ok() ? finish.message() : base.status().message()) << "\n";
+    return 2;
+  }
+  InitLogging("table1-eval", "warn");
+  struct Row {
+    double tt;
+    double td;
+    const char* tp;
+  };
+  const Row rows[] = {{0.3, 0.9, "high"}, {0.3, 0.5, "high"}, {0.0, 0.5, "high"},
+                      {0.3, 0.9, "low"},  {0.3, 0.5, "low"},  {0.0, 0.5, "low"}};
+  nlohmann::json table = nlohmann::json::array();
+  std::string markdown = "| | Precision | Recall | Uncertain (T/F) |\n|---|---|---|---|\n";
+  bool first = true;
+  for (const Row& row : rows) {
+    EvalConfig config = *base;
+    config.tt = row.tt;
+    config.td = row.td;
+    config.tp = row.tp;
+    const EvalFigures figures = RunInventoryEval(config);
+    if (!figures.ok) {
+      std::cerr << "rackscan-eval table1: " << figures.error << "\n";
+      return 1;
+    }
+    if (first) {
+      markdown += absl::StrCat("| Detector alone | ", figures.json["detector_alone_precision"].get<double>(), " | ",
+                               figures.json["detector_alone_recall"].get<double>(), " | - |\n");
+      table.push_back({{"row", "detector_alone"},
+                       {"precision", figures.json["detector_alone_precision"]},
+                       {"recall", figures.json["detector_alone_recall"]}});
+      first = false;
+    }
+    const std::string name = absl::StrCat("Tt=", row.tt, ", Td=", row.td, ", Tp=", row.tp[0] == 'h' ? "H" : "L");
+    markdown += absl::StrCat("| ", name, " | ", figures.json["precision"].get<double>(), " | ",
+                             figures.json["recall"].get<double>(), " | ", figures.json["uncertain_true"].get<int>(),
+                             "/", figures.json["uncertain_false"].get<int>(), " |\n");
+    nlohmann::json entry = figures.json;
+    entry["row"] = name;
+    table.push_back(entry);
+  }
+  if (as_json) {
+    std::cerr << markdown;
+    std::cout << nlohmann::json{{"seed", base->seed}, {"rows", table}}.dump() << std::endl;
+  } else {
+    std::cout << markdown;
+  }
+  return 0;
+}
+
+RACKSCAN_EVAL_SUBCOMMAND("inventory", "the inventory pipeline on a simulated route, scored against ground truth",
+                         RunInventory);
+RACKSCAN_EVAL_SUBCOMMAND("table1", "the paper's Table 1 ablations (Tt, Td, Tp) on one simulated sequence", RunTable1);
+
+}  // namespace
+}  // namespace rackscan::inventory

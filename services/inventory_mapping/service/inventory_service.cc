@@ -1,0 +1,505 @@
+#include "services/inventory_mapping/service/inventory_service.h"
+
+#include <fstream>
+#include <sstream>
+
+#include <google/protobuf/util/time_util.h>
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "common/cloud_codec.h"
+#include "common/image_codec.h"
+#include "common/proto_geometry.h"
+#include "common/server_bootstrap.h"
+#include "common/status_conversion.h"
+#include "services/inventory_mapping/service/map_renderer.h"
+
+namespace rackscan::inventory {
+namespace {
+
+constexpr char kDefaultDatabase[] = "inventory.db";
+constexpr char kDefaultDetector[] = "builtin";
+constexpr double kDefaultTrackingThreshold = 0.3;
+constexpr double kDefaultDetectionThreshold = 0.5;
+constexpr double kDefaultPixelsPerMetre = 20.0;
+constexpr size_t kWatcherQueueLimit = 1024;
+constexpr int32_t kUncertainSnapshotPageSize = 1000;
+
+google::protobuf::Timestamp ToTimestamp(absl::Time time) {
+  return google::protobuf::util::TimeUtil::NanosecondsToTimestamp(absl::ToUnixNanos(time));
+}
+
+v1::Session ToProto(const SessionRecord& record) {
+  v1::Session session;
+  session.set_name(record.name);
+  session.set_zone(record.zone);
+  session.set_state(record.state == SessionState::kOpen ? v1::SESSION_STATE_OPEN : v1::SESSION_STATE_ENDED);
+  *session.mutable_start_time() = ToTimestamp(record.start_time);
+  if (record.end_time.has_value()) *session.mutable_end_time() = ToTimestamp(*record.end_time);
+  session.set_counted_items(record.counted_items);
+  session.set_uncertain_areas(record.uncertain_areas);
+  for (const std::string& id : record.vehicle_ids) session.add_vehicle_ids(id);
+  return session;
+}
+
+v1::Item ToProto(const ItemRecord& record) {
+  v1::Item item;
+  item.set_name(record.name);
+  *item.mutable_cuboid() = rackscan::ToProto(record.cuboid, "map");
+  item.set_confidence(record.confidence);
+  item.set_observations(record.observations);
+  *item.mutable_first_seen() = ToTimestamp(record.first_seen);
+  *item.mutable_last_seen() = ToTimestamp(record.last_seen);
+  item.set_vehicle_id(record.vehicle_id);
+  item.set_location_code(record.location_code);
+  return item;
+}
+
+v1::UncertainArea ToProto(const UncertainAreaRecord& record) {
+  v1::UncertainArea area;
+  area.set_name(record.name);
+  *area.mutable_cuboid() = rackscan::ToProto(record.cuboid, "map");
+  area.set_kind(record.kind == UncertaintyKind::kPosition ? v1::UNCERTAINTY_KIND_POSITION
+                                                           : v1::UNCERTAINTY_KIND_DETECTION);
+  area.set_confidence(record.confidence);
+  return area;
+}
+
+absl::StatusOr<std::string> ReadFile(const std::string& path) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) return absl::NotFoundError(absl::StrCat("cannot read '", path, "'"));
+  std::stringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
+// The warehouse part of a resource name: "warehouses/w" of "warehouses/w/sessions/s".
+std::string ParentOf(const std::string& session_name) {
+  const size_t sessions = session_name.find("/sessions/");
+  return sessions == std::string::npos ? session_name : session_name.substr(0, sessions);
+}
+
+}  // namespace
+
+absl::StatusOr<v1::InventoryMappingOptions> ResolveInventoryMappingOptions(v1::InventoryMappingOptions options) {
+  *options.mutable_server() = WithServerDefaults(options.server());
+  if (absl::Status status = ValidateServerOptions(options.server(), "server"); !status.ok()) return status;
+  if (options.database_path().empty()) options.set_database_path(kDefaultDatabase);
+  if (options.detector().empty()) options.set_detector(kDefaultDetector);
+  if (options.tracking_threshold() == 0 && options.detection_threshold() == 0) {
+    options.set_tracking_threshold(kDefaultTrackingThreshold);
+  }
+  if (options.detection_threshold() == 0) options.set_detection_threshold(kDefaultDetectionThreshold);
+  if (options.position_preset().empty()) options.set_position_preset("high");
+  if (!(options.tracking_threshold() >= 0 && options.tracking_threshold() < 1)) {
+    return absl::InvalidArgumentError("tracking_threshold: Tt must be in [0, 1); 0 runs without a tracker");
+  }
+  if (!(options.detection_threshold() > 0 && options.detection_threshold() <= 1)) {
+    return absl::InvalidArgumentError("detection_threshold: Td must be in (0, 1]");
+  }
+  if (options.position_preset() != "high" && options.position_preset() != "low") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("position_preset: '", options.position_preset(), "' must be high or low"));
+  }
+  if (!options.layout_path().empty() && options.layout_warehouse().empty()) {
+    return absl::InvalidArgumentError("layout_warehouse: required with layout_path, e.g. \"warehouses/main\"");
+  }
+  return options;
+}
+
+absl::StatusOr<std::unique_ptr<InventoryMappingService>> InventoryMappingService::Create(
+    const v1::InventoryMappingOptions& options) {
+  absl::StatusOr<std::unique_ptr<InventoryStore>> store = InventoryStore::Open(options.database_path());
+  if (!store.ok()) return store.status();
+  if (!options.layout_path().empty()) {
+    absl::StatusOr<std::string> text = ReadFile(options.layout_path());
+    if (!text.ok()) return text.status();
+    const bool csv = options.layout_path().size() > 4 &&
+                     options.layout_path().compare(options.layout_path().size() - 4, 4, ".csv") == 0;
+    absl::StatusOr<size_t> imported = csv ? (*store)->ImportLayoutCsv(options.layout_warehouse(), *text)
+                                          : (*store)->ImportLayoutJson(options.layout_warehouse(), *text);
+    if (!imported.ok()) return imported.status();
+    spdlog::info("imported {} locations into {}", *imported, options.layout_warehouse());
+  }
+  std::unique_ptr<InventoryMappingService> service(new InventoryMappingService(options, std::move(*store)));
+  // Fails early on a detector that cannot be built, rather than at the first session.
+  absl::StatusOr<detection::DetectorOptions> detector = detection::ParseDetectorSpec(options.detector());
+  if (!detector.ok()) return detector.status();
+  if (absl::StatusOr<std::unique_ptr<detection::BoxDetector>> probe = detection::CreateDetector(*detector); !probe.ok()) {
+    return probe.status();
+  }
+  absl::StatusOr<std::vector<SessionRecord>> open = service->store_->ListOpenSessions();
+  if (!open.ok()) return open.status();
+  if (!open->empty()) {
+    const SessionRecord& newest = open->back();
+    if (absl::Status status = service->Activate(newest); !status.ok()) return status;
+    spdlog::info("resumed open session {} ({} items)", newest.name, newest.counted_items);
+  }
+  return service;
+}
+
+InventoryMappingService::InventoryMappingService(v1::InventoryMappingOptions options,
+                                                 std::unique_ptr<InventoryStore> store)
+    : options_(std::move(options)), store_(std::move(store)) {}
+
+InventoryMappingService::~InventoryMappingService() { Shutdown(); }
+
+absl::Status InventoryMappingService::Activate(const SessionRecord& record) {
+  PipelineOptions pipeline_options;
+  pipeline_options.map.tracking_threshold = options_.tracking_threshold();
+  pipeline_options.map.detection_threshold = options_.detection_threshold();
+  pipeline_options.map.position =
+      options_.position_preset() == "low" ? mapping::LowPositionThresholds() : mapping::HighPositionThresholds();
+  absl::StatusOr<detection::DetectorOptions> detector_options = detection::ParseDetectorSpec(options_.detector());
+  if (!detector_options.ok()) return detector_options.status();
+  absl::StatusOr<std::unique_ptr<detection::BoxDetector>> detector = detection::CreateDetector(*detector_options);
+  if (!detector.ok()) return detector.status();
+  absl::StatusOr<std::unique_ptr<InventoryPipeline>> pipeline =
+      InventoryPipeline::Create(pipeline_options, std::move(*detector));
+  if (!pipeline.ok()) return pipeline.status();
+  // Restore the map of a resumed session so revisits merge instead of counting again.
+  std::vector<mapping::MapObject> objects;
+  std::string token;
+  do {
+    absl::StatusOr<Page<ItemRecord>> page = store_->ListItems(record.name, "", 1000, token);
+    if (!page.ok()) return page.status();
+    for (const ItemRecord& item : page->entries) {
+      mapping::MapObject object;
+      object.id = item.object_id;
+      object.kind = mapping::UncertaintyKind::kCertain;
+      object.confidence = item.confidence;
+      object.cuboid = item.cuboid;
+      object.observations = item.observations;
+      object.first_stamp_ns = absl::ToUnixNanos(item.first_seen);
+      object.last_stamp_ns = absl::ToUnixNanos(item.last_seen);
+      object.vehicle_ids = {item.vehicle_id};
+      absl::StatusOr<ObjectPoints> points = store_->GetObjectPoints(record.name, item.object_id);
+      if (points.ok()) object.points_world = points->points_m;
+      objects.push_back(std::move(object));
+    }
+    token = page->next_page_token;
+  } while (!token.empty());
+  if (!objects.empty()) {
+    if (absl::Status status = (*pipeline)->mutable_map()->Restore(std::move(objects)); !status.ok()) return status;
+  }
+  std::lock_guard<std::mutex> lock(session_mutex_);
+  active_ = std::make_unique<ActiveSession>(ActiveSession{record, std::move(*pipeline)});
+  return absl::OkStatus();
+}
+
+void InventoryMappingService::Start() {
+  if (options_.sensing_address().empty()) return;
+  FrameSubscriber::Options subscriber;
+  subscriber.address = options_.sensing_address();
+  // Mapping is slower than the camera; only the newest frames matter, the rest are dropped and counted.
+  subscriber.queue_frames = 2;
+  sensing_ = std::make_unique<FrameSubscriber>(subscriber, [this](const v1::Frame& frame, uint64_t) { OnFrame(frame); });
+  sensing_->Start();
+}
+
+void InventoryMappingService::Shutdown() {
+  if (stopping_.exchange(true)) return;
+  if (sensing_) sensing_->Stop();
+  changed_.notify_all();
+}
+
+void InventoryMappingService::OnFrame(const v1::Frame& frame) {
+  if (!frame.has_image() || !frame.has_cloud() || !frame.has_pose() || !frame.has_camera()) return;
+  std::lock_guard<std::mutex> lock(session_mutex_);
+  if (active_ == nullptr) return;
+  const std::vector<std::string>& fleet = active_->record.vehicle_ids;
+  if (!fleet.empty() && std::find(fleet.begin(), fleet.end(), frame.vehicle_id()) == fleet.end()) return;
+  PipelineFrame input;
+  input.vehicle_id = frame.vehicle_id();
+  input.stamp_ns = frame.stamp_ns();
+  absl::StatusOr<cv::Mat> image = DecodeImage(frame.image());
+  absl::StatusOr<PointCloud> cloud = DecodeCloud(frame.cloud());
+  absl::StatusOr<Rigid3> pose = FromProto(frame.pose().pose());
+  absl::StatusOr<Rigid3> vehicle_from_camera = FromProto(frame.camera().vehicle_from_camera());
+  if (!image.ok() || !cloud.ok() || !pose.ok() || !vehicle_from_camera.ok()) {
+    spdlog::warn("frame {} of {} cannot be mapped: it does not decode", frame.sequence(), frame.vehicle_id());
+    return;
+  }
+  input.bgr = std::move(*image);
+  input.cloud_vehicle = std::move(*cloud);
+  input.world_from_vehicle = *pose;
+  input.vehicle_from_camera = *vehicle_from_camera;
+  input.intrinsics = depth::PinholeIntrinsics{frame.camera().fx(), frame.camera().fy(), frame.camera().cx(),
+                                              frame.camera().cy(), static_cast<int>(frame.camera().width()),
+                                              static_cast<int>(frame.camera().height())};
+  absl::StatusOr<PipelineResult> result = active_->pipeline->Process(input);
+  if (!result.ok()) {
+    spdlog::warn("frame {} of {}: {}", frame.sequence(), frame.vehicle_id(), result.status().ToString());
+    return;
+  }
+  const FrameBatch batch = active_->pipeline->ToBatch(result->update, input);
+  if (absl::Status status = store_->ApplyFrameBatch(active_->record.name, batch); !status.ok()) {
+    spdlog::error("cannot store frame {} of {}: {}", frame.sequence(), frame.vehicle_id(), status.ToString());
+    return;
+  }
+  ++frames_mapped_;
+  std::vector<v1::WatchInventoryResponse> changes;
+  const uint64_t counted = static_cast<uint64_t>(active_->pipeline->map().certain_count());
+  for (const ItemRecord& item : batch.upsert_items) {
+    v1::WatchInventoryResponse change;
+    const bool added = std::find(result->update.added_ids.begin(), result->update.added_ids.end(), item.object_id) !=
+                       result->update.added_ids.end();
+    change.set_change(added ? v1::INVENTORY_CHANGE_ITEM_ADDED : v1::INVENTORY_CHANGE_ITEM_UPDATED);
+    *change.mutable_item() = ToProto(item);
+    change.mutable_item()->set_name(absl::StrCat(active_->record.name, "/items/", item.object_id));
+    change.set_counted_items(counted);
+    changes.push_back(std::move(change));
+  }
+  for (const UncertainAreaRecord& area : batch.upsert_uncertain_areas) {
+    v1::WatchInventoryResponse change;
+    change.set_change(v1::INVENTORY_CHANGE_UNCERTAIN_ADDED);
+    *change.mutable_area() = ToProto(area);
+    change.set_counted_items(counted);
+    changes.push_back(std::move(change));
+  }
+  for (int64_t id : batch.delete_uncertain_area_ids) {
+    v1::WatchInventoryResponse change;
+    change.set_change(v1::INVENTORY_CHANGE_UNCERTAIN_REMOVED);
+    change.mutable_area()->set_name(absl::StrCat(active_->record.name, "/uncertainAreas/", id));
+    change.set_counted_items(counted);
+    changes.push_back(std::move(change));
+  }
+  Publish(active_->record.name, std::move(changes));
+}
+
+void InventoryMappingService::Publish(const std::string& session, std::vector<v1::WatchInventoryResponse> changes) {
+  {
+    std::lock_guard<std::mutex> lock(watch_mutex_);
+    ++change_version_;
+    for (Watcher& watcher : watchers_) {
+      if (watcher.session != session) continue;
+      for (const auto& change : changes) {
+        if (watcher.queue.size() >= kWatcherQueueLimit) {
+          watcher.queue.pop_front();
+          ++watcher.dropped;
+        }
+        watcher.queue.push_back(change);
+      }
+    }
+  }
+  changed_.notify_all();
+}
+
+grpc::Status InventoryMappingService::StartSession(grpc::ServerContext*, const v1::StartSessionRequest* request,
+                                                   v1::StartSessionResponse* response) {
+  const std::vector<std::string> vehicles(request->vehicle_ids().begin(), request->vehicle_ids().end());
+  absl::StatusOr<SessionRecord> record = store_->StartSession(request->parent(), request->zone(), vehicles);
+  if (!record.ok()) return ToGrpcStatus(record.status());
+  if (absl::Status status = Activate(*record); !status.ok()) return ToGrpcStatus(status);
+  spdlog::info("started session {} for {} vehicle(s)", record->name, vehicles.size());
+  *response->mutable_session() = ToProto(*record);
+  return grpc::Status::OK;
+}
+
+grpc::Status InventoryMappingService::GetSession(grpc::ServerContext*, const v1::GetSessionRequest* request,
+                                                 v1::GetSessionResponse* response) {
+  absl::StatusOr<SessionRecord> record = store_->GetSession(request->name());
+  if (!record.ok()) return ToGrpcStatus(record.status());
+  *response->mutable_session() = ToProto(*record);
+  return grpc::Status::OK;
+}
+
+grpc::Status InventoryMappingService::ListSessions(grpc::ServerContext*, const v1::ListSessionsRequest* request,
+                                                   v1::ListSessionsResponse* response) {
+  absl::StatusOr<Page<SessionRecord>> page =
+      store_->ListSessions(request->parent(), request->page_size(), request->page_token());
+  if (!page.ok()) return ToGrpcStatus(page.status());
+  for (const SessionRecord& record : page->entries) *response->add_sessions() = ToProto(record);
+  response->set_next_page_token(page->next_page_token);
+  return grpc::Status::OK;
+}
+
+grpc::Status InventoryMappingService::EndSession(grpc::ServerContext*, const v1::EndSessionRequest* request,
+                                                 v1::EndSessionResponse* response) {
+  absl::StatusOr<SessionRecord> record = store_->EndSession(request->name());
+  if (!record.ok()) return ToGrpcStatus(record.status());
+  {
+    std::lock_guard<std::mutex> lock(session_mutex_);
+    if (active_ != nullptr && active_->record.name == request->name()) active_.reset();
+  }
+  v1::WatchInventoryResponse ended;
+  ended.set_change(v1::INVENTORY_CHANGE_SESSION_ENDED);
+  ended.set_counted_items(record->counted_items);
+  Publish(request->name(), {ended});
+  *response->mutable_session() = ToProto(*record);
+  return grpc::Status::OK;
+}
+
+grpc::Status InventoryMappingService::CountItems(grpc::ServerContext*, const v1::CountItemsRequest* request,
+                                                 v1::CountItemsResponse* response) {
+  GroupBy group_by = GroupBy::kNone;
+  switch (request->group_by()) {
+    case v1::GROUP_BY_UNSPECIFIED:
+    case v1::GROUP_BY_NONE: group_by = GroupBy::kNone; break;
+    case v1::GROUP_BY_ZONE: group_by = GroupBy::kZone; break;
+    case v1::GROUP_BY_RACK: group_by = GroupBy::kRack; break;
+    case v1::GROUP_BY_LOCATION: group_by = GroupBy::kLocation; break;
+    default: return grpc::Status(grpc::INVALID_ARGUMENT, "group_by must be NONE, ZONE, RACK or LOCATION");
+  }
+  absl::StatusOr<CountResult> result = store_->CountItems(request->session(), group_by, request->filter());
+  if (!result.ok()) return ToGrpcStatus(result.status());
+  for (const ItemCount& count : result->counts) {
+    v1::ItemCount* out = response->add_counts();
+    out->set_key(count.key);
+    out->set_count(count.count);
+  }
+  response->set_total(result->total);
+  return grpc::Status::OK;
+}
+
+grpc::Status InventoryMappingService::ListItems(grpc::ServerContext*, const v1::ListItemsRequest* request,
+                                                v1::ListItemsResponse* response) {
+  absl::StatusOr<Page<ItemRecord>> page =
+      store_->ListItems(request->session(), request->filter(), request->page_size(), request->page_token());
+  if (!page.ok()) return ToGrpcStatus(page.status());
+  for (const ItemRecord& item : page->entries) *response->add_items() = ToProto(item);
+  response->set_next_page_token(page->next_page_token);
+  return grpc::Status::OK;
+}
+
+grpc::Status InventoryMappingService::ListUncertainAreas(grpc::ServerContext*,
+                                                         const v1::ListUncertainAreasRequest* request,
+                                                         v1::ListUncertainAreasResponse* response) {
+  absl::StatusOr<Page<UncertainAreaRecord>> page =
+      store_->ListUncertainAreas(request->session(), request->page_size(), request->page_token());
+  if (!page.ok()) return ToGrpcStatus(page.status());
+  for (const UncertainAreaRecord& area : page->entries) *response->add_areas() = ToProto(area);
+  response->set_next_page_token(page->next_page_token);
+  return grpc::Status::OK;
+}
+
+grpc::Status InventoryMappingService::GetDiscrepancies(grpc::ServerContext*, const v1::GetDiscrepanciesRequest* request,
+                                                       v1::GetDiscrepanciesResponse* response) {
+  absl::StatusOr<std::vector<Discrepancy>> result =
+      store_->GetDiscrepancies(request->session(), request->expected_counts_csv());
+  if (!result.ok()) return ToGrpcStatus(result.status());
+  for (const Discrepancy& d : *result) {
+    v1::Discrepancy* out = response->add_discrepancies();
+    out->set_location_code(d.location_code);
+    out->set_expected(d.expected);
+    out->set_counted(d.counted);
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status InventoryMappingService::WatchInventory(grpc::ServerContext* context,
+                                                     const v1::WatchInventoryRequest* request,
+                                                     grpc::ServerWriter<v1::WatchInventoryResponse>* writer) {
+  absl::StatusOr<SessionRecord> record = store_->GetSession(request->session());
+  if (!record.ok()) return ToGrpcStatus(record.status());
+  if (record->state != SessionState::kOpen) {
+    return grpc::Status(grpc::FAILED_PRECONDITION, absl::StrCat("session ", record->name, " has ended; nothing to watch"));
+  }
+  std::list<Watcher>::iterator watcher;
+  {
+    std::lock_guard<std::mutex> lock(watch_mutex_);
+    watcher = watchers_.insert(watchers_.end(), Watcher{request->session(), {}, 0});
+  }
+  writer->SendInitialMetadata();
+  bool ended = false;
+  while (!context->IsCancelled() && !stopping_ && !ended) {
+    std::deque<v1::WatchInventoryResponse> batch;
+    {
+      std::unique_lock<std::mutex> lock(watch_mutex_);
+      changed_.wait_for(lock, std::chrono::milliseconds(200), [&] { return !watcher->queue.empty() || stopping_; });
+      batch.swap(watcher->queue);
+    }
+    for (const auto& change : batch) {
+      if (!writer->Write(change)) {
+        ended = true;
+        break;
+      }
+      if (change.change() == v1::INVENTORY_CHANGE_SESSION_ENDED) ended = true;
+    }
+  }
+  std::lock_guard<std::mutex> lock(watch_mutex_);
+  watchers_.erase(watcher);
+  return grpc::Status::OK;
+}
+
+grpc::Status InventoryMappingService::ExportSession(grpc::ServerContext*, const v1::ExportSessionRequest* request,
+                                                    v1::ExportSessionResponse* response) {
+  ExportFormat format = ExportFormat::kCsv;
+  if (request->format() == v1::EXPORT_FORMAT_JSON) {
+    format = ExportFormat::kJson;
+  } else if (request->format() != v1::EXPORT_FORMAT_CSV && request->format() != v1::EXPORT_FORMAT_UNSPECIFIED) {
+    return grpc::Status(grpc::INVALID_ARGUMENT, "format must be CSV or JSON");
+  }
+  absl::StatusOr<std::string> content = store_->ExportSession(request->session(), format);
+  if (!content.ok()) return ToGrpcStatus(content.status());
+  response->set_content(*content);
+  response->set_mime_type(format == ExportFormat::kJson ? "application/json" : "text/csv");
+  return grpc::Status::OK;
+}
+
+grpc::Status InventoryMappingService::RenderMap(grpc::ServerContext*, const v1::RenderMapRequest* request,
+                                                v1::RenderMapResponse* response) {
+  absl::StatusOr<SessionRecord> record = store_->GetSession(request->session());
+  if (!record.ok()) return ToGrpcStatus(record.status());
+  MapRenderInput input;
+  absl::StatusOr<WarehouseLayout> layout = store_->GetLayout(ParentOf(record->name));
+  if (layout.ok()) input.layout = std::move(*layout);
+  std::string token;
+  do {
+    absl::StatusOr<Page<ItemRecord>> page = store_->ListItems(record->name, "", 1000, token);
+    if (!page.ok()) return ToGrpcStatus(page.status());
+    input.items.insert(input.items.end(), page->entries.begin(), page->entries.end());
+    token = page->next_page_token;
+  } while (!token.empty());
+  absl::StatusOr<Page<UncertainAreaRecord>> areas =
+      store_->ListUncertainAreas(record->name, kUncertainSnapshotPageSize, "");
+  if (areas.ok()) input.uncertain = std::move(areas->entries);
+  absl::StatusOr<std::vector<PoseSample>> poses = store_->GetTrajectories(record->name);
+  if (poses.ok()) input.poses = std::move(*poses);
+  absl::StatusOr<std::string> png =
+      RenderMapPng(input, request->pixels_per_metre() == 0 ? kDefaultPixelsPerMetre : request->pixels_per_metre());
+  if (!png.ok()) return ToGrpcStatus(png.status());
+  response->set_png(std::move(*png));
+  return grpc::Status::OK;
+}
+
+std::vector<v1::UncertainArea> InventoryMappingService::UncertainSnapshot(const std::string& session_name) {
+  std::vector<v1::UncertainArea> areas;
+  absl::StatusOr<Page<UncertainAreaRecord>> page = store_->ListUncertainAreas(session_name, kUncertainSnapshotPageSize, "");
+  if (!page.ok()) return areas;
+  for (const UncertainAreaRecord& area : page->entries) areas.push_back(ToProto(area));
+  return areas;
+}
+
+grpc::Status InventoryMappingService::StreamUncertainAreas(grpc::ServerContext* context,
+                                                           const v1::StreamUncertainAreasRequest* request,
+                                                           grpc::ServerWriter<v1::StreamUncertainAreasResponse>* writer) {
+  if (!request->session().empty()) {
+    absl::StatusOr<SessionRecord> record = store_->GetSession(request->session());
+    if (!record.ok()) return ToGrpcStatus(record.status());
+  }
+  uint64_t sent_version = ~uint64_t{0};
+  while (!context->IsCancelled() && !stopping_) {
+    uint64_t version = 0;
+    {
+      std::unique_lock<std::mutex> lock(watch_mutex_);
+      changed_.wait_for(lock, std::chrono::milliseconds(500), [&] { return change_version_ != sent_version || stopping_; });
+      version = change_version_;
+    }
+    if (version == sent_version) continue;
+    std::string session = request->session();
+    if (session.empty()) {
+      std::lock_guard<std::mutex> lock(session_mutex_);
+      if (active_ != nullptr) session = active_->record.name;
+    }
+    v1::StreamUncertainAreasResponse response;
+    if (!session.empty()) {
+      for (v1::UncertainArea& area : UncertainSnapshot(session)) *response.add_areas() = std::move(area);
+    }
+    if (!writer->Write(response)) break;
+    sent_version = version;
+  }
+  return grpc::Status::OK;
+}
+
+}  // namespace rackscan::inventory

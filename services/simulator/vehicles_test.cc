@@ -1,0 +1,50 @@
+#include "services/simulator/vehicles.h"
+
+#include <cmath>
+
+#include "gtest/gtest.h"
+
+namespace rackscan::sim {
+namespace {
+
+TEST(FootprintTest, SeparatingAxisTestHandlesRotatedRectangles) {
+  const Footprint a{{0.0, 0.0}, 2.0, 1.0, 0.0};
+  EXPECT_TRUE(FootprintsOverlap(a, Footprint{{1.5, 0.0}, 1.2, 1.2, 0.0}));
+  EXPECT_FALSE(FootprintsOverlap(a, Footprint{{1.7, 0.0}, 0.6, 0.6, 0.0}));
+  // Diamonds (squares turned 45 deg): the first passes the corner (1, 0.5) with its edge outside it, the
+  // second covers the corner although its centre's bounding box test alone would not decide it.
+  EXPECT_FALSE(FootprintsOverlap(a, Footprint{{1.5, 0.9}, 1.0, 1.0, M_PI_4}));
+  EXPECT_TRUE(FootprintsOverlap(a, Footprint{{1.3, 0.8}, 1.0, 1.0, M_PI_4}));
+}
+
+TEST(TrafficTest, VehiclesFollowTheirRoutesAndYieldToAgvs) {
+  auto warehouse = GenerateWarehouse(6, WarehousePreset::kMedium);
+  ASSERT_TRUE(warehouse.ok());
+  auto traffic = Traffic::Create(*warehouse, TrafficOptions{});
+  ASSERT_TRUE(traffic.ok());
+  const std::vector<VehicleState> before = traffic->States();
+  ASSERT_EQ(before.size(), warehouse->vehicles.size());
+  for (int i = 0; i < 50; ++i) traffic->Step(i * 0.02, 0.02, {});
+  const std::vector<VehicleState> after = traffic->States();
+  for (size_t i = 0; i < after.size(); ++i) {
+    const double moved = std::hypot(after[i].pose.x_m - before[i].pose.x_m, after[i].pose.y_m - before[i].pose.y_m);
+    EXPECT_GT(moved, 0.2) << after[i].id;
+    EXPECT_GT(after[i].velocity_mps.norm(), 0.0);
+  }
+  // An AGV right in front of vehicle 0 holds it.
+  const VehicleState& v = after[0];
+  const Footprint agv{Eigen::Vector2d(v.pose.x_m, v.pose.y_m) +
+                          (0.5 * v.size_m.x() + 0.8) * Eigen::Vector2d(std::cos(v.pose.yaw_rad), std::sin(v.pose.yaw_rad)),
+                      1.0, 1.0, v.pose.yaw_rad};
+  const std::vector<Footprint> agvs = {agv};
+  traffic->Step(1.0, 0.02, agvs);
+  const VehicleState held = traffic->States()[0];
+  EXPECT_EQ(held.velocity_mps.norm(), 0.0);
+  EXPECT_DOUBLE_EQ(held.pose.x_m, v.pose.x_m);
+  std::vector<ScenePrimitive> prims;
+  traffic->AppendPrimitives(&prims);
+  for (const ScenePrimitive& p : prims) EXPECT_EQ(p.kind, PrimitiveKind::kVehicle);
+}
+
+}  // namespace
+}  // namespace rackscan::sim

@@ -1,0 +1,149 @@
+// rackscan-eval speech --manifest FILE.tsv [--json] [--wake-phrase "hey forklift"] [--min-confidence 0.5]
+//     [--stop-min-confidence 0.35] [--model-dir DIR] [--no-baseline] [--scores FILE.tsv]
+//
+// Scores the speech-command recognizer (phone-loop rejection) and the plain-grammar PocketSphinx baseline on a
+// manifest written by services/speech_intent/testdata/make_testset.sh. Prints intent_accuracy,
+// slot_accuracy, false_accept_rate and real_time_factor for both; with --json the last stdout line is one JSON
+// object. --scores writes one line per utterance (path, expected, got, confidence, hypothesis) for tuning.
+
+#include <fstream>
+#include <iostream>
+#include <memory>
+
+#include "nlohmann/json.hpp"
+#include "services/speech_intent/intent_grammar.h"
+#include "services/speech_intent/manifest_evaluation.h"
+#include "services/speech_intent/speech_recognizer.h"
+#include "tests/eval/eval_registry.h"
+
+namespace rackscan::speech {
+namespace {
+
+constexpr int kMaxErrorsListed = 20;
+
+nlohmann::json ScoreJson(const ManifestScore& s) {
+  return {{"utterances", s.utterances},
+          {"commands", s.commands},
+          {"rejections_expected", s.rejections_expected},
+          {"intent_accuracy", s.IntentAccuracy()},
+          {"slot_accuracy", s.SlotAccuracy()},
+          {"false_accept_rate", s.FalseAcceptRate()},
+          {"false_accepts", s.false_accepts},
+          {"real_time_factor", s.RealTimeFactor()},
+          {"cpu_real_time_factor", s.CpuRealTimeFactor()},
+          {"audio_s", s.audio_s}};
+}
+
+void ListErrors(const char* label, const std::vector<ManifestOutcome>& outcomes) {
+  int listed = 0;
+  for (const ManifestOutcome& o : outcomes) {
+    if (o.slots_correct) continue;
+    if (++listed > kMaxErrorsListed) break;
+    std::cerr << label << " error: " << o.entry->wav_path << " expected " << IntentTypeName(o.entry->expected) << " {"
+              << FormatSlots(o.entry->expected_slots) << "} got " << IntentTypeName(o.result.intent.type) << " {"
+              << FormatSlots(o.result.intent.slots) << "} hyp='" << o.result.hypothesis
+              << "' conf=" << o.result.confidence << "\n";
+  }
+}
+
+int RunSpeechEval(const eval::EvalArgs& args) {
+  const std::string manifest_path = args.GetString("manifest", "");
+  const bool json = args.GetBool("json");
+  const bool no_baseline = args.GetBool("no-baseline");
+  const std::string scores_path = args.GetString("scores", "");
+  RecognizerOptions options;
+  options.model_dir = args.GetString("model-dir", options.model_dir);
+  options.wake_phrase = args.GetString("wake-phrase", "");
+  absl::StatusOr<double> min_conf = args.GetDouble("min-confidence", options.min_confidence);
+  const std::string rejection = "phone_loop_ratio";
+  const std::string measure = args.GetString("confidence", "utterance");
+  if (measure == "min_word") {
+    options.confidence_measure = ConfidenceMeasure::kMinWord;
+  } else if (measure != "utterance") {
+    std::cerr << "rackscan-eval speech: --confidence must be utterance or min_word\n";
+    return 2;
+  }
+  absl::StatusOr<double> stop_conf = args.GetDouble("stop-min-confidence", options.stop_min_confidence);
+  for (const absl::Status& s :
+       {min_conf.status(), stop_conf.status(), args.Finish()}) {
+    if (!s.ok()) {
+      std::cerr << "rackscan-eval speech: " << s.message() << "\n";
+      return 2;
+    }
+  }
+  if (manifest_path.empty()) {
+    std::cerr << "rackscan-eval speech: --manifest FILE.tsv is required (make one with "
+                 "services/speech_intent/testdata/make_testset.sh)\n";
+    return 2;
+  }
+  options.min_confidence = *min_conf;
+  options.stop_min_confidence = *stop_conf;
+
+  absl::StatusOr<std::vector<ManifestEntry>> entries = ReadManifest(manifest_path);
+  if (!entries.ok()) {
+    std::cerr << "rackscan-eval speech: " << entries.status().message() << "\n";
+    return 1;
+  }
+  absl::StatusOr<std::unique_ptr<IntentGrammar>> grammar = IntentGrammar::Create(DefaultIntentDefinitions());
+  if (!grammar.ok()) {
+    std::cerr << "rackscan-eval speech: " << grammar.status().message() << "\n";
+    return 1;
+  }
+  std::shared_ptr<const IntentGrammar> shared_grammar = std::move(*grammar);
+
+  auto run = [&](const RecognizerOptions& o, const char* label,
+                 std::vector<ManifestOutcome>* outcomes) -> absl::StatusOr<ManifestScore> {
+    absl::StatusOr<std::unique_ptr<SpeechRecognizer>> recognizer = CreatePocketSphinxRecognizer(o, shared_grammar);
+    if (!recognizer.ok()) return recognizer.status();
+    std::cerr << "speech eval: " << label << " on " << entries->size() << " utterances\n";
+    return ScoreManifest(*entries, **recognizer, outcomes);
+  };
+
+  std::vector<ManifestOutcome> outcomes;
+  absl::StatusOr<ManifestScore> score = run(options, rejection.c_str(), &outcomes);
+  if (!score.ok()) {
+    std::cerr << "rackscan-eval speech: " << score.status().message() << "\n";
+    return 1;
+  }
+  ListErrors("speech", outcomes);
+  if (!scores_path.empty()) {
+    std::ofstream out(scores_path);
+    for (const ManifestOutcome& o : outcomes) {
+      out << o.entry->wav_path << "\t" << IntentTypeName(o.entry->expected) << "\t"
+          << IntentTypeName(o.result.intent.type) << "\t" << o.result.confidence << "\t" << o.result.hypothesis;
+      for (const RecognizedWord& w : o.result.words) out << "\t" << w.word << ":" << w.confidence << ":" << (w.end_s - w.start_s);
+      out << "\n";
+    }
+  }
+  nlohmann::json report = ScoreJson(*score);
+  report["manifest"] = manifest_path;
+  report["rejection"] = rejection;
+  report["confidence_measure"] = measure;
+  report["min_confidence"] = options.min_confidence;
+  report["stop_min_confidence"] = options.stop_min_confidence;
+  report["wake_phrase"] = options.wake_phrase;
+  if (!no_baseline) {
+    RecognizerOptions baseline = options;
+    baseline.rejection = RejectionMethod::kNone;
+    std::vector<ManifestOutcome> baseline_outcomes;
+    absl::StatusOr<ManifestScore> b = run(baseline, "plain-grammar baseline", &baseline_outcomes);
+    if (!b.ok()) {
+      std::cerr << "rackscan-eval speech: baseline: " << b.status().message() << "\n";
+      return 1;
+    }
+    report["baseline"] = ScoreJson(*b);
+    report["baseline"]["rejection"] = "none";
+  }
+  if (json) {
+    std::cout << report.dump() << std::endl;
+  } else {
+    std::cout << report.dump(2) << std::endl;
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace rackscan::speech
+
+RACKSCAN_EVAL_SUBCOMMAND("speech", "speech-command intent accuracy, false accepts and RTF on a WAV manifest",
+                         rackscan::speech::RunSpeechEval);

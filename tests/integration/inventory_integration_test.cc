@@ -1,0 +1,204 @@
+// rackscan-inventory-mapping as a real binary on loopback, fed by rackscan-sim through rackscan-sensing:
+// sessions, WMS queries with their error codes, the map render, a SIGKILL and a resume, and refusal of a
+// foreign database file.
+
+#include <signal.h>
+
+#include <chrono>
+#include <fstream>
+#include <thread>
+
+#include <gmock/gmock.h>
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "rackscan/v1/inventory_mapping.grpc.pb.h"
+#include "tests/integration/test_process.h"
+
+namespace rackscan::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+auto In(int seconds) { return std::chrono::system_clock::now() + std::chrono::seconds(seconds); }
+
+class InventoryIntegrationTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = MakeTempDir("inventory");
+    const char* data = std::getenv("RACKSCAN_SHARED_DATA_DIR");
+    const std::string models = std::string(data != nullptr ? data : "../shared/data") + "/models/yolo-fastest-1.1-coco";
+    // A real detector on the real model; it is not trained on cardboard boxes, so counts are not asserted here
+    // (accuracy is the job of rackscan-eval inventory), only the service's behaviour.
+    detector_ = "yolo:" + models + "/yolo-fastest-1.1.cfg:" + models + "/yolo-fastest-1.1.weights";
+    auto sensing = ChildProcess::Start(BinaryPath("rackscan-sensing"),
+                                       {"--listen", "127.0.0.1:0", "--ports_file", dir_ + "/sensing.ports"},
+                                       dir_ + "/sensing.log");
+    ASSERT_TRUE(sensing.ok());
+    sensing_.emplace(std::move(*sensing));
+    auto ports = WaitForPortsFile(dir_ + "/sensing.ports", std::chrono::seconds(20));
+    ASSERT_TRUE(ports.ok());
+    sensing_address_ = ports->grpc_address;
+  }
+
+  ServerPorts StartInventory(const std::string& listen = "127.0.0.1:0") {
+    const std::string config = dir_ + "/inventory.pbtxt";
+    std::ofstream(config) << "server { listen_address: \"" << listen << "\" ports_file: \"" << dir_
+                          << "/inventory.ports\" shutdown_grace_s: 2 }\n"
+                          << "sensing_address: \"" << sensing_address_ << "\"\n"
+                          << "database_path: \"" << dir_ << "/inventory.db\"\n"
+                          << "detector: \"" << detector_ << "\"\n";
+    std::remove((dir_ + "/inventory.ports").c_str());
+    auto child = ChildProcess::Start(BinaryPath("rackscan-inventory-mapping"), {"--config", config},
+                                     dir_ + "/inventory.log");
+    EXPECT_TRUE(child.ok());
+    inventory_.emplace(std::move(*child));
+    auto ports = WaitForPortsFile(dir_ + "/inventory.ports", std::chrono::seconds(60));
+    EXPECT_TRUE(ports.ok()) << ports.status();
+    stub_ = v1::InventoryMappingService::NewStub(
+        grpc::CreateChannel(ports->grpc_address, grpc::InsecureChannelCredentials()));
+    return *ports;
+  }
+
+  std::string dir_;
+  std::string detector_;
+  std::string sensing_address_;
+  std::optional<ChildProcess> sensing_;
+  std::optional<ChildProcess> inventory_;
+  std::unique_ptr<v1::InventoryMappingService::Stub> stub_;
+};
+
+TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
+  const ServerPorts first = StartInventory();
+  v1::Session session;
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::StartSessionRequest request;
+    request.set_parent("warehouses/test");
+    request.add_vehicle_ids("agv-1");
+    v1::StartSessionResponse response;
+    ASSERT_TRUE(stub_->StartSession(&context, request, &response).ok());
+    session = response.session();
+    EXPECT_EQ(session.state(), v1::SESSION_STATE_OPEN);
+    EXPECT_THAT(session.name(), HasSubstr("warehouses/test/sessions/"));
+  }
+  // The simulator drives its route and its frames go through sensing into the pipeline.
+  std::string output;
+  ASSERT_EQ(RunCommand(BinaryPath("rackscan-sim"), {"--sensing", sensing_address_, "--route", "--duration_s", "2",
+                                                    "--speed_factor", "2", "--warehouse", "small", "--seed", "9"},
+                       &output),
+            0)
+      << output;
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::CountItemsRequest request;
+    request.set_session(session.name());
+    request.set_group_by(v1::GROUP_BY_RACK);
+    v1::CountItemsResponse response;
+    EXPECT_TRUE(stub_->CountItems(&context, request, &response).ok());
+  }
+  // Bad requests get the right codes and the service keeps serving.
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::GetSessionRequest request;
+    request.set_name("warehouses/test/sessions/nope");
+    v1::GetSessionResponse response;
+    EXPECT_EQ(stub_->GetSession(&context, request, &response).error_code(), grpc::NOT_FOUND);
+  }
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::CountItemsRequest request;
+    request.set_session(session.name());
+    request.set_filter("colour=red");
+    v1::CountItemsResponse response;
+    const grpc::Status status = stub_->CountItems(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("colour"));
+  }
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::ListItemsRequest request;
+    request.set_session(session.name());
+    request.set_page_size(1000000);
+    v1::ListItemsResponse response;
+    EXPECT_EQ(stub_->ListItems(&context, request, &response).error_code(), grpc::INVALID_ARGUMENT);
+  }
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::RenderMapRequest request;
+    request.set_session(session.name());
+    v1::RenderMapResponse response;
+    ASSERT_TRUE(stub_->RenderMap(&context, request, &response).ok());
+    const std::vector<uchar> bytes(response.png().begin(), response.png().end());
+    const cv::Mat png = cv::imdecode(bytes, cv::IMREAD_COLOR);
+    EXPECT_FALSE(png.empty());
+  }
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::ExportSessionRequest request;
+    request.set_session(session.name());
+    request.set_format(v1::EXPORT_FORMAT_CSV);
+    v1::ExportSessionResponse response;
+    ASSERT_TRUE(stub_->ExportSession(&context, request, &response).ok());
+    EXPECT_EQ(response.mime_type(), "text/csv");
+  }
+
+  // SIGKILL, then a restart on the same database resumes the open session.
+  inventory_->Signal(SIGKILL);
+  ASSERT_TRUE(inventory_->WaitForExit(std::chrono::seconds(10)).has_value());
+  StartInventory();
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::GetSessionRequest request;
+    request.set_name(session.name());
+    v1::GetSessionResponse response;
+    ASSERT_TRUE(stub_->GetSession(&context, request, &response).ok());
+    EXPECT_EQ(response.session().state(), v1::SESSION_STATE_OPEN);
+  }
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::EndSessionRequest request;
+    request.set_name(session.name());
+    v1::EndSessionResponse response;
+    ASSERT_TRUE(stub_->EndSession(&context, request, &response).ok());
+    EXPECT_EQ(response.session().state(), v1::SESSION_STATE_ENDED);
+  }
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::EndSessionRequest request;
+    request.set_name(session.name());
+    v1::EndSessionResponse response;
+    EXPECT_EQ(stub_->EndSession(&context, request, &response).error_code(), grpc::FAILED_PRECONDITION);
+  }
+  inventory_->Signal(SIGTERM);
+  EXPECT_EQ(inventory_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+  (void)first;
+}
+
+TEST_F(InventoryIntegrationTest, RefusesAForeignDatabaseWithoutTouchingIt) {
+  const std::string database = dir_ + "/inventory.db";
+  std::ofstream(database) << "this is somebody else's file, not a database";
+  const std::string before = "this is somebody else's file, not a database";
+  const std::string config = dir_ + "/foreign.pbtxt";
+  std::ofstream(config) << "database_path: \"" << database << "\"\ndetector: \"" << detector_ << "\"\n";
+  std::string output;
+  EXPECT_NE(RunCommand(BinaryPath("rackscan-inventory-mapping"), {"--config", config}, &output), 0);
+  EXPECT_THAT(output, HasSubstr(database));
+  std::ifstream file(database);
+  std::string after((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(after, before);
+}
+
+}  // namespace
+}  // namespace rackscan::testing

@@ -1,0 +1,113 @@
+// rackscan-sim as a real vehicle on loopback: its frames reach sensing and pass validation, and it keeps
+// publishing across a sensing restart.
+
+#include <signal.h>
+
+#include <atomic>
+#include <chrono>
+#include <fstream>
+#include <thread>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "common/cloud_codec.h"
+#include "common/image_codec.h"
+#include "common/sensing_client.h"
+#include "tests/integration/test_process.h"
+
+namespace rackscan::testing {
+namespace {
+
+template <typename Predicate>
+bool WaitFor(Predicate predicate, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (predicate()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return predicate();
+}
+
+class SimVehicleTest : public ::testing::Test {
+ protected:
+  void SetUp() override { dir_ = MakeTempDir("simvehicle"); }
+
+  ServerPorts StartSensing(const std::string& address) {
+    const std::string ports_file = dir_ + "/ports" + std::to_string(++starts_);
+    auto child = ChildProcess::Start(BinaryPath("rackscan-sensing"),
+                                     {"--listen", address, "--ports_file", ports_file}, dir_ + "/sensing.log");
+    EXPECT_TRUE(child.ok());
+    sensing_.emplace(std::move(*child));
+    auto ports = WaitForPortsFile(ports_file, std::chrono::seconds(20));
+    EXPECT_TRUE(ports.ok()) << ports.status();
+    return ports.ok() ? *ports : ServerPorts();
+  }
+
+  std::string dir_;
+  int starts_ = 0;
+  std::optional<ChildProcess> sensing_;
+};
+
+TEST_F(SimVehicleTest, PublishesValidFramesAndGroundTruth) {
+  const ServerPorts ports = StartSensing("127.0.0.1:0");
+  std::atomic<int> complete_frames{0};
+  std::atomic<int> bad_frames{0};
+  FrameSubscriber::Options options;
+  options.address = ports.grpc_address;
+  options.vehicle_id = "agv-1";
+  options.queue_frames = 128;
+  FrameSubscriber subscriber(options, [&](const v1::Frame& frame, uint64_t) {
+    const bool ok = frame.has_pose() && DecodeCloud(frame.cloud()).ok() && DecodeImage(frame.image()).ok() &&
+                    frame.camera().fx() > 0;
+    ok ? ++complete_frames : ++bad_frames;
+  });
+  subscriber.Start();
+  ASSERT_TRUE(WaitFor([&] { return subscriber.connections() == 1; }, std::chrono::seconds(10)));
+  const std::string truth = dir_ + "/truth.json";
+  std::string output;
+  ASSERT_EQ(RunCommand(BinaryPath("rackscan-sim"),
+                       {"--sensing", ports.grpc_address, "--route", "--duration_s", "1.5", "--speed_factor", "0",
+                        "--warehouse", "small", "--seed", "5", "--truth_out", truth},
+                       &output),
+            0)
+      << output;
+  EXPECT_TRUE(WaitFor([&] { return complete_frames >= 14; }, std::chrono::seconds(20))) << complete_frames;
+  subscriber.Stop();
+  EXPECT_EQ(bad_frames, 0);
+  std::ifstream file(truth);
+  const nlohmann::json json = nlohmann::json::parse(file, nullptr, false);
+  ASSERT_FALSE(json.is_discarded());
+  EXPECT_FALSE(json["boxes"].empty());
+}
+
+TEST_F(SimVehicleTest, KeepsPublishingAcrossASensingRestart) {
+  ServerPorts ports = StartSensing("127.0.0.1:0");
+  std::atomic<int> frames{0};
+  FrameSubscriber::Options options;
+  options.address = ports.grpc_address;
+  options.queue_frames = 64;
+  options.reconnect.initial_backoff = std::chrono::milliseconds(20);
+  options.reconnect.max_backoff = std::chrono::milliseconds(200);
+  FrameSubscriber subscriber(options, [&](const v1::Frame&, uint64_t) { ++frames; });
+  subscriber.Start();
+  auto sim = ChildProcess::Start(BinaryPath("rackscan-sim"),
+                                 {"--sensing", ports.grpc_address, "--route", "--speed_factor", "1", "--warehouse",
+                                  "small", "--seed", "6"},
+                                 dir_ + "/sim.log");
+  ASSERT_TRUE(sim.ok());
+  ASSERT_TRUE(WaitFor([&] { return frames >= 3; }, std::chrono::seconds(30)));
+  sensing_->Signal(SIGTERM);
+  ASSERT_TRUE(sensing_->WaitForExit(std::chrono::seconds(15)).has_value());
+  StartSensing(ports.grpc_address);
+  ASSERT_TRUE(WaitFor([&] { return subscriber.connections() >= 2; }, std::chrono::seconds(20)));
+  const int before = frames;
+  EXPECT_TRUE(WaitFor([&] { return frames >= before + 3; }, std::chrono::seconds(30)));
+  sim->Signal(SIGTERM);
+  EXPECT_EQ(sim->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+  subscriber.Stop();
+}
+
+}  // namespace
+}  // namespace rackscan::testing
