@@ -1,0 +1,472 @@
+#include "services/vehicle_detection/vehicle_detector.h"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "services/vehicle_detection/scaling_series.h"
+
+namespace rackscan::vehicle_detection {
+namespace {
+
+// Scaling Series size of a track update (a local search around the prediction).
+constexpr int kTrackUpdateStages = 7;
+constexpr int kTrackUpdateParticles = 32;
+constexpr int kTrackUpdateFirstStageMultiplier = 2;
+// Points per evaluation of a track update (a local search needs fewer than a fit from scratch).
+constexpr int kTrackUpdateMaxPoints = 96;
+// The 90-degree alternative fit is a local search too.
+constexpr int kRotatedFitFirstStageMultiplier = 1;
+// Support points at which the confidence's support factor reaches 1 - 1/e.
+constexpr double kConfidenceSupportScale = 15.0;
+// Candidates closer than this to a track's centre, beyond half the vehicle diagonal, belong to it, metres.
+constexpr double kExplainedMarginM = 0.5;
+// Most scans kept for the reference search (bounds memory at high scan rates).
+constexpr size_t kMaxHistoryScans = 32;
+// A velocity more than this off the fitted length axis counts as sideways, radians.
+constexpr double kSidewaysMotionRad = 30.0 * M_PI / 180.0;
+// A fit rotated by 90 degrees that scores at least this share of the best is a second hypothesis.
+constexpr double kAmbiguousFitScoreRatio = 0.9;
+
+double Diagonal(const MeasurementModelOptions& m) { return std::hypot(m.length_m, m.width_m); }
+
+// `yaw` or `yaw + pi`, whichever points closer to `direction_rad`.
+double AlignHeading(double yaw_rad, double direction_rad) {
+  return std::abs(WrapAngleRad(yaw_rad - direction_rad)) <= 0.5 * M_PI ? WrapAngleRad(yaw_rad)
+                                                                      : WrapAngleRad(yaw_rad + M_PI);
+}
+
+// True when `point` lies in the rectangle of half sizes (hx, hy) at `pose`.
+bool InsideRectangle(const Pose2& pose, double hx, double hy, const Eigen::Vector2d& point) {
+  const Eigen::Vector2d local = pose.Inverse().Apply(point);
+  return std::abs(local.x()) <= hx && std::abs(local.y()) <= hy;
+}
+
+uint64_t MixSeed(uint64_t seed, uint64_t counter) {
+  // splitmix64 step: distinct, well-spread seeds per sampler call.
+  uint64_t z = seed + 0x9E3779B97F4A7C15ull * (counter + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+}  // namespace
+
+struct VehicleDetector::Frame {
+  double stamp_s = 0.0;
+  Pose2 map_from_vehicle;
+  Eigen::Vector2d viewpoint_map_m = Eigen::Vector2d::Zero();
+  std::vector<ClusteredObject> objects;
+  std::vector<std::vector<Eigen::Vector2d>> object_points_map;
+  std::vector<Eigen::Vector2d> object_centroid_map;
+  std::vector<double> object_radius_m;  // Largest distance of an object point from its centroid.
+  std::optional<VirtualScan> virtual_scan;
+};
+
+struct VehicleDetector::Track {
+  int64_t id = 0;
+  Pose2 pose_map;
+  Eigen::Vector2d velocity_mps = Eigen::Vector2d::Zero();
+  bool confirmed = false;
+  bool supported_this_scan = false;
+  int misses = 0;
+  int age_scans = 1;
+  int support_points = 0;
+  double last_innovation_mps = 0.0;
+};
+
+VehicleDetector::VehicleDetector(const DetectorOptions& options)
+    : options_(options),
+      clusterer_(options.clustering),
+      fitter_(options.virtual_scan.type, options.model, options.scaling_series) {}
+
+VehicleDetector::~VehicleDetector() = default;
+
+absl::StatusOr<std::unique_ptr<VehicleDetector>> VehicleDetector::Create(const DetectorOptions& options) {
+  const absl::Status valid = ValidateOptions(options);
+  if (!valid.ok()) return valid;
+  return std::unique_ptr<VehicleDetector>(new VehicleDetector(options));
+}
+
+void VehicleDetector::Reset() {
+  history_.clear();
+  last_difference_.reset();
+  tracks_.clear();
+}
+
+const VirtualScan* VehicleDetector::last_virtual_scan() const {
+  return !history_.empty() && history_.back()->virtual_scan ? &*history_.back()->virtual_scan : nullptr;
+}
+
+const ScanDifference* VehicleDetector::last_difference() const {
+  return last_difference_ ? &*last_difference_ : nullptr;
+}
+
+uint64_t VehicleDetector::NextSeed() { return MixSeed(options_.seed, seed_counter_++); }
+
+absl::Status VehicleDetector::ValidateScan(const PointCloud& cloud, const Rigid3& map_from_vehicle,
+                                           double stamp_s) const {
+  if (cloud.points.empty()) {
+    return absl::InvalidArgumentError("the scan has no points; send a merged lidar scan with at least one point");
+  }
+  if (static_cast<int64_t>(cloud.points.size()) > options_.max_points_per_scan) {
+    return absl::InvalidArgumentError(absl::StrCat("the scan has ", cloud.points.size(),
+                                                   " points, more than max_points_per_scan = ",
+                                                   options_.max_points_per_scan));
+  }
+  const float limit = static_cast<float>(options_.max_abs_coordinate_m);
+  for (size_t i = 0; i < cloud.points.size(); ++i) {
+    const CloudPoint& p = cloud.points[i];
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+      return absl::InvalidArgumentError(absl::StrCat("point ", i, " of the scan has a NaN or infinite coordinate"));
+    }
+    if (std::abs(p.x) > limit || std::abs(p.y) > limit || std::abs(p.z) > limit) {
+      return absl::InvalidArgumentError(absl::StrCat("point ", i, " (", p.x, ", ", p.y, ", ", p.z,
+                                                     ") is farther than max_abs_coordinate_m = ", limit,
+                                                     " m from the vehicle"));
+    }
+  }
+  if (!map_from_vehicle.matrix().allFinite()) {
+    return absl::InvalidArgumentError("map_from_vehicle has a NaN or infinite entry");
+  }
+  if (!std::isfinite(stamp_s)) return absl::InvalidArgumentError("the scan stamp is not finite");
+  if (!history_.empty() && stamp_s <= history_.back()->stamp_s) {
+    return absl::InvalidArgumentError(absl::StrCat("scan stamp ", stamp_s, " s is not after the previous scan's ",
+                                                   history_.back()->stamp_s, " s; scans must come in time order"));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& cloud, const Pose2& map_from_vehicle,
+                                                             double stamp_s) {
+  if (!std::isfinite(map_from_vehicle.x_m) || !std::isfinite(map_from_vehicle.y_m) ||
+      !std::isfinite(map_from_vehicle.yaw_rad)) {
+    return absl::InvalidArgumentError("map_from_vehicle has a NaN or infinite field");
+  }
+  return ProcessScan(cloud, map_from_vehicle.ToRigid3(), stamp_s);
+}
+
+absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& cloud, const Rigid3& map_from_vehicle,
+                                                             double stamp_s) {
+  const absl::Status valid = ValidateScan(cloud, map_from_vehicle, stamp_s);
+  if (!valid.ok()) return valid;
+
+  DetectionResult result;
+  result.stamp_s = stamp_s;
+  ScanStatistics& statistics = result.statistics;
+  statistics.points = static_cast<int>(cloud.points.size());
+
+  absl::StatusOr<GroundSegmentation> ground = SegmentGround(cloud, options_.ground);
+  if (!ground.ok()) return ground.status();
+  statistics.ground_points = ground->num_ground;
+  statistics.obstacle_points = ground->num_obstacle;
+
+  auto frame = std::make_unique<Frame>();
+  frame->stamp_s = stamp_s;
+  frame->map_from_vehicle = ToPose2(map_from_vehicle);
+  const Eigen::Vector3d viewpoint =
+      map_from_vehicle * Eigen::Vector3d(options_.viewpoint_in_vehicle_m.x(), options_.viewpoint_in_vehicle_m.y(), 0);
+  frame->viewpoint_map_m = viewpoint.head<2>();
+  frame->objects = clusterer_.Cluster(cloud, *ground);
+  statistics.objects = static_cast<int>(frame->objects.size());
+  for (const ClusteredObject& object : frame->objects) {
+    std::vector<Eigen::Vector2d> points;
+    points.reserve(object.point_indices.size());
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    for (int index : object.point_indices) {
+      const CloudPoint& p = cloud.points[index];
+      const Eigen::Vector2d xy = (map_from_vehicle * Eigen::Vector3d(p.x, p.y, p.z)).head<2>();
+      points.push_back(xy);
+      sum += xy;
+    }
+    const Eigen::Vector2d centroid = sum / static_cast<double>(points.size());
+    double radius = 0.0;
+    for (const auto& p : points) radius = std::max(radius, (p - centroid).squaredNorm());
+    frame->object_points_map.push_back(std::move(points));
+    frame->object_centroid_map.push_back(centroid);
+    frame->object_radius_m.push_back(std::sqrt(radius));
+  }
+  absl::StatusOr<VirtualScan> scan = VirtualScan::Build(cloud, *ground, frame->objects, options_.virtual_scan);
+  if (!scan.ok()) return scan.status();
+  frame->virtual_scan.emplace(std::move(*scan));
+
+  const MotionOptions& mo = options_.motion;
+  if (!history_.empty() && stamp_s - history_.back()->stamp_s > mo.max_scan_interval_s) {
+    history_.clear();
+    tracks_.clear();
+  }
+  last_difference_.reset();
+  if (!history_.empty()) UpdateTracks(*frame, stamp_s - history_.back()->stamp_s, &statistics);
+  // The reference scan: the newest at least min_difference_interval_s old.
+  const Frame* reference = nullptr;
+  for (auto it = history_.rbegin(); it != history_.rend(); ++it) {
+    if (stamp_s - (*it)->stamp_s >= mo.min_difference_interval_s) {
+      reference = it->get();
+      break;
+    }
+  }
+  if (reference != nullptr) {
+    absl::StatusOr<ScanDifference> difference =
+        DifferenceScans(*reference->virtual_scan, reference->map_from_vehicle, *frame->virtual_scan,
+                        frame->map_from_vehicle, static_cast<int>(frame->objects.size()), options_.differencing);
+    if (!difference.ok()) return difference.status();
+    statistics.new_bins = difference->CountOf(ChangeType::kNew);
+    statistics.vanished_bins = difference->CountOf(ChangeType::kVanished);
+    statistics.newly_free_bins = difference->CountOf(ChangeType::kNewlyFree);
+    statistics.newly_occluded_bins = difference->CountOf(ChangeType::kNewlyOccluded);
+    statistics.dynamic_candidates = static_cast<int>(difference->dynamic_candidates.size());
+    DetectCandidates(*reference, *frame, *difference, stamp_s - reference->stamp_s, &statistics);
+    last_difference_ = std::move(*difference);
+  }
+
+  const MeasurementModelOptions& m = options_.model;
+  for (const Track& track : tracks_) {
+    if (track.confirmed) {
+      ++statistics.confirmed_tracks;
+    } else {
+      ++statistics.tentative_tracks;
+    }
+    if (!track.confirmed || !track.supported_this_scan) continue;
+    const double speed = track.velocity_mps.norm();
+    if (speed < options_.motion.min_speed_mps) continue;
+    DynamicVehicle vehicle;
+    vehicle.id = track.id;
+    vehicle.pose_map = track.pose_map;
+    vehicle.pose_map.yaw_rad = AlignHeading(track.pose_map.yaw_rad, std::atan2(track.velocity_mps.y(),
+                                                                               track.velocity_mps.x()));
+    vehicle.velocity_map_mps = track.velocity_mps;
+    vehicle.length_m = m.length_m;
+    vehicle.width_m = m.width_m;
+    // ConfidenceOf: more support points and a smaller velocity innovation give more confidence.
+    vehicle.confidence = (1.0 - std::exp(-track.support_points / kConfidenceSupportScale)) *
+                         std::exp(-track.last_innovation_mps / options_.motion.max_velocity_change_mps);
+    vehicle.age_scans = track.age_scans;
+    result.vehicles.push_back(vehicle);
+  }
+  history_.push_back(std::move(frame));
+  // Keep what a later reference search can use: scans younger than the interval plus one older.
+  while (history_.size() > 1 && (history_.size() > kMaxHistoryScans ||
+                                 stamp_s - history_[1]->stamp_s >= mo.min_difference_interval_s)) {
+    history_.pop_front();
+  }
+  return result;
+}
+
+ScanEvidence VehicleDetector::Gather(const Frame& frame, const Eigen::Vector2d& center_map, double radius_m,
+                                     int max_points) const {
+  ScanEvidence evidence;
+  evidence.viewpoint_map_m = frame.viewpoint_map_m;
+  evidence.virtual_scan = frame.virtual_scan ? &*frame.virtual_scan : nullptr;
+  evidence.map_from_vehicle = frame.map_from_vehicle;
+  const double radius_squared = radius_m * radius_m;
+  for (size_t o = 0; o < frame.objects.size(); ++o) {
+    if ((frame.object_centroid_map[o] - center_map).norm() > radius_m + frame.object_radius_m[o]) continue;
+    for (const Eigen::Vector2d& p : frame.object_points_map[o]) {
+      if ((p - center_map).squaredNorm() <= radius_squared) evidence.points_map_m.push_back(p);
+    }
+  }
+  ThinPoints(max_points > 0 ? std::min(max_points, options_.model.max_points) : options_.model.max_points,
+             &evidence.points_map_m);
+  return evidence;
+}
+
+void VehicleDetector::UpdateTracks(const Frame& current, double dt_s, ScanStatistics* statistics) {
+  const MeasurementModelOptions& m = options_.model;
+  const TrackerOptions& t = options_.tracker;
+  std::vector<Track> kept;
+  for (Track& track : tracks_) {
+    track.supported_this_scan = false;
+    const Eigen::Vector2d predicted =
+        Eigen::Vector2d(track.pose_map.x_m, track.pose_map.y_m) + track.velocity_mps * dt_s;
+    const double search = t.search_half_extent_m + (track.confirmed ? 0.0 : options_.motion.max_velocity_change_mps * dt_s);
+    const ScanEvidence evidence = Gather(current, predicted,
+                                         0.5 * Diagonal(m) + m.outside_margin_m + m.surface_thickness_m + search,
+                                         kTrackUpdateMaxPoints);
+    const VehicleFit fit =
+        fitter_.Fit(evidence, Pose2{predicted.x(), predicted.y(), track.pose_map.yaw_rad},
+                    Eigen::Vector3d(search, search, t.search_half_extent_yaw_rad), NextSeed(), kTrackUpdateStages,
+                    kTrackUpdateParticles, kTrackUpdateFirstStageMultiplier);
+    const bool supported = fit.support_points >= t.min_support_points && fit.log_likelihood > 0.0 &&
+                           fit.log_likelihood >= t.min_score_per_point * fit.support_points;
+    ++track.age_scans;
+    if (!supported) {
+      if (!track.confirmed) {
+        ++statistics->rejected_by_consistency;
+        continue;
+      }
+      if (++track.misses > t.max_misses) continue;
+      track.pose_map.x_m = predicted.x();
+      track.pose_map.y_m = predicted.y();
+      kept.push_back(track);
+      continue;
+    }
+    const Eigen::Vector2d measured =
+        (Eigen::Vector2d(fit.pose_map.x_m, fit.pose_map.y_m) - Eigen::Vector2d(track.pose_map.x_m, track.pose_map.y_m)) /
+        dt_s;
+    track.last_innovation_mps = (measured - track.velocity_mps).norm();
+    if (!track.confirmed) {
+      if (track.last_innovation_mps > options_.motion.max_velocity_change_mps) {
+        ++statistics->rejected_by_consistency;
+        continue;
+      }
+      track.confirmed = true;
+      track.velocity_mps = 0.5 * (track.velocity_mps + measured);
+    } else {
+      track.velocity_mps += t.velocity_smoothing * (measured - track.velocity_mps);
+    }
+    // Keep the yaw continuous with the track (the fit searched only near it).
+    track.pose_map = Pose2{fit.pose_map.x_m, fit.pose_map.y_m,
+                           track.pose_map.yaw_rad + WrapAngleRad(fit.pose_map.yaw_rad - track.pose_map.yaw_rad)};
+    track.pose_map.yaw_rad = WrapAngleRad(track.pose_map.yaw_rad);
+    track.misses = 0;
+    track.support_points = fit.support_points;
+    track.supported_this_scan = true;
+    kept.push_back(track);
+  }
+  // Two tracks on one vehicle: keep the older (lower id, it was born first).
+  std::sort(kept.begin(), kept.end(), [](const Track& a, const Track& b) { return a.id < b.id; });
+  std::vector<Track> unique;
+  for (const Track& track : kept) {
+    bool duplicate = false;
+    for (const Track& other : unique) {
+      if (InsideRectangle(other.pose_map, 0.5 * m.length_m, 0.5 * m.width_m,
+                          Eigen::Vector2d(track.pose_map.x_m, track.pose_map.y_m))) {
+        duplicate = true;
+        break;
+      }
+    }
+    if (!duplicate) unique.push_back(track);
+  }
+  tracks_ = std::move(unique);
+}
+
+void VehicleDetector::DetectCandidates(const Frame& previous, const Frame& current, const ScanDifference& difference,
+                                       double dt_s, ScanStatistics* statistics) {
+  const MeasurementModelOptions& m = options_.model;
+  const MotionOptions& mo = options_.motion;
+  const TrackerOptions& t = options_.tracker;
+  const double half_diagonal = 0.5 * Diagonal(m);
+  for (int o : difference.dynamic_candidates) {
+    const ClusteredObject& object = current.objects[o];
+    if (object.extent_m.sizes().norm() > options_.max_object_extent_m ||
+        static_cast<int>(object.point_indices.size()) < options_.differencing.min_object_points) {
+      continue;
+    }
+    const Eigen::Vector2d centroid = current.object_centroid_map[o];
+    bool explained = false;
+    for (const Track& track : tracks_) {
+      if (InsideRectangle(track.pose_map, 0.5 * m.length_m + kExplainedMarginM, 0.5 * m.width_m + kExplainedMarginM,
+                          centroid)) {
+        explained = true;
+        break;
+      }
+    }
+    if (explained) continue;
+
+    const ScanEvidence evidence = Gather(current, centroid, half_diagonal + current.object_radius_m[o] +
+                                                                m.outside_margin_m + m.surface_thickness_m);
+    std::vector<Eigen::Vector2d> cluster = current.object_points_map[o];
+    ThinPoints(m.max_points, &cluster);
+    // Motion evidence, cheap part first: some of the object must lie where the reference scan had nothing.
+    const Pose2 previous_from_map = previous.map_from_vehicle.Inverse();
+    int cluster_unoccupied = 0;
+    for (const Eigen::Vector2d& p : cluster) {
+      if (IsUnoccupiedWithMargin(*previous.virtual_scan, previous_from_map.Apply(p), options_.differencing)) {
+        ++cluster_unoccupied;
+      }
+    }
+    if (cluster_unoccupied < mo.min_newly_occupied_fraction * cluster.size()) {
+      ++statistics->rejected_by_motion_evidence;
+      continue;
+    }
+    VehicleFit fit = fitter_.FitCluster(evidence, cluster, NextSeed());
+    const double reach_xy = 0.5 * std::max(m.length_m, m.width_m) + kExplainedMarginM;
+    ++statistics->candidate_fits;
+    if (fit.support_points < t.min_support_points || fit.log_likelihood <= 0.0 ||
+        fit.log_likelihood < t.min_score_per_point * fit.support_points) {
+      continue;
+    }
+
+    // A rectangle seen from one face only is ambiguous by 90 degrees for the measurement model: keep the
+    // rotated fit as a second hypothesis when it explains the points almost as well.
+    std::vector<VehicleFit> hypotheses = {fit};
+    const VehicleFit rotated =
+        fitter_.Fit(evidence, Pose2{fit.pose_map.x_m, fit.pose_map.y_m, fit.pose_map.yaw_rad + 0.5 * M_PI},
+                    Eigen::Vector3d(reach_xy, reach_xy, kSidewaysMotionRad), NextSeed(), 0, 0,
+                    kRotatedFitFirstStageMultiplier);
+    if (rotated.log_likelihood >= kAmbiguousFitScoreRatio * fit.log_likelihood) hypotheses.push_back(rotated);
+
+    // Velocity: where was each hypothesis in the reference scan? Vehicles do not drive sideways, so a
+    // hypothesis whose velocity runs along its length wins over one whose velocity runs across it.
+    const double reach = mo.max_speed_mps * dt_s;
+    struct Motion {
+      VehicleFit fit;
+      ScanEvidence before;
+      ScalingSeriesResult search;
+      Eigen::Vector2d velocity;
+      bool aligned;
+    };
+    std::optional<Motion> chosen;
+    for (const VehicleFit& hypothesis : hypotheses) {
+      Motion motion{hypothesis,
+                    Gather(previous, Eigen::Vector2d(hypothesis.pose_map.x_m, hypothesis.pose_map.y_m),
+                           half_diagonal + m.outside_margin_m + m.surface_thickness_m + reach),
+                    {}, Eigen::Vector2d::Zero(), false};
+      const VehicleMeasurementModel& model = fitter_.model();
+      const Pose2 pose = hypothesis.pose_map;
+      auto score = [&](const Eigen::Vector3d& d) {
+        return model.LogLikelihood(Pose2{pose.x_m - d.x(), pose.y_m - d.y(), pose.yaw_rad - d.z()}, motion.before);
+      };
+      motion.search = MaximizeByScalingSeries(score, Eigen::Vector3d::Zero(),
+                                              Eigen::Vector3d(reach, reach, mo.max_yaw_rate_radps * dt_s),
+                                              options_.scaling_series, NextSeed(), mo.velocity_stages,
+                                              mo.velocity_particles_per_stage);
+      motion.velocity = motion.search.best.head<2>() / dt_s;
+      const double heading = std::atan2(motion.velocity.y(), motion.velocity.x());
+      motion.aligned = std::abs(WrapAngleRad(2.0 * (pose.yaw_rad - heading))) / 2.0 <= kSidewaysMotionRad;
+      if (!chosen || (motion.aligned && !chosen->aligned)) chosen = std::move(motion);
+    }
+    fit = chosen->fit;
+    const ScanEvidence& before = chosen->before;
+    const ScalingSeriesResult& motion = chosen->search;
+    const Eigen::Vector2d velocity = chosen->velocity;
+
+    // Motion evidence.
+    int previously_unoccupied = 0;
+    int on_vehicle = 0;
+    const double c = std::cos(fit.pose_map.yaw_rad);
+    const double s = std::sin(fit.pose_map.yaw_rad);
+    const double hx = 0.5 * (m.length_m + m.surface_thickness_m);
+    const double hy = 0.5 * (m.width_m + m.surface_thickness_m);
+    for (const Eigen::Vector2d& p : evidence.points_map_m) {
+      const Eigen::Vector2d d = p - Eigen::Vector2d(fit.pose_map.x_m, fit.pose_map.y_m);
+      if (std::abs(c * d.x() + s * d.y()) > hx || std::abs(-s * d.x() + c * d.y()) > hy) continue;
+      ++on_vehicle;
+      if (IsUnoccupiedWithMargin(*previous.virtual_scan, previous_from_map.Apply(p), options_.differencing)) {
+        ++previously_unoccupied;
+      }
+    }
+    const double static_score = fitter_.model().LogLikelihood(fit.pose_map, before);
+    const bool moving = velocity.norm() >= mo.min_speed_mps &&
+                        static_score <= mo.max_static_score_ratio * motion.best_log_likelihood;
+    const bool was_there = motion.best_log_likelihood > 0.0 &&
+                           motion.best_log_likelihood >= mo.min_previous_score_ratio * fit.log_likelihood;
+    const bool entered_new_space =
+        on_vehicle > 0 && previously_unoccupied >= mo.min_newly_occupied_fraction * on_vehicle;
+    if (!moving || !was_there || !entered_new_space) {
+      ++statistics->rejected_by_motion_evidence;
+      continue;
+    }
+    Track track;
+    track.id = next_track_id_++;
+    track.pose_map = fit.pose_map;
+    track.pose_map.yaw_rad = AlignHeading(fit.pose_map.yaw_rad, std::atan2(velocity.y(), velocity.x()));
+    track.velocity_mps = velocity;
+    track.support_points = fit.support_points;
+    track.supported_this_scan = true;
+    tracks_.push_back(track);
+  }
+}
+
+}  // namespace rackscan::vehicle_detection

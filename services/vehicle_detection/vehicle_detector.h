@@ -1,0 +1,138 @@
+#ifndef RACKSCAN_SERVICES_VEHICLE_DETECTION_VEHICLE_DETECTOR_H_
+#define RACKSCAN_SERVICES_VEHICLE_DETECTION_VEHICLE_DETECTOR_H_
+
+// The dynamic vehicle detector of Chen et al. (papers/likelihood_field_vehicle_detection.txt) as a library:
+// feed it the merged lidar scans of one vehicle in time order and it returns the moving vehicles around it.
+//
+// Per scan k:
+//  1. Ground segmentation (ground_segmentation.h) and object clustering (object_clustering.h).
+//  2. The virtual scan, improved or original (virtual_scan.h).
+//  3. Scan differencing against the reference scan with ego-motion compensation (scan_differencing.h):
+//     dynamic object candidates. The reference is scan k-1 (the paper) or, with
+//     motion.min_difference_interval_s > 0, the newest scan at least that much older, so slow vehicles
+//     (a forklift at 1 m/s moves half a bin per 10 Hz scan) still change bins.
+//  4. Tracks update: each track's rectangle is searched by Scaling Series around its constant-velocity
+//     prediction in scan k. A tentative track (born at k-1) is confirmed when the velocity measured now
+//     agrees with the one it was born with within max_velocity_change_mps (motion consistency, the paper's
+//     third scan), otherwise dropped. A confirmed track that finds no support coasts for max_misses scans.
+//  5. Each candidate not explained by a track is fitted (vehicle_fitter.h). Its velocity comes from a
+//     particle search of the displacement d in U(-v_max dt, v_max dt)^2 (plus a small yaw change), each
+//     particle the fitted rectangle moved back by d and weighted by the measurement model on the reference
+//     scan (dt apart); the
+//     best particle gives v = d / dt. Motion evidence (after Petrovskaya & Thrun) rejects false positives:
+//     the speed is at least min_speed_mps, the static hypothesis (d = 0) scores on the reference scan at most
+//     max_static_score_ratio of the best particle, the rectangle scores there at least
+//     min_previous_score_ratio of its score in scan k (the object really was there), and at least
+//     min_newly_occupied_fraction of its current points lie where the reference scan had nothing occupied (within the
+//     differencing tolerance). Survivors
+//     become tentative tracks.
+//  6. Output: confirmed tracks supported in this scan and moving at least min_speed_mps.
+// A rectangle's heading is ambiguous by pi; the output heading is the one closer to the velocity.
+
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "absl/status/statusor.h"
+#include "common/geometry.h"
+#include "common/point_cloud.h"
+#include "services/vehicle_detection/ground_segmentation.h"
+#include "services/vehicle_detection/object_clustering.h"
+#include "services/vehicle_detection/options.h"
+#include "services/vehicle_detection/scan_differencing.h"
+#include "services/vehicle_detection/vehicle_fitter.h"
+#include "services/vehicle_detection/virtual_scan.h"
+
+namespace rackscan::vehicle_detection {
+
+struct DynamicVehicle {
+  int64_t id = 0;                    // Stable from scan to scan while the track lives; never reused.
+  Pose2 pose_map;                    // Rectangle centre, map frame; yaw is the heading (closer to velocity).
+  Eigen::Vector2d velocity_map_mps = Eigen::Vector2d::Zero();
+  double length_m = 0.0;
+  double width_m = 0.0;
+  double confidence = 0.0;           // In [0, 1]; see vehicle_detector.cc ConfidenceOf.
+  int age_scans = 0;                 // Scans since the vehicle was first fitted.
+};
+
+struct ScanStatistics {
+  int points = 0;
+  int ground_points = 0;
+  int obstacle_points = 0;
+  int objects = 0;
+  int dynamic_candidates = 0;
+  int new_bins = 0;
+  int vanished_bins = 0;
+  int newly_free_bins = 0;
+  int newly_occluded_bins = 0;
+  int candidate_fits = 0;            // Candidates fitted this scan.
+  int rejected_by_motion_evidence = 0;
+  int rejected_by_consistency = 0;
+  int tentative_tracks = 0;
+  int confirmed_tracks = 0;
+};
+
+struct DetectionResult {
+  double stamp_s = 0.0;
+  std::vector<DynamicVehicle> vehicles;
+  ScanStatistics statistics;
+};
+
+class VehicleDetector {
+ public:
+  // INVALID_ARGUMENT when the options fail ValidateOptions.
+  static absl::StatusOr<std::unique_ptr<VehicleDetector>> Create(const DetectorOptions& options);
+  ~VehicleDetector();
+
+  VehicleDetector(const VehicleDetector&) = delete;
+  VehicleDetector& operator=(const VehicleDetector&) = delete;
+
+  // Processes one merged scan: `cloud` in the vehicle frame (x forward, z up, floor near
+  // ground.ground_z_at_origin_m), `map_from_vehicle` the vehicle pose at the scan, `stamp_s` in seconds and
+  // strictly increasing. INVALID_ARGUMENT (and no state change) for an empty cloud, a non-finite or absurdly
+  // far point, more than max_points_per_scan points, a non-finite pose, or a stamp not after the previous.
+  // A gap longer than max_scan_interval_s restarts the history. Not thread-safe: one detector per vehicle.
+  absl::StatusOr<DetectionResult> ProcessScan(const PointCloud& cloud, const Rigid3& map_from_vehicle,
+                                              double stamp_s);
+  absl::StatusOr<DetectionResult> ProcessScan(const PointCloud& cloud, const Pose2& map_from_vehicle,
+                                              double stamp_s);
+
+  // Forgets all scans and tracks (ids keep counting up).
+  void Reset();
+
+  // Products of the last successful ProcessScan, for inspection; null before the first / without a previous.
+  const VirtualScan* last_virtual_scan() const;
+  const ScanDifference* last_difference() const;
+  const DetectorOptions& options() const { return options_; }
+
+ private:
+  struct Frame;
+  struct Track;
+
+  explicit VehicleDetector(const DetectorOptions& options);
+  absl::Status ValidateScan(const PointCloud& cloud, const Rigid3& map_from_vehicle, double stamp_s) const;
+  // Obstacle points of `frame` within `radius_m` of `center_map`, thinned to max_points (0: the model's).
+  ScanEvidence Gather(const Frame& frame, const Eigen::Vector2d& center_map, double radius_m,
+                      int max_points = 0) const;
+  void UpdateTracks(const Frame& current, double dt_s, ScanStatistics* statistics);
+  void DetectCandidates(const Frame& previous, const Frame& current, const ScanDifference& difference,
+                        double dt_s, ScanStatistics* statistics);
+  uint64_t NextSeed();
+
+  DetectorOptions options_;
+  ObjectClusterer clusterer_;
+  VehicleFitter fitter_;
+  std::deque<std::unique_ptr<Frame>> history_;  // Oldest first; the newest is the previous scan.
+  std::optional<ScanDifference> last_difference_;
+  std::vector<Track> tracks_;
+  int64_t next_track_id_ = 1;
+  uint64_t seed_counter_ = 0;
+};
+
+}  // namespace rackscan::vehicle_detection
+
+#endif  // RACKSCAN_SERVICES_VEHICLE_DETECTION_VEHICLE_DETECTOR_H_

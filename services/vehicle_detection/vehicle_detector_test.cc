@@ -1,0 +1,226 @@
+#include "services/vehicle_detection/vehicle_detector.h"
+
+#include <cmath>
+#include <limits>
+#include <set>
+#include <vector>
+
+#include "gtest/gtest.h"
+#include "services/vehicle_detection/synthetic_scan.h"
+
+namespace rackscan::vehicle_detection {
+namespace {
+
+using testing::LidarSpec;
+using testing::SimulateScan;
+using testing::SyntheticBox;
+using testing::SyntheticScene;
+
+constexpr double kScanPeriodS = 0.1;
+constexpr double kDegPerRad = 180.0 / M_PI;
+
+struct MovingBox {
+  SyntheticBox box;                                     // Pose at t = 0.
+  Eigen::Vector2d velocity_mps = Eigen::Vector2d::Zero();
+};
+
+SyntheticScene SceneAt(const std::vector<MovingBox>& boxes, double t_s) {
+  SyntheticScene scene;
+  for (const MovingBox& moving : boxes) {
+    SyntheticBox box = moving.box;
+    box.pose_map.x_m += moving.velocity_mps.x() * t_s;
+    box.pose_map.y_m += moving.velocity_mps.y() * t_s;
+    scene.boxes.push_back(box);
+  }
+  return scene;
+}
+
+// Runs `num_scans` scans with the ego vehicle moving at `ego_velocity_mps` from `ego_start` and returns every
+// scan's result.
+std::vector<DetectionResult> RunScans(VehicleDetector* detector, const std::vector<MovingBox>& boxes, int num_scans,
+                                      const Pose2& ego_start, const Eigen::Vector2d& ego_velocity_mps,
+                                      uint64_t seed, const std::vector<LidarSpec>& lidars = {LidarSpec()}) {
+  std::vector<DetectionResult> results;
+  for (int k = 0; k < num_scans; ++k) {
+    const double t = k * kScanPeriodS;
+    const Pose2 ego{ego_start.x_m + ego_velocity_mps.x() * t, ego_start.y_m + ego_velocity_mps.y() * t,
+                    ego_start.yaw_rad};
+    const PointCloud cloud = SimulateScan(SceneAt(boxes, t), ego, lidars, seed + k);
+    absl::StatusOr<DetectionResult> result = detector->ProcessScan(cloud, ego, 100.0 + t);
+    EXPECT_TRUE(result.ok()) << result.status();
+    if (result.ok()) results.push_back(*result);
+  }
+  return results;
+}
+
+std::unique_ptr<VehicleDetector> MakeDetector(const DetectorOptions& options) {
+  absl::StatusOr<std::unique_ptr<VehicleDetector>> detector = VehicleDetector::Create(options);
+  EXPECT_TRUE(detector.ok()) << detector.status();
+  return std::move(*detector);
+}
+
+TEST(VehicleDetectorTest, DetectsAMovingCarOnTheThirdScanWithItsVelocity) {
+  auto detector = MakeDetector(RoadCarOptions());
+  constexpr double kHeadingRad = -0.5;
+  constexpr double kSpeedMps = 8.0;
+  MovingBox car;
+  car.box.pose_map = Pose2{12.0, 6.0, kHeadingRad};
+  car.velocity_mps = Eigen::Vector2d(kSpeedMps * std::cos(kHeadingRad), kSpeedMps * std::sin(kHeadingRad));
+  const auto results = RunScans(detector.get(), {car}, 8, Pose2{}, Eigen::Vector2d::Zero(), 11);
+  ASSERT_EQ(results.size(), 8u);
+  EXPECT_TRUE(results[0].vehicles.empty());
+  EXPECT_TRUE(results[1].vehicles.empty()) << "a vehicle needs the third scan's motion consistency";
+  ASSERT_EQ(results[2].vehicles.size(), 1u);
+  const DynamicVehicle& vehicle = results[2].vehicles[0];
+  const Eigen::Vector2d truth = Eigen::Vector2d(12.0, 6.0) + 2 * kScanPeriodS * car.velocity_mps;
+  EXPECT_LT((Eigen::Vector2d(vehicle.pose_map.x_m, vehicle.pose_map.y_m) - truth).norm(), 0.15);
+  EXPECT_LT(std::abs(WrapAngleRad(vehicle.pose_map.yaw_rad - kHeadingRad)) * kDegPerRad, 3.0);
+  EXPECT_LT((vehicle.velocity_map_mps - car.velocity_mps).norm(), 0.5) << "from two 0.1 s baselines";
+  EXPECT_DOUBLE_EQ(vehicle.length_m, 4.5);
+  EXPECT_GT(vehicle.confidence, 0.2);
+  EXPECT_LE(vehicle.confidence, 1.0);
+  // Tracking smooths the velocity.
+  ASSERT_EQ(results.back().vehicles.size(), 1u);
+  EXPECT_LT((results.back().vehicles[0].velocity_map_mps - car.velocity_mps).norm(), 0.3);
+  EXPECT_EQ(results.back().vehicles[0].id, vehicle.id);
+}
+
+TEST(VehicleDetectorTest, DetectsAForkliftDrivingAtWalkingPaceWhileTheEgoVehicleMoves) {
+  auto detector = MakeDetector(WarehouseForkliftOptions());
+  MovingBox forklift;
+  forklift.box = SyntheticBox{Pose2{9.0, -3.0, M_PI / 2}, 3.0, 1.2, 2.1, 0.0};
+  forklift.velocity_mps = Eigen::Vector2d(0.0, 2.0);
+  const auto results = RunScans(detector.get(), {forklift}, 6, Pose2{0, 0, 0.1}, Eigen::Vector2d(1.0, 0.1), 21);
+  ASSERT_EQ(results.size(), 6u);
+  ASSERT_EQ(results.back().vehicles.size(), 1u);
+  const DynamicVehicle& vehicle = results.back().vehicles[0];
+  EXPECT_LT((vehicle.velocity_map_mps - forklift.velocity_mps).norm(), 0.3);
+  EXPECT_LT(std::abs(WrapAngleRad(vehicle.pose_map.yaw_rad - M_PI / 2)) * kDegPerRad, 5.0);
+}
+
+TEST(VehicleDetectorTest, ReportsNothingForStaticBoxesWhileTheEgoVehicleDrives) {
+  auto detector = MakeDetector(RoadCarOptions());
+  std::vector<MovingBox> parked(3);
+  parked[0].box.pose_map = Pose2{12.0, 4.0, 0.2};
+  parked[1].box.pose_map = Pose2{-8.0, -5.0, 1.2};
+  parked[2].box = SyntheticBox{Pose2{20.0, -6.0, 0.0}, 1.2, 1.2, 1.0, 0.0};
+  const auto results = RunScans(detector.get(), parked, 6, Pose2{0, 0, 0.05}, Eigen::Vector2d(5.0, 0.3), 31);
+  ASSERT_EQ(results.size(), 6u);
+  for (const DetectionResult& result : results) EXPECT_TRUE(result.vehicles.empty());
+}
+
+TEST(VehicleDetectorTest, KeepsTheSameIdWhileTrackingAVehicle) {
+  auto detector = MakeDetector(RoadCarOptions());
+  MovingBox car;
+  car.box.pose_map = Pose2{-15.0, 6.0, 0.0};
+  car.velocity_mps = Eigen::Vector2d(6.0, 0.0);
+  const auto results = RunScans(detector.get(), {car}, 8, Pose2{}, Eigen::Vector2d::Zero(), 41);
+  std::set<int64_t> ids;
+  int scans_with_vehicle = 0;
+  for (const DetectionResult& result : results) {
+    for (const DynamicVehicle& vehicle : result.vehicles) ids.insert(vehicle.id);
+    scans_with_vehicle += result.vehicles.empty() ? 0 : 1;
+  }
+  EXPECT_EQ(ids.size(), 1u);
+  EXPECT_GE(scans_with_vehicle, 5);
+  ASSERT_FALSE(results.back().vehicles.empty());
+  EXPECT_GE(results.back().vehicles[0].age_scans, 5);
+}
+
+// A car driving behind a long low wall: in the xy plane the wall hides it completely (every segment's
+// nearest return is the wall), but the lidar sees its roof over the wall.
+std::vector<MovingBox> CarBehindLowWall() {
+  MovingBox wall;
+  wall.box = SyntheticBox{Pose2{8.0, 0.0, M_PI / 2}, 30.0, 0.4, 0.8, 0.0};
+  MovingBox car;
+  car.box = SyntheticBox{Pose2{14.0, -2.0, M_PI / 2}, 4.5, 1.8, 1.6, 0.0};
+  car.velocity_mps = Eigen::Vector2d(0.0, 6.0);
+  return {wall, car};
+}
+
+TEST(VehicleDetectorTest, ImprovedVirtualScanFindsAVehicleHiddenBehindALowerObject) {
+  DetectorOptions options = RoadCarOptions();
+  options.virtual_scan.type = VirtualScanType::kImproved;
+  auto detector = MakeDetector(options);
+  const auto results = RunScans(detector.get(), CarBehindLowWall(), 6, Pose2{}, Eigen::Vector2d::Zero(), 51);
+  ASSERT_EQ(results.size(), 6u);
+  ASSERT_EQ(results.back().vehicles.size(), 1u);
+  EXPECT_LT((results.back().vehicles[0].velocity_map_mps - Eigen::Vector2d(0.0, 6.0)).norm(), 0.5);
+  EXPECT_NEAR(results.back().vehicles[0].pose_map.x_m, 14.0, 0.15);
+}
+
+TEST(VehicleDetectorTest, OriginalVirtualScanLosesAVehicleHiddenBehindALowerObject) {
+  DetectorOptions options = RoadCarOptions();
+  options.virtual_scan.type = VirtualScanType::kOriginal;
+  auto detector = MakeDetector(options);
+  const auto results = RunScans(detector.get(), CarBehindLowWall(), 4, Pose2{}, Eigen::Vector2d::Zero(), 51);
+  ASSERT_EQ(results.size(), 4u);
+  for (const DetectionResult& result : results) EXPECT_TRUE(result.vehicles.empty());
+}
+
+TEST(VehicleDetectorTest, OriginalVirtualScanStillFindsAnUnoccludedMovingCar) {
+  DetectorOptions options = RoadCarOptions();
+  options.virtual_scan.type = VirtualScanType::kOriginal;
+  auto detector = MakeDetector(options);
+  MovingBox car;
+  car.box.pose_map = Pose2{14.0, 5.0, 0.3};
+  car.velocity_mps = Eigen::Vector2d(8.0 * std::cos(0.3), 8.0 * std::sin(0.3));
+  const auto results = RunScans(detector.get(), {car}, 4, Pose2{}, Eigen::Vector2d::Zero(), 61);
+  ASSERT_EQ(results.back().vehicles.size(), 1u);
+  EXPECT_LT((results.back().vehicles[0].velocity_map_mps - car.velocity_mps).norm(), 1.5)
+      << "the ray model sees only 0.5-degree segments";
+}
+
+TEST(VehicleDetectorTest, RejectsBadScansWithInvalidArgumentAndKeepsRunning) {
+  auto detector = MakeDetector(RoadCarOptions());
+  PointCloud empty;
+  EXPECT_EQ(detector->ProcessScan(empty, Pose2{}, 1.0).status().code(), absl::StatusCode::kInvalidArgument);
+
+  SyntheticScene scene;
+  scene.boxes.push_back(SyntheticBox{});
+  scene.boxes[0].pose_map = Pose2{10.0, 0.0, 0.0};
+  PointCloud good = SimulateScan(scene, Pose2{}, {LidarSpec()}, 3);
+  PointCloud with_nan = good;
+  with_nan.points[17].y = std::numeric_limits<float>::quiet_NaN();
+  const auto nan_status = detector->ProcessScan(with_nan, Pose2{}, 1.0).status();
+  EXPECT_EQ(nan_status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(nan_status.message().find("point 17"), std::string::npos) << nan_status;
+
+  PointCloud far = good;
+  far.points[3].x = 1e7f;
+  EXPECT_EQ(detector->ProcessScan(far, Pose2{}, 1.0).status().code(), absl::StatusCode::kInvalidArgument);
+
+  EXPECT_EQ(detector->ProcessScan(good, Pose2{std::nan(""), 0.0, 0.0}, 1.0).status().code(),
+            absl::StatusCode::kInvalidArgument);
+
+  ASSERT_TRUE(detector->ProcessScan(good, Pose2{}, 1.0).ok());
+  EXPECT_EQ(detector->ProcessScan(good, Pose2{}, 1.0).status().code(), absl::StatusCode::kInvalidArgument)
+      << "a repeated stamp";
+  EXPECT_TRUE(detector->ProcessScan(good, Pose2{}, 1.1).ok());
+}
+
+TEST(VehicleDetectorTest, RejectsScansWithMorePointsThanTheLimit) {
+  DetectorOptions options = RoadCarOptions();
+  options.max_points_per_scan = 1000;
+  auto detector = MakeDetector(options);
+  PointCloud big;
+  big.points.resize(1001, CloudPoint{1.0f, 2.0f, 0.5f, 0.0f});
+  EXPECT_EQ(detector->ProcessScan(big, Pose2{}, 1.0).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(VehicleDetectorTest, RejectsAbsurdVehicleSizesAtCreation) {
+  DetectorOptions options = RoadCarOptions();
+  options.model.length_m = 0.0;
+  EXPECT_EQ(VehicleDetector::Create(options).status().code(), absl::StatusCode::kInvalidArgument);
+  options.model.length_m = 120.0;
+  EXPECT_EQ(VehicleDetector::Create(options).status().code(), absl::StatusCode::kInvalidArgument);
+  options = RoadCarOptions();
+  options.model.width_m = std::nan("");
+  EXPECT_EQ(VehicleDetector::Create(options).status().code(), absl::StatusCode::kInvalidArgument);
+  options = RoadCarOptions();
+  options.virtual_scan.num_bins = 0;
+  EXPECT_EQ(VehicleDetector::Create(options).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace rackscan::vehicle_detection

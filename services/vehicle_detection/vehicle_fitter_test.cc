@@ -1,0 +1,75 @@
+#include "services/vehicle_detection/vehicle_fitter.h"
+
+#include <cmath>
+
+#include "gtest/gtest.h"
+#include "services/vehicle_detection/synthetic_scan.h"
+
+namespace rackscan::vehicle_detection {
+namespace {
+
+constexpr double kDegPerRad = 180.0 / M_PI;
+
+// The lidar points on box 0 (its visible L-shaped sides), map frame = vehicle frame at the origin.
+ScanEvidence VisibleSides(const testing::SyntheticBox& box, uint64_t seed) {
+  testing::SyntheticScene scene;
+  scene.boxes.push_back(box);
+  const PointCloud cloud = testing::SimulateScan(scene, Pose2{}, {testing::LidarSpec()}, seed);
+  ScanEvidence evidence;
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    if (cloud.object_ids[i] == 0) evidence.points_map_m.emplace_back(cloud.points[i].x, cloud.points[i].y);
+  }
+  ThinPoints(160, &evidence.points_map_m);
+  return evidence;
+}
+
+// Yaw error modulo pi (a rectangle looks the same turned around).
+double YawErrorDeg(double a, double b) { return std::abs(WrapAngleRad(2.0 * (a - b))) / 2.0 * kDegPerRad; }
+
+TEST(VehicleFitterTest, RecoversThePoseOfALShapedCarWithinCentimetres) {
+  const DetectorOptions options = RoadCarOptions();
+  const VehicleFitter fitter(VirtualScanType::kImproved, options.model, options.scaling_series);
+  const Pose2 poses[] = {{10.0, -4.0, 1.0}, {8.0, 8.0, 2.0}, {6.0, -6.0, -1.2}, {-9.0, 5.0, 0.6}, {15.0, 6.0, -0.5}};
+  uint64_t seed = 1;
+  for (const Pose2& truth : poses) {
+    testing::SyntheticBox box;
+    box.pose_map = truth;
+    const ScanEvidence evidence = VisibleSides(box, seed);
+    const VehicleFit fit = fitter.FitCluster(evidence, evidence.points_map_m, seed++);
+    EXPECT_LT(std::hypot(fit.pose_map.x_m - truth.x_m, fit.pose_map.y_m - truth.y_m), 0.06)
+        << truth.x_m << ", " << truth.y_m;
+    EXPECT_LT(YawErrorDeg(fit.pose_map.yaw_rad, truth.yaw_rad), 2.0) << truth.x_m << ", " << truth.y_m;
+    EXPECT_GT(fit.support_points, 100);
+  }
+}
+
+TEST(VehicleFitterTest, RecoversAForkliftWithTheWarehousePreset) {
+  const DetectorOptions options = WarehouseForkliftOptions();
+  const VehicleFitter fitter(VirtualScanType::kImproved, options.model, options.scaling_series);
+  testing::SyntheticBox box{Pose2{5.0, 3.0, 0.7}, 3.0, 1.2, 2.1, 0.0};
+  const ScanEvidence evidence = VisibleSides(box, 4);
+  const VehicleFit fit = fitter.FitCluster(evidence, evidence.points_map_m, 4);
+  EXPECT_LT(std::hypot(fit.pose_map.x_m - 5.0, fit.pose_map.y_m - 3.0), 0.06);
+  EXPECT_LT(YawErrorDeg(fit.pose_map.yaw_rad, 0.7), 2.0);
+}
+
+TEST(VehicleFitterTest, CentroidAndPrincipalAxisFollowAnElongatedCloud) {
+  std::vector<Eigen::Vector2d> points;
+  for (int i = -10; i <= 10; ++i) points.push_back(Pose2{2.0, 1.0, 0.3}.Apply({0.2 * i, (i % 2) * 0.05}));
+  const Pose2 axis = CentroidAndPrincipalAxis(points);
+  EXPECT_NEAR(axis.x_m, 2.0, 0.03);
+  EXPECT_NEAR(axis.y_m, 1.0, 0.03);
+  EXPECT_LT(YawErrorDeg(axis.yaw_rad, 0.3), 1.0);
+}
+
+TEST(VehicleFitterTest, ThinPointsKeepsAnEvenSpread) {
+  std::vector<Eigen::Vector2d> points;
+  for (int i = 0; i < 1000; ++i) points.emplace_back(i, 0);
+  ThinPoints(10, &points);
+  ASSERT_EQ(points.size(), 10u);
+  EXPECT_EQ(points.front().x(), 0);
+  EXPECT_EQ(points.back().x(), 900);
+}
+
+}  // namespace
+}  // namespace rackscan::vehicle_detection

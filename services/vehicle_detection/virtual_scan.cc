@@ -1,0 +1,150 @@
+#include "services/vehicle_detection/virtual_scan.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "absl/strings/str_cat.h"
+
+namespace rackscan::vehicle_detection {
+namespace {
+
+constexpr int kNoBin = std::numeric_limits<int>::max();
+
+}  // namespace
+
+VirtualScan::VirtualScan(const VirtualScanOptions& options)
+    : options_(options),
+      states_(static_cast<size_t>(options.num_segments) * options.num_bins, BinState::kUnknown),
+      object_of_bin_(states_.size(), -1),
+      nearest_range_m_(options.num_segments, std::numeric_limits<float>::infinity()) {}
+
+void VirtualScan::Mark(int segment, int bin, BinState state, int32_t object) {
+  const size_t index = Index(segment, bin);
+  if (state > states_[index]) states_[index] = state;
+  if (state == BinState::kOccupied && object_of_bin_[index] < 0) object_of_bin_[index] = object;
+}
+
+int VirtualScan::SegmentOf(double azimuth_rad) const {
+  const double wrapped = azimuth_rad - 2.0 * M_PI * std::floor((azimuth_rad + M_PI) / (2.0 * M_PI));
+  const int segment = static_cast<int>((wrapped + M_PI) * options_.num_segments / (2.0 * M_PI));
+  return std::clamp(segment, 0, options_.num_segments - 1);
+}
+
+double VirtualScan::SegmentAzimuthRad(int segment) const {
+  return -M_PI + (segment + 0.5) * 2.0 * M_PI / options_.num_segments;
+}
+
+Eigen::Vector2d VirtualScan::BinCenter(int segment, int bin) const {
+  const double azimuth = SegmentAzimuthRad(segment);
+  const double range = (bin + 0.5) * options_.bin_size_m;
+  return Eigen::Vector2d(range * std::cos(azimuth), range * std::sin(azimuth));
+}
+
+bool VirtualScan::Locate(const Eigen::Vector2d& point_vehicle_m, int* segment, int* bin) const {
+  const double range = point_vehicle_m.norm();
+  const int b = static_cast<int>(range / options_.bin_size_m);
+  if (b >= options_.num_bins) return false;
+  *segment = SegmentOf(std::atan2(point_vehicle_m.y(), point_vehicle_m.x()));
+  *bin = b;
+  return true;
+}
+
+BinState VirtualScan::StateAt(const Eigen::Vector2d& point_vehicle_m) const {
+  int segment = 0;
+  int bin = 0;
+  if (!Locate(point_vehicle_m, &segment, &bin)) return BinState::kUnknown;
+  return state(segment, bin);
+}
+
+int VirtualScan::CountBins(BinState state) const {
+  return static_cast<int>(std::count(states_.begin(), states_.end(), state));
+}
+
+absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const GroundSegmentation& ground,
+                                               const std::vector<ClusteredObject>& objects,
+                                               const VirtualScanOptions& options) {
+  if (options.num_segments <= 0 || options.num_bins <= 0 || !(options.bin_size_m > 0.0)) {
+    return absl::InvalidArgumentError(absl::StrCat("virtual scan needs positive segments, bins and bin size, got ",
+                                                   options.num_segments, " x ", options.num_bins, " x ",
+                                                   options.bin_size_m, " m"));
+  }
+  if (ground.range_m.size() != cloud.points.size()) {
+    return absl::InvalidArgumentError("ground segmentation does not belong to this cloud (sizes differ)");
+  }
+  VirtualScan scan(options);
+  const int num_segments = options.num_segments;
+  const int num_bins = options.num_bins;
+  const double bins_per_m = 1.0 / options.bin_size_m;
+  auto bin_of = [&](int point) { return static_cast<int>(ground.range_m[point] * bins_per_m); };
+
+  // Per object: b_min, b_max and the nearest occupied bin of each covered segment.
+  struct Span {
+    int bmin = kNoBin;
+    int bmax = -1;
+    std::vector<std::pair<int, int>> segment_nearest;  // (segment, b_j)
+  };
+  std::vector<Span> spans(objects.size());
+  std::vector<int> nearest_of_segment(num_segments, kNoBin);
+  std::vector<int> nearest_object_of_segment(num_segments, -1);
+  std::vector<int> touched;
+  for (size_t o = 0; o < objects.size(); ++o) {
+    Span& span = spans[o];
+    touched.clear();
+    for (int point : objects[o].point_indices) {
+      const int bin = bin_of(point);
+      if (bin >= num_bins) continue;
+      const int segment = scan.SegmentOf(ground.azimuth_rad[point]);
+      span.bmin = std::min(span.bmin, bin);
+      span.bmax = std::max(span.bmax, bin);
+      if (nearest_of_segment[segment] == kNoBin) touched.push_back(segment);
+      nearest_of_segment[segment] = std::min(nearest_of_segment[segment], bin);
+      if (ground.range_m[point] < scan.nearest_range_m_[segment]) {
+        scan.nearest_range_m_[segment] = ground.range_m[point];
+        nearest_object_of_segment[segment] = static_cast<int>(o);
+      }
+    }
+    std::sort(touched.begin(), touched.end());
+    for (int segment : touched) {
+      span.segment_nearest.emplace_back(segment, nearest_of_segment[segment]);
+      nearest_of_segment[segment] = kNoBin;
+    }
+  }
+
+  if (options.type == VirtualScanType::kOriginal) {
+    for (int segment = 0; segment < num_segments; ++segment) {
+      const float nearest = scan.nearest_range_m_[segment];
+      const int hit = std::isfinite(nearest) ? static_cast<int>(nearest * bins_per_m) : num_bins;
+      for (int bin = 0; bin < num_bins; ++bin) {
+        const size_t index = scan.Index(segment, bin);
+        scan.states_[index] = bin < hit ? BinState::kFree : (bin == hit ? BinState::kOccupied : BinState::kOccluded);
+      }
+      if (hit < num_bins) {
+        const int object = nearest_object_of_segment[segment];
+        scan.object_of_bin_[scan.Index(segment, hit)] = object;
+        for (int bin = spans[object].bmin; bin <= spans[object].bmax; ++bin) {
+          scan.marked_bins_.push_back(MarkedBin{segment, bin});
+        }
+      }
+    }
+    return scan;
+  }
+
+  // Improved scan: every bin that no object marks is free (Fig. 2b); objects mark their spans.
+  std::fill(scan.states_.begin(), scan.states_.end(), BinState::kFree);
+  // Per object: free before b_j, occupied at b_j, occluded up to b_max.
+  for (size_t o = 0; o < objects.size(); ++o) {
+    const Span& span = spans[o];
+    for (const auto& [segment, nearest_bin] : span.segment_nearest) {
+      for (int bin = span.bmin; bin <= span.bmax; ++bin) {
+        const BinState state =
+            bin < nearest_bin ? BinState::kFree : (bin == nearest_bin ? BinState::kOccupied : BinState::kOccluded);
+        scan.Mark(segment, bin, state, static_cast<int32_t>(o));
+        scan.marked_bins_.push_back(MarkedBin{segment, bin});
+      }
+    }
+  }
+  return scan;
+}
+
+}  // namespace rackscan::vehicle_detection

@@ -1,0 +1,94 @@
+#ifndef RACKSCAN_SERVICES_VEHICLE_DETECTION_VIRTUAL_SCAN_H_
+#define RACKSCAN_SERVICES_VEHICLE_DETECTION_VIRTUAL_SCAN_H_
+
+// The 2D virtual scan: a polar grid around the vehicle origin of `num_segments` angular segments (segment 0
+// starts at azimuth -pi) x `num_bins` range bins of `bin_size_m` (paper: 720 x 400 x 0.2 m).
+//
+// kImproved (Chen et al., Sec. III-A): objects are the processing unit. For object o_i with nearest and
+// furthest bins b_min, b_max (over all its points) and each segment j it covers, b_j is the nearest bin its
+// points occupy; bins [b_min, b_j) are free, b_j is occupied and (b_j, b_max] are occluded. Where marks of
+// several objects meet, occupied beats occluded beats free. Every bin that no object marks is free, as in
+// the paper's Fig. 2b: a 3D lidar sees over low objects, so only objects' own spans carry occlusion. A vehicle
+// behind a lower object in the same segment keeps its occupied bins.
+//
+// kOriginal (Petrovskaya & Thrun): per segment only the range to the nearest obstacle point is kept; bins
+// before it are free, its bin is occupied and all bins behind are occluded; a segment without returns is
+// free. A vehicle behind a lower object is lost.
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "absl/status/statusor.h"
+#include "common/point_cloud.h"
+#include "services/vehicle_detection/ground_segmentation.h"
+#include "services/vehicle_detection/object_clustering.h"
+#include "services/vehicle_detection/options.h"
+
+namespace rackscan::vehicle_detection {
+
+// Numeric order is the merge priority of the improved scan.
+enum class BinState : uint8_t {
+  kUnknown = 0,
+  kFree = 1,
+  kOccluded = 2,
+  kOccupied = 3,
+};
+
+// One bin marked by an object's span; the sparse set the differencing looks at.
+struct MarkedBin {
+  int32_t segment;
+  int32_t bin;
+};
+
+class VirtualScan {
+ public:
+  // Builds the scan of one merged lidar scan in the vehicle frame. `ground` carries the per-point range and
+  // azimuth; `objects` the clustered obstacle points. INVALID_ARGUMENT when the options are malformed.
+  static absl::StatusOr<VirtualScan> Build(const PointCloud& cloud, const GroundSegmentation& ground,
+                                           const std::vector<ClusteredObject>& objects,
+                                           const VirtualScanOptions& options);
+
+  VirtualScanType type() const { return options_.type; }
+  int num_segments() const { return options_.num_segments; }
+  int num_bins() const { return options_.num_bins; }
+  double bin_size_m() const { return options_.bin_size_m; }
+
+  BinState state(int segment, int bin) const { return states_[Index(segment, bin)]; }
+  // The object (index into the objects given to Build) occupying the bin, or -1.
+  int32_t object_at(int segment, int bin) const { return object_of_bin_[Index(segment, bin)]; }
+  // Metric range to the nearest obstacle point of the segment, or +infinity when it has none.
+  float nearest_range_m(int segment) const { return nearest_range_m_[segment]; }
+  // The bins that objects' spans marked (improved) or the nearest object's span (original).
+  const std::vector<MarkedBin>& marked_bins() const { return marked_bins_; }
+
+  // Segment and bin of a vehicle-frame point; false when it lies beyond the last bin.
+  bool Locate(const Eigen::Vector2d& point_vehicle_m, int* segment, int* bin) const;
+  // State at a vehicle-frame point; kUnknown beyond the last bin.
+  BinState StateAt(const Eigen::Vector2d& point_vehicle_m) const;
+  // Centre of a bin in the vehicle frame.
+  Eigen::Vector2d BinCenter(int segment, int bin) const;
+  // Centre azimuth of a segment, radians in (-pi, pi).
+  double SegmentAzimuthRad(int segment) const;
+  // Segment of an azimuth in radians (any value; wrapped).
+  int SegmentOf(double azimuth_rad) const;
+
+  // Counts of bins per state (for tests and statistics).
+  int CountBins(BinState state) const;
+
+ private:
+  explicit VirtualScan(const VirtualScanOptions& options);
+  size_t Index(int segment, int bin) const { return static_cast<size_t>(segment) * options_.num_bins + bin; }
+  void Mark(int segment, int bin, BinState state, int32_t object);
+
+  VirtualScanOptions options_;
+  std::vector<BinState> states_;
+  std::vector<int32_t> object_of_bin_;
+  std::vector<float> nearest_range_m_;
+  std::vector<MarkedBin> marked_bins_;
+};
+
+}  // namespace rackscan::vehicle_detection
+
+#endif  // RACKSCAN_SERVICES_VEHICLE_DETECTION_VIRTUAL_SCAN_H_

@@ -1,0 +1,198 @@
+#include "services/vehicle_detection/virtual_scan.h"
+
+#include <cmath>
+
+#include "gtest/gtest.h"
+#include "services/vehicle_detection/scan_differencing.h"
+#include "services/vehicle_detection/synthetic_scan.h"
+
+namespace rackscan::vehicle_detection {
+namespace {
+
+struct Products {
+  PointCloud cloud;
+  GroundSegmentation ground;
+  std::vector<ClusteredObject> objects;
+};
+
+Products Process(const testing::SyntheticScene& scene, const Pose2& ego, uint64_t seed) {
+  Products p;
+  p.cloud = testing::SimulateScan(scene, ego, {testing::LidarSpec()}, seed);
+  p.ground = *SegmentGround(p.cloud, GroundSegmentationOptions());
+  ObjectClusterer clusterer(ClusteringOptions{});
+  p.objects = clusterer.Cluster(p.cloud, p.ground);
+  return p;
+}
+
+// The object whose points mostly belong to synthetic box `box`, or -1.
+int ObjectOfBox(const Products& p, int box) {
+  for (size_t o = 0; o < p.objects.size(); ++o) {
+    if (p.cloud.object_ids[p.objects[o].point_indices.front()] == box) return static_cast<int>(o);
+  }
+  return -1;
+}
+
+// A hand-made object: points at the given (range, azimuth) pairs.
+Products HandMade(const std::vector<std::pair<double, double>>& range_azimuth) {
+  Products p;
+  ClusteredObject object;
+  for (const auto& [range, azimuth] : range_azimuth) {
+    object.point_indices.push_back(static_cast<int>(p.cloud.points.size()));
+    p.cloud.points.push_back(CloudPoint{static_cast<float>(range * std::cos(azimuth)),
+                                        static_cast<float>(range * std::sin(azimuth)), 1.0f, 0.0f});
+    p.ground.labels.push_back(PointLabel::kObstacle);
+    p.ground.range_m.push_back(static_cast<float>(range));
+    p.ground.azimuth_rad.push_back(static_cast<float>(azimuth));
+    p.ground.height_above_ground_m.push_back(1.0f);
+  }
+  p.objects.push_back(object);
+  return p;
+}
+
+TEST(VirtualScanTest, MarksFreeOccupiedAndOccludedBinsOfAnObjectsSpan) {
+  VirtualScanOptions options;
+  const double azimuth_a = 0.0025;            // Segment 360.
+  const double azimuth_b = 0.0025 + 0.00873;  // Segment 361.
+  // b_min = bin 50 (10.05 m), b_max = bin 54 (10.9 m); segment 361's nearest point is in bin 52.
+  Products p = HandMade({{10.05, azimuth_a}, {10.9, azimuth_a}, {10.45, azimuth_b}, {10.7, azimuth_b}});
+  const VirtualScan scan = *VirtualScan::Build(p.cloud, p.ground, p.objects, options);
+  ASSERT_EQ(scan.SegmentOf(azimuth_a), 360);
+  ASSERT_EQ(scan.SegmentOf(azimuth_b), 361);
+  EXPECT_EQ(scan.state(360, 50), BinState::kOccupied);
+  EXPECT_EQ(scan.object_at(360, 50), 0);
+  for (int bin = 51; bin <= 54; ++bin) EXPECT_EQ(scan.state(360, bin), BinState::kOccluded) << bin;
+  EXPECT_EQ(scan.state(361, 50), BinState::kFree);
+  EXPECT_EQ(scan.state(361, 51), BinState::kFree);
+  EXPECT_EQ(scan.state(361, 52), BinState::kOccupied);
+  EXPECT_EQ(scan.state(361, 53), BinState::kOccluded);
+  EXPECT_EQ(scan.state(361, 54), BinState::kOccluded);
+  EXPECT_EQ(scan.state(361, 55), BinState::kFree) << "beyond the object's span nothing is hidden";
+  EXPECT_EQ(scan.state(100, 10), BinState::kFree);
+  EXPECT_EQ(scan.CountBins(BinState::kOccupied), 2);
+  EXPECT_NEAR(scan.nearest_range_m(361), 10.45, 1e-5);
+
+  options.type = VirtualScanType::kOriginal;
+  const VirtualScan original = *VirtualScan::Build(p.cloud, p.ground, p.objects, options);
+  EXPECT_EQ(original.state(361, 52), BinState::kOccupied);
+  EXPECT_EQ(original.state(361, 51), BinState::kFree);
+  EXPECT_EQ(original.state(361, 200), BinState::kOccluded) << "the original scan hides all behind the nearest";
+}
+
+TEST(VirtualScanTest, ImprovedScanKeepsAVehicleSeenOverALowerNearerObjectOccupied) {
+  testing::SyntheticScene scene;
+  scene.boxes.push_back(testing::SyntheticBox{Pose2{8.0, 0.0, M_PI / 2}, 30.0, 0.4, 0.8, 0.0});  // Low wall.
+  scene.boxes.push_back(testing::SyntheticBox{Pose2{14.0, 0.0, M_PI / 2}, 4.5, 1.8, 1.6, 0.0});  // Car.
+  const Products p = Process(scene, Pose2{}, 6);
+  const int wall = ObjectOfBox(p, 0);
+  const int car = ObjectOfBox(p, 1);
+  ASSERT_GE(wall, 0);
+  ASSERT_GE(car, 0);
+  VirtualScanOptions options;
+  const VirtualScan improved = *VirtualScan::Build(p.cloud, p.ground, p.objects, options);
+  options.type = VirtualScanType::kOriginal;
+  const VirtualScan original = *VirtualScan::Build(p.cloud, p.ground, p.objects, options);
+  // Along azimuth 0 the wall is nearest (bin 39, 7.8 m) and the car's face is at 13.1 m (bin 65).
+  const int segment = improved.SegmentOf(0.001);
+  const int wall_bin = static_cast<int>(improved.nearest_range_m(segment) / improved.bin_size_m());
+  EXPECT_NEAR(wall_bin, 39, 1);
+  EXPECT_EQ(improved.state(segment, wall_bin), BinState::kOccupied);
+  EXPECT_EQ(improved.object_at(segment, wall_bin), wall);
+  int car_bin = -1;
+  for (int b = 60; b <= 70; ++b) {
+    if (improved.object_at(segment, b) == car) car_bin = b;
+  }
+  ASSERT_NEAR(car_bin, 65, 1) << "the car's face at 13.1 m";
+  EXPECT_EQ(improved.state(segment, car_bin), BinState::kOccupied);
+  EXPECT_EQ(original.state(segment, car_bin), BinState::kOccluded);
+  int improved_car_bins = 0;
+  int original_car_bins = 0;
+  for (int s = 0; s < improved.num_segments(); ++s) {
+    for (int b = 0; b < improved.num_bins(); ++b) {
+      improved_car_bins += improved.object_at(s, b) == car;
+      original_car_bins += original.object_at(s, b) == car;
+    }
+  }
+  EXPECT_GT(improved_car_bins, 20);
+  EXPECT_EQ(original_car_bins, 0) << "in the original scan the hidden car occupies no bin";
+}
+
+TEST(VirtualScanTest, RejectsMalformedOptions) {
+  Products p = HandMade({{5.0, 0.0}});
+  VirtualScanOptions options;
+  options.num_bins = 0;
+  EXPECT_EQ(VirtualScan::Build(p.cloud, p.ground, p.objects, options).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(ScanDifferencingTest, FindsNewAndVanishedBinsOfAMovedBoxAndMakesItACandidate) {
+  testing::SyntheticScene before;
+  before.boxes.push_back(testing::SyntheticBox{Pose2{10.0, 3.0, 0.0}, 4.5, 1.8, 1.5, 0.0});
+  before.boxes.push_back(testing::SyntheticBox{Pose2{-8.0, -6.0, 0.5}, 2.0, 2.0, 1.0, 0.0});  // Static.
+  testing::SyntheticScene after = before;
+  after.boxes[0].pose_map.x_m += 0.8;
+  after.boxes[0].pose_map.y_m -= 0.6;
+  const Pose2 ego_before{0.0, 0.0, 0.0};
+  const Pose2 ego_after{0.5, 0.1, 0.05};  // The ego vehicle moved too.
+  const Products a = Process(before, ego_before, 7);
+  const Products b = Process(after, ego_after, 8);
+  VirtualScanOptions options;
+  const VirtualScan scan_a = *VirtualScan::Build(a.cloud, a.ground, a.objects, options);
+  const VirtualScan scan_b = *VirtualScan::Build(b.cloud, b.ground, b.objects, options);
+  const ScanDifference difference =
+      *DifferenceScans(scan_a, ego_before, scan_b, ego_after, static_cast<int>(b.objects.size()), DifferencingOptions());
+  EXPECT_GT(difference.CountOf(ChangeType::kNew), 5);
+  EXPECT_GT(difference.CountOf(ChangeType::kVanished), 5);
+  const int moved = ObjectOfBox(b, 0);
+  const int parked = ObjectOfBox(b, 1);
+  ASSERT_GE(moved, 0);
+  ASSERT_GE(parked, 0);
+  EXPECT_NE(std::find(difference.dynamic_candidates.begin(), difference.dynamic_candidates.end(), moved),
+            difference.dynamic_candidates.end());
+  EXPECT_EQ(std::find(difference.dynamic_candidates.begin(), difference.dynamic_candidates.end(), parked),
+            difference.dynamic_candidates.end());
+  // Changes carry map coordinates; most new bins lie at the moved box.
+  int new_bins = 0;
+  int new_bins_at_box = 0;
+  for (const ChangedBin& change : difference.changes) {
+    if (change.type != ChangeType::kNew) continue;
+    ++new_bins;
+    new_bins_at_box += (change.map_xy_m - Eigen::Vector2d(10.8, 2.4)).norm() < 4.0;
+  }
+  EXPECT_GT(static_cast<double>(new_bins_at_box) / new_bins, 0.5);
+}
+
+// Ego-motion aliasing leaves a few new bins on static objects (motion evidence rejects those later); a moved
+// box makes far more. (Vanished bins alias more: the static scene's count is of the same order.)
+TEST(ScanDifferencingTest, AStaticSceneSeenFromAMovingVehicleChangesFarLessThanAMovedBox) {
+  testing::SyntheticScene scene;
+  scene.boxes.push_back(testing::SyntheticBox{Pose2{10.0, 3.0, 0.2}, 4.5, 1.8, 1.5, 0.0});
+  const Pose2 ego_before{0.0, 0.0, 0.0};
+  const Pose2 ego_after{0.6, 0.05, 0.02};
+  testing::SyntheticScene moved = scene;
+  moved.boxes[0].pose_map.x_m += 0.8;
+  moved.boxes[0].pose_map.y_m -= 0.6;
+  const Products a = Process(scene, ego_before, 9);
+  const Products still = Process(scene, ego_after, 10);
+  const Products after = Process(moved, ego_after, 10);
+  const VirtualScan scan_a = *VirtualScan::Build(a.cloud, a.ground, a.objects, VirtualScanOptions());
+  const VirtualScan scan_still = *VirtualScan::Build(still.cloud, still.ground, still.objects, VirtualScanOptions());
+  const VirtualScan scan_moved = *VirtualScan::Build(after.cloud, after.ground, after.objects, VirtualScanOptions());
+  const ScanDifference static_difference = *DifferenceScans(scan_a, ego_before, scan_still, ego_after,
+                                                            static_cast<int>(still.objects.size()), DifferencingOptions());
+  const ScanDifference moved_difference = *DifferenceScans(scan_a, ego_before, scan_moved, ego_after,
+                                                           static_cast<int>(after.objects.size()), DifferencingOptions());
+  EXPECT_LT(3 * static_difference.CountOf(ChangeType::kNew), moved_difference.CountOf(ChangeType::kNew));
+}
+
+TEST(ScanDifferencingTest, RejectsScansOfDifferentGeometry) {
+  Products p = HandMade({{5.0, 0.0}});
+  VirtualScanOptions coarse;
+  coarse.num_bins = 100;
+  const VirtualScan a = *VirtualScan::Build(p.cloud, p.ground, p.objects, VirtualScanOptions());
+  const VirtualScan b = *VirtualScan::Build(p.cloud, p.ground, p.objects, coarse);
+  EXPECT_EQ(DifferenceScans(a, Pose2{}, b, Pose2{}, 1, DifferencingOptions()).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace rackscan::vehicle_detection
