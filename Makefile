@@ -4,6 +4,9 @@
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 CMAKE_GENERATOR ?= Ninja
+# ccache keys use paths relative to the clone, so a fresh clone elsewhere still hits the cache.
+export CCACHE_BASEDIR := $(CURDIR)
+export CCACHE_NOHASHDIR := true
 
 .PHONY: all deps configure build test demo clean
 
