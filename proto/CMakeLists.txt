@@ -6,11 +6,13 @@ set(RACKSCAN_PROTO_FILES
   rackscan/v1/sensing.proto
   rackscan/v1/sensing_options.proto
   rackscan/v1/vehicle_detection.proto
+  rackscan/v1/vehicle_detection_options.proto
   rackscan/v1/inventory_mapping.proto
   rackscan/v1/inventory_mapping_options.proto
   rackscan/v1/navigation.proto
   rackscan/v1/navigation_options.proto
   rackscan/v1/speech_intent.proto
+  rackscan/v1/speech_intent_options.proto
 )
 # Service definitions get gRPC stubs; the others are messages only.
 set(RACKSCAN_GRPC_PROTO_FILES

@@ -1,2 +1,3 @@
 add_subdirectory(eval)
 add_subdirectory(integration)
+add_subdirectory(deploy)

@@ -28,3 +28,4 @@ rackscan_add_test(speech_endpointer_test SOURCES endpointer_test.cc DEPS racksca
 rackscan_add_test(speech_intent_grammar_test SOURCES intent_grammar_test.cc DEPS rackscan_speech LABEL unit)
 # Generates a small espeak-ng/sox test set in a temporary folder and decodes it with PocketSphinx.
 rackscan_add_test(speech_recognizer_test SOURCES speech_recognizer_test.cc DEPS rackscan_speech LABEL integration TIMEOUT 300)
+add_subdirectory(service)

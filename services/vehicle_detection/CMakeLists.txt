@@ -46,3 +46,4 @@ rackscan_add_test(vehicle_detection_fit_eval_test
   DEPS rackscan_vehicle_detection rackscan_vehicle_detection_testing nlohmann_json::nlohmann_json
   LABEL eval TIMEOUT 60)
 add_dependencies(vehicle_detection_fit_eval_test rackscan-eval)
+add_subdirectory(service)

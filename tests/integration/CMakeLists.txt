@@ -31,3 +31,29 @@ rackscan_add_test(inventory_integration_test
   DEPS rackscan_test_process rackscan_proto ${OpenCV_LIBS}
   LABEL integration TIMEOUT 600)
 add_dependencies(inventory_integration_test rackscan-sensing rackscan-sim rackscan-inventory-mapping)
+
+rackscan_add_test(clients_integration_test
+  SOURCES clients_integration_test.cc
+  DEPS rackscan_test_process nlohmann_json::nlohmann_json
+  LABEL integration)
+# rackscan-navigation is used when it is built (the whole-project build makes it); the test skips that part
+# otherwise, so it does not depend on it here.
+add_dependencies(clients_integration_test rackscan-wms rackscan-operator rackscan-inventory-mapping)
+
+rackscan_add_test(vehicle_detection_integration_test
+  SOURCES vehicle_detection_integration_test.cc
+  DEPS rackscan_test_process rackscan_common rackscan_vehicle_detection_testing
+  LABEL integration TIMEOUT 180)
+add_dependencies(vehicle_detection_integration_test rackscan-vehicle-detection rackscan-sensing rackscan-sim)
+
+rackscan_add_test(speech_integration_test
+  SOURCES speech_integration_test.cc
+  DEPS rackscan_test_process rackscan_proto rackscan_speech
+  LABEL integration TIMEOUT 300)
+add_dependencies(speech_integration_test rackscan-speech-intent rackscan-inventory-mapping)
+
+rackscan_add_test(navigation_integration_test
+  SOURCES navigation_integration_test.cc
+  DEPS rackscan_test_process rackscan_proto
+  LABEL integration)
+add_dependencies(navigation_integration_test rackscan-sensing rackscan-sim rackscan-navigation)

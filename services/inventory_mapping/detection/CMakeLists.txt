@@ -1,8 +1,9 @@
 # services/inventory_mapping/detection: the box detector interface, its factory and the yolo backend
 # (OpenCV DNN), plus KITTI label reading and precision/recall matching for evaluation. No gRPC.
+add_subdirectory(builtin)
 rackscan_add_library(rackscan_detection
   SOURCES detector.cc yolo_detector.cc box_matching.cc kitti_label.cc
-  DEPS absl::status absl::statusor absl::strings ${OpenCV_LIBS})
+  DEPS rackscan_builtin_detector absl::status absl::statusor absl::strings ${OpenCV_LIBS})
 
 # The evaluation-only oracle: degraded simulator ground truth (never a service default).
 rackscan_add_library(rackscan_oracle_detector
@@ -12,7 +13,7 @@ rackscan_add_test(oracle_detector_test SOURCES oracle_detector_test.cc DEPS rack
 
 rackscan_add_eval(rackscan_detection_eval
   SOURCES detect_eval.cc
-  DEPS rackscan_detection nlohmann_json::nlohmann_json)
+  DEPS rackscan_detection rackscan_builtin_sim_frames nlohmann_json::nlohmann_json)
 
 rackscan_add_benchmark(detector_benchmark
   SOURCES detector_benchmark.cc

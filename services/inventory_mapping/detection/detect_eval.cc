@@ -8,8 +8,15 @@
 // objects of --label-types; detections on KITTI DontCare regions count as neither. ms_per_frame is the mean
 // wall time of Detect() (letterbox, forward pass, decode, NMS) over --repeat calls after one warm-up call.
 //
-// The issue also plans `--detector builtin --seed S --frames N` (simulator frames) and `--detector oracle:...`;
-// those backends are not built yet, and asking for them fails with a message and exit code 2.
+//   rackscan-eval detect --detector builtin[:WEIGHTS.rsbd] --seed S --frames N [--json] [--warehouse small|medium|large]
+//       [--agvs 2] [--conf 0.35] [--nms 0.5] [--iou 0.5] [--min-visible 0.3]
+//
+// The builtin backend is scored on N fresh simulator frames of seed S (use seeds 1..999: training uses >= 1000),
+// rendered as the trainer renders them (builtin/sim_frames.h). Ground truth: the rendered boxes with
+// visible_fraction >= --min-visible; detections on less visible boxes are ignored (neither TP nor FP).
+// ms_per_frame is the mean wall time of Detect() on one libtorch thread over the N frames (after one warm-up).
+//
+// `--detector oracle:...` is not built here yet and fails with a message and exit code 2.
 
 #include <algorithm>
 #include <chrono>
@@ -22,7 +29,9 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "services/simulator/world.h"
 #include "services/inventory_mapping/detection/box_matching.h"
+#include "services/inventory_mapping/detection/builtin/sim_frames.h"
 #include "services/inventory_mapping/detection/detector.h"
 #include "services/inventory_mapping/detection/kitti_label.h"
 #include "tests/eval/eval_registry.h"
@@ -169,17 +178,105 @@ int RunYoloOnLabelledImage(const eval::EvalArgs& args, const std::string& spec) 
   return kExitOk;
 }
 
+// The builtin backend scored on fresh simulator frames (--seed, --frames).
+int RunBuiltinOnSimulatorFrames(const eval::EvalArgs& args, const std::string& spec) {
+  absl::StatusOr<DetectorOptions> options = ParseDetectorSpec(spec);
+  if (!options.ok()) return Fail(std::string(options.status().message()));
+  const absl::StatusOr<int64_t> seed = args.GetInt("seed", -1);
+  const absl::StatusOr<int64_t> frames = args.GetInt("frames", 0);
+  const absl::StatusOr<int64_t> agvs = args.GetInt("agvs", builtin::SimFrameOptions().num_agvs);
+  const std::string warehouse_text = args.GetString("warehouse", "medium");
+  const absl::StatusOr<double> confidence = args.GetDouble("conf", options->builtin.confidence_threshold);
+  const absl::StatusOr<double> nms = args.GetDouble("nms", options->builtin.nms_iou_threshold);
+  const absl::StatusOr<double> iou_threshold = args.GetDouble("iou", kDefaultIouThreshold);
+  const absl::StatusOr<double> min_visible = args.GetDouble("min-visible", builtin::kDefaultMinVisibleFraction);
+  const bool json = args.GetBool("json");
+  if (absl::Status status = args.Finish(); !status.ok()) return Fail(std::string(status.message()));
+  for (const absl::Status& status : {seed.status(), frames.status(), agvs.status(), confidence.status(), nms.status(),
+                                     iou_threshold.status(), min_visible.status()}) {
+    if (!status.ok()) return Fail(std::string(status.message()));
+  }
+  if (*seed < 1) return Fail("the builtin backend is scored on simulator frames: give --seed S (1..999) and --frames N");
+  if (*frames < 1) return Fail("--frames must be >= 1");
+  if (!(*iou_threshold > 0.0 && *iou_threshold <= 1.0)) return Fail("--iou must be in (0, 1]");
+  absl::StatusOr<sim::WarehousePreset> preset = sim::ParseWarehousePreset(warehouse_text);
+  if (!preset.ok()) return Fail(std::string(preset.status().message()));
+  if (*seed >= 1000) std::cerr << "warning: seeds >= 1000 are training seeds; the score is not on fresh data\n";
+  options->builtin.confidence_threshold = static_cast<float>(*confidence);
+  options->builtin.nms_iou_threshold = static_cast<float>(*nms);
+  options->builtin.num_threads = 1;
+
+  builtin::SimFrameOptions frame_options;
+  frame_options.seed = static_cast<uint64_t>(*seed);
+  frame_options.warehouse = *preset;
+  frame_options.num_agvs = static_cast<int>(*agvs);
+  frame_options.min_visible_fraction = *min_visible;
+  absl::StatusOr<std::vector<builtin::LabelledFrame>> labelled =
+      builtin::RenderLabelledFrames(frame_options, static_cast<int>(*frames));
+  if (!labelled.ok()) return Fail(std::string(labelled.status().message()));
+
+  absl::StatusOr<std::unique_ptr<BoxDetector>> detector = CreateDetector(*options);
+  if (!detector.ok()) return Fail(std::string(detector.status().message()));
+  std::cerr << "detector " << (*detector)->Name() << ", " << labelled->size() << " frames of seed " << *seed << " ("
+            << warehouse_text << ")\n";
+  if (absl::StatusOr<std::vector<Detection>> warm = (*detector)->Detect(labelled->front().bgr); !warm.ok()) {
+    return Fail(std::string(warm.status().message()));
+  }
+  MatchResult total;
+  int64_t truth_boxes = 0;
+  double detect_ms = 0.0;
+  for (const builtin::LabelledFrame& frame : *labelled) {
+    const auto start = std::chrono::steady_clock::now();
+    absl::StatusOr<std::vector<Detection>> detections = (*detector)->Detect(frame.bgr);
+    detect_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    if (!detections.ok()) return Fail(std::string(detections.status().message()));
+    const MatchResult match = MatchDetections(*detections, frame.truth, frame.ignore, *iou_threshold);
+    total.true_positives += match.true_positives;
+    total.false_positives += match.false_positives;
+    total.false_negatives += match.false_negatives;
+    total.ignored += match.ignored;
+    truth_boxes += static_cast<int64_t>(frame.truth.size());
+  }
+  const double ms_per_frame = detect_ms / static_cast<double>(labelled->size());
+  const nlohmann::json result = {{"detector", (*detector)->Name()},
+                                 {"seed", *seed},
+                                 {"warehouse", warehouse_text},
+                                 {"frames", labelled->size()},
+                                 {"truth_boxes", truth_boxes},
+                                 {"min_visible_fraction", *min_visible},
+                                 {"iou_threshold", *iou_threshold},
+                                 {"confidence_threshold", options->builtin.confidence_threshold},
+                                 {"precision", total.Precision()},
+                                 {"recall", total.Recall()},
+                                 {"true_positives", total.true_positives},
+                                 {"false_positives", total.false_positives},
+                                 {"false_negatives", total.false_negatives},
+                                 {"ignored_detections", total.ignored},
+                                 {"ms_per_frame", ms_per_frame},
+                                 {"threads", options->builtin.num_threads}};
+  if (json) {
+    std::cout << result.dump() << "\n";
+  } else {
+    std::cout << "detector " << (*detector)->Name() << "\nprecision " << total.Precision() << " recall "
+              << total.Recall() << " (TP " << total.true_positives << ", FP " << total.false_positives << ", FN "
+              << total.false_negatives << ", ignored " << total.ignored << ") at IoU " << *iou_threshold << " over "
+              << labelled->size() << " frames\nms_per_frame " << ms_per_frame << "\n";
+  }
+  return kExitOk;
+}
+
 // Dispatches on the backend named by --detector. A new backend (builtin on simulator frames with --seed and
 // --frames, oracle) adds its own Run* function here, next to the yolo one.
 int RunDetectEval(const eval::EvalArgs& args) {
   const std::string spec = args.GetString("detector", "");
   if (spec.empty()) {
-    return Fail("--detector is required: yolo:CFG:WEIGHTS or yolo:MODEL.onnx (builtin and oracle are planned)");
+    return Fail("--detector is required: yolo:CFG:WEIGHTS, yolo:MODEL.onnx or builtin[:WEIGHTS] (oracle is planned)");
   }
   const std::string backend = spec.substr(0, spec.find(':'));
-  if (backend == "builtin" || backend == "oracle") {
+  if (backend == "builtin") return RunBuiltinOnSimulatorFrames(args, spec);
+  if (backend == "oracle") {
     std::cerr << "rackscan-eval detect: the '" << backend
-              << "' detector backend is not built yet (issue 5); only yolo:CFG:WEIGHTS and yolo:MODEL.onnx run "
+              << "' detector backend is not built yet (issue 5); only yolo:... and builtin[:...] run "
                  "today\n";
     return kExitNotBuilt;
   }
@@ -189,5 +286,7 @@ int RunDetectEval(const eval::EvalArgs& args) {
 }  // namespace
 }  // namespace rackscan::detection
 
-RACKSCAN_EVAL_SUBCOMMAND("detect", "score a box detector: --detector yolo:CFG:WEIGHTS --image PNG --kitti-label TXT",
+RACKSCAN_EVAL_SUBCOMMAND("detect",
+                         "score a box detector: --detector yolo:CFG:WEIGHTS --image PNG --kitti-label TXT, or "
+                         "--detector builtin --seed S --frames N",
                          rackscan::detection::RunDetectEval);

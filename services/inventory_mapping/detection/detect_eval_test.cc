@@ -62,9 +62,33 @@ TEST(DetectEvalTest, PrintsPrecisionRecallAndTimingAsOneJsonObjectOnTheLastLine)
                                              result["ignored_detections"].get<size_t>());
 }
 
+TEST(DetectEvalTest, ScoresTheBuiltinDetectorOnFreshSimulatorFrames) {
+  ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
+  const ProcessResult run = RunEval("--detector builtin --seed 3 --frames 2 --json", /*with_stderr=*/false);
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::string last_line = run.output.substr(0, run.output.find_last_not_of('\n') + 1);
+  last_line = last_line.substr(last_line.find_last_of('\n') + 1);
+  const nlohmann::json result = nlohmann::json::parse(last_line, nullptr, /*allow_exceptions=*/false);
+  ASSERT_TRUE(result.is_object()) << last_line;
+  EXPECT_EQ(result["seed"], 3);
+  EXPECT_EQ(result["frames"], 2);
+  EXPECT_GT(result["truth_boxes"].get<int>(), 0);
+  EXPECT_GE(result["precision"].get<double>(), 0.0);
+  EXPECT_LE(result["precision"].get<double>(), 1.0);
+  EXPECT_GT(result["recall"].get<double>(), 0.0);
+  EXPECT_GT(result["ms_per_frame"].get<double>(), 0.0);
+}
+
+TEST(DetectEvalTest, TheBuiltinBackendNeedsASeedAndFrames) {
+  ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
+  const ProcessResult run = RunEval("--detector builtin --json", /*with_stderr=*/true);
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_THAT(run.output, HasSubstr("--seed"));
+}
+
 TEST(DetectEvalTest, BackendsThatAreNotBuiltYetFailLoudly) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
-  for (const char* arguments : {"--detector builtin --seed 3 --frames 10 --json", "--detector oracle:miss=0.1"}) {
+  for (const char* arguments : {"--detector oracle:miss=0.1"}) {
     const ProcessResult run = RunEval(arguments, /*with_stderr=*/true);
     EXPECT_EQ(run.exit_code, 2) << arguments;
     EXPECT_THAT(run.output, HasSubstr("not built yet")) << arguments;

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "services/inventory_mapping/detection/builtin/builtin_options.h"
 #include "services/inventory_mapping/detection/yolo_options.h"
 
 namespace rackscan::detection {
@@ -55,6 +56,7 @@ struct DetectorOptions {
   // One of KnownDetectorBackends().
   std::string backend = "yolo";
   YoloDetectorOptions yolo;
+  BuiltinDetectorOptions builtin;
 };
 
 // The backend names CreateDetector() accepts, in a stable order.
@@ -67,7 +69,9 @@ absl::StatusOr<std::unique_ptr<BoxDetector>> CreateDetector(const DetectorOption
 
 // Parses the command-line form of a detector choice:
 //   "yolo:MODEL.onnx"            an ONNX export (layout auto-detected);
-//   "yolo:CFG:WEIGHTS"           Darknet cfg + weights.
+//   "yolo:CFG:WEIGHTS"           Darknet cfg + weights;
+//   "builtin"                    the shipped learned detector (builtin/model/box_detector.rsbd);
+//   "builtin:WEIGHTS.rsbd"       the builtin net with other weights (rackscan-train-detector).
 // The other options keep their defaults. INVALID_ARGUMENT (listing the known forms) for anything else.
 absl::StatusOr<DetectorOptions> ParseDetectorSpec(const std::string& spec);
 

@@ -1,7 +1,7 @@
 // rackscan-eval inventory: the whole inventory pipeline (Algorithm 1) on a simulated sequence, in process,
 // scored against the simulator's ground truth. rackscan-eval table1: the paper's Table 1 ablations.
 //
-//   rackscan-eval inventory --seed S --warehouse small|medium --agvs N --detector oracle[:...]|yolo:CFG:WEIGHTS
+//   rackscan-eval inventory --seed S --warehouse small|medium --agvs N --detector builtin|oracle[:...]|yolo:CFG:WEIGHTS
 //                           --tt T --td D --tp high|low --nav route [--seconds T] [--frames N] --json
 //
 // Scoring (docs: services/inventory_mapping/README.md): counted boxes are matched one to one to ground-truth
@@ -311,9 +311,6 @@ absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
   if (nav != "route") {
     return absl::InvalidArgumentError("--nav route is the only navigation of this evaluation; exploration is scored by "
                                       "rackscan-eval explore");
-  }
-  if (config.detector == "builtin") {
-    return absl::UnimplementedError("the builtin detector is not built yet; use --detector oracle[:...] or yolo:...");
   }
   if (config.agvs < 1 || config.agvs > 8) return absl::InvalidArgumentError("--agvs must be 1..8");
   return config;

@@ -1,0 +1,53 @@
+#ifndef RACKSCAN_SERVICES_NAVIGATION_EXPLORATION_POLICY_H_
+#define RACKSCAN_SERVICES_NAVIGATION_EXPLORATION_POLICY_H_
+
+// What drives a vehicle in EXPLORE mode: given the ego image (ego_image.h) and the vehicle's state, choose one of
+// the 15 discrete actions (common/kinematics/bicycle_model.h). Backends, chosen by name in the options:
+//   "rl"       the PPO policy trained by rackscan-train-policy (libtorch), loaded from a weights file;
+//   "frontier" the classical baseline: closest frontier on an occupancy grid it accumulates from the ego
+//              images, a planner on that grid and a path follower for the bicycle model;
+//   "random"   uniform random actions (a floor for the evaluation), seeded.
+// The factory falls back from "rl" to "frontier" when the policy file is missing, and says so in the log.
+//
+// Threading: one instance per vehicle; calls are serialized by the caller.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "common/geometry.h"
+#include "services/navigation/ego_image.h"
+
+namespace rackscan::navigation {
+
+struct ExplorationInput {
+  const EgoImage* ego = nullptr;  // built at `pose`
+  Pose2 pose;                     // world_from_vehicle
+  double speed_mps = 0.0;         // current signed speed
+  double stamp_s = 0.0;           // monotonic seconds, for policies that keep time
+};
+
+class ExplorationPolicy {
+ public:
+  virtual ~ExplorationPolicy() = default;
+  // An action index in [0, 15). INVALID_ARGUMENT for a malformed input (no or wrong-size ego image).
+  virtual absl::StatusOr<int> ChooseAction(const ExplorationInput& input) = 0;
+  // Forgets per-episode state (e.g. the frontier grid) before a new exploration run.
+  virtual void Reset() = 0;
+  virtual std::string Name() const = 0;
+};
+
+struct ExplorationPolicyOptions {
+  std::string backend = "rl";  // "rl", "frontier" or "random"
+  // The TorchScript / weights file of the rl backend; empty uses the shipped policy.
+  std::string policy_path;
+  uint64_t seed = 1;  // for "random" and any stochastic choice
+  EgoImageOptions ego;
+};
+
+absl::StatusOr<std::unique_ptr<ExplorationPolicy>> CreateExplorationPolicy(const ExplorationPolicyOptions& options);
+
+}  // namespace rackscan::navigation
+
+#endif  // RACKSCAN_SERVICES_NAVIGATION_EXPLORATION_POLICY_H_

@@ -1,0 +1,33 @@
+// The factory of services/navigation/exploration_policy.h.
+
+#include <string>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "services/navigation/exploration_policy.h"
+#include "services/navigation/explore/frontier_policy.h"
+#include "services/navigation/explore/rl_policy.h"
+
+namespace rackscan::navigation {
+
+absl::StatusOr<std::unique_ptr<ExplorationPolicy>> CreateExplorationPolicy(const ExplorationPolicyOptions& options) {
+  FrontierPolicyOptions frontier;
+  frontier.ego = options.ego;
+  if (options.backend == "frontier") return CreateFrontierPolicy(frontier);
+  if (options.backend == "random") return CreateRandomPolicy(options.seed);
+  if (options.backend != "rl") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("unknown exploration backend '", options.backend, "': use \"rl\", \"frontier\" or \"random\""));
+  }
+  const std::string path = options.policy_path.empty() ? DefaultPolicyPath() : options.policy_path;
+  absl::StatusOr<std::unique_ptr<ExplorationPolicy>> rl = CreateRlPolicy(path, options.seed, options.ego);
+  if (absl::IsNotFound(rl.status())) {
+    spdlog::warn("exploration: {}; falling back to the frontier policy", std::string(rl.status().message()));
+    return CreateFrontierPolicy(frontier);
+  }
+  return rl;
+}
+
+}  // namespace rackscan::navigation

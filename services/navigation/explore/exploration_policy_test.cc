@@ -1,0 +1,91 @@
+#include "services/navigation/exploration_policy.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "services/navigation/explore/rl_policy.h"
+#include "services/navigation/explore/training_env.h"
+
+namespace rackscan::navigation {
+namespace {
+
+TEST(ExplorationPolicyTest, RlBackendLoadsTheShippedWeightsAndReturnsValidActions) {
+  ASSERT_TRUE(std::filesystem::exists(DefaultPolicyPath())) << DefaultPolicyPath();
+  ExplorationPolicyOptions options;
+  options.backend = "rl";
+  absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateExplorationPolicy(options);
+  ASSERT_TRUE(policy.ok()) << policy.status();
+  EXPECT_EQ((*policy)->Name(), "rl");
+  absl::StatusOr<TrainingEnv> env = TrainingEnv::Create(TrainingEnvOptions());
+  ASSERT_TRUE(env.ok());
+  ASSERT_TRUE(env->Reset(5).ok());
+  for (int i = 0; i < 20 && env->running(); ++i) {
+    const EgoImage ego = env->Observe();
+    ExplorationInput input;
+    input.ego = &ego;
+    input.pose = env->pose();
+    input.speed_mps = env->speed_mps();
+    absl::StatusOr<int> action = (*policy)->ChooseAction(input);
+    ASSERT_TRUE(action.ok()) << action.status();
+    ASSERT_GE(*action, 0);
+    ASSERT_LT(*action, kinematics::kNumDiscreteActions);
+    ASSERT_TRUE(env->Step(*action).ok());
+  }
+}
+
+TEST(ExplorationPolicyTest, RlBackendIsReproducibleForASeed) {
+  ExplorationPolicyOptions options;
+  options.seed = 11;
+  auto a = CreateExplorationPolicy(options);
+  auto b = CreateExplorationPolicy(options);
+  ASSERT_TRUE(a.ok() && b.ok());
+  const EgoImage ego{EgoImageOptions(), Pose2()};
+  ExplorationInput input;
+  input.ego = &ego;
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(*(*a)->ChooseAction(input), *(*b)->ChooseAction(input));
+}
+
+TEST(ExplorationPolicyTest, MissingPolicyFileFallsBackToFrontier) {
+  ExplorationPolicyOptions options;
+  options.backend = "rl";
+  options.policy_path = "/nonexistent/explore_policy.pt";
+  absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateExplorationPolicy(options);
+  ASSERT_TRUE(policy.ok()) << policy.status();
+  EXPECT_EQ((*policy)->Name(), "frontier");
+}
+
+TEST(ExplorationPolicyTest, MalformedPolicyFileIsInvalidArgument) {
+  const std::string path = (std::filesystem::temp_directory_path() / "rackscan_bad_policy.pt").string();
+  {
+    std::ofstream file(path);
+    file << "not a weights file";
+  }
+  ExplorationPolicyOptions options;
+  options.policy_path = path;
+  EXPECT_EQ(CreateExplorationPolicy(options).status().code(), absl::StatusCode::kInvalidArgument);
+  std::filesystem::remove(path);
+}
+
+TEST(ExplorationPolicyTest, BadOptionsAndInputsAreInvalidArgument) {
+  ExplorationPolicyOptions unknown;
+  unknown.backend = "teleport";
+  EXPECT_EQ(CreateExplorationPolicy(unknown).status().code(), absl::StatusCode::kInvalidArgument);
+  ExplorationPolicyOptions small;
+  small.ego.size_px = 32;
+  EXPECT_EQ(CreateExplorationPolicy(small).status().code(), absl::StatusCode::kInvalidArgument);
+  auto policy = CreateExplorationPolicy(ExplorationPolicyOptions());
+  ASSERT_TRUE(policy.ok());
+  ExplorationInput no_image;
+  EXPECT_EQ((*policy)->ChooseAction(no_image).status().code(), absl::StatusCode::kInvalidArgument);
+  EgoImageOptions other;
+  other.size_px = 48;
+  const EgoImage wrong(other, Pose2());
+  ExplorationInput wrong_size;
+  wrong_size.ego = &wrong;
+  EXPECT_EQ((*policy)->ChooseAction(wrong_size).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace rackscan::navigation

@@ -1,0 +1,46 @@
+#ifndef RACKSCAN_SERVICES_NAVIGATION_EXPLORE_EXPLORATION_RUNNER_H_
+#define RACKSCAN_SERVICES_NAVIGATION_EXPLORE_EXPLORATION_RUNNER_H_
+
+// One exploration run of a policy in the 2D environment (training_env.h), as the explore evaluation scores
+// it: the policy drives from the environment's start pose for a fixed time; the run stops early at a collision
+// (the environment ends the episode) or when every rack face has been seen.
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "services/navigation/exploration_policy.h"
+#include "services/navigation/explore/training_env.h"
+
+namespace rackscan::navigation {
+
+struct ExplorationRunOptions {
+  TrainingEnvOptions env;        // max_episode_steps is replaced by minutes / control step
+  double minutes = 10.0;         // simulated time budget
+  double sample_period_s = 10.0; // one coverage sample per this many simulated seconds
+};
+
+struct ExplorationRunResult {
+  uint64_t warehouse_seed = 0;
+  // Fraction of rack face segments seen at t = 0, period, 2 * period, ... up to the budget (inclusive).
+  std::vector<double> coverage_curve;
+  std::optional<double> time_to_90_s;  // first step time with coverage >= 0.9; empty when never reached
+  std::optional<double> time_to_95_s;
+  int collisions = 0;
+  int uncertain_resolved = 0;
+  int uncertain_total = 0;
+  int face_segments = 0;
+  double final_coverage = 0.0;
+  int steps = 0;
+  double policy_ms_per_step = 0.0;  // wall time of ChooseAction, mean
+};
+
+// Resets the policy, runs it in the warehouse of `warehouse_seed`. INVALID_ARGUMENT for a non-positive budget
+// or period; the policy's error when it fails.
+absl::StatusOr<ExplorationRunResult> RunExploration(ExplorationPolicy& policy, uint64_t warehouse_seed,
+                                                    const ExplorationRunOptions& options);
+
+}  // namespace rackscan::navigation
+
+#endif  // RACKSCAN_SERVICES_NAVIGATION_EXPLORE_EXPLORATION_RUNNER_H_

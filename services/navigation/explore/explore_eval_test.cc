@@ -1,0 +1,52 @@
+// The explore evaluation in short form: two unseen warehouses, three simulated minutes, frontier and random.
+
+#include <gtest/gtest.h>
+
+#include "services/navigation/exploration_policy.h"
+#include "services/navigation/explore/exploration_runner.h"
+#include "services/navigation/explore/frontier_policy.h"
+
+namespace rackscan::navigation {
+namespace {
+
+constexpr double kMinutes = 3.0;
+
+double MeanFinalCoverage(const std::string& backend, int* collisions) {
+  ExplorationPolicyOptions policy_options;
+  policy_options.backend = backend;
+  absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateExplorationPolicy(policy_options);
+  EXPECT_TRUE(policy.ok()) << policy.status();
+  ExplorationRunOptions options;
+  options.minutes = kMinutes;
+  double sum = 0.0;
+  for (uint64_t seed : {1, 2}) {
+    absl::StatusOr<ExplorationRunResult> result = RunExploration(**policy, seed, options);
+    EXPECT_TRUE(result.ok()) << result.status();
+    EXPECT_EQ(result->coverage_curve.size(), static_cast<size_t>(kMinutes * 60 / options.sample_period_s) + 1);
+    for (size_t i = 1; i < result->coverage_curve.size(); ++i) {
+      EXPECT_GE(result->coverage_curve[i], result->coverage_curve[i - 1]);
+    }
+    sum += result->final_coverage;
+    *collisions += result->collisions;
+  }
+  return sum / 2.0;
+}
+
+TEST(ExploreEvalTest, FrontierCoversMoreThanRandomWithoutCollisions) {
+  int frontier_collisions = 0;
+  int random_collisions = 0;
+  const double frontier = MeanFinalCoverage("frontier", &frontier_collisions);
+  const double random = MeanFinalCoverage("random", &random_collisions);
+  EXPECT_EQ(frontier_collisions, 0);
+  EXPECT_GT(frontier, random);
+}
+
+TEST(ExploreEvalTest, RunRejectsANonPositiveBudget) {
+  std::unique_ptr<ExplorationPolicy> policy = CreateRandomPolicy(1);
+  ExplorationRunOptions options;
+  options.minutes = 0.0;
+  EXPECT_EQ(RunExploration(*policy, 1, options).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace rackscan::navigation

@@ -1,0 +1,65 @@
+// Per-step cost of the exploration backends on one core (torch::set_num_threads(1)), on ego images of the 2D
+// environment. The rl figure is the one the 2 ms budget of the issue applies to.
+
+#include <benchmark/benchmark.h>
+#include <torch/torch.h>
+
+#include "services/navigation/exploration_policy.h"
+#include "services/navigation/explore/frontier_policy.h"
+#include "services/navigation/explore/rl_policy.h"
+#include "services/navigation/explore/training_env.h"
+
+namespace rackscan::navigation {
+namespace {
+
+void RunPolicy(benchmark::State& state, ExplorationPolicy& policy) {
+  absl::StatusOr<TrainingEnv> env = TrainingEnv::Create(TrainingEnvOptions());
+  if (!env.ok() || !env->Reset(1).ok()) {
+    state.SkipWithError("environment");
+    return;
+  }
+  const EgoImage ego = env->Observe();
+  ExplorationInput input;
+  input.ego = &ego;
+  input.pose = env->pose();
+  for (auto _ : state) {
+    absl::StatusOr<int> action = policy.ChooseAction(input);
+    benchmark::DoNotOptimize(action);
+  }
+}
+
+void BM_RlPolicyChooseAction(benchmark::State& state) {
+  torch::set_num_threads(1);
+  absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateRlPolicy(DefaultPolicyPath(), 1, EgoImageOptions());
+  if (!policy.ok()) {
+    state.SkipWithError(std::string(policy.status().message()).c_str());
+    return;
+  }
+  RunPolicy(state, **policy);
+}
+BENCHMARK(BM_RlPolicyChooseAction)->Unit(benchmark::kMillisecond);
+
+void BM_FrontierPolicyChooseAction(benchmark::State& state) {
+  absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateFrontierPolicy(FrontierPolicyOptions());
+  RunPolicy(state, **policy);
+}
+BENCHMARK(BM_FrontierPolicyChooseAction)->Unit(benchmark::kMillisecond);
+
+void BM_TrainingEnvStepAndObserve(benchmark::State& state) {
+  absl::StatusOr<TrainingEnv> env = TrainingEnv::Create(TrainingEnvOptions());
+  uint64_t seed = 1;
+  (void)env->Reset(seed);
+  std::vector<float> buffer(3 * 64 * 64);
+  int action = 0;
+  for (auto _ : state) {
+    if (!env->running()) (void)env->Reset(++seed);
+    absl::StatusOr<StepResult> step = env->Step(action);
+    action = (action + 1) % 7;
+    env->ObserveInto(buffer.data());
+    benchmark::DoNotOptimize(step);
+  }
+}
+BENCHMARK(BM_TrainingEnvStepAndObserve)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace rackscan::navigation

@@ -1,0 +1,77 @@
+#include "services/navigation/explore/ppo_trainer.h"
+
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+namespace rackscan::navigation {
+namespace {
+
+PpoOptions TinyOptions() {
+  PpoOptions options;
+  options.seed = 3;
+  options.num_envs = 2;
+  options.rollout_steps = 16;
+  options.epochs = 1;
+  options.minibatch_size = 16;
+  options.env.max_episode_steps = 10;
+  return options;
+}
+
+TEST(PpoTrainerTest, SameSeedGivesTheSameTraining) {
+  auto a = PpoTrainer::Create(TinyOptions());
+  ASSERT_TRUE(a.ok()) << a.status();
+  absl::StatusOr<IterationStats> sa = (*a)->RunIteration();
+  ASSERT_TRUE(sa.ok()) << sa.status();
+  auto b = PpoTrainer::Create(TinyOptions());
+  ASSERT_TRUE(b.ok());
+  absl::StatusOr<IterationStats> sb = (*b)->RunIteration();
+  ASSERT_TRUE(sb.ok());
+  EXPECT_EQ(sa->env_steps, 32);
+  EXPECT_GE(sa->episodes, 2);  // episodes of at most 10 steps
+  EXPECT_EQ(sa->episodes, sb->episodes);
+  EXPECT_DOUBLE_EQ(sa->mean_episode_reward, sb->mean_episode_reward);
+  EXPECT_DOUBLE_EQ(sa->policy_loss, sb->policy_loss);
+}
+
+TEST(PpoTrainerTest, ResumesFromACheckpoint) {
+  const std::string dir = (std::filesystem::temp_directory_path() / "rackscan_ppo_resume_test").string();
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  auto trainer = PpoTrainer::Create(TinyOptions());
+  ASSERT_TRUE(trainer.ok());
+  ASSERT_TRUE((*trainer)->RunIteration().ok());
+  ASSERT_TRUE((*trainer)->SaveCheckpoint(dir).ok());
+  auto resumed = PpoTrainer::Create(TinyOptions());
+  ASSERT_TRUE(resumed.ok());
+  ASSERT_TRUE((*resumed)->LoadCheckpoint(dir).ok());
+  EXPECT_EQ((*resumed)->last_stats().iteration, 1);
+  EXPECT_EQ((*resumed)->last_stats().env_steps, 32);
+  // The weights are the saved ones.
+  auto p = (*trainer)->network()->parameters();
+  auto q = (*resumed)->network()->parameters();
+  ASSERT_EQ(p.size(), q.size());
+  for (size_t i = 0; i < p.size(); ++i) EXPECT_TRUE(torch::equal(p[i], q[i]));
+  absl::StatusOr<IterationStats> next = (*resumed)->RunIteration();
+  ASSERT_TRUE(next.ok());
+  EXPECT_EQ(next->iteration, 2);
+  PpoOptions other_seed = TinyOptions();
+  other_seed.seed = 4;
+  auto wrong = PpoTrainer::Create(other_seed);
+  ASSERT_TRUE(wrong.ok());
+  EXPECT_EQ((*wrong)->LoadCheckpoint(dir).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ((*wrong)->LoadCheckpoint(dir + "/missing").code(), absl::StatusCode::kNotFound);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(PpoTrainerTest, BadOptionsAreInvalidArgument) {
+  PpoOptions options = TinyOptions();
+  options.num_envs = 0;
+  EXPECT_EQ(PpoTrainer::Create(options).status().code(), absl::StatusCode::kInvalidArgument);
+  options = TinyOptions();
+  options.gamma = 1.5;
+  EXPECT_EQ(PpoTrainer::Create(options).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace rackscan::navigation

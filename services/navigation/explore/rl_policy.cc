@@ -1,0 +1,80 @@
+#include "services/navigation/explore/rl_policy.h"
+
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+#include <torch/torch.h>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "common/kinematics/bicycle_model.h"
+#include "services/navigation/explore/frontier_policy.h"
+#include "services/navigation/explore/policy_network.h"
+
+namespace rackscan::navigation {
+namespace {
+
+// The ego image resolution the network was trained on (TrainingEnvOptions::ego).
+constexpr double kTrainedMetresPerPixel = 0.25;
+
+class RlPolicy : public ExplorationPolicy {
+ public:
+  RlPolicy(PolicyNet network, uint64_t seed, const EgoImageOptions& ego)
+      : network_(std::move(network)), seed_(seed), rng_(seed), ego_(ego) {
+    network_->eval();
+  }
+
+  absl::StatusOr<int> ChooseAction(const ExplorationInput& input) override {
+    if (absl::Status s = ValidateExplorationInput(input, ego_); !s.ok()) return s;
+    torch::NoGradGuard no_grad;
+    // from_blob does not copy; the ego image outlives the call.
+    torch::Tensor image = torch::from_blob(const_cast<float*>(input.ego->data().data()),
+                                           {1, kPolicyImageChannels, kPolicyImageSizePx, kPolicyImageSizePx});
+    torch::Tensor speed = torch::full({1, 1}, static_cast<float>(input.speed_mps / kPolicySpeedScaleMps));
+    torch::Tensor probabilities = torch::softmax(network_->forward(image, speed).logits, 1).squeeze(0);
+    auto p = probabilities.accessor<float, 1>();
+    double u = std::uniform_real_distribution<double>(0.0, 1.0)(rng_);
+    for (int action = 0; action < kinematics::kNumDiscreteActions; ++action) {
+      u -= p[action];
+      if (u <= 0.0) return action;
+    }
+    return kinematics::kNumDiscreteActions - 1;
+  }
+
+  void Reset() override { rng_.seed(seed_); }
+  std::string Name() const override { return "rl"; }
+
+ private:
+  PolicyNet network_;
+  uint64_t seed_;
+  std::mt19937_64 rng_;
+  EgoImageOptions ego_;
+};
+
+}  // namespace
+
+std::string DefaultPolicyPath() { return std::string(RACKSCAN_EXPLORE_POLICY_DIR) + "/explore_policy.pt"; }
+
+absl::StatusOr<std::unique_ptr<ExplorationPolicy>> CreateRlPolicy(const std::string& path, uint64_t seed,
+                                                                  const EgoImageOptions& ego) {
+  if (ego.size_px != kPolicyImageSizePx || std::abs(ego.metres_per_pixel - kTrainedMetresPerPixel) > 1e-9) {
+    return absl::InvalidArgumentError(absl::StrCat("the rl policy was trained on ", kPolicyImageSizePx, " px ego images of ",
+                                                   kTrainedMetresPerPixel, " m; got ", ego.size_px, " px of ",
+                                                   ego.metres_per_pixel, " m"));
+  }
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    return absl::NotFoundError(absl::StrCat("no rl policy file at '", path, "'"));
+  }
+  PolicyNet network;
+  try {
+    torch::load(network, path);
+  } catch (const c10::Error& e) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("'", path, "' is not a weights file of the exploration network: ", e.what_without_backtrace()));
+  }
+  return std::make_unique<RlPolicy>(std::move(network), seed, ego);
+}
+
+}  // namespace rackscan::navigation

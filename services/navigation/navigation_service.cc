@@ -1,0 +1,394 @@
+#include "services/navigation/navigation_service.h"
+
+#include <cmath>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "common/cloud_codec.h"
+#include "common/proto_geometry.h"
+#include "common/server_bootstrap.h"
+#include "rackscan/v1/inventory_mapping.grpc.pb.h"
+#include "rackscan/v1/vehicle_detection.grpc.pb.h"
+#include "services/sensing/frame_validator.h"
+
+namespace rackscan::navigation {
+namespace {
+
+constexpr double kDefaultControlRateHz = 10.0;
+constexpr double kMaxControlRateHz = 100.0;
+// Obstacles are thinned to one point per cell of this size (metres) before they reach the controller.
+constexpr double kObstacleCellM = 0.1;
+constexpr double kObstacleRangeM = 12.0;
+
+Mode ModeFromProto(v1::NavigationMode mode) {
+  switch (mode) {
+    case v1::NAVIGATION_MODE_MANUAL: return Mode::kManual;
+    case v1::NAVIGATION_MODE_EXPLORE: return Mode::kExplore;
+    case v1::NAVIGATION_MODE_STOPPED: return Mode::kStopped;
+    default: return Mode::kIdle;
+  }
+}
+
+v1::NavigationMode ModeToProto(Mode mode) {
+  switch (mode) {
+    case Mode::kIdle: return v1::NAVIGATION_MODE_IDLE;
+    case Mode::kManual: return v1::NAVIGATION_MODE_MANUAL;
+    case Mode::kExplore: return v1::NAVIGATION_MODE_EXPLORE;
+    case Mode::kStopped: return v1::NAVIGATION_MODE_STOPPED;
+  }
+  return v1::NAVIGATION_MODE_UNSPECIFIED;
+}
+
+v1::DriveCommand CommandToProto(const ControlOutput& output, int64_t stamp_ns) {
+  v1::DriveCommand command;
+  command.set_action(output.action);
+  command.set_speed_mps(output.speed_mps);
+  command.set_steering_rad(output.steering_rad);
+  command.set_stamp_ns(stamp_ns);
+  return command;
+}
+
+int64_t WallNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace
+
+absl::StatusOr<v1::NavigationOptions> ResolveNavigationOptions(v1::NavigationOptions options) {
+  *options.mutable_server() = WithServerDefaults(options.server());
+  if (absl::Status status = ValidateServerOptions(options.server(), "server"); !status.ok()) return status;
+  if (options.control_rate_hz() == 0) options.set_control_rate_hz(kDefaultControlRateHz);
+  if (!(options.control_rate_hz() > 0 && options.control_rate_hz() <= kMaxControlRateHz)) {
+    return absl::InvalidArgumentError(absl::StrCat("control_rate_hz: must be in (0, ", kMaxControlRateHz, "] Hz"));
+  }
+  if (options.policy().empty()) options.set_policy("rl");
+  if (options.policy() != "rl" && options.policy() != "frontier" && options.policy() != "random") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("policy: '", options.policy(), "' is not one of rl, frontier, random"));
+  }
+  if (options.seed() == 0) options.set_seed(1);
+  if (options.stop_margin_m() == 0) options.set_stop_margin_m(SafetyOptions().stop_margin_m);
+  if (options.reaction_time_s() == 0) options.set_reaction_time_s(SafetyOptions().reaction_time_s);
+  if (options.deceleration_mps2() == 0) options.set_deceleration_mps2(SafetyOptions().deceleration_mps2);
+  if (!(options.stop_margin_m() > 0) || !(options.reaction_time_s() >= 0) || !(options.deceleration_mps2() > 0)) {
+    return absl::InvalidArgumentError(
+        "stop_margin_m and deceleration_mps2 must be positive and reaction_time_s non-negative");
+  }
+  return options;
+}
+
+absl::StatusOr<std::unique_ptr<NavigationService>> NavigationService::Create(const v1::NavigationOptions& options) {
+  absl::StatusOr<kinematics::BicycleModel> model = kinematics::BicycleModel::Create(kinematics::BicycleModelParams());
+  if (!model.ok()) return model.status();
+  // Fails early (bad policy file) rather than at the first vehicle.
+  ExplorationPolicyOptions policy_options;
+  policy_options.backend = options.policy();
+  policy_options.policy_path = options.policy_path();
+  policy_options.seed = options.seed();
+  absl::StatusOr<std::unique_ptr<ExplorationPolicy>> probe = CreateExplorationPolicy(policy_options);
+  if (!probe.ok()) return probe.status();
+  spdlog::info("exploration policy: {}", (*probe)->Name());
+  return std::unique_ptr<NavigationService>(new NavigationService(options, *model));
+}
+
+NavigationService::NavigationService(v1::NavigationOptions options, kinematics::BicycleModel model)
+    : options_(std::move(options)),
+      model_(model),
+      planner_(MovePlannerOptions{1.0 / options_.control_rate_hz()}, model_),
+      safety_([this] {
+        SafetyOptions safety;
+        safety.stop_margin_m = options_.stop_margin_m();
+        safety.reaction_time_s = options_.reaction_time_s();
+        safety.deceleration_mps2 = options_.deceleration_mps2();
+        return safety;
+      }()),
+      start_(std::chrono::steady_clock::now()) {}
+
+NavigationService::~NavigationService() { Shutdown(); }
+
+double NavigationService::NowS() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+}
+
+absl::StatusOr<VehicleController*> NavigationService::Controller(const std::string& vehicle_id, bool create) {
+  if (!sensing::IsValidVehicleId(vehicle_id)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("vehicle_id '", vehicle_id, "' must be 1..63 lowercase letters, digits or '-'"));
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = controllers_.find(vehicle_id);
+  if (it != controllers_.end()) return it->second.get();
+  if (!create) return absl::NotFoundError(absl::StrCat("navigation knows no vehicle '", vehicle_id, "'"));
+  ExplorationPolicyOptions policy_options;
+  policy_options.backend = options_.policy();
+  policy_options.policy_path = options_.policy_path();
+  policy_options.seed = options_.seed() + controllers_.size();
+  absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateExplorationPolicy(policy_options);
+  if (!policy.ok()) return policy.status();
+  auto controller = std::make_unique<VehicleController>(vehicle_id, VehicleControllerOptions(), &planner_, &safety_,
+                                                        std::move(*policy));
+  VehicleController* raw = controller.get();
+  controllers_[vehicle_id] = std::move(controller);
+  return raw;
+}
+
+void NavigationService::Start() {
+  control_thread_ = std::thread([this] { ControlLoop(); });
+  if (!options_.sensing_address().empty()) {
+    FrameSubscriber::Options subscriber;
+    subscriber.address = options_.sensing_address();
+    subscriber.channels = {v1::CHANNEL_POSE, v1::CHANNEL_CLOUD};
+    subscriber.queue_frames = 2;  // only the newest matters for control
+    sensing_ = std::make_unique<FrameSubscriber>(subscriber,
+                                                 [this](const v1::Frame& frame, uint64_t) { OnSensingFrame(frame); });
+    sensing_->Start();
+  }
+  if (!options_.inventory_mapping_address().empty()) {
+    input_threads_.emplace_back([this, address = options_.inventory_mapping_address()] {
+      auto stub = v1::InventoryMappingService::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+      Backoff backoff{ReconnectOptions()};
+      while (!stopping_) {
+        grpc::ClientContext context;
+        const ContextRegistration registration(this, &context);
+        auto reader = stub->StreamUncertainAreas(&context, v1::StreamUncertainAreasRequest());
+        v1::StreamUncertainAreasResponse response;
+        while (!stopping_ && reader->Read(&response)) {
+          backoff.Reset();
+          std::vector<Cuboid> areas;
+          for (const v1::UncertainArea& area : response.areas()) {
+            absl::StatusOr<Cuboid> cuboid = FromProto(area.cuboid());
+            if (cuboid.ok()) areas.push_back(*cuboid);
+          }
+          std::lock_guard<std::mutex> lock(mutex_);
+          for (auto& [id, controller] : controllers_) controller->UpdateExploreAreas(areas);
+        }
+        (void)reader->Finish();
+        if (!stopping_) std::this_thread::sleep_for(backoff.Next());
+      }
+    });
+  }
+  if (!options_.vehicle_detection_address().empty()) {
+    input_threads_.emplace_back([this, address = options_.vehicle_detection_address()] {
+      auto stub = v1::VehicleDetectionService::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+      Backoff backoff{ReconnectOptions()};
+      // One thread serves every vehicle in turn: each stream is followed for a few seconds, which keeps the
+      // estimates of a small fleet fresh without a thread per vehicle.
+      while (!stopping_) {
+        std::vector<std::string> ids;
+        {
+          std::lock_guard<std::mutex> lock(mutex_);
+          for (const auto& [id, controller] : controllers_) ids.push_back(id);
+        }
+        if (ids.empty()) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(200));
+          continue;
+        }
+        for (const std::string& id : ids) {
+          grpc::ClientContext context;
+          const ContextRegistration registration(this, &context);
+          context.set_deadline(std::chrono::system_clock::now() +
+                               (ids.size() == 1 ? std::chrono::seconds(3600) : std::chrono::seconds(2)));
+          v1::StreamDynamicVehiclesRequest request;
+          request.set_vehicle_id(id);
+          auto reader = stub->StreamDynamicVehicles(&context, request);
+          v1::StreamDynamicVehiclesResponse response;
+          while (!stopping_ && reader->Read(&response)) {
+            backoff.Reset();
+            std::vector<DynamicVehicleEstimate> vehicles;
+            for (const v1::DynamicVehicle& vehicle : response.vehicles()) {
+              DynamicVehicleEstimate estimate;
+              estimate.position_world = Eigen::Vector2d(vehicle.pose().x_m(), vehicle.pose().y_m());
+              estimate.velocity_world = Eigen::Vector2d(vehicle.velocity_mps().x(), vehicle.velocity_mps().y());
+              estimate.length_m = vehicle.length_m();
+              estimate.width_m = vehicle.width_m();
+              vehicles.push_back(estimate);
+            }
+            absl::StatusOr<VehicleController*> controller = Controller(id, false);
+            if (controller.ok()) (*controller)->UpdateDynamicVehicles(std::move(vehicles));
+          }
+          (void)reader->Finish();
+        }
+        if (!stopping_) std::this_thread::sleep_for(backoff.Next());
+      }
+    });
+  }
+}
+
+void NavigationService::OnSensingFrame(const v1::Frame& frame) {
+  if (!frame.has_pose() || !frame.has_cloud()) return;
+  absl::StatusOr<Rigid3> pose = FromProto(frame.pose().pose());
+  absl::StatusOr<PointCloud> cloud = DecodeCloud(frame.cloud());
+  if (!pose.ok() || !cloud.ok()) return;
+  absl::StatusOr<VehicleController*> controller = Controller(frame.vehicle_id(), true);
+  if (!controller.ok()) return;
+  // Thin the obstacles to one per cell: the ego image and the safety corridor need occupancy, not density.
+  std::map<std::pair<int, int>, Eigen::Vector3f> cells;
+  for (const CloudPoint& point : cloud->points) {
+    if (std::fabs(point.x) > kObstacleRangeM || std::fabs(point.y) > kObstacleRangeM) continue;
+    const std::pair<int, int> key{static_cast<int>(std::floor(point.x / kObstacleCellM)),
+                                  static_cast<int>(std::floor(point.y / kObstacleCellM))};
+    auto [it, inserted] = cells.try_emplace(key, point.x, point.y, point.z);
+    // Keep the point closest to obstacle height so a floor return does not hide an obstacle in the same cell.
+    if (!inserted && it->second.z() < 0.1f && point.z > it->second.z()) it->second = Eigen::Vector3f(point.x, point.y, point.z);
+  }
+  std::vector<Eigen::Vector3f> obstacles;
+  obstacles.reserve(cells.size());
+  for (const auto& [key, point] : cells) obstacles.push_back(point);
+  (*controller)->UpdateSensing(ToPose2(*pose), std::move(obstacles), (*controller)->last_output().speed_mps, NowS());
+}
+
+void NavigationService::ControlLoop() {
+  const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(1.0 / options_.control_rate_hz()));
+  auto next = std::chrono::steady_clock::now();
+  while (!stopping_) {
+    next += period;
+    const double now_s = NowS();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (auto& [id, controller] : controllers_) controller->Tick(now_s);
+      ++tick_;
+    }
+    ticked_.notify_all();
+    std::this_thread::sleep_until(next);
+  }
+}
+
+grpc::Status NavigationService::StreamCommands(grpc::ServerContext* context, const v1::StreamCommandsRequest* request,
+                                               grpc::ServerWriter<v1::StreamCommandsResponse>* writer) {
+  absl::StatusOr<VehicleController*> controller = Controller(request->vehicle_id(), true);
+  if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
+                                            std::string(controller.status().message()));
+  uint64_t seen = 0;
+  while (!context->IsCancelled() && !stopping_) {
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      ticked_.wait_for(lock, std::chrono::milliseconds(200), [&] { return tick_ != seen || stopping_; });
+      if (tick_ == seen) continue;
+      seen = tick_;
+    }
+    const ControlOutput output = (*controller)->last_output();
+    v1::StreamCommandsResponse response;
+    *response.mutable_command() = CommandToProto(output, WallNowNs());
+    response.set_mode(ModeToProto(output.mode));
+    if (!writer->Write(response)) break;
+  }
+  if (stopping_) return grpc::Status(grpc::UNAVAILABLE, "navigation is shutting down; the vehicle must stop");
+  return grpc::Status::OK;
+}
+
+grpc::Status NavigationService::SetMode(grpc::ServerContext*, const v1::SetModeRequest* request,
+                                        v1::SetModeResponse* response) {
+  if (request->mode() == v1::NAVIGATION_MODE_UNSPECIFIED) {
+    return grpc::Status(grpc::INVALID_ARGUMENT, "mode must be IDLE, MANUAL, EXPLORE or STOPPED");
+  }
+  absl::StatusOr<VehicleController*> controller = Controller(request->vehicle_id(), true);
+  if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
+                                            std::string(controller.status().message()));
+  (*controller)->SetMode(ModeFromProto(request->mode()));
+  spdlog::info("{}: mode {}", request->vehicle_id(), ModeName((*controller)->mode()));
+  response->set_mode(ModeToProto((*controller)->mode()));
+  return grpc::Status::OK;
+}
+
+grpc::Status NavigationService::Move(grpc::ServerContext*, const v1::MoveRequest* request, v1::MoveResponse* response) {
+  MoveRequestSpec spec;
+  switch (request->direction()) {
+    case v1::MOVE_DIRECTION_FORWARD: spec.direction = MoveDirection::kForward; break;
+    case v1::MOVE_DIRECTION_BACKWARD: spec.direction = MoveDirection::kBackward; break;
+    case v1::MOVE_DIRECTION_LEFT: spec.direction = MoveDirection::kLeft; break;
+    case v1::MOVE_DIRECTION_RIGHT: spec.direction = MoveDirection::kRight; break;
+    default: return grpc::Status(grpc::INVALID_ARGUMENT, "direction must be FORWARD, BACKWARD, LEFT or RIGHT");
+  }
+  if (request->extent_case() == v1::MoveRequest::kMetres) {
+    if (!(request->metres() > 0)) return grpc::Status(grpc::INVALID_ARGUMENT, "metres must be positive");
+    spec.metres = request->metres();
+  } else {
+    switch (request->amount()) {
+      case v1::MOVE_AMOUNT_LITTLE: spec.amount = MoveAmount::kLittle; break;
+      case v1::MOVE_AMOUNT_LOT: spec.amount = MoveAmount::kLot; break;
+      default: spec.amount = MoveAmount::kNormal; break;
+    }
+  }
+  absl::StatusOr<VehicleController*> controller = Controller(request->vehicle_id(), true);
+  if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
+                                            std::string(controller.status().message()));
+  absl::StatusOr<std::vector<int>> actions = (*controller)->Move(spec);
+  if (!actions.ok()) return grpc::Status(grpc::INVALID_ARGUMENT, std::string(actions.status().message()));
+  const int64_t now_ns = WallNowNs();
+  for (int action : *actions) {
+    ControlOutput output;
+    output.action = action;
+    const absl::StatusOr<kinematics::DriveCommand> command = kinematics::CommandForAction(action);
+    if (command.ok()) {
+      output.speed_mps = command->speed_mps;
+      output.steering_rad = command->steering_rad;
+    }
+    *response->add_planned() = CommandToProto(output, now_ns);
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status NavigationService::Stop(grpc::ServerContext*, const v1::StopRequest* request, v1::StopResponse* response) {
+  const std::string source = request->source().empty() ? "unnamed" : request->source();
+  if (request->vehicle_id().empty()) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (auto& [id, controller] : controllers_) {
+      controller->Stop(source);
+      response->add_stopped_vehicle_ids(id);
+    }
+  } else {
+    absl::StatusOr<VehicleController*> controller = Controller(request->vehicle_id(), true);
+    if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
+                                              std::string(controller.status().message()));
+    (*controller)->Stop(source);
+    response->add_stopped_vehicle_ids(request->vehicle_id());
+  }
+  spdlog::info("stop from {}: {} vehicle(s)", source, response->stopped_vehicle_ids_size());
+  return grpc::Status::OK;
+}
+
+grpc::Status NavigationService::GetStatus(grpc::ServerContext*, const v1::GetStatusRequest* request,
+                                          v1::GetStatusResponse* response) {
+  absl::StatusOr<VehicleController*> controller = Controller(request->vehicle_id(), false);
+  if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
+                                            std::string(controller.status().message()));
+  const ControlOutput output = (*controller)->last_output();
+  response->set_vehicle_id(request->vehicle_id());
+  response->set_mode(ModeToProto((*controller)->mode()));
+  *response->mutable_pose() = rackscan::ToProto((*controller)->pose(), "map");
+  *response->mutable_last_command() = CommandToProto(output, WallNowNs());
+  response->set_safety_reason(output.safety_reason.empty() && (*controller)->mode() == Mode::kStopped
+                                  ? "stopped by " + (*controller)->stop_source()
+                                  : output.safety_reason);
+  return grpc::Status::OK;
+}
+
+NavigationService::ContextRegistration::ContextRegistration(NavigationService* service, grpc::ClientContext* context)
+    : service_(service), context_(context) {
+  std::lock_guard<std::mutex> lock(service_->contexts_mutex_);
+  service_->active_contexts_.insert(context_);
+  if (service_->stopping_) context_->TryCancel();
+}
+
+NavigationService::ContextRegistration::~ContextRegistration() {
+  std::lock_guard<std::mutex> lock(service_->contexts_mutex_);
+  service_->active_contexts_.erase(context_);
+}
+
+void NavigationService::Shutdown() {
+  if (stopping_.exchange(true)) return;
+  {
+    std::lock_guard<std::mutex> lock(contexts_mutex_);
+    for (grpc::ClientContext* context : active_contexts_) context->TryCancel();
+  }
+  ticked_.notify_all();
+  if (control_thread_.joinable()) control_thread_.join();
+  if (sensing_) sensing_->Stop();
+  for (auto& thread : input_threads_) thread.join();
+  input_threads_.clear();
+}
+
+}  // namespace rackscan::navigation

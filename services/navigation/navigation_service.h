@@ -1,0 +1,83 @@
+#ifndef RACKSCAN_SERVICES_NAVIGATION_NAVIGATION_SERVICE_H_
+#define RACKSCAN_SERVICES_NAVIGATION_NAVIGATION_SERVICE_H_
+
+// The thin gRPC adapter of navigation (rackscan.v1.NavigationService) over one VehicleController per vehicle.
+// A control thread ticks every controller at the control rate; StreamCommands streams send each tick's command.
+// Inputs: lidar + pose from sensing (FrameSubscriber), dynamic vehicles from vehicle detection, uncertain areas
+// from inventory mapping; each is optional and reconnects on its own.
+
+#include <atomic>
+#include <condition_variable>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "absl/status/statusor.h"
+#include "common/sensing_client.h"
+#include "rackscan/v1/navigation.grpc.pb.h"
+#include "rackscan/v1/navigation_options.pb.h"
+#include "services/navigation/vehicle_controller.h"
+
+namespace rackscan::navigation {
+
+// Fills defaults and checks ranges; INVALID_ARGUMENT names the field.
+absl::StatusOr<v1::NavigationOptions> ResolveNavigationOptions(v1::NavigationOptions options);
+
+class NavigationService final : public v1::NavigationService::Service {
+ public:
+  static absl::StatusOr<std::unique_ptr<NavigationService>> Create(const v1::NavigationOptions& options);
+  ~NavigationService() override;
+
+  grpc::Status StreamCommands(grpc::ServerContext* context, const v1::StreamCommandsRequest* request,
+                              grpc::ServerWriter<v1::StreamCommandsResponse>* writer) override;
+  grpc::Status SetMode(grpc::ServerContext* context, const v1::SetModeRequest* request,
+                       v1::SetModeResponse* response) override;
+  grpc::Status Move(grpc::ServerContext* context, const v1::MoveRequest* request, v1::MoveResponse* response) override;
+  grpc::Status Stop(grpc::ServerContext* context, const v1::StopRequest* request, v1::StopResponse* response) override;
+  grpc::Status GetStatus(grpc::ServerContext* context, const v1::GetStatusRequest* request,
+                         v1::GetStatusResponse* response) override;
+
+  // Starts the control loop and the input clients.
+  void Start();
+  // Stops them and ends every open stream; call before the server's Shutdown.
+  void Shutdown();
+
+ private:
+  NavigationService(v1::NavigationOptions options, kinematics::BicycleModel model);
+  absl::StatusOr<VehicleController*> Controller(const std::string& vehicle_id, bool create);
+  void ControlLoop();
+  void OnSensingFrame(const v1::Frame& frame);
+  double NowS() const;
+
+  const v1::NavigationOptions options_;
+  const kinematics::BicycleModel model_;
+  MovePlanner planner_;
+  SafetyMonitor safety_;
+  const std::chrono::steady_clock::time_point start_;
+  std::mutex mutex_;
+  std::condition_variable ticked_;
+  uint64_t tick_ = 0;
+  std::map<std::string, std::unique_ptr<VehicleController>> controllers_;
+  std::atomic<bool> stopping_{false};
+  std::thread control_thread_;
+  std::unique_ptr<FrameSubscriber> sensing_;
+  std::vector<std::thread> input_threads_;
+  // Client calls of the input threads, cancelled at Shutdown so the threads can be joined.
+  class ContextRegistration {
+   public:
+    ContextRegistration(NavigationService* service, grpc::ClientContext* context);
+    ~ContextRegistration();
+
+   private:
+    NavigationService* service_;
+    grpc::ClientContext* context_;
+  };
+  std::mutex contexts_mutex_;
+  std::set<grpc::ClientContext*> active_contexts_;
+};
+
+}  // namespace rackscan::navigation
+
+#endif  // RACKSCAN_SERVICES_NAVIGATION_NAVIGATION_SERVICE_H_

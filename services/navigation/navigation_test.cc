@@ -1,0 +1,206 @@
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "services/navigation/ego_image.h"
+#include "services/navigation/move_planner.h"
+#include "services/navigation/safety_monitor.h"
+#include "services/navigation/vehicle_controller.h"
+
+namespace rackscan::navigation {
+namespace {
+
+using kinematics::DiscreteAction;
+using ::testing::Each;
+using ::testing::Eq;
+using ::testing::HasSubstr;
+
+kinematics::BicycleModel Model() { return *kinematics::BicycleModel::Create(kinematics::BicycleModelParams()); }
+
+TEST(MovePlannerTest, ALittleBitToTheLeftIsAShortTightLeftArc) {
+  const MovePlanner planner(MovePlannerOptions(), Model());
+  MoveRequestSpec request;
+  request.direction = MoveDirection::kLeft;
+  request.amount = MoveAmount::kLittle;
+  const auto actions = planner.Plan(request);
+  ASSERT_TRUE(actions.ok());
+  EXPECT_THAT(*actions, Each(Eq(static_cast<int>(DiscreteAction::kForwardLeftLarge))));
+  // 15 degrees on the tightest arc at 0.3 m/s and 10 Hz: the heading change must come out at 15 degrees.
+  const double radius = Model().TurningRadius(kinematics::kSteeringLargeRad);
+  const double travelled = actions->size() * 0.3 * 0.1;
+  EXPECT_NEAR(travelled / radius, 15.0 * M_PI / 180.0, 0.03 / radius + 1e-9);
+  request.amount = MoveAmount::kLot;
+  EXPECT_GT(planner.Plan(request)->size(), actions->size());
+}
+
+TEST(MovePlannerTest, MetresWinOverAmountAndBadDistancesAreRejected) {
+  const MovePlanner planner(MovePlannerOptions(), Model());
+  MoveRequestSpec request;
+  request.direction = MoveDirection::kBackward;
+  request.metres = 1.5;
+  const auto actions = planner.Plan(request);
+  ASSERT_TRUE(actions.ok());
+  EXPECT_EQ(actions->size(), 50u);  // 1.5 m at 0.3 m/s in 0.1 s cycles
+  EXPECT_THAT(*actions, Each(Eq(static_cast<int>(DiscreteAction::kBackwardStraight))));
+  request.metres = -1;
+  EXPECT_EQ(planner.Plan(request).status().code(), absl::StatusCode::kInvalidArgument);
+  request.metres = 500;
+  EXPECT_EQ(planner.Plan(request).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(SafetyMonitorTest, EnvelopeGrowsWithSpeed) {
+  const SafetyMonitor safety{SafetyOptions()};
+  EXPECT_LT(safety.EnvelopeM(0.3), safety.EnvelopeM(0.5));
+  EXPECT_NEAR(safety.EnvelopeM(0.0), SafetyOptions().stop_margin_m, 1e-12);
+}
+
+TEST(SafetyMonitorTest, StopsForAnObstacleAheadButNotBesideOrBehind) {
+  const SafetyMonitor safety{SafetyOptions()};
+  const int forward = static_cast<int>(DiscreteAction::kForwardStraight);
+  // 0.3 m ahead of the bumper (front at 1.4 m).
+  EXPECT_EQ(safety.Check(forward, Pose2(), {Eigen::Vector3f(1.7f, 0.0f, 1.0f)}, {}).verdict, SafetyVerdict::kStop);
+  EXPECT_EQ(safety.Check(forward, Pose2(), {Eigen::Vector3f(1.7f, 1.5f, 1.0f)}, {}).verdict, SafetyVerdict::kClear);
+  EXPECT_EQ(safety.Check(forward, Pose2(), {Eigen::Vector3f(-2.0f, 0.0f, 1.0f)}, {}).verdict, SafetyVerdict::kClear);
+  // Floor returns are not obstacles.
+  EXPECT_EQ(safety.Check(forward, Pose2(), {Eigen::Vector3f(1.7f, 0.0f, 0.02f)}, {}).verdict, SafetyVerdict::kClear);
+  // Reversing checks behind.
+  const int backward = static_cast<int>(DiscreteAction::kBackwardStraight);
+  EXPECT_EQ(safety.Check(backward, Pose2(), {Eigen::Vector3f(-0.9f, 0.0f, 1.0f)}, {}).verdict, SafetyVerdict::kStop);
+}
+
+TEST(SafetyMonitorTest, FastActionIsSlowedBeforeItIsStopped) {
+  const SafetyMonitor safety{SafetyOptions()};
+  const int fast = static_cast<int>(DiscreteAction::kForwardStraightFast);
+  const double envelope = safety.EnvelopeM(0.5);
+  const float x = static_cast<float>(1.4 + 1.5 * envelope);
+  const SafetyDecision decision = safety.Check(fast, Pose2(), {Eigen::Vector3f(x, 0.0f, 1.0f)}, {});
+  EXPECT_EQ(decision.verdict, SafetyVerdict::kSlow);
+  EXPECT_EQ(decision.action, static_cast<int>(DiscreteAction::kForwardStraight));
+}
+
+TEST(SafetyMonitorTest, AVehicleCrossingThePathStopsTheAgv) {
+  const SafetyMonitor safety{SafetyOptions()};
+  const int forward = static_cast<int>(DiscreteAction::kForwardStraight);
+  // A forklift 3 m ahead, 4 m to the right, driving left at 2 m/s: in the corridor within the horizon.
+  DynamicVehicleEstimate crossing;
+  crossing.position_world = Eigen::Vector2d(3.0, -4.0);
+  crossing.velocity_world = Eigen::Vector2d(0.0, 2.0);
+  const SafetyDecision decision = safety.Check(forward, Pose2(), {}, {crossing});
+  EXPECT_EQ(decision.verdict, SafetyVerdict::kStop);
+  EXPECT_THAT(decision.reason, HasSubstr("moving vehicle"));
+  // The same vehicle driving away is no reason to stop.
+  crossing.velocity_world = Eigen::Vector2d(0.0, -2.0);
+  EXPECT_EQ(safety.Check(forward, Pose2(), {}, {crossing}).verdict, SafetyVerdict::kClear);
+}
+
+TEST(EgoImageTest, VehicleFrameIsHeadingUpAndLeftIsLeft) {
+  // Heading +y in the world, 0.25 m pixels, vehicle at the centre pixel corner (32, 32).
+  EgoImage ego(EgoImageOptions(), Pose2{10.0, 5.0, M_PI / 2});
+  // 16 rows up is 3.875 m ahead (pixel centre), i.e. world +y.
+  const Eigen::Vector2d ahead = ego.PixelToWorld(16, 32);
+  EXPECT_NEAR(ahead.x(), 10.125, 1e-9);
+  EXPECT_NEAR(ahead.y(), 8.875, 1e-9);
+  // 8 columns left is 1.875 m to the vehicle's left, i.e. world -x.
+  const Eigen::Vector2d left = ego.PixelToWorld(32, 24);
+  EXPECT_NEAR(left.x(), 8.125, 1e-9);
+  EXPECT_NEAR(left.y(), 4.875, 1e-9);
+  int row = 0;
+  int column = 0;
+  ASSERT_TRUE(ego.WorldToPixel(ahead, &row, &column));
+  EXPECT_EQ(row, 16);
+  EXPECT_EQ(column, 32);
+  ASSERT_TRUE(ego.WorldToPixel(left, &row, &column));
+  EXPECT_EQ(row, 32);
+  EXPECT_EQ(column, 24);
+  EXPECT_FALSE(ego.WorldToPixel(Eigen::Vector2d(100.0, 5.0), &row, &column));
+  ego.DrawWorldRectangle(EgoImage::kExploreAreas, ahead, 1.0, 1.0, 0.0);
+  EXPECT_EQ(ego.at(EgoImage::kExploreAreas, 16, 32), 1.0f);
+  EXPECT_EQ(ego.at(EgoImage::kObstacles, 16, 32), 0.0f);
+}
+
+class VehicleControllerTest : public ::testing::Test {
+ protected:
+  VehicleControllerTest() : planner_(MovePlannerOptions(), Model()), safety_(SafetyOptions()) {
+    ExplorationPolicyOptions options;
+    options.backend = "random";
+    options.seed = 3;
+    controller_ = std::make_unique<VehicleController>("agv-1", VehicleControllerOptions(), &planner_, &safety_,
+                                                      *CreateExplorationPolicy(options));
+  }
+  MovePlanner planner_;
+  SafetyMonitor safety_;
+  std::unique_ptr<VehicleController> controller_;
+};
+
+TEST_F(VehicleControllerTest, ManualMoveRunsItsActionsThenHolds) {
+  controller_->UpdateSensing(Pose2(), {}, 0.0, 0.0);
+  MoveRequestSpec request;
+  request.direction = MoveDirection::kForward;
+  request.metres = 0.3;  // 10 cycles
+  ASSERT_TRUE(controller_->Move(request).ok());
+  for (int i = 0; i < 10; ++i) {
+    EXPECT_EQ(controller_->Tick(0.1 * i).action, static_cast<int>(DiscreteAction::kForwardStraight));
+  }
+  EXPECT_EQ(controller_->Tick(1.0).action, -1);
+  EXPECT_EQ(controller_->mode(), Mode::kManual);
+}
+
+TEST_F(VehicleControllerTest, StopPreemptsExploreWithinOneCycle) {
+  controller_->UpdateSensing(Pose2(), {}, 0.0, 0.0);
+  controller_->SetMode(Mode::kExplore);
+  const ControlOutput exploring = controller_->Tick(0.1);
+  EXPECT_EQ(exploring.mode, Mode::kExplore);
+  EXPECT_GE(exploring.action, 0);
+  controller_->Stop("speech");
+  const ControlOutput stopped = controller_->Tick(0.2);
+  EXPECT_EQ(stopped.action, -1);
+  EXPECT_EQ(stopped.speed_mps, 0.0);
+  EXPECT_EQ(stopped.mode, Mode::kStopped);
+  EXPECT_EQ(controller_->stop_source(), "speech");
+  // It stays stopped until told otherwise.
+  EXPECT_EQ(controller_->Tick(0.3).action, -1);
+}
+
+TEST_F(VehicleControllerTest, NoFreshSensingMeansNoMotion) {
+  controller_->UpdateSensing(Pose2(), {}, 0.0, 0.0);
+  MoveRequestSpec request;
+  ASSERT_TRUE(controller_->Move(request).ok());
+  const ControlOutput output = controller_->Tick(5.0);  // sensing is 5 s old
+  EXPECT_EQ(output.action, -1);
+  EXPECT_THAT(output.safety_reason, HasSubstr("no fresh lidar"));
+}
+
+TEST_F(VehicleControllerTest, ACrossingVehicleStopsAManualMove) {
+  controller_->UpdateSensing(Pose2(), {}, 0.0, 0.0);
+  MoveRequestSpec request;
+  request.metres = 3.0;
+  ASSERT_TRUE(controller_->Move(request).ok());
+  EXPECT_GE(controller_->Tick(0.1).action, 0);
+  DynamicVehicleEstimate crossing;
+  crossing.position_world = Eigen::Vector2d(3.0, -3.0);
+  crossing.velocity_world = Eigen::Vector2d(0.0, 2.0);
+  controller_->UpdateDynamicVehicles({crossing});
+  const ControlOutput output = controller_->Tick(0.2);
+  EXPECT_EQ(output.action, -1);
+  EXPECT_THAT(output.safety_reason, HasSubstr("moving vehicle"));
+}
+
+TEST_F(VehicleControllerTest, EgoImageCarriesObstaclesExploreAreasAndTrajectory) {
+  controller_->UpdateSensing(Pose2{0, 0, 0}, {Eigen::Vector3f(2.0f, 0.0f, 1.0f)}, 0.0, 0.0);
+  controller_->UpdateSensing(Pose2{1, 0, 0}, {Eigen::Vector3f(2.0f, 0.0f, 1.0f)}, 0.0, 0.1);
+  Cuboid area;
+  area.center_m = Eigen::Vector3d(1.0, 3.0, 1.0);
+  area.size_m = Eigen::Vector3d(1.0, 1.0, 1.0);
+  controller_->UpdateExploreAreas({area});
+  const EgoImage ego = controller_->BuildEgoImage();
+  int row = 0;
+  int column = 0;
+  ASSERT_TRUE(ego.VehicleToPixel(Eigen::Vector2d(2.0, 0.0), &row, &column));
+  EXPECT_EQ(ego.at(EgoImage::kObstacles, row, column), 1.0f);
+  ASSERT_TRUE(ego.WorldToPixel(Eigen::Vector2d(1.0, 3.0), &row, &column));
+  EXPECT_EQ(ego.at(EgoImage::kExploreAreas, row, column), 1.0f);
+  ASSERT_TRUE(ego.WorldToPixel(Eigen::Vector2d(0.5, 0.0), &row, &column));
+  EXPECT_EQ(ego.at(EgoImage::kTrajectory, row, column), 1.0f);
+}
+
+}  // namespace
+}  // namespace rackscan::navigation

@@ -1,0 +1,73 @@
+#ifndef RACKSCAN_SERVICES_NAVIGATION_SAFETY_MONITOR_H_
+#define RACKSCAN_SERVICES_NAVIGATION_SAFETY_MONITOR_H_
+
+// The last word on every command: slows down and stops for obstacles (lidar points) and for dynamic vehicles
+// (from vehicle detection) inside a stopping envelope that grows with speed:
+//   envelope(v) = margin + v * reaction_time + v^2 / (2 * deceleration)
+// measured from the body's front (or rear when reversing) along a corridor of the body width plus margins.
+// Inside the envelope of the commanded speed: STOP. Inside the slow-down distance (slow_factor x envelope):
+// the command is replaced by the slow action with the same steering. Dynamic vehicles are checked at their
+// position predicted over the prediction horizon as well as now.
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/geometry.h"
+#include "common/kinematics/bicycle_model.h"
+
+namespace rackscan::navigation {
+
+struct SafetyOptions {
+  double body_front_m = 1.4;   // base_link to the front bumper
+  double body_rear_m = 0.6;    // base_link to the rear bumper
+  double body_half_width_m = 0.5;
+  double lateral_margin_m = 0.25;
+  double stop_margin_m = 0.35;
+  double reaction_time_s = 0.3;
+  double deceleration_mps2 = 0.8;
+  double slow_factor = 2.0;
+  double prediction_horizon_s = 2.0;
+  // Obstacle points between these heights count, metres (base_link z).
+  double min_height_m = 0.1;
+  double max_height_m = 2.2;
+};
+
+struct DynamicVehicleEstimate {
+  Eigen::Vector2d position_world = Eigen::Vector2d::Zero();
+  Eigen::Vector2d velocity_world = Eigen::Vector2d::Zero();
+  double length_m = 2.0;
+  double width_m = 1.0;
+};
+
+enum class SafetyVerdict { kClear, kSlow, kStop };
+
+struct SafetyDecision {
+  SafetyVerdict verdict = SafetyVerdict::kClear;
+  int action = -1;  // the action to apply (-1 = stop)
+  std::string reason;  // empty when clear
+};
+
+class SafetyMonitor {
+ public:
+  explicit SafetyMonitor(SafetyOptions options);
+
+  // The stopping envelope at speed |v|, metres.
+  double EnvelopeM(double speed_mps) const;
+
+  // Checks a proposed action (-1 = stop) against obstacle points in base_link and dynamic vehicles in the world.
+  SafetyDecision Check(int action, const Pose2& world_from_vehicle, const std::vector<Eigen::Vector3f>& obstacles_vehicle,
+                       const std::vector<DynamicVehicleEstimate>& vehicles) const;
+
+ private:
+  // Distance ahead (or behind, for reversing) to the nearest thing in the corridor, metres; +inf when none.
+  double ClearanceM(bool forward, const Pose2& world_from_vehicle, const std::vector<Eigen::Vector3f>& obstacles_vehicle,
+                    const std::vector<DynamicVehicleEstimate>& vehicles, std::string* what) const;
+
+  SafetyOptions options_;
+};
+
+}  // namespace rackscan::navigation
+
+#endif  // RACKSCAN_SERVICES_NAVIGATION_SAFETY_MONITOR_H_

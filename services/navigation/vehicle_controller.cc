@@ -1,0 +1,176 @@
+#include "services/navigation/vehicle_controller.h"
+
+#include <spdlog/spdlog.h>
+
+#include "common/kinematics/bicycle_model.h"
+
+namespace rackscan::navigation {
+
+const char* ModeName(Mode mode) {
+  switch (mode) {
+    case Mode::kIdle: return "IDLE";
+    case Mode::kManual: return "MANUAL";
+    case Mode::kExplore: return "EXPLORE";
+    case Mode::kStopped: return "STOPPED";
+  }
+  return "UNKNOWN";
+}
+
+VehicleController::VehicleController(std::string vehicle_id, VehicleControllerOptions options,
+                                     const MovePlanner* planner, const SafetyMonitor* safety,
+                                     std::unique_ptr<ExplorationPolicy> policy)
+    : vehicle_id_(std::move(vehicle_id)),
+      options_(options),
+      planner_(planner),
+      safety_(safety),
+      policy_(std::move(policy)) {}
+
+void VehicleController::SetMode(Mode mode) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (mode != Mode::kManual) queued_actions_.clear();
+  if (mode == Mode::kExplore && mode_ != Mode::kExplore && policy_) policy_->Reset();
+  if (mode != Mode::kStopped) stop_source_.clear();
+  mode_ = mode;
+}
+
+absl::StatusOr<std::vector<int>> VehicleController::Move(const MoveRequestSpec& request) {
+  absl::StatusOr<std::vector<int>> actions = planner_->Plan(request);
+  if (!actions.ok()) return actions.status();
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (mode_ != Mode::kManual) queued_actions_.clear();
+  mode_ = Mode::kManual;
+  stop_source_.clear();
+  queued_actions_.insert(queued_actions_.end(), actions->begin(), actions->end());
+  return actions;
+}
+
+void VehicleController::Stop(const std::string& source) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  mode_ = Mode::kStopped;
+  queued_actions_.clear();
+  stop_source_ = source;
+}
+
+void VehicleController::UpdateSensing(const Pose2& world_from_vehicle, std::vector<Eigen::Vector3f> obstacles_vehicle,
+                                      double speed_mps, double now_s) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  pose_ = world_from_vehicle;
+  have_pose_ = true;
+  speed_mps_ = speed_mps;
+  sensing_stamp_s_ = now_s;
+  obstacles_vehicle_ = std::move(obstacles_vehicle);
+  const Eigen::Vector2d position(pose_.x_m, pose_.y_m);
+  if (trajectory_.empty() || (trajectory_.back() - position).norm() >= options_.trajectory_spacing_m) {
+    trajectory_.push_back(position);
+    while (static_cast<int>(trajectory_.size()) > options_.trajectory_length) trajectory_.pop_front();
+  }
+}
+
+void VehicleController::UpdateDynamicVehicles(std::vector<DynamicVehicleEstimate> vehicles) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  vehicles_ = std::move(vehicles);
+}
+
+void VehicleController::UpdateExploreAreas(std::vector<Cuboid> areas) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  explore_areas_ = std::move(areas);
+}
+
+EgoImage VehicleController::BuildEgoImage() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return BuildEgoImageLocked();
+}
+
+EgoImage VehicleController::BuildEgoImageLocked() const {
+  EgoImage ego(options_.ego, pose_);
+  int row = 0;
+  int column = 0;
+  for (const Eigen::Vector3f& point : obstacles_vehicle_) {
+    if (point.z() < options_.ego.obstacle_min_height_m || point.z() > options_.ego.obstacle_max_height_m) continue;
+    if (ego.VehicleToPixel(Eigen::Vector2d(point.x(), point.y()), &row, &column)) {
+      ego.Set(EgoImage::kObstacles, row, column);
+    }
+  }
+  for (const Cuboid& area : explore_areas_) {
+    ego.DrawWorldRectangle(EgoImage::kExploreAreas, area.center_m.head<2>(), std::max(area.size_m.x(), 0.25),
+                           std::max(area.size_m.y(), 0.25), area.yaw_rad);
+  }
+  ego.DrawWorldPolyline(EgoImage::kTrajectory, std::vector<Eigen::Vector2d>(trajectory_.begin(), trajectory_.end()));
+  return ego;
+}
+
+ControlOutput VehicleController::Tick(double now_s) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  ControlOutput output;
+  output.mode = mode_;
+  int proposed = -1;
+  const bool sensing_fresh = have_pose_ && now_s - sensing_stamp_s_ <= options_.sensing_timeout_s;
+  switch (mode_) {
+    case Mode::kIdle:
+    case Mode::kStopped:
+      break;
+    case Mode::kManual:
+      if (!queued_actions_.empty()) {
+        proposed = queued_actions_.front();
+        queued_actions_.pop_front();
+      }
+      break;
+    case Mode::kExplore:
+      if (sensing_fresh && policy_) {
+        const EgoImage ego = BuildEgoImageLocked();
+        ExplorationInput input;
+        input.ego = &ego;
+        input.pose = pose_;
+        input.speed_mps = speed_mps_;
+        input.stamp_s = now_s;
+        absl::StatusOr<int> action = policy_->ChooseAction(input);
+        if (action.ok()) {
+          proposed = *action;
+        } else {
+          spdlog::warn("{}: exploration policy failed: {}", vehicle_id_, action.status().ToString());
+        }
+      }
+      break;
+  }
+  if (proposed >= 0 && !sensing_fresh) {
+    output.safety_reason = "stopped: no fresh lidar and pose from sensing";
+    proposed = -1;
+  }
+  if (proposed >= 0) {
+    const SafetyDecision decision = safety_->Check(proposed, pose_, obstacles_vehicle_, vehicles_);
+    proposed = decision.action;
+    output.safety_reason = decision.reason;
+  }
+  output.action = proposed;
+  if (proposed >= 0) {
+    const absl::StatusOr<kinematics::DriveCommand> command = kinematics::CommandForAction(proposed);
+    if (command.ok()) {
+      output.speed_mps = command->speed_mps;
+      output.steering_rad = command->steering_rad;
+    }
+  }
+  last_output_ = output;
+  return output;
+}
+
+Mode VehicleController::mode() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return mode_;
+}
+
+Pose2 VehicleController::pose() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return pose_;
+}
+
+ControlOutput VehicleController::last_output() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return last_output_;
+}
+
+std::string VehicleController::stop_source() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stop_source_;
+}
+
+}  // namespace rackscan::navigation

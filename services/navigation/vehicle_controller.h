@@ -1,0 +1,104 @@
+#ifndef RACKSCAN_SERVICES_NAVIGATION_VEHICLE_CONTROLLER_H_
+#define RACKSCAN_SERVICES_NAVIGATION_VEHICLE_CONTROLLER_H_
+
+// One vehicle's navigation state machine, without gRPC. Modes:
+//   IDLE     the vehicle holds still;
+//   MANUAL   it runs the queued actions of operator moves, then holds still;
+//   EXPLORE  the exploration policy chooses an action every control cycle from the ego image;
+//   STOPPED  it holds still until a new mode or move is given.
+// Stop() wins: the very next Tick() returns a stop whatever the mode, and the safety monitor has the last word
+// on every other action. Thread-safe: updates, commands and Tick() may come from different threads.
+
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "common/geometry.h"
+#include "services/navigation/ego_image.h"
+#include "services/navigation/exploration_policy.h"
+#include "services/navigation/move_planner.h"
+#include "services/navigation/safety_monitor.h"
+
+namespace rackscan::navigation {
+
+enum class Mode { kIdle, kManual, kExplore, kStopped };
+const char* ModeName(Mode mode);
+
+struct ControlOutput {
+  int action = -1;  // -1 = stop
+  double speed_mps = 0.0;
+  double steering_rad = 0.0;
+  Mode mode = Mode::kIdle;
+  std::string safety_reason;  // why the action was slowed or stopped by safety
+};
+
+struct VehicleControllerOptions {
+  EgoImageOptions ego;
+  // Past positions kept for the trajectory channel, and the spacing between them, metres.
+  int trajectory_length = 400;
+  double trajectory_spacing_m = 0.25;
+  // Sensing older than this (seconds of the Tick clock) is not trusted: explore and manual moves stop.
+  double sensing_timeout_s = 1.0;
+};
+
+class VehicleController {
+ public:
+  VehicleController(std::string vehicle_id, VehicleControllerOptions options, const MovePlanner* planner,
+                    const SafetyMonitor* safety, std::unique_ptr<ExplorationPolicy> policy);
+
+  const std::string& vehicle_id() const { return vehicle_id_; }
+
+  // IDLE, MANUAL, EXPLORE or STOPPED. Entering EXPLORE resets the policy; leaving MANUAL drops queued moves.
+  void SetMode(Mode mode);
+  // Queues a move and enters MANUAL; returns the planned actions. INVALID_ARGUMENT for a bad distance.
+  absl::StatusOr<std::vector<int>> Move(const MoveRequestSpec& request);
+  // Enters STOPPED and drops queued moves; the next Tick() stops.
+  void Stop(const std::string& source);
+
+  // Latest localization and lidar obstacles (base_link), at `now_s` on the Tick clock.
+  void UpdateSensing(const Pose2& world_from_vehicle, std::vector<Eigen::Vector3f> obstacles_vehicle, double speed_mps,
+                     double now_s);
+  void UpdateDynamicVehicles(std::vector<DynamicVehicleEstimate> vehicles);
+  // Uncertain areas from inventory mapping (world frame), drawn into the explore channel.
+  void UpdateExploreAreas(std::vector<Cuboid> areas);
+
+  // One control cycle at `now_s` (monotonic seconds).
+  ControlOutput Tick(double now_s);
+
+  Mode mode() const;
+  Pose2 pose() const;
+  ControlOutput last_output() const;
+  std::string stop_source() const;
+
+  // The ego image at the current pose from the current inputs (also what EXPLORE feeds the policy).
+  EgoImage BuildEgoImage() const;
+
+ private:
+  EgoImage BuildEgoImageLocked() const;
+
+  const std::string vehicle_id_;
+  const VehicleControllerOptions options_;
+  const MovePlanner* planner_;
+  const SafetyMonitor* safety_;
+  mutable std::mutex mutex_;
+  std::unique_ptr<ExplorationPolicy> policy_;
+  Mode mode_ = Mode::kIdle;
+  std::deque<int> queued_actions_;
+  std::string stop_source_;
+  Pose2 pose_;
+  bool have_pose_ = false;
+  double speed_mps_ = 0.0;
+  double sensing_stamp_s_ = -1e9;
+  std::vector<Eigen::Vector3f> obstacles_vehicle_;
+  std::vector<DynamicVehicleEstimate> vehicles_;
+  std::vector<Cuboid> explore_areas_;
+  std::deque<Eigen::Vector2d> trajectory_;
+  ControlOutput last_output_;
+};
+
+}  // namespace rackscan::navigation
+
+#endif  // RACKSCAN_SERVICES_NAVIGATION_VEHICLE_CONTROLLER_H_

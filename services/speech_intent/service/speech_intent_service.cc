@@ -1,0 +1,298 @@
+#include "services/speech_intent/service/speech_intent_service.h"
+
+#include <utility>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "common/server_bootstrap.h"
+#include "common/status_conversion.h"
+#include "services/speech_intent/audio.h"
+#include "services/speech_intent/command_listener.h"
+
+namespace rackscan::speech {
+namespace {
+
+constexpr char kDefaultWarehouse[] = "warehouses/main";
+constexpr double kDefaultDispatchDeadlineS = 2.0;
+constexpr double kMaxDispatchDeadlineS = 60.0;
+constexpr char kDefaultWakePhrase[] = "hey forklift";
+constexpr double kDefaultMinConfidence = 0.5;
+constexpr double kDefaultStopMinConfidence = 0.3;
+constexpr char kRejectionPhoneLoop[] = "phone_loop";
+constexpr char kRejectionNone[] = "none";
+constexpr double kDefaultMaxUtteranceS = 30.0;
+constexpr double kMaxMaxUtteranceS = 300.0;
+
+absl::Span<const uint8_t> Bytes(const std::string& s) {
+  return absl::Span<const uint8_t>(reinterpret_cast<const uint8_t*>(s.data()), s.size());
+}
+
+IntentDispatcher MakeDispatcher(const v1::SpeechIntentOptions& options) {
+  DispatcherOptions d;
+  d.navigation_address = options.navigation_address();
+  d.inventory_mapping_address = options.inventory_mapping_address();
+  d.warehouse = options.warehouse();
+  d.deadline_s = options.dispatch_deadline_s();
+  return IntentDispatcher(std::move(d));
+}
+
+}  // namespace
+
+absl::StatusOr<v1::SpeechIntentOptions> ResolveSpeechIntentOptions(v1::SpeechIntentOptions options) {
+  *options.mutable_server() = WithServerDefaults(options.server());
+  if (absl::Status status = ValidateServerOptions(options.server(), "server"); !status.ok()) return status;
+  if (options.warehouse().empty()) options.set_warehouse(kDefaultWarehouse);
+  if (options.dispatch_deadline_s() == 0) options.set_dispatch_deadline_s(kDefaultDispatchDeadlineS);
+  if (options.model_dir().empty()) options.set_model_dir(kDefaultPocketSphinxModelDir);
+  if (options.wake_phrase().empty()) options.set_wake_phrase(kDefaultWakePhrase);
+  if (options.min_confidence() == 0) options.set_min_confidence(kDefaultMinConfidence);
+  if (options.stop_min_confidence() == 0) options.set_stop_min_confidence(kDefaultStopMinConfidence);
+  if (options.rejection().empty()) options.set_rejection(kRejectionPhoneLoop);
+  if (options.max_utterance_s() == 0) options.set_max_utterance_s(kDefaultMaxUtteranceS);
+
+  if (!(options.dispatch_deadline_s() > 0 && options.dispatch_deadline_s() <= kMaxDispatchDeadlineS)) {
+    return absl::InvalidArgumentError(absl::StrCat("dispatch_deadline_s must be in (0, ", kMaxDispatchDeadlineS,
+                                                   "] seconds, got ", options.dispatch_deadline_s()));
+  }
+  if (!(options.min_confidence() > 0 && options.min_confidence() <= 1)) {
+    return absl::InvalidArgumentError(absl::StrCat("min_confidence must be in (0, 1], got ", options.min_confidence()));
+  }
+  if (!(options.stop_min_confidence() > 0 && options.stop_min_confidence() <= 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("stop_min_confidence must be in (0, 1], got ", options.stop_min_confidence()));
+  }
+  if (options.rejection() != kRejectionPhoneLoop && options.rejection() != kRejectionNone) {
+    return absl::InvalidArgumentError(absl::StrCat("rejection must be \"", kRejectionPhoneLoop, "\" or \"",
+                                                   kRejectionNone, "\", got \"", options.rejection(), "\""));
+  }
+  if (!(options.max_utterance_s() > 0 && options.max_utterance_s() <= kMaxMaxUtteranceS)) {
+    return absl::InvalidArgumentError(absl::StrCat("max_utterance_s must be in (0, ", kMaxMaxUtteranceS,
+                                                   "] seconds, got ", options.max_utterance_s()));
+  }
+  if (IntentGrammar::NormalizeWords(options.wake_phrase()).empty()) {
+    return absl::InvalidArgumentError("wake_phrase has no words");
+  }
+  if (absl::Status status = ValidateRecognizerOptions(ToRecognizerOptions(options, options.wake_phrase()));
+      !status.ok()) {
+    return status;
+  }
+  return options;
+}
+
+RecognizerOptions ToRecognizerOptions(const v1::SpeechIntentOptions& options, const std::string& wake_phrase) {
+  RecognizerOptions r;
+  r.model_dir = options.model_dir();
+  r.rejection = options.rejection() == kRejectionNone ? RejectionMethod::kNone : RejectionMethod::kPhoneLoopRatio;
+  r.wake_phrase = wake_phrase;
+  r.min_confidence = options.min_confidence();
+  r.stop_min_confidence = options.stop_min_confidence();
+  r.max_utterance_s = options.max_utterance_s();
+  return r;
+}
+
+v1::Intent ToProtoIntent(const Intent& intent) {
+  v1::Intent out;
+  switch (intent.type) {
+    case IntentType::kNone: out.set_kind(v1::INTENT_KIND_NONE); break;
+    case IntentType::kStartCount: out.set_kind(v1::INTENT_KIND_START_COUNT); break;
+    case IntentType::kStopCount: out.set_kind(v1::INTENT_KIND_STOP_COUNT); break;
+    case IntentType::kExplore: out.set_kind(v1::INTENT_KIND_EXPLORE); break;
+    case IntentType::kMove: out.set_kind(v1::INTENT_KIND_MOVE); break;
+    case IntentType::kStop: out.set_kind(v1::INTENT_KIND_STOP); break;
+    case IntentType::kStatus: out.set_kind(v1::INTENT_KIND_STATUS); break;
+    case IntentType::kCancel: out.set_kind(v1::INTENT_KIND_CANCEL); break;
+  }
+  out.set_confidence(intent.confidence);
+  for (const auto& [name, value] : intent.slots) {
+    if (name == kSlotZone) {
+      out.set_zone(value);
+    } else if (name == kSlotDirection) {
+      if (value == "forward") out.set_direction(v1::MOVE_DIRECTION_FORWARD);
+      if (value == "backward") out.set_direction(v1::MOVE_DIRECTION_BACKWARD);
+      if (value == "left") out.set_direction(v1::MOVE_DIRECTION_LEFT);
+      if (value == "right") out.set_direction(v1::MOVE_DIRECTION_RIGHT);
+    } else if (name == kSlotAmount) {
+      if (value == "little") out.set_amount(v1::MOVE_AMOUNT_LITTLE);
+      if (value == "normal") out.set_amount(v1::MOVE_AMOUNT_NORMAL);
+      if (value == "lot") out.set_amount(v1::MOVE_AMOUNT_LOT);
+    } else if (name == kSlotMetres) {
+      double metres = 0.0;
+      if (absl::SimpleAtod(value, &metres)) out.set_metres(metres);
+    }
+  }
+  return out;
+}
+
+// A borrowed recognizer: forwards to the pooled one and gives it back when destroyed.
+class RecognizerPool::Lease final : public SpeechRecognizer {
+ public:
+  Lease(RecognizerPool* pool, std::unique_ptr<SpeechRecognizer> inner) : pool_(pool), inner_(std::move(inner)) {}
+  ~Lease() override { pool_->Release(std::move(inner_)); }
+  absl::StatusOr<RecognitionResult> Recognize(const Audio16k& utterance) override {
+    return inner_->Recognize(utterance);
+  }
+  const std::string& Jsgf() const override { return inner_->Jsgf(); }
+
+ private:
+  RecognizerPool* pool_;
+  std::unique_ptr<SpeechRecognizer> inner_;
+};
+
+absl::StatusOr<std::unique_ptr<SpeechRecognizer>> RecognizerPool::Acquire() {
+  std::unique_ptr<SpeechRecognizer> recognizer;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!free_.empty()) {
+      recognizer = std::move(free_.back());
+      free_.pop_back();
+    }
+  }
+  if (recognizer == nullptr) {
+    absl::StatusOr<std::unique_ptr<SpeechRecognizer>> created = CreatePocketSphinxRecognizer(options_, grammar_);
+    if (!created.ok()) return created.status();
+    recognizer = std::move(*created);
+  }
+  return std::unique_ptr<SpeechRecognizer>(new Lease(this, std::move(recognizer)));
+}
+
+void RecognizerPool::Release(std::unique_ptr<SpeechRecognizer> recognizer) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  free_.push_back(std::move(recognizer));
+}
+
+SpeechIntentService::SpeechIntentService(const v1::SpeechIntentOptions& options,
+                                         std::shared_ptr<const IntentGrammar> grammar)
+    : options_(options),
+      grammar_(grammar),
+      push_to_talk_pool_(ToRecognizerOptions(options, ""), grammar),
+      open_microphone_pool_(ToRecognizerOptions(options, options.wake_phrase()), grammar),
+      dispatcher_(MakeDispatcher(options)) {}
+
+absl::StatusOr<std::unique_ptr<SpeechIntentService>> SpeechIntentService::Create(
+    const v1::SpeechIntentOptions& options) {
+  absl::StatusOr<std::unique_ptr<IntentGrammar>> grammar = IntentGrammar::Create(DefaultIntentDefinitions());
+  if (!grammar.ok()) return grammar.status();
+  std::unique_ptr<SpeechIntentService> service(
+      new SpeechIntentService(options, std::shared_ptr<const IntentGrammar>(std::move(*grammar))));
+  // Load one decoder of each kind now: a missing model or dictionary word fails at start-up.
+  for (RecognizerPool* pool : {&service->push_to_talk_pool_, &service->open_microphone_pool_}) {
+    absl::StatusOr<std::unique_ptr<SpeechRecognizer>> recognizer = pool->Acquire();
+    if (!recognizer.ok()) return recognizer.status();
+  }
+  if (options.navigation_address().empty()) spdlog::warn("no navigation_address: navigation intents are not dispatched");
+  if (options.inventory_mapping_address().empty()) {
+    spdlog::warn("no inventory_mapping_address: count intents are not dispatched");
+  }
+  return service;
+}
+
+void SpeechIntentService::AnswerIntent(const Intent& intent, const std::string& vehicle_id, bool dispatch,
+                                       v1::RecognizeResponse* response) const {
+  response->set_transcript(intent.transcript);
+  *response->mutable_intent() = ToProtoIntent(intent);
+  if (intent.type == IntentType::kNone) {
+    response->set_outcome("not a command, nothing dispatched");
+    return;
+  }
+  if (!dispatch) {
+    response->set_outcome(absl::StrCat(IntentTypeName(intent.type), " understood; dispatch not requested"));
+    return;
+  }
+  const DispatchResult result = dispatcher_.Dispatch(intent, vehicle_id);
+  response->set_dispatched(result.dispatched);
+  response->set_outcome(result.outcome);
+  spdlog::info("{} for '{}' -> {} ({})", IntentTypeName(intent.type), vehicle_id,
+               result.dispatched ? "dispatched" : "not dispatched", result.outcome);
+}
+
+void SpeechIntentService::Answer(const RecognitionResult& result, const std::string& vehicle_id, bool dispatch,
+                                 v1::RecognizeResponse* response) const {
+  if (result.intent.type == IntentType::kNone) {
+    response->set_transcript(result.hypothesis);
+    *response->mutable_intent() = ToProtoIntent(result.intent);
+    response->mutable_intent()->set_confidence(result.confidence);
+    response->set_outcome(result.rejected
+                              ? absl::StrCat("not understood (", result.rejection_reason, "), nothing dispatched")
+                              : std::string("no command heard, nothing dispatched"));
+    return;
+  }
+  AnswerIntent(result.intent, vehicle_id, dispatch, response);
+}
+
+grpc::Status SpeechIntentService::Recognize(grpc::ServerContext* /*context*/, const v1::RecognizeRequest* request,
+                                            v1::RecognizeResponse* response) {
+  if (request->input_case() == v1::RecognizeRequest::kText) {
+    AnswerIntent(grammar_->ParseText(request->text()), request->vehicle_id(), request->dispatch(), response);
+    return grpc::Status::OK;
+  }
+  absl::StatusOr<Audio16k> audio;
+  switch (request->input_case()) {
+    case v1::RecognizeRequest::kWav:
+      audio = ParseWav(Bytes(request->wav()));
+      break;
+    case v1::RecognizeRequest::kPcmS16Le16K:
+      audio = ParseRawS16le(Bytes(request->pcm_s16le_16k()));
+      break;
+    default:
+      return ToGrpcStatus(absl::InvalidArgumentError("RecognizeRequest: set one of wav, pcm_s16le_16k or text"));
+  }
+  if (!audio.ok()) return ToGrpcStatus(audio.status());
+  absl::StatusOr<std::unique_ptr<SpeechRecognizer>> recognizer = push_to_talk_pool_.Acquire();
+  if (!recognizer.ok()) return ToGrpcStatus(recognizer.status());
+  absl::StatusOr<RecognitionResult> result = (*recognizer)->Recognize(*audio);
+  if (!result.ok()) return ToGrpcStatus(result.status());
+  Answer(*result, request->vehicle_id(), request->dispatch(), response);
+  return grpc::Status::OK;
+}
+
+grpc::Status SpeechIntentService::StreamRecognize(
+    grpc::ServerContext* context,
+    grpc::ServerReaderWriter<v1::StreamRecognizeResponse, v1::StreamRecognizeRequest>* stream) {
+  v1::StreamRecognizeRequest request;
+  if (!stream->Read(&request)) return grpc::Status::OK;  // The client closed without a first message.
+  const std::string vehicle_id = request.vehicle_id();
+  const bool dispatch = request.dispatch();
+  EndpointerOptions endpointer;
+  endpointer.mode = request.mode() == v1::MICROPHONE_MODE_OPEN ? CaptureMode::kOpenMicrophone
+                                                               : CaptureMode::kPushToTalk;
+  RecognizerPool& pool =
+      endpointer.mode == CaptureMode::kOpenMicrophone ? open_microphone_pool_ : push_to_talk_pool_;
+  absl::StatusOr<std::unique_ptr<SpeechRecognizer>> recognizer = pool.Acquire();
+  if (!recognizer.ok()) return ToGrpcStatus(recognizer.status());
+  absl::StatusOr<std::unique_ptr<CommandListener>> listener =
+      CommandListener::Create(endpointer, std::move(*recognizer));
+  if (!listener.ok()) return ToGrpcStatus(listener.status());
+
+  const auto send = [&](const StreamRecognition& recognition) {
+    v1::StreamRecognizeResponse response;
+    Answer(recognition.result, vehicle_id, dispatch, response.mutable_result());
+    return stream->Write(response);
+  };
+  int64_t message_index = 0;
+  do {
+    if (shutting_down_ || context->IsCancelled()) return grpc::Status(grpc::CANCELLED, "speech service is shutting down");
+    if (!request.pcm_s16le_16k().empty()) {
+      if (request.pcm_s16le_16k().size() % 2 != 0) {
+        return ToGrpcStatus(absl::InvalidArgumentError(
+            absl::StrCat("StreamRecognize message ", message_index, ": pcm_s16le_16k has an odd number of bytes (",
+                         request.pcm_s16le_16k().size(), "); send whole 16-bit samples")));
+      }
+      absl::StatusOr<Audio16k> chunk = ParseRawS16le(Bytes(request.pcm_s16le_16k()));
+      if (!chunk.ok()) return ToGrpcStatus(chunk.status());
+      absl::StatusOr<std::vector<StreamRecognition>> results = (*listener)->Push(chunk->samples);
+      if (!results.ok()) return ToGrpcStatus(results.status());
+      for (const StreamRecognition& r : *results) {
+        if (!send(r)) return grpc::Status::OK;  // The client went away.
+      }
+    }
+    ++message_index;
+  } while (stream->Read(&request));
+  absl::StatusOr<std::optional<StreamRecognition>> last = (*listener)->Finish();
+  if (!last.ok()) return ToGrpcStatus(last.status());
+  if (last->has_value()) send(**last);
+  return grpc::Status::OK;
+}
+
+}  // namespace rackscan::speech

@@ -1,0 +1,135 @@
+// The service adapter in process (no server): options, typed text, audio errors and dispatch outcomes when
+// the other services are missing or unreachable.
+
+#include "services/speech_intent/service/speech_intent_service.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "services/speech_intent/audio.h"
+
+namespace rackscan::speech {
+namespace {
+
+using ::testing::HasSubstr;
+
+TEST(ResolveSpeechIntentOptionsTest, FillsDocumentedDefaults) {
+  absl::StatusOr<v1::SpeechIntentOptions> options = ResolveSpeechIntentOptions({});
+  ASSERT_TRUE(options.ok()) << options.status();
+  EXPECT_EQ(options->warehouse(), "warehouses/main");
+  EXPECT_EQ(options->dispatch_deadline_s(), 2.0);
+  EXPECT_EQ(options->wake_phrase(), "hey forklift");
+  EXPECT_EQ(options->rejection(), "phone_loop");
+  EXPECT_EQ(options->min_confidence(), 0.5);
+  EXPECT_EQ(options->stop_min_confidence(), 0.3);
+}
+
+TEST(ResolveSpeechIntentOptionsTest, RejectsOutOfRangeValuesNamingTheField) {
+  v1::SpeechIntentOptions options;
+  options.set_dispatch_deadline_s(-1);
+  EXPECT_THAT(ResolveSpeechIntentOptions(options).status().message(), HasSubstr("dispatch_deadline_s"));
+  options = {};
+  options.set_min_confidence(1.5);
+  EXPECT_THAT(ResolveSpeechIntentOptions(options).status().message(), HasSubstr("min_confidence"));
+  options = {};
+  options.set_rejection("magic");
+  EXPECT_THAT(ResolveSpeechIntentOptions(options).status().message(), HasSubstr("rejection"));
+}
+
+TEST(IntentDispatcherTest, ExplainsMissingAddressesInsteadOfFailing) {
+  IntentDispatcher dispatcher(DispatcherOptions{});
+  Intent stop;
+  stop.type = IntentType::kStop;
+  DispatchResult result = dispatcher.Dispatch(stop, "agv-1");
+  EXPECT_FALSE(result.dispatched);
+  EXPECT_THAT(result.outcome, HasSubstr("navigation_address"));
+  Intent count;
+  count.type = IntentType::kStartCount;
+  result = dispatcher.Dispatch(count, "agv-1");
+  EXPECT_FALSE(result.dispatched);
+  EXPECT_THAT(result.outcome, HasSubstr("inventory_mapping_address"));
+}
+
+TEST(IntentDispatcherTest, ReportsAnUnreachableNavigationByAddress) {
+  DispatcherOptions options;
+  // Port 1 on loopback: nothing listens there, so the connection is refused at once.
+  options.navigation_address = "127.0.0.1:1";
+  options.deadline_s = 1.0;
+  IntentDispatcher dispatcher(options);
+  Intent move;
+  move.type = IntentType::kMove;
+  move.slots = {{"direction", "left"}, {"amount", "little"}};
+  const DispatchResult result = dispatcher.Dispatch(move, "agv-1");
+  EXPECT_FALSE(result.dispatched);
+  EXPECT_THAT(result.outcome, HasSubstr("127.0.0.1:1"));
+}
+
+TEST(ToProtoIntentTest, CarriesSlotsIntoTheContractFields) {
+  Intent intent;
+  intent.type = IntentType::kMove;
+  intent.confidence = 0.8;
+  intent.slots = {{"direction", "backward"}, {"metres", "1.5"}};
+  const v1::Intent proto = ToProtoIntent(intent);
+  EXPECT_EQ(proto.kind(), v1::INTENT_KIND_MOVE);
+  EXPECT_EQ(proto.direction(), v1::MOVE_DIRECTION_BACKWARD);
+  EXPECT_DOUBLE_EQ(proto.metres(), 1.5);
+  EXPECT_DOUBLE_EQ(proto.confidence(), 0.8);
+}
+
+class SpeechIntentServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    absl::StatusOr<v1::SpeechIntentOptions> options = ResolveSpeechIntentOptions({});
+    ASSERT_TRUE(options.ok());
+    auto service = SpeechIntentService::Create(*options);
+    ASSERT_TRUE(service.ok()) << service.status();
+    service_ = std::move(*service);
+  }
+  std::unique_ptr<SpeechIntentService> service_;
+};
+
+TEST_F(SpeechIntentServiceTest, TypedTextGoesThroughTheIntentParser) {
+  grpc::ServerContext context;
+  v1::RecognizeRequest request;
+  request.set_text("Move a little bit to the left");
+  v1::RecognizeResponse response;
+  ASSERT_TRUE(service_->Recognize(&context, &request, &response).ok());
+  EXPECT_EQ(response.intent().kind(), v1::INTENT_KIND_MOVE);
+  EXPECT_EQ(response.intent().direction(), v1::MOVE_DIRECTION_LEFT);
+  EXPECT_EQ(response.intent().amount(), v1::MOVE_AMOUNT_LITTLE);
+  EXPECT_FALSE(response.dispatched());
+}
+
+TEST_F(SpeechIntentServiceTest, CorruptEmptyAndOddAudioAreInvalidArguments) {
+  grpc::ServerContext context;
+  v1::RecognizeResponse response;
+  v1::RecognizeRequest request;
+  request.set_wav("RIFF\x10\x00\x00\x00WAVEjunkjunk");
+  grpc::Status status = service_->Recognize(&context, &request, &response);
+  EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+  EXPECT_FALSE(status.error_message().empty());
+  request.set_pcm_s16le_16k("");
+  EXPECT_EQ(service_->Recognize(&context, &request, &response).error_code(), grpc::INVALID_ARGUMENT);
+  request.set_pcm_s16le_16k(std::string("\x01\x02\x03", 3));
+  EXPECT_EQ(service_->Recognize(&context, &request, &response).error_code(), grpc::INVALID_ARGUMENT);
+  request.clear_input();
+  status = service_->Recognize(&context, &request, &response);
+  EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("text"));
+}
+
+TEST_F(SpeechIntentServiceTest, SilenceIsNoCommand) {
+  grpc::ServerContext context;
+  v1::RecognizeRequest request;
+  const std::vector<int16_t> silence(kRecognizerSampleRateHz, 0);
+  const std::vector<uint8_t> wav = EncodeWav16kMono(silence);
+  request.set_wav(std::string(wav.begin(), wav.end()));
+  request.set_dispatch(true);
+  v1::RecognizeResponse response;
+  ASSERT_TRUE(service_->Recognize(&context, &request, &response).ok());
+  EXPECT_EQ(response.intent().kind(), v1::INTENT_KIND_NONE);
+  EXPECT_FALSE(response.dispatched());
+}
+
+}  // namespace
+}  // namespace rackscan::speech

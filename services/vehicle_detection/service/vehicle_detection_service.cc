@@ -1,0 +1,253 @@
+#include "services/vehicle_detection/service/vehicle_detection_service.h"
+
+#include <chrono>
+#include <cmath>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "common/cloud_codec.h"
+#include "common/proto_geometry.h"
+#include "common/server_bootstrap.h"
+#include "common/status_conversion.h"
+#include "spdlog/spdlog.h"
+
+namespace rackscan::vehicle_detection {
+namespace {
+
+constexpr char kDefaultSensingAddress[] = "127.0.0.1:50051";
+constexpr char kDefaultPreset[] = "warehouse";
+constexpr char kDefaultVirtualScan[] = "improved";
+constexpr uint32_t kDefaultStreamQueueScans = 16;
+constexpr uint32_t kMaxStreamQueueScans = 1024;
+constexpr uint64_t kDefaultSeed = 1;
+constexpr double kSecondsPerNanosecond = 1e-9;
+constexpr char kMapFrame[] = "map";
+// How often a blocked StreamDynamicVehicles checks for cancellation and shutdown.
+constexpr auto kStreamPoll = std::chrono::milliseconds(100);
+// Vehicle ids as sensing accepts them: 1..63 lowercase letters, digits or '-'.
+constexpr size_t kMaxVehicleIdLength = 63;
+
+bool IsValidVehicleId(const std::string& id) {
+  if (id.empty() || id.size() > kMaxVehicleIdLength) return false;
+  for (char c : id) {
+    if (!((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-')) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+absl::StatusOr<v1::VehicleDetectionOptions> ResolveServiceOptions(v1::VehicleDetectionOptions options) {
+  *options.mutable_server() = WithServerDefaults(options.server());
+  if (absl::Status status = ValidateServerOptions(options.server(), "server"); !status.ok()) return status;
+  if (options.sensing_address().empty()) options.set_sensing_address(kDefaultSensingAddress);
+  if (options.preset().empty()) options.set_preset(kDefaultPreset);
+  if (options.virtual_scan().empty()) options.set_virtual_scan(kDefaultVirtualScan);
+  if (options.stream_queue_scans() == 0) options.set_stream_queue_scans(kDefaultStreamQueueScans);
+  if (options.seed() == 0) options.set_seed(kDefaultSeed);
+  if (options.stream_queue_scans() > kMaxStreamQueueScans) {
+    return absl::InvalidArgumentError(absl::StrCat("stream_queue_scans: ", options.stream_queue_scans(),
+                                                   " is above ", kMaxStreamQueueScans));
+  }
+  if (absl::StatusOr<DetectorOptions> detector = ToDetectorOptions(options); !detector.ok()) {
+    return detector.status();
+  }
+  return options;
+}
+
+absl::StatusOr<DetectorOptions> ToDetectorOptions(const v1::VehicleDetectionOptions& options) {
+  DetectorOptions detector;
+  if (options.preset() == "warehouse" || options.preset().empty()) {
+    detector = WarehouseForkliftOptions();
+  } else if (options.preset() == "road") {
+    detector = RoadCarOptions();
+  } else {
+    return absl::InvalidArgumentError(
+        absl::StrCat("preset: '", options.preset(), "' is not one of \"warehouse\", \"road\""));
+  }
+  if (options.virtual_scan() == "improved" || options.virtual_scan().empty()) {
+    detector.virtual_scan.type = VirtualScanType::kImproved;
+  } else if (options.virtual_scan() == "original") {
+    detector.virtual_scan.type = VirtualScanType::kOriginal;
+  } else {
+    return absl::InvalidArgumentError(
+        absl::StrCat("virtual_scan: '", options.virtual_scan(), "' is not one of \"improved\", \"original\""));
+  }
+  if (options.vehicle_length_m() != 0) detector.model.length_m = options.vehicle_length_m();
+  if (options.vehicle_width_m() != 0) detector.model.width_m = options.vehicle_width_m();
+  if (options.seed() != 0) detector.seed = options.seed();
+  if (absl::Status status = ValidateOptions(detector); !status.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("detector options: ", status.message()));
+  }
+  return detector;
+}
+
+absl::StatusOr<DecodedScan> DecodeScan(const v1::Frame& frame, const std::string& what) {
+  if (!frame.has_cloud() || frame.cloud().point_count() == 0) {
+    return absl::InvalidArgumentError(absl::StrCat(what, ": the frame has no lidar points (cloud missing or empty)"));
+  }
+  if (!frame.has_pose() || !frame.pose().has_pose()) {
+    return absl::InvalidArgumentError(absl::StrCat(what, ": the frame has no pose (map <- base_link is required)"));
+  }
+  DecodedScan scan;
+  absl::StatusOr<PointCloud> cloud = DecodeCloud(frame.cloud());
+  if (!cloud.ok()) return absl::InvalidArgumentError(absl::StrCat(what, ".cloud: ", cloud.status().message()));
+  scan.cloud = *std::move(cloud);
+  absl::StatusOr<Rigid3> pose = FromProto(frame.pose().pose());
+  if (!pose.ok()) return absl::InvalidArgumentError(absl::StrCat(what, ".pose: ", pose.status().message()));
+  scan.map_from_vehicle = *pose;
+  scan.stamp_ns = frame.stamp_ns() != 0 ? frame.stamp_ns() : frame.pose().stamp_ns();
+  return scan;
+}
+
+v1::StreamDynamicVehiclesResponse ToProto(const DetectionResult& result, const std::string& vehicle_id,
+                                          int64_t stamp_ns) {
+  v1::StreamDynamicVehiclesResponse response;
+  response.set_vehicle_id(vehicle_id);
+  response.set_stamp_ns(stamp_ns);
+  for (const DynamicVehicle& vehicle : result.vehicles) {
+    v1::DynamicVehicle* out = response.add_vehicles();
+    out->set_track_id(static_cast<uint64_t>(vehicle.id));
+    *out->mutable_pose() = rackscan::ToProto(vehicle.pose_map, kMapFrame);
+    out->mutable_velocity_mps()->set_x(vehicle.velocity_map_mps.x());
+    out->mutable_velocity_mps()->set_y(vehicle.velocity_map_mps.y());
+    out->set_length_m(vehicle.length_m);
+    out->set_width_m(vehicle.width_m);
+    out->set_confidence(vehicle.confidence);
+  }
+  return response;
+}
+
+absl::StatusOr<std::unique_ptr<VehicleDetectionService>> VehicleDetectionService::Create(
+    const v1::VehicleDetectionOptions& options) {
+  absl::StatusOr<DetectorOptions> detector = ToDetectorOptions(options);
+  if (!detector.ok()) return detector.status();
+  return std::unique_ptr<VehicleDetectionService>(new VehicleDetectionService(options, *detector));
+}
+
+grpc::Status VehicleDetectionService::DetectOnce(grpc::ServerContext* context, const v1::DetectOnceRequest* request,
+                                                 v1::DetectOnceResponse* response) {
+  if (request->scans_size() == 0) {
+    return grpc::Status(grpc::INVALID_ARGUMENT, "scans: at least one frame with cloud and pose is required");
+  }
+  if (request->scans_size() > kMaxDetectOnceScans) {
+    return grpc::Status(grpc::INVALID_ARGUMENT, absl::StrCat("scans: ", request->scans_size(),
+                                                             " frames given, at most ", kMaxDetectOnceScans));
+  }
+  // Decode and check every scan before running anything, so a bad scan costs no detection work.
+  std::vector<DecodedScan> scans;
+  scans.reserve(request->scans_size());
+  for (int i = 0; i < request->scans_size(); ++i) {
+    absl::StatusOr<DecodedScan> scan = DecodeScan(request->scans(i), absl::StrCat("scans[", i, "]"));
+    if (!scan.ok()) return ToGrpcStatus(scan.status());
+    scans.push_back(*std::move(scan));
+  }
+  absl::StatusOr<std::unique_ptr<VehicleDetector>> detector = VehicleDetector::Create(detector_options_);
+  if (!detector.ok()) return ToGrpcStatus(detector.status());
+  for (int i = 0; i < static_cast<int>(scans.size()); ++i) {
+    if (context != nullptr && context->IsCancelled()) {
+      return grpc::Status(grpc::CANCELLED, "DetectOnce cancelled by the client");
+    }
+    absl::StatusOr<DetectionResult> result = (*detector)->ProcessScan(
+        scans[i].cloud, scans[i].map_from_vehicle, static_cast<double>(scans[i].stamp_ns) * kSecondsPerNanosecond);
+    if (!result.ok()) {
+      return ToGrpcStatus(absl::Status(result.status().code(),
+                                       absl::StrCat("scans[", i, "]: ", result.status().message())));
+    }
+    *response->add_per_scan() = ToProto(*result, request->scans(i).vehicle_id(), scans[i].stamp_ns);
+  }
+  return grpc::Status::OK;
+}
+
+void VehicleDetectionService::OnFrame(const v1::Frame& frame) {
+  if (shutting_down_) return;
+  // Pose-only frames (no cloud) are expected on the POSE channel; only scans are detected on.
+  if (!frame.has_cloud() || frame.cloud().point_count() == 0) return;
+  absl::StatusOr<DecodedScan> scan = DecodeScan(frame, absl::StrCat(frame.vehicle_id(), "#", frame.sequence()));
+  if (!scan.ok()) {
+    ++frames_rejected_;
+    spdlog::warn("skipping frame: {}", std::string(scan.status().message()));
+    return;
+  }
+  absl::StatusOr<DetectionResult> result;
+  {
+    std::lock_guard<std::mutex> lock(detectors_mutex_);
+    std::unique_ptr<VehicleDetector>& detector = detectors_[frame.vehicle_id()];
+    if (detector == nullptr) {
+      absl::StatusOr<std::unique_ptr<VehicleDetector>> created = VehicleDetector::Create(detector_options_);
+      if (!created.ok()) {
+        spdlog::error("cannot create a detector for {}: {}", frame.vehicle_id(), created.status().ToString());
+        detectors_.erase(frame.vehicle_id());
+        return;
+      }
+      detector = *std::move(created);
+      spdlog::info("detecting vehicles around {}", frame.vehicle_id());
+    }
+    result = detector->ProcessScan(scan->cloud, scan->map_from_vehicle,
+                                   static_cast<double>(scan->stamp_ns) * kSecondsPerNanosecond);
+  }
+  if (!result.ok()) {
+    ++frames_rejected_;
+    spdlog::warn("skipping frame {}#{}: {}", frame.vehicle_id(), frame.sequence(), std::string(result.status().message()));
+    return;
+  }
+  ++frames_processed_;
+  Publish(ToProto(*result, frame.vehicle_id(), scan->stamp_ns));
+}
+
+void VehicleDetectionService::Publish(const v1::StreamDynamicVehiclesResponse& response) {
+  std::lock_guard<std::mutex> lock(streams_mutex_);
+  for (Stream* stream : streams_) {
+    if (stream->vehicle_id != response.vehicle_id()) continue;
+    stream->queue.push_back(response);
+    while (stream->queue.size() > options_.stream_queue_scans()) stream->queue.pop_front();
+  }
+  streams_changed_.notify_all();
+}
+
+grpc::Status VehicleDetectionService::StreamDynamicVehicles(
+    grpc::ServerContext* context, const v1::StreamDynamicVehiclesRequest* request,
+    grpc::ServerWriter<v1::StreamDynamicVehiclesResponse>* writer) {
+  if (!IsValidVehicleId(request->vehicle_id())) {
+    return grpc::Status(grpc::INVALID_ARGUMENT, "vehicle_id must be 1..63 lowercase letters, digits or '-'");
+  }
+  if (options_.disable_sensing()) {
+    return grpc::Status(grpc::FAILED_PRECONDITION,
+                        "this server runs with disable_sensing: true; only DetectOnce is available");
+  }
+  Stream stream;
+  stream.vehicle_id = request->vehicle_id();
+  {
+    std::lock_guard<std::mutex> lock(streams_mutex_);
+    streams_.insert(&stream);
+  }
+  bool write_failed = false;
+  while (!context->IsCancelled() && !shutting_down_ && !write_failed) {
+    std::deque<v1::StreamDynamicVehiclesResponse> batch;
+    {
+      std::unique_lock<std::mutex> lock(streams_mutex_);
+      streams_changed_.wait_for(lock, kStreamPoll, [&] { return !stream.queue.empty() || shutting_down_; });
+      batch.swap(stream.queue);
+    }
+    for (const v1::StreamDynamicVehiclesResponse& response : batch) {
+      if (!writer->Write(response)) {
+        write_failed = true;
+        break;
+      }
+    }
+  }
+  {
+    std::lock_guard<std::mutex> lock(streams_mutex_);
+    streams_.erase(&stream);
+  }
+  if (shutting_down_) return grpc::Status(grpc::UNAVAILABLE, "vehicle detection is shutting down; reconnect later");
+  return grpc::Status::OK;
+}
+
+void VehicleDetectionService::Shutdown() {
+  shutting_down_ = true;
+  std::lock_guard<std::mutex> lock(streams_mutex_);
+  streams_changed_.notify_all();
+}
+
+}  // namespace rackscan::vehicle_detection

@@ -1,0 +1,128 @@
+#include "services/vehicle_detection/service/vehicle_detection_service.h"
+
+#include <cstring>
+#include <limits>
+
+#include "common/cloud_codec.h"
+#include "common/proto_geometry.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "services/vehicle_detection/synthetic_scan.h"
+
+namespace rackscan::vehicle_detection {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr int64_t kScanPeriodNs = 100000000;
+
+v1::Frame ScanFrame(int k) {
+  testing::SyntheticScene scene;
+  scene.boxes.push_back(testing::SyntheticBox{Pose2{8.0, -2.0 + 0.2 * k, M_PI / 2}, 3.0, 1.2, 2.1, 0.0});
+  testing::LidarSpec lidar;
+  lidar.rings = 16;
+  lidar.columns = 512;
+  v1::Frame frame;
+  frame.set_vehicle_id("agv-1");
+  frame.set_stamp_ns((k + 1) * kScanPeriodNs);
+  *frame.mutable_pose()->mutable_pose() = rackscan::ToProto(Rigid3::Identity(), "map", "base_link");
+  *frame.mutable_cloud() = EncodeCloud(testing::SimulateScan(scene, Pose2{}, {lidar}, 7 + k)).value();
+  return frame;
+}
+
+std::unique_ptr<VehicleDetectionService> MakeService() {
+  v1::VehicleDetectionOptions options;
+  options.set_disable_sensing(true);
+  absl::StatusOr<v1::VehicleDetectionOptions> resolved = ResolveServiceOptions(options);
+  EXPECT_TRUE(resolved.ok()) << resolved.status();
+  auto service = VehicleDetectionService::Create(*resolved);
+  EXPECT_TRUE(service.ok()) << service.status();
+  return std::move(*service);
+}
+
+TEST(VehicleDetectionServiceTest, ResolvesDefaultsToTheWarehousePresetAndImprovedScan) {
+  absl::StatusOr<v1::VehicleDetectionOptions> options = ResolveServiceOptions({});
+  ASSERT_TRUE(options.ok()) << options.status();
+  EXPECT_EQ(options->preset(), "warehouse");
+  EXPECT_EQ(options->virtual_scan(), "improved");
+  EXPECT_EQ(options->sensing_address(), "127.0.0.1:50051");
+  absl::StatusOr<DetectorOptions> detector = ToDetectorOptions(*options);
+  ASSERT_TRUE(detector.ok());
+  EXPECT_DOUBLE_EQ(detector->model.length_m, WarehouseForkliftOptions().model.length_m);
+}
+
+TEST(VehicleDetectionServiceTest, RejectsUnknownPresetsAndAbsurdVehicleSizesNamingTheField) {
+  v1::VehicleDetectionOptions options;
+  options.set_preset("boat");
+  EXPECT_THAT(ResolveServiceOptions(options).status().message(), HasSubstr("preset"));
+  options.set_preset("road");
+  options.set_virtual_scan("sideways");
+  EXPECT_THAT(ResolveServiceOptions(options).status().message(), HasSubstr("virtual_scan"));
+  options.set_virtual_scan("original");
+  options.set_vehicle_length_m(500.0);
+  EXPECT_EQ(ResolveServiceOptions(options).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(VehicleDetectionServiceTest, DetectOnceReturnsOneResponsePerScanAndFindsTheMovingForklift) {
+  auto service = MakeService();
+  v1::DetectOnceRequest request;
+  for (int k = 0; k < 6; ++k) *request.add_scans() = ScanFrame(k);
+  v1::DetectOnceResponse response;
+  const grpc::Status status = service->DetectOnce(nullptr, &request, &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(response.per_scan_size(), 6);
+  EXPECT_EQ(response.per_scan(0).vehicles_size(), 0);
+  EXPECT_EQ(response.per_scan(5).stamp_ns(), 6 * kScanPeriodNs);
+  ASSERT_EQ(response.per_scan(5).vehicles_size(), 1);
+  EXPECT_NEAR(response.per_scan(5).vehicles(0).velocity_mps().y(), 2.0, 0.4);
+}
+
+TEST(VehicleDetectionServiceTest, DetectOnceRejectsNanPointsMissingPosesAndTooManyScans) {
+  auto service = MakeService();
+  v1::DetectOnceResponse response;
+
+  v1::DetectOnceRequest nan_request;
+  *nan_request.add_scans() = ScanFrame(0);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::memcpy(nan_request.mutable_scans(0)->mutable_cloud()->mutable_data()->data(), &nan, sizeof(nan));
+  grpc::Status status = service->DetectOnce(nullptr, &nan_request, &response);
+  EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("scans[0].cloud"));
+
+  v1::DetectOnceRequest no_pose;
+  *no_pose.add_scans() = ScanFrame(0);
+  no_pose.mutable_scans(0)->clear_pose();
+  status = service->DetectOnce(nullptr, &no_pose, &response);
+  EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("no pose"));
+
+  v1::DetectOnceRequest too_many;
+  const v1::Frame frame = ScanFrame(0);
+  for (int k = 0; k <= kMaxDetectOnceScans; ++k) *too_many.add_scans() = frame;
+  status = service->DetectOnce(nullptr, &too_many, &response);
+  EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+
+  v1::DetectOnceRequest repeated_stamp;
+  *repeated_stamp.add_scans() = frame;
+  *repeated_stamp.add_scans() = frame;
+  status = service->DetectOnce(nullptr, &repeated_stamp, &response);
+  EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("scans[1]"));
+}
+
+TEST(VehicleDetectionServiceTest, OnFrameRunsOneDetectorPerVehicleAndSkipsBadFrames) {
+  auto service = MakeService();
+  service->OnFrame(ScanFrame(0));
+  service->OnFrame(ScanFrame(1));
+  v1::Frame other = ScanFrame(0);
+  other.set_vehicle_id("agv-2");
+  service->OnFrame(other);  // Its own detector: the stamp may repeat agv-1's.
+  v1::Frame bad = ScanFrame(2);
+  bad.clear_pose();
+  service->OnFrame(bad);
+  EXPECT_EQ(service->frames_processed(), 3u);
+  EXPECT_EQ(service->frames_rejected(), 1u);
+}
+
+}  // namespace
+}  // namespace rackscan::vehicle_detection

@@ -1,0 +1,240 @@
+// rackscan-eval vehicles --seed S --scenario open|occluded|crowded [--virtual-scan improved|original]
+//   [--scans N] --json
+//
+// Runs the simulator library in process (services/simulator/simulator.h) and the vehicle detector on every
+// lidar frame of agv-1, and scores the detections against the simulator's ground truth of every other moving
+// vehicle (README.md, "Service", "The vehicles evaluation").
+
+#include <chrono>
+#include <cmath>
+#include <iostream>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "nlohmann/json.hpp"
+#include "services/simulator/simulator.h"
+#include "services/vehicle_detection/options.h"
+#include "services/vehicle_detection/vehicle_detector.h"
+#include "tests/eval/eval_registry.h"
+
+namespace rackscan::vehicle_detection {
+namespace {
+
+constexpr double kMatchRadiusM = 1.0;          // A detection within this of a moving truth vehicle is a TP.
+constexpr double kMovingSpeedMps = 0.2;        // Truth vehicles slower than this count as parked.
+constexpr int kMinObservedPoints = 10;         // Truth vehicles with fewer lidar returns are not observable.
+constexpr int kVirtualSegments = 720;          // Azimuth segments of the occlusion test (as the virtual scan).
+constexpr double kObstacleMinZM = 0.2;         // Returns below this (base_link z) count as floor.
+constexpr double kDegPerRad = 180.0 / M_PI;
+constexpr double kScanPeriodS = 0.1;           // The simulator's lidar rate is 10 Hz.
+constexpr int kDefaultScans = 150;
+constexpr char kAgvId[] = "agv-1";
+
+struct Scenario {
+  int num_vehicles = 2;
+  bool parked = false;  // true: agv-1 stops at its start pose on the route; false: follows the sweep route.
+};
+
+absl::StatusOr<Scenario> ScenarioFor(const std::string& name) {
+  if (name == "open") return Scenario{2, false};
+  if (name == "occluded") return Scenario{4, true};
+  if (name == "crowded") return Scenario{8, false};
+  return absl::InvalidArgumentError("--scenario must be one of open, occluded, crowded; got '" + name + "'");
+}
+
+// Per truth vehicle in one frame: lidar returns on it, and whether it is fully occluded in the xy plane, that
+// is, in every azimuth segment where the lidar sees it, the nearest obstacle return belongs to another object
+// (so the original virtual scan, nearest range per segment, cannot see it; the lidar sees over the lower
+// object in front). Ranges are taken from the base_link origin.
+struct Visibility {
+  int points = 0;
+  bool fully_occluded = false;
+};
+
+std::map<int32_t, Visibility> VisibilityOf(const PointCloud& cloud) {
+  std::vector<double> nearest_range(kVirtualSegments, 1e18);
+  std::vector<int32_t> nearest_id(kVirtualSegments, -2);
+  std::map<int32_t, std::set<int>> segments_of;
+  std::map<int32_t, Visibility> result;
+  if (cloud.object_ids.size() != cloud.points.size()) return result;
+  for (size_t i = 0; i < cloud.points.size(); ++i) {
+    const CloudPoint& p = cloud.points[i];
+    if (p.z < kObstacleMinZM) continue;
+    const double range = std::hypot(p.x, p.y);
+    double azimuth = std::atan2(p.y, p.x);
+    if (azimuth < 0) azimuth += 2 * M_PI;
+    const int segment = std::min(kVirtualSegments - 1, static_cast<int>(azimuth / (2 * M_PI) * kVirtualSegments));
+    const int32_t id = cloud.object_ids[i];
+    if (range < nearest_range[segment]) {
+      nearest_range[segment] = range;
+      nearest_id[segment] = id;
+    }
+    if (id >= 0) {
+      ++result[id].points;
+      segments_of[id].insert(segment);
+    }
+  }
+  for (auto& [id, visibility] : result) {
+    bool all_hidden = true;
+    for (int segment : segments_of[id]) {
+      if (nearest_id[segment] == id) {
+        all_hidden = false;
+        break;
+      }
+    }
+    visibility.fully_occluded = all_hidden;
+  }
+  return result;
+}
+
+int Fail(const absl::Status& status) {
+  std::cerr << "vehicles: " << status << "\n";
+  return 1;
+}
+
+int RunVehiclesEval(const eval::EvalArgs& args) {
+  const absl::StatusOr<int64_t> seed = args.GetInt("seed", 1);
+  const std::string scenario_name = args.GetString("scenario", "open");
+  const std::string virtual_scan = args.GetString("virtual-scan", "improved");
+  const absl::StatusOr<int64_t> scans = args.GetInt("scans", kDefaultScans);
+  const bool json = args.GetBool("json");
+  for (const absl::Status& status : {seed.status(), scans.status(), args.Finish()}) {
+    if (!status.ok()) return Fail(status);
+  }
+  if (*scans < 3) return Fail(absl::InvalidArgumentError("--scans must be at least 3"));
+  absl::StatusOr<Scenario> scenario = ScenarioFor(scenario_name);
+  if (!scenario.ok()) return Fail(scenario.status());
+
+  DetectorOptions detector_options = WarehouseForkliftOptions();
+  if (virtual_scan == "improved") {
+    detector_options.virtual_scan.type = VirtualScanType::kImproved;
+  } else if (virtual_scan == "original") {
+    detector_options.virtual_scan.type = VirtualScanType::kOriginal;
+  } else {
+    return Fail(absl::InvalidArgumentError("--virtual-scan must be improved or original; got '" + virtual_scan + "'"));
+  }
+  detector_options.seed = static_cast<uint64_t>(*seed);
+  auto detector = VehicleDetector::Create(detector_options);
+  if (!detector.ok()) return Fail(detector.status());
+
+  sim::SimulatorOptions sim_options;
+  sim_options.seed = static_cast<uint64_t>(*seed);
+  sim_options.warehouse = sim::WarehousePreset::kSmall;
+  sim::WarehouseOptions warehouse = sim::OptionsForPreset(sim::WarehousePreset::kSmall);
+  warehouse.num_vehicles = scenario->num_vehicles;
+  sim_options.warehouse_options = warehouse;
+  sim_options.camera_rate_hz = 0.0;
+  sim_options.lidar_rate_hz = 1.0 / kScanPeriodS;
+  sim_options.lidar.with_object_ids = true;
+  auto simulator = sim::Simulator::Create(sim_options);
+  if (!simulator.ok()) return Fail(simulator.status());
+  if (scenario->parked) {
+    if (absl::Status status = (*simulator)->SetDriveCommand(kAgvId, kinematics::DriveCommand{}); !status.ok()) {
+      return Fail(status);
+    }
+  }
+
+  int true_positives = 0, false_positives = 0, observed = 0, observed_found = 0;
+  int occluded = 0, occluded_found = 0;
+  double position_sq = 0, heading_sq = 0, velocity_sq = 0;
+  double detector_ms = 0;
+  int processed = 0;
+  while (processed < *scans) {
+    absl::StatusOr<std::vector<sim::SensorFrame>> frames = (*simulator)->Step(kScanPeriodS);
+    if (!frames.ok()) return Fail(frames.status());
+    for (const sim::SensorFrame& frame : *frames) {
+      if (frame.vehicle_id != kAgvId || !frame.has_lidar || processed >= *scans) continue;
+      const auto start = std::chrono::steady_clock::now();
+      absl::StatusOr<DetectionResult> result =
+          (*detector)->ProcessScan(frame.lidar, frame.localization_pose, frame.stamp_s);
+      detector_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+      if (!result.ok()) return Fail(result.status());
+      ++processed;
+
+      std::vector<const sim::VehicleState*> moving;
+      for (const sim::VehicleState& truth : frame.truth.vehicles) {
+        if (truth.velocity_mps.norm() >= kMovingSpeedMps) moving.push_back(&truth);
+      }
+      std::vector<bool> matched(moving.size(), false);
+      for (const DynamicVehicle& detection : result->vehicles) {
+        int best = -1;
+        double best_distance = kMatchRadiusM;
+        for (size_t j = 0; j < moving.size(); ++j) {
+          if (matched[j]) continue;
+          const double distance = std::hypot(detection.pose_map.x_m - moving[j]->pose.x_m,
+                                             detection.pose_map.y_m - moving[j]->pose.y_m);
+          if (distance <= best_distance) {
+            best_distance = distance;
+            best = static_cast<int>(j);
+          }
+        }
+        if (best < 0) {
+          ++false_positives;
+          continue;
+        }
+        matched[best] = true;
+        ++true_positives;
+        const sim::VehicleState& truth = *moving[best];
+        position_sq += best_distance * best_distance;
+        // The heading is compared modulo pi: a rectangle's heading is ambiguous by pi and the detector reports
+        // it along the velocity, the simulator along the body axis (a reversing vehicle differs by pi).
+        double heading = std::abs(WrapAngleRad(detection.pose_map.yaw_rad - truth.pose.yaw_rad));
+        heading = std::min(heading, M_PI - heading) * kDegPerRad;
+        heading_sq += heading * heading;
+        velocity_sq += (detection.velocity_map_mps - truth.velocity_mps).squaredNorm();
+      }
+      const std::map<int32_t, Visibility> visibility = VisibilityOf(frame.lidar);
+      for (size_t j = 0; j < moving.size(); ++j) {
+        const auto it = visibility.find(moving[j]->id);
+        if (it == visibility.end() || it->second.points < kMinObservedPoints) continue;
+        ++observed;
+        if (matched[j]) ++observed_found;
+        if (it->second.fully_occluded) {
+          ++occluded;
+          if (matched[j]) ++occluded_found;
+        }
+      }
+    }
+  }
+
+  auto ratio = [](double numerator, double denominator) -> nlohmann::json {
+    if (denominator <= 0) return nullptr;
+    return numerator / denominator;
+  };
+  auto rms = [](double sum_sq, int count) -> nlohmann::json {
+    if (count <= 0) return nullptr;
+    return std::sqrt(sum_sq / count);
+  };
+  nlohmann::json summary;
+  summary["scenario"] = scenario_name;
+  summary["virtual_scan"] = virtual_scan;
+  summary["scans"] = processed;
+  summary["detections"] = true_positives + false_positives;
+  summary["true_positives"] = true_positives;
+  summary["false_positives"] = false_positives;
+  summary["observed_moving_vehicles"] = observed;
+  summary["observed_fully_occluded"] = occluded;
+  summary["precision"] = ratio(true_positives, true_positives + false_positives);
+  summary["recall"] = ratio(observed_found, observed);
+  summary["recall_occluded"] = ratio(occluded_found, occluded);
+  summary["position_rmse_m"] = rms(position_sq, true_positives);
+  summary["heading_rmse_deg"] = rms(heading_sq, true_positives);
+  summary["velocity_rmse_mps"] = rms(velocity_sq, true_positives);
+  summary["ms_per_scan"] = detector_ms / processed;
+  summary["seed"] = *seed;
+  if (json) {
+    std::cout << summary.dump() << "\n";
+  } else {
+    std::cout << summary.dump(2) << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace rackscan::vehicle_detection
+
+RACKSCAN_EVAL_SUBCOMMAND("vehicles", "dynamic vehicle detection in the simulated warehouse: precision, recall",
+                         rackscan::vehicle_detection::RunVehiclesEval);

@@ -1,0 +1,124 @@
+// rackscan-navigation as a real binary driving rackscan-sim through rackscan-sensing on loopback: a manual move
+// is planned, EXPLORE moves the vehicle, and Stop wins within a control cycle.
+
+#include <signal.h>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <thread>
+
+#include <gmock/gmock.h>
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include "rackscan/v1/navigation.grpc.pb.h"
+#include "tests/integration/test_process.h"
+
+namespace rackscan::testing {
+namespace {
+
+auto In(int seconds) { return std::chrono::system_clock::now() + std::chrono::seconds(seconds); }
+
+TEST(NavigationIntegrationTest, MovesExploresAndStops) {
+  const std::string dir = MakeTempDir("navigation");
+  auto sensing = ChildProcess::Start(BinaryPath("rackscan-sensing"),
+                                     {"--listen", "127.0.0.1:0", "--ports_file", dir + "/sensing.ports"},
+                                     dir + "/sensing.log");
+  ASSERT_TRUE(sensing.ok());
+  auto sensing_ports = WaitForPortsFile(dir + "/sensing.ports", std::chrono::seconds(20));
+  ASSERT_TRUE(sensing_ports.ok());
+  const std::string config = dir + "/navigation.pbtxt";
+  std::ofstream(config) << "server { listen_address: \"127.0.0.1:0\" ports_file: \"" << dir
+                        << "/navigation.ports\" shutdown_grace_s: 2 }\n"
+                        << "sensing_address: \"" << sensing_ports->grpc_address << "\"\npolicy: \"frontier\"\n";
+  auto navigation = ChildProcess::Start(BinaryPath("rackscan-navigation"), {"--config", config}, dir + "/navigation.log");
+  ASSERT_TRUE(navigation.ok());
+  auto navigation_ports = WaitForPortsFile(dir + "/navigation.ports", std::chrono::seconds(30));
+  ASSERT_TRUE(navigation_ports.ok());
+  auto sim = ChildProcess::Start(BinaryPath("rackscan-sim"),
+                                 {"--sensing", sensing_ports->grpc_address, "--navigation",
+                                  navigation_ports->grpc_address, "--warehouse", "small", "--seed", "4",
+                                  "--speed_factor", "1"},
+                                 dir + "/sim.log");
+  ASSERT_TRUE(sim.ok());
+  auto stub = v1::NavigationService::NewStub(
+      grpc::CreateChannel(navigation_ports->grpc_address, grpc::InsecureChannelCredentials()));
+  auto status = [&](v1::GetStatusResponse* response) {
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::GetStatusRequest request;
+    request.set_vehicle_id("agv-1");
+    return stub->GetStatus(&context, request, response);
+  };
+  // Navigation learns of the vehicle from its first sensing frame.
+  v1::GetStatusResponse initial;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!status(&initial).ok() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_TRUE(status(&initial).ok());
+
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::MoveRequest request;
+    request.set_vehicle_id("agv-1");
+    request.set_direction(v1::MOVE_DIRECTION_LEFT);
+    request.set_amount(v1::MOVE_AMOUNT_LITTLE);
+    v1::MoveResponse response;
+    ASSERT_TRUE(stub->Move(&context, request, &response).ok());
+    ASSERT_GT(response.planned_size(), 0);
+    for (const auto& command : response.planned()) {
+      EXPECT_EQ(command.action(), 3);  // forward, left, large steering
+      EXPECT_GT(command.steering_rad(), 0.0);
+    }
+  }
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::SetModeRequest request;
+    request.set_vehicle_id("agv-1");
+    request.set_mode(v1::NAVIGATION_MODE_EXPLORE);
+    v1::SetModeResponse response;
+    ASSERT_TRUE(stub->SetMode(&context, request, &response).ok());
+    EXPECT_EQ(response.mode(), v1::NAVIGATION_MODE_EXPLORE);
+  }
+  // Exploring moves the vehicle.
+  bool moved = false;
+  const auto explore_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!moved && std::chrono::steady_clock::now() < explore_deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    v1::GetStatusResponse now;
+    if (!status(&now).ok()) continue;
+    moved = std::hypot(now.pose().x_m() - initial.pose().x_m(), now.pose().y_m() - initial.pose().y_m()) > 0.15;
+  }
+  EXPECT_TRUE(moved) << "the vehicle did not move in EXPLORE mode";
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::StopRequest request;
+    request.set_vehicle_id("agv-1");
+    request.set_source("test");
+    v1::StopResponse response;
+    ASSERT_TRUE(stub->Stop(&context, request, &response).ok());
+  }
+  // One control cycle is 0.1 s; allow scheduling slack.
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  v1::GetStatusResponse stopped;
+  ASSERT_TRUE(status(&stopped).ok());
+  EXPECT_EQ(stopped.mode(), v1::NAVIGATION_MODE_STOPPED);
+  EXPECT_EQ(stopped.last_command().action(), -1);
+  EXPECT_EQ(stopped.last_command().speed_mps(), 0.0);
+  EXPECT_THAT(stopped.safety_reason(), ::testing::HasSubstr("test"));
+
+  sim->Signal(SIGTERM);
+  EXPECT_EQ(sim->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+  navigation->Signal(SIGTERM);
+  EXPECT_EQ(navigation->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+  sensing->Signal(SIGTERM);
+  EXPECT_EQ(sensing->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+}
+
+}  // namespace
+}  // namespace rackscan::testing

@@ -1,0 +1,208 @@
+// rackscan-speech-intent as a real binary on loopback, dispatching to a real rackscan-inventory-mapping:
+// typed and spoken commands (espeak-ng), a count session opened, queried and ended by voice commands,
+// navigation dispatch to an address where nothing listens, corrupt audio, and a push-to-talk stream.
+
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <iterator>
+
+#include <gmock/gmock.h>
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include "rackscan/v1/inventory_mapping.grpc.pb.h"
+#include "rackscan/v1/speech_intent.grpc.pb.h"
+#include "services/speech_intent/audio.h"
+#include "tests/integration/test_process.h"
+
+namespace rackscan::testing {
+namespace {
+
+using ::testing::ContainsRegex;
+using ::testing::HasSubstr;
+
+auto In(int seconds) { return std::chrono::system_clock::now() + std::chrono::seconds(seconds); }
+
+// Nothing listens on port 1 of loopback: connections are refused at once.
+constexpr char kDeadNavigationAddress[] = "127.0.0.1:1";
+constexpr int kStreamChunkSamples = 1600;  // 100 ms at 16 kHz.
+
+class SpeechIntegrationTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = MakeTempDir("speech");
+    const char* data = std::getenv("RACKSCAN_SHARED_DATA_DIR");
+    const std::string models = std::string(data != nullptr ? data : "../shared/data") + "/models/yolo-fastest-1.1-coco";
+    const std::string inventory_config = dir_ + "/inventory.pbtxt";
+    std::ofstream(inventory_config) << "server { listen_address: \"127.0.0.1:0\" ports_file: \"" << dir_
+                                    << "/inventory.ports\" shutdown_grace_s: 2 }\n"
+                                    << "database_path: \"" << dir_ << "/inventory.db\"\n"
+                                    << "detector: \"yolo:" << models << "/yolo-fastest-1.1.cfg:" << models
+                                    << "/yolo-fastest-1.1.weights\"\n";
+    auto inventory = ChildProcess::Start(BinaryPath("rackscan-inventory-mapping"), {"--config", inventory_config},
+                                         dir_ + "/inventory.log");
+    ASSERT_TRUE(inventory.ok()) << inventory.status();
+    inventory_.emplace(std::move(*inventory));
+    auto inventory_ports = WaitForPortsFile(dir_ + "/inventory.ports", std::chrono::seconds(60));
+    ASSERT_TRUE(inventory_ports.ok()) << inventory_ports.status();
+    inventory_stub_ = v1::InventoryMappingService::NewStub(
+        grpc::CreateChannel(inventory_ports->grpc_address, grpc::InsecureChannelCredentials()));
+
+    const std::string speech_config = dir_ + "/speech.pbtxt";
+    std::ofstream(speech_config) << "server { listen_address: \"127.0.0.1:0\" ports_file: \"" << dir_
+                                 << "/speech.ports\" shutdown_grace_s: 2 }\n"
+                                 << "navigation_address: \"" << kDeadNavigationAddress << "\"\n"
+                                 << "inventory_mapping_address: \"" << inventory_ports->grpc_address << "\"\n"
+                                 << "warehouse: \"warehouses/test\"\n"
+                                 << "dispatch_deadline_s: 2\n";
+    auto speech = ChildProcess::Start(BinaryPath("rackscan-speech-intent"), {"--config", speech_config},
+                                      dir_ + "/speech.log");
+    ASSERT_TRUE(speech.ok()) << speech.status();
+    speech_.emplace(std::move(*speech));
+    auto speech_ports = WaitForPortsFile(dir_ + "/speech.ports", std::chrono::seconds(60));
+    ASSERT_TRUE(speech_ports.ok()) << speech_ports.status();
+    stub_ = v1::SpeechIntentService::NewStub(
+        grpc::CreateChannel(speech_ports->grpc_address, grpc::InsecureChannelCredentials()));
+  }
+
+  // espeak-ng's rendering of `words` as WAV bytes (22.05 kHz mono; the service resamples it).
+  std::string Speak(const std::string& words) {
+    const std::string path = dir_ + "/spoken.wav";
+    std::string output;
+    EXPECT_EQ(RunCommand("/usr/bin/espeak-ng", {"-w", path, words}, &output), 0) << output;
+    std::ifstream in(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+
+  grpc::Status Recognize(const v1::RecognizeRequest& request, v1::RecognizeResponse* response) {
+    grpc::ClientContext context;
+    context.set_deadline(In(30));
+    return stub_->Recognize(&context, request, response);
+  }
+
+  v1::RecognizeResponse Text(const std::string& text) {
+    v1::RecognizeRequest request;
+    request.set_vehicle_id("agv-1");
+    request.set_text(text);
+    request.set_dispatch(true);
+    v1::RecognizeResponse response;
+    const grpc::Status status = Recognize(request, &response);
+    EXPECT_TRUE(status.ok()) << status.error_message();
+    return response;
+  }
+
+  std::vector<v1::Session> Sessions() {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::ListSessionsRequest request;
+    request.set_parent("warehouses/test");
+    v1::ListSessionsResponse response;
+    EXPECT_TRUE(inventory_stub_->ListSessions(&context, request, &response).ok());
+    return {response.sessions().begin(), response.sessions().end()};
+  }
+
+  std::string dir_;
+  std::optional<ChildProcess> inventory_;
+  std::optional<ChildProcess> speech_;
+  std::unique_ptr<v1::InventoryMappingService::Stub> inventory_stub_;
+  std::unique_ptr<v1::SpeechIntentService::Stub> stub_;
+};
+
+TEST_F(SpeechIntegrationTest, CountSessionIsOpenedQueriedAndEndedByTypedCommands) {
+  const v1::RecognizeResponse start = Text("start counting");
+  EXPECT_EQ(start.intent().kind(), v1::INTENT_KIND_START_COUNT);
+  EXPECT_TRUE(start.dispatched()) << start.outcome();
+  EXPECT_THAT(start.outcome(), HasSubstr("warehouses/test/sessions/"));
+  std::vector<v1::Session> sessions = Sessions();
+  ASSERT_EQ(sessions.size(), 1u);
+  EXPECT_EQ(sessions[0].state(), v1::SESSION_STATE_OPEN);
+  EXPECT_THAT(sessions[0].vehicle_ids(), ::testing::ElementsAre("agv-1"));
+
+  const v1::RecognizeResponse status = Text("how many boxes");
+  EXPECT_EQ(status.intent().kind(), v1::INTENT_KIND_STATUS);
+  EXPECT_TRUE(status.dispatched()) << status.outcome();
+  EXPECT_THAT(status.outcome(), ContainsRegex("[0-9]+ boxes counted"));
+
+  const v1::RecognizeResponse stop = Text("stop counting");
+  EXPECT_EQ(stop.intent().kind(), v1::INTENT_KIND_STOP_COUNT);
+  EXPECT_TRUE(stop.dispatched()) << stop.outcome();
+  sessions = Sessions();
+  ASSERT_EQ(sessions.size(), 1u);
+  EXPECT_EQ(sessions[0].state(), v1::SESSION_STATE_ENDED);
+
+  // With no open session left, STATUS says so instead of inventing a count.
+  const v1::RecognizeResponse again = Text("how many boxes");
+  EXPECT_FALSE(again.dispatched());
+  EXPECT_THAT(again.outcome(), HasSubstr("no open count session"));
+}
+
+TEST_F(SpeechIntegrationTest, SpokenStopIsRecognisedAndUnreachableNavigationIsExplained) {
+  v1::RecognizeRequest request;
+  request.set_vehicle_id("agv-1");
+  request.set_wav(Speak("stop"));
+  request.set_dispatch(true);
+  v1::RecognizeResponse response;
+  const grpc::Status status = Recognize(request, &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(response.intent().kind(), v1::INTENT_KIND_STOP);
+  EXPECT_EQ(response.transcript(), "stop");
+  EXPECT_FALSE(response.dispatched());
+  EXPECT_THAT(response.outcome(), HasSubstr(std::string("navigation at ") + kDeadNavigationAddress));
+}
+
+TEST_F(SpeechIntegrationTest, CorruptAudioIsInvalidArgumentAndTheServiceKeepsAnswering) {
+  std::string wav = Speak("stop");
+  wav.replace(8, 4, "WAVX");  // No longer a RIFF/WAVE file.
+  v1::RecognizeRequest request;
+  request.set_wav(wav);
+  v1::RecognizeResponse response;
+  grpc::Status status = Recognize(request, &response);
+  EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+  EXPECT_FALSE(status.error_message().empty());
+
+  request.set_wav(wav.substr(0, 20));  // Truncated inside the fmt chunk.
+  status = Recognize(request, &response);
+  EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+
+  const v1::RecognizeResponse explore = Text("explore");
+  EXPECT_EQ(explore.intent().kind(), v1::INTENT_KIND_EXPLORE);
+  EXPECT_FALSE(explore.dispatched());
+  EXPECT_THAT(explore.outcome(), HasSubstr("unreachable"));
+}
+
+TEST_F(SpeechIntegrationTest, PushToTalkStreamYieldsTheSpokenCommand) {
+  const std::string wav = Speak("stop");
+  absl::StatusOr<speech::Audio16k> audio =
+      speech::ParseWav(absl::Span<const uint8_t>(reinterpret_cast<const uint8_t*>(wav.data()), wav.size()));
+  ASSERT_TRUE(audio.ok()) << audio.status();
+  // espeak-ng's own output, leading and trailing pauses included, as the button was held.
+  const std::vector<int16_t>& samples = audio->samples;
+  grpc::ClientContext context;
+  context.set_deadline(In(30));
+  auto stream = stub_->StreamRecognize(&context);
+  bool first = true;
+  for (size_t i = 0; i < samples.size(); i += kStreamChunkSamples) {
+    const size_t n = std::min<size_t>(kStreamChunkSamples, samples.size() - i);
+    v1::StreamRecognizeRequest request;
+    if (first) {
+      request.set_vehicle_id("agv-1");
+      request.set_mode(v1::MICROPHONE_MODE_PUSH_TO_TALK);
+      first = false;
+    }
+    request.set_pcm_s16le_16k(std::string(reinterpret_cast<const char*>(samples.data() + i), n * sizeof(int16_t)));
+    ASSERT_TRUE(stream->Write(request));
+  }
+  stream->WritesDone();
+  std::vector<v1::StreamRecognizeResponse> responses;
+  v1::StreamRecognizeResponse response;
+  while (stream->Read(&response)) responses.push_back(response);
+  ASSERT_TRUE(stream->Finish().ok());
+  ASSERT_EQ(responses.size(), 1u);
+  EXPECT_EQ(responses[0].result().intent().kind(), v1::INTENT_KIND_STOP);
+  EXPECT_EQ(responses[0].result().transcript(), "stop");
+  EXPECT_THAT(responses[0].result().outcome(), HasSubstr("dispatch not requested"));
+}
+
+}  // namespace
+}  // namespace rackscan::testing
