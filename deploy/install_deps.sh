@@ -19,7 +19,7 @@ PACKAGES=(
   # speech
   libpocketsphinx-dev libsphinxbase-dev pocketsphinx pocketsphinx-en-us espeak-ng sox
   # tests and benchmarks
-  libgtest-dev libgmock-dev libbenchmark-dev python3 python3-onnx python3-numpy
+  libgtest-dev libgmock-dev libbenchmark-dev python3 python3-onnx python3-numpy python3-yaml
 )
 
 if [ "$(id -u)" -eq 0 ]; then
