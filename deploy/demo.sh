@@ -1,41 +1,135 @@
 #!/usr/bin/env bash
-# make demo: runs what the project has built so far and says plainly what does not exist yet.
-# The full main job (five services + simulator, spoken commands, live progress, out/ reports) is issue 10.
+# make demo: the main job on loopback. Starts sensing, the simulator (a medium warehouse), inventory mapping,
+# vehicle detection, navigation and speech intent; says "start counting" and "explore" as an operator would
+# (WAVs made by espeak-ng, through the speech service; DEMO_INPUT=text types them; a misheard WAV falls back
+# to typing, and says so); shows progress on one line; at the time limit stops
+# every service with SIGTERM and writes out/inventory.db, out/counts.csv, out/counts_by_rack.txt, out/summary.json.
+#   DEMO_SECONDS (default 180)  DEMO_WAREHOUSE (medium)  DEMO_AGVS (1)  DEMO_SEED (7)
+# Not yet: out/map.png (RenderMap exists in the API; no client writes it yet) and the ground-truth scoring of
+# the counts (rackscan-eval inventory does that in process).
 set -euo pipefail
 build_dir="${1:-build}"
 bin="$build_dir/bin"
 out="out"
-mkdir -p "$out"
+seconds="${DEMO_SECONDS:-180}"
+warehouse="${DEMO_WAREHOUSE:-medium}"
+agvs="${DEMO_AGVS:-1}"
+seed="${DEMO_SEED:-7}"
+run="$out/run"
+mkdir -p "$out" "$run"
+rm -f "$out/inventory.db" "$out/inventory.db-wal" "$out/inventory.db-shm" "$run"/*.ports
 
-echo "rackscan demo"
-for service in rackscan-sensing rackscan-inventory-mapping rackscan-vehicle-detection rackscan-navigation \
-               rackscan-speech-intent rackscan-sim; do
-  if [ -x "$bin/$service" ]; then
-    echo "  built:     $service"
-  else
-    echo "  not built: $service (does not exist yet)"
-  fi
+for binary in rackscan-sensing rackscan-sim rackscan-inventory-mapping rackscan-vehicle-detection \
+              rackscan-navigation rackscan-speech-intent rackscan-wms rackscan-operator; do
+  [ -x "$bin/$binary" ] || { echo "demo: $bin/$binary is missing; run make first" >&2; exit 1; }
 done
 
-if [ ! -x "$bin/rackscan-bootstrap-test-server" ] || [ ! -x "$bin/rackscan-probe" ]; then
-  echo "demo: the foundation binaries are missing from $bin" >&2
+pids=()
+stop_all() {
+  for (( i=${#pids[@]}-1; i>=0; i-- )); do kill -TERM "${pids[i]}" 2>/dev/null || true; done
+  for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+}
+trap stop_all EXIT
+
+address_of() {  # waits for a ports file and prints its gRPC address
+  for _ in $(seq 1 300); do
+    [ -s "$1" ] && { sed -n 's/.*grpc=\([^ ]*\).*/\1/p' "$1"; return 0; }
+    sleep 0.1
+  done
+  echo "demo: $1 did not appear; see $run/*.log" >&2
+  return 1
+}
+
+echo "rackscan demo: $warehouse warehouse, $agvs AGV(s), seed $seed, $seconds s"
+"$bin/rackscan-sensing" --listen 127.0.0.1:0 --ports_file "$run/sensing.ports" > "$run/sensing.log" 2>&1 &
+pids+=($!)
+sensing=$(address_of "$run/sensing.ports")
+
+cat > "$run/navigation.pbtxt" <<CONFIG
+server { listen_address: "127.0.0.1:0" ports_file: "$run/navigation.ports" }
+sensing_address: "$sensing"
+policy: "frontier"
+CONFIG
+"$bin/rackscan-navigation" --config "$run/navigation.pbtxt" > "$run/navigation.log" 2>&1 &
+pids+=($!)
+navigation=$(address_of "$run/navigation.ports")
+
+"$bin/rackscan-sim" --sensing "$sensing" --navigation "$navigation" --vehicles "$agvs" --seed "$seed" \
+  --warehouse "$warehouse" --layout_out "$run/layout.json" --truth_out "$run/truth.json" > "$run/sim.log" 2>&1 &
+pids+=($!)
+for _ in $(seq 1 300); do [ -s "$run/layout.json" ] && break; sleep 0.1; done
+
+cat > "$run/inventory.pbtxt" <<CONFIG
+server { listen_address: "127.0.0.1:0" ports_file: "$run/inventory.ports" }
+sensing_address: "$sensing"
+database_path: "$out/inventory.db"
+layout_path: "$run/layout.json"
+layout_warehouse: "warehouses/main"
+CONFIG
+"$bin/rackscan-inventory-mapping" --config "$run/inventory.pbtxt" > "$run/inventory.log" 2>&1 &
+pids+=($!)
+inventory=$(address_of "$run/inventory.ports")
+
+"$bin/rackscan-vehicle-detection" --listen 127.0.0.1:0 --ports_file "$run/vehicle_detection.ports" \
+  > "$run/vehicle_detection.log" 2>&1 &
+pids+=($!)
+address_of "$run/vehicle_detection.ports" > /dev/null
+
+cat > "$run/speech.pbtxt" <<CONFIG
+server { listen_address: "127.0.0.1:0" ports_file: "$run/speech.ports" }
+navigation_address: "$navigation"
+inventory_mapping_address: "$inventory"
+warehouse: "warehouses/main"
+CONFIG
+"$bin/rackscan-speech-intent" --config "$run/speech.pbtxt" > "$run/speech.log" 2>&1 &
+pids+=($!)
+speech=$(address_of "$run/speech.ports")
+echo "services up: sensing $sensing, navigation $navigation, inventory $inventory, speech $speech"
+
+operator=("$bin/rackscan-operator" --speech "$speech" --navigation "$navigation" --inventory "$inventory" --vehicle agv-1)
+say() {  # $1 = words, $2 = the intent expected; speaks through espeak-ng, types the words if misheard
+  if [ "${DEMO_INPUT:-wav}" = wav ] && command -v espeak-ng > /dev/null; then
+    espeak-ng -w "$run/command.wav" "$1" 2> /dev/null
+    if "${operator[@]}" say --wav "$run/command.wav" | tee "$run/say.txt" && grep -q "intent: *$2 " "$run/say.txt"; then
+      return 0
+    fi
+    echo "demo: the spoken '$1' was not recognised as $2; typing it instead"
+  fi
+  "${operator[@]}" say --text "$1"
+}
+sleep 2
+say "start counting" start_count
+say "explore" explore
+
+session=$("$bin/rackscan-wms" --address "$inventory" --json sessions --warehouse main |
+  python3 -c 'import json,sys; s=[x for x in json.load(sys.stdin).get("sessions",[]) if x.get("state")=="open"]; print(s[-1]["name"] if s else "")')
+if [ -z "$session" ]; then
+  echo "demo: no open session after 'start counting'; see $run/speech.log" >&2
   exit 1
 fi
-
-# The foundation: a server built from common/ on an ephemeral loopback port, probed, then stopped by SIGTERM.
-ports_file="$(mktemp)"
-rm -f "$ports_file"
-"$bin/rackscan-bootstrap-test-server" --listen 127.0.0.1:0 --metrics 127.0.0.1:0 --ports_file "$ports_file" &
-server_pid=$!
-trap 'kill "$server_pid" 2>/dev/null || true; rm -f "$ports_file"' EXIT
-for _ in $(seq 1 100); do [ -s "$ports_file" ] && break; sleep 0.05; done
-grpc_address="$(sed -n 's/.*grpc=\([^ ]*\).*/\1/p' "$ports_file")"
-"$bin/rackscan-probe" --address "$grpc_address"
-kill -TERM "$server_pid"
-wait "$server_pid"
-echo "demo: foundation server answered SERVING and stopped cleanly on SIGTERM"
-
-if [ -x "$bin/rackscan-eval" ] && "$bin/rackscan-eval" --help | grep -q '^  sim '; then
-  echo "demo: rendering 10 simulator frames into $out/sim"
-  "$bin/rackscan-eval" sim --seed 7 --frames 10 --warehouse medium --dump "$out/sim" --json | tail -n 1
-fi
+start=$(date +%s)
+while :; do
+  elapsed=$(( $(date +%s) - start ))
+  counted=$("$bin/rackscan-wms" --address "$inventory" --json counts --session "$session" |
+    python3 -c 'import json,sys; print(json.load(sys.stdin).get("total",0))' 2>/dev/null || echo "?")
+  printf '\relapsed %4ds  counted boxes %s  ' "$elapsed" "$counted"
+  [ "$elapsed" -ge "$seconds" ] && break
+  sleep 2
+done
+echo
+"${operator[@]}" stop || true
+"$bin/rackscan-wms" --address "$inventory" counts --session "$session" --group-by rack | tee "$out/counts_by_rack.txt"
+"$bin/rackscan-wms" --address "$inventory" export --session "$session" --format csv --out "$out/counts.csv"
+total=$("$bin/rackscan-wms" --address "$inventory" --json counts --session "$session" |
+  python3 -c 'import json,sys; print(json.load(sys.stdin).get("total",0))')
+truth=$(python3 -c 'import json,sys; print(len(json.load(open(sys.argv[1]))["boxes"]))' "$run/truth.json")
+python3 - "$out/summary.json" "$session" "$total" "$truth" "$seconds" <<'PY'
+import json, sys
+path, session, total, truth, seconds = sys.argv[1:]
+json.dump({"session": session, "counted": int(total), "ground_truth_boxes": int(truth),
+           "seconds": int(seconds),
+           "note": "precision/recall against ground truth: rackscan-eval inventory (in process)"},
+          open(path, "w"), indent=1)
+PY
+"$bin/rackscan-wms" --address "$inventory" end --session "$session" || true
+echo "demo: counted $total boxes of $truth in the warehouse; wrote $out/inventory.db, $out/counts.csv, $out/summary.json"
