@@ -4,6 +4,8 @@
 
 #include <httplib.h>
 
+#include "common/status_conversion.h"
+
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
@@ -11,28 +13,6 @@
 namespace rackscan {
 namespace {
 
-const char* CodeName(grpc::StatusCode code) {
-  switch (code) {
-    case grpc::OK: return "OK";
-    case grpc::CANCELLED: return "CANCELLED";
-    case grpc::UNKNOWN: return "UNKNOWN";
-    case grpc::INVALID_ARGUMENT: return "INVALID_ARGUMENT";
-    case grpc::DEADLINE_EXCEEDED: return "DEADLINE_EXCEEDED";
-    case grpc::NOT_FOUND: return "NOT_FOUND";
-    case grpc::ALREADY_EXISTS: return "ALREADY_EXISTS";
-    case grpc::PERMISSION_DENIED: return "PERMISSION_DENIED";
-    case grpc::RESOURCE_EXHAUSTED: return "RESOURCE_EXHAUSTED";
-    case grpc::FAILED_PRECONDITION: return "FAILED_PRECONDITION";
-    case grpc::ABORTED: return "ABORTED";
-    case grpc::OUT_OF_RANGE: return "OUT_OF_RANGE";
-    case grpc::UNIMPLEMENTED: return "UNIMPLEMENTED";
-    case grpc::INTERNAL: return "INTERNAL";
-    case grpc::UNAVAILABLE: return "UNAVAILABLE";
-    case grpc::DATA_LOSS: return "DATA_LOSS";
-    case grpc::UNAUTHENTICATED: return "UNAUTHENTICATED";
-    default: return "UNKNOWN";
-  }
-}
 
 // Times one RPC from its initial metadata to the status it sends.
 class TimingInterceptor : public grpc::experimental::Interceptor {
@@ -85,7 +65,7 @@ MetricsRegistry::MetricsRegistry(std::string service_name) : service_name_(std::
 
 void MetricsRegistry::RecordRpc(const std::string& method, grpc::StatusCode code, double latency_s) {
   std::lock_guard<std::mutex> lock(mutex_);
-  ++requests_[{method, CodeName(code)}];
+  ++requests_[{method, GrpcCodeName(code)}];
   Histogram& histogram = latency_[method];
   for (size_t i = 0; i < kLatencyBucketsS.size(); ++i) {
     if (latency_s <= kLatencyBucketsS[i]) ++histogram.bucket_counts[i];

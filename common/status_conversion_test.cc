@@ -25,3 +25,15 @@ TEST(StatusConversionTest, OkStaysOk) {
 
 }  // namespace
 }  // namespace rackscan
+
+namespace rackscan {
+namespace {
+
+TEST(StatusConversionTest, NamesCodesCanonically) {
+  EXPECT_EQ(GrpcCodeName(grpc::INVALID_ARGUMENT), "INVALID_ARGUMENT");
+  EXPECT_EQ(GrpcCodeName(grpc::OK), "OK");
+  EXPECT_EQ(GrpcCodeName(grpc::UNAVAILABLE), "UNAVAILABLE");
+}
+
+}  // namespace
+}  // namespace rackscan

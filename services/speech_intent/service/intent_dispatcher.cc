@@ -7,6 +7,7 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "common/status_conversion.h"
 #include "absl/strings/str_format.h"
 
 namespace rackscan::speech {
@@ -16,28 +17,6 @@ namespace {
 constexpr int kMaxSessionPages = 50;
 constexpr int kSessionPageSize = 100;
 
-std::string CodeName(grpc::StatusCode code) {
-  switch (code) {
-    case grpc::OK: return "OK";
-    case grpc::CANCELLED: return "CANCELLED";
-    case grpc::UNKNOWN: return "UNKNOWN";
-    case grpc::INVALID_ARGUMENT: return "INVALID_ARGUMENT";
-    case grpc::DEADLINE_EXCEEDED: return "DEADLINE_EXCEEDED";
-    case grpc::NOT_FOUND: return "NOT_FOUND";
-    case grpc::ALREADY_EXISTS: return "ALREADY_EXISTS";
-    case grpc::PERMISSION_DENIED: return "PERMISSION_DENIED";
-    case grpc::RESOURCE_EXHAUSTED: return "RESOURCE_EXHAUSTED";
-    case grpc::FAILED_PRECONDITION: return "FAILED_PRECONDITION";
-    case grpc::ABORTED: return "ABORTED";
-    case grpc::OUT_OF_RANGE: return "OUT_OF_RANGE";
-    case grpc::UNIMPLEMENTED: return "UNIMPLEMENTED";
-    case grpc::INTERNAL: return "INTERNAL";
-    case grpc::UNAVAILABLE: return "UNAVAILABLE";
-    case grpc::DATA_LOSS: return "DATA_LOSS";
-    case grpc::UNAUTHENTICATED: return "UNAUTHENTICATED";
-    default: return absl::StrCat("code ", static_cast<int>(code));
-  }
-}
 
 // "navigation at HOST:PORT is unreachable: ..." / "... did not answer within 2 s" / "... refused Move: ...".
 DispatchResult CallFailed(const std::string& service, const std::string& address, const std::string& method,
@@ -48,7 +27,7 @@ DispatchResult CallFailed(const std::string& service, const std::string& address
   } else if (status.error_code() == grpc::DEADLINE_EXCEEDED) {
     result.outcome = absl::StrFormat("%s at %s did not answer %s within %g s", service, address, method, deadline_s);
   } else {
-    result.outcome = absl::StrCat(service, " at ", address, " refused ", method, ": ", CodeName(status.error_code()),
+    result.outcome = absl::StrCat(service, " at ", address, " refused ", method, ": ", GrpcCodeName(status.error_code()),
                                   ": ", status.error_message());
   }
   return result;
