@@ -25,12 +25,12 @@ using ::testing::HasSubstr;
 using sensing::MakeTestFrame;
 using sensing::TestFrameSpec;
 
-v1::Frame Frame(int64_t stamp, const std::string& vehicle = "agv-1") {
+v1::Frame Frame(int64_t stamp, const std::string& vehicle = "agv-1", uint32_t points = 2048) {
   TestFrameSpec spec;
   spec.vehicle_id = vehicle;
   spec.stamp_ns = stamp;
   spec.sequence = static_cast<uint64_t>(stamp);
-  spec.points = 2048;
+  spec.points = points;
   spec.image_width = 64;
   spec.image_height = 48;
   spec.seed = static_cast<uint64_t>(stamp);
@@ -131,8 +131,11 @@ TEST_F(SensingIntegrationTest, SlowSubscriberDropsButFastOneDoesNot) {
   slow.Start();
   ASSERT_TRUE(WaitFor([&] { return fast.connections() == 1 && slow.connections() == 1; }, std::chrono::seconds(10)));
   constexpr int kFrames = 60;
+  // 1 MB frames: 60 MB is far more than gRPC's transport buffers can hold for the slow reader, so its
+  // server-side queue must overflow (with small frames the transport could absorb them all).
+  constexpr uint32_t kPointsPerFrame = 65536;
   FramePublisher publisher(ports.grpc_address, FastReconnect());
-  for (int i = 1; i <= kFrames; ++i) ASSERT_TRUE(publisher.Publish(Frame(i), In(10)).ok());
+  for (int i = 1; i <= kFrames; ++i) ASSERT_TRUE(publisher.Publish(Frame(i, "agv-1", kPointsPerFrame), In(10)).ok());
   ASSERT_TRUE(publisher.Close().ok());
   EXPECT_EQ(publisher.rejected(), 0u);
   ASSERT_TRUE(WaitFor([&] { return fast_frames == kFrames; }, std::chrono::seconds(20)));
