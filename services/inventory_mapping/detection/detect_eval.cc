@@ -9,12 +9,14 @@
 // wall time of Detect() (letterbox, forward pass, decode, NMS) over --repeat calls after one warm-up call.
 //
 //   rackscan-eval detect --detector builtin[:WEIGHTS.rsbd] --seed S --frames N [--json] [--warehouse small|medium|large]
-//       [--agvs 2] [--conf 0.35] [--nms 0.5] [--iou 0.5] [--min-visible 0.3]
+//       [--agvs 2] [--conf 0.35] [--nms 0.5] [--iou 0.5] [--min-visible 0.3] [--draw-dir DIR]
 //
 // The builtin backend is scored on N fresh simulator frames of seed S (use seeds 1..999: training uses >= 1000),
 // rendered as the trainer renders them (builtin/sim_frames.h). Ground truth: the rendered boxes with
 // visible_fraction >= --min-visible; detections on less visible boxes are ignored (neither TP nor FP).
 // ms_per_frame is the mean wall time of Detect() on one libtorch thread over the N frames (after one warm-up).
+// --draw-dir writes every frame as DIR/frame_NNNN.png with the ground truth in green, the ignored (barely
+// visible) boxes in grey and the detections in red, for looking at what the detector misses.
 //
 // `--detector oracle:...` is not built here yet and fails with a message and exit code 2.
 
@@ -22,11 +24,14 @@
 #include <chrono>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <filesystem>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
 #include "absl/strings/numbers.h"
+#include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "services/simulator/world.h"
@@ -178,6 +183,19 @@ int RunYoloOnLabelledImage(const eval::EvalArgs& args, const std::string& spec) 
   return kExitOk;
 }
 
+// `frame` with its truth (green), ignored boxes (grey) and `detections` (red) drawn on it.
+cv::Mat DrawBoxes(const builtin::LabelledFrame& frame, const std::vector<Detection>& detections) {
+  cv::Mat canvas = frame.bgr.clone();
+  const auto draw = [&canvas](const Detection& box, const cv::Scalar& colour) {
+    cv::rectangle(canvas, cv::Point(static_cast<int>(box.x_min), static_cast<int>(box.y_min)),
+                  cv::Point(static_cast<int>(box.x_max), static_cast<int>(box.y_max)), colour, 1);
+  };
+  for (const Detection& box : frame.ignore) draw(box, cv::Scalar(128, 128, 128));
+  for (const Detection& box : frame.truth) draw(box, cv::Scalar(0, 255, 0));
+  for (const Detection& box : detections) draw(box, cv::Scalar(0, 0, 255));
+  return canvas;
+}
+
 // The builtin backend scored on fresh simulator frames (--seed, --frames).
 int RunBuiltinOnSimulatorFrames(const eval::EvalArgs& args, const std::string& spec) {
   absl::StatusOr<DetectorOptions> options = ParseDetectorSpec(spec);
@@ -190,6 +208,7 @@ int RunBuiltinOnSimulatorFrames(const eval::EvalArgs& args, const std::string& s
   const absl::StatusOr<double> nms = args.GetDouble("nms", options->builtin.nms_iou_threshold);
   const absl::StatusOr<double> iou_threshold = args.GetDouble("iou", kDefaultIouThreshold);
   const absl::StatusOr<double> min_visible = args.GetDouble("min-visible", builtin::kDefaultMinVisibleFraction);
+  const std::string draw_dir = args.GetString("draw-dir", "");
   const bool json = args.GetBool("json");
   if (absl::Status status = args.Finish(); !status.ok()) return Fail(std::string(status.message()));
   for (const absl::Status& status : {seed.status(), frames.status(), agvs.status(), confidence.status(), nms.status(),
@@ -222,9 +241,15 @@ int RunBuiltinOnSimulatorFrames(const eval::EvalArgs& args, const std::string& s
   if (absl::StatusOr<std::vector<Detection>> warm = (*detector)->Detect(labelled->front().bgr); !warm.ok()) {
     return Fail(std::string(warm.status().message()));
   }
+  if (!draw_dir.empty()) {
+    std::error_code error;
+    std::filesystem::create_directories(draw_dir, error);
+    if (error) return Fail("cannot create --draw-dir " + draw_dir + ": " + error.message());
+  }
   MatchResult total;
   int64_t truth_boxes = 0;
   double detect_ms = 0.0;
+  int frame_index = 0;
   for (const builtin::LabelledFrame& frame : *labelled) {
     const auto start = std::chrono::steady_clock::now();
     absl::StatusOr<std::vector<Detection>> detections = (*detector)->Detect(frame.bgr);
@@ -236,6 +261,11 @@ int RunBuiltinOnSimulatorFrames(const eval::EvalArgs& args, const std::string& s
     total.false_negatives += match.false_negatives;
     total.ignored += match.ignored;
     truth_boxes += static_cast<int64_t>(frame.truth.size());
+    if (!draw_dir.empty()) {
+      const std::string path = absl::StrFormat("%s/frame_%04d.png", draw_dir, frame_index);
+      if (!cv::imwrite(path, DrawBoxes(frame, *detections))) return Fail("cannot write " + path);
+    }
+    ++frame_index;
   }
   const double ms_per_frame = detect_ms / static_cast<double>(labelled->size());
   const nlohmann::json result = {{"detector", (*detector)->Name()},

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <utility>
 #include <numeric>
 
 namespace rackscan::mapping {
@@ -9,10 +11,97 @@ namespace {
 
 // Cell edge over the expected k-neighbour radius: larger cells, fewer second rings.
 constexpr double kCellScale = 1.2;
-// Bounds that keep the grid small and the cells non-degenerate (metres, square metres, cells).
+// Bounds that keep the cells non-degenerate (metres, square metres).
 constexpr double kMinCellM = 1e-4;
 constexpr double kMinAreaM2 = 1e-8;
-constexpr double kMaxCellsPerAxis = 256.0;
+// The cell edge halves while a point's cell holds, on average over the points, more than this many times k
+// points (a coarse first guess: background behind the face inflates the cloud's extent), at most
+// kMaxRefinements times.
+constexpr double kMaxOccupancyOverK = 2.0;
+constexpr int kMaxRefinements = 8;
+// Cell coordinates are packed into 21 bits each.
+constexpr int kCoordinateBits = 21;
+constexpr int64_t kMaxCoordinate = (int64_t{1} << kCoordinateBits) - 1;
+
+// The occupied cells of a sparse 3D grid: points sorted by cell, and an open-addressing table from packed
+// cell coordinates to the run of points in that cell.
+class SparseGrid {
+ public:
+  SparseGrid(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3f& low, double cell)
+      : low_(low), cell_(cell), inverse_cell_(1.0 / cell) {
+    const int n = static_cast<int>(points.size());
+    std::vector<std::pair<uint64_t, int>> keyed(n);
+    for (int i = 0; i < n; ++i) keyed[i] = {Key(Coordinates(points[i])), i};
+    std::sort(keyed.begin(), keyed.end());
+    sorted_points_.resize(n);
+    slot_of_.resize(n);
+    for (int slot = 0; slot < n; ++slot) {
+      sorted_points_[slot] = points[keyed[slot].second];
+      slot_of_[keyed[slot].second] = slot;
+      if (slot == 0 || keyed[slot].first != keyed[slot - 1].first) {
+        cell_keys_.push_back(keyed[slot].first);
+        cell_begin_.push_back(slot);
+      }
+    }
+    cell_begin_.push_back(n);
+    size_t capacity = 16;
+    while (capacity < 2 * cell_keys_.size()) capacity *= 2;
+    table_.assign(capacity, -1);
+    for (size_t c = 0; c < cell_keys_.size(); ++c) {
+      size_t h = Hash(cell_keys_[c]) & (capacity - 1);
+      while (table_[h] >= 0) h = (h + 1) & (capacity - 1);
+      table_[h] = static_cast<int>(c);
+    }
+  }
+
+  Eigen::Array3i Coordinates(const Eigen::Vector3f& point) const {
+    const Eigen::Array3d scaled = ((point - low_).cast<double>() * inverse_cell_).array().floor();
+    return scaled.min(static_cast<double>(kMaxCoordinate)).max(0.0).cast<int>();
+  }
+  static uint64_t Key(const Eigen::Array3i& c) {
+    return (static_cast<uint64_t>(c.x()) << (2 * kCoordinateBits)) | (static_cast<uint64_t>(c.y()) << kCoordinateBits) |
+           static_cast<uint64_t>(c.z());
+  }
+  static Eigen::Array3i Unpack(uint64_t key) {
+    return Eigen::Array3i(static_cast<int>(key >> (2 * kCoordinateBits)),
+                          static_cast<int>((key >> kCoordinateBits) & kMaxCoordinate),
+                          static_cast<int>(key & kMaxCoordinate));
+  }
+  // Index of the occupied cell, -1 when the cell is empty.
+  int Find(uint64_t key) const {
+    const size_t mask = table_.size() - 1;
+    for (size_t h = Hash(key) & mask;; h = (h + 1) & mask) {
+      if (table_[h] < 0) return -1;
+      if (cell_keys_[static_cast<size_t>(table_[h])] == key) return table_[h];
+    }
+  }
+
+  double cell() const { return cell_; }
+  size_t occupied_cells() const { return cell_keys_.size(); }
+  uint64_t cell_key(size_t c) const { return cell_keys_[c]; }
+  int begin(size_t c) const { return cell_begin_[c]; }
+  int end(size_t c) const { return cell_begin_[c + 1]; }
+  int slot_of(int point) const { return slot_of_[point]; }
+  const Eigen::Vector3f& sorted_point(int slot) const { return sorted_points_[slot]; }
+  // Mean over the points of the number of points in their cell.
+  double PointWeightedOccupancy() const {
+    double sum = 0.0;
+    for (size_t c = 0; c < cell_keys_.size(); ++c) sum += static_cast<double>(end(c) - begin(c)) * (end(c) - begin(c));
+    return sum / static_cast<double>(sorted_points_.size());
+  }
+
+ private:
+  static size_t Hash(uint64_t key) { return static_cast<size_t>((key * 0x9E3779B97F4A7C15ull) >> 17); }
+
+  Eigen::Vector3f low_;
+  double cell_;
+  double inverse_cell_;
+  std::vector<Eigen::Vector3f> sorted_points_;
+  std::vector<int> slot_of_;
+  std::vector<uint64_t> cell_keys_;
+  std::vector<int> cell_begin_;
+  std::vector<int> table_;
+};
 
 }  // namespace
 
@@ -24,84 +113,85 @@ std::vector<int> StatisticalOutlierInliers(const std::vector<Eigen::Vector3f>& p
   const int k = std::min(mean_k, n - 1);
   if (n < 2 || k < 1) return kept;
 
-  // Neighbours through a 2D grid over the two widest axes (a detection is mostly one face, thin along the
-  // third). The cell edge is about the expected k-neighbour radius; a query searches a block of
-  // (2r + 1)^2 cells around its own, which is exact once the k-th distance found is at most r cells.
+  // Neighbours through a sparse 3D grid. A detection is mostly one face, so the first cell edge is about the
+  // expected k-neighbour radius of n points spread over the area of the cloud's two widest axes; it is
+  // refined while the cells are crowded (background behind the face inflates that area). A query searches
+  // the block of (2r + 1)^3 cells around its own, which is exact once the k-th distance found is at most r
+  // cells.
   Eigen::Vector3f low = points[0];
   Eigen::Vector3f high = points[0];
   for (const Eigen::Vector3f& point : points) {
     low = low.cwiseMin(point);
     high = high.cwiseMax(point);
   }
-  const Eigen::Vector3f extent = high - low;
+  const Eigen::Vector3d extent = (high - low).cast<double>();
   int thin_axis = 0;
   extent.minCoeff(&thin_axis);
-  const int axis_u = thin_axis == 0 ? 1 : 0;
-  const int axis_v = thin_axis == 2 ? 1 : 2;
-  const double area = std::max(static_cast<double>(extent[axis_u]) * extent[axis_v], kMinAreaM2);
-  double cell = kCellScale * std::sqrt(area * k / (M_PI * n));
-  cell = std::max({cell, static_cast<double>(extent[axis_u]) / kMaxCellsPerAxis,
-                   static_cast<double>(extent[axis_v]) / kMaxCellsPerAxis, kMinCellM});
-  const int cells_u = static_cast<int>(extent[axis_u] / cell) + 1;
-  const int cells_v = static_cast<int>(extent[axis_v] / cell) + 1;
-  std::vector<int> cell_of(n);
-  std::vector<int> cell_start(cells_u * cells_v + 1, 0);
-  auto cell_coordinates = [&](const Eigen::Vector3f& point, int* cu, int* cv) {
-    *cu = std::min(cells_u - 1, static_cast<int>((point[axis_u] - low[axis_u]) / cell));
-    *cv = std::min(cells_v - 1, static_cast<int>((point[axis_v] - low[axis_v]) / cell));
-  };
-  for (int i = 0; i < n; ++i) {
-    int cu = 0, cv = 0;
-    cell_coordinates(points[i], &cu, &cv);
-    cell_of[i] = cu * cells_v + cv;
-    ++cell_start[cell_of[i] + 1];
-  }
-  for (size_t c = 1; c < cell_start.size(); ++c) cell_start[c] += cell_start[c - 1];
-  // The points in cell order: the cells v0..v1 of one row u are one contiguous run.
-  std::vector<int> cell_points(n);
-  std::vector<int> slot_of(n);
-  {
-    std::vector<int> fill(cell_start.begin(), cell_start.end() - 1);
-    for (int i = 0; i < n; ++i) {
-      slot_of[i] = fill[cell_of[i]]++;
-      cell_points[slot_of[i]] = i;
+  const double area = std::max(extent[(thin_axis + 1) % 3] * extent[(thin_axis + 2) % 3], kMinAreaM2);
+  const double max_extent = extent.maxCoeff();
+  double cell = std::max({kCellScale * std::sqrt(area * k / (M_PI * n)), kMinCellM,
+                          max_extent / static_cast<double>(kMaxCoordinate)});
+  SparseGrid grid(points, low, cell);
+  for (int refinement = 0; refinement < kMaxRefinements; ++refinement) {
+    const double finer = 0.5 * grid.cell();
+    if (grid.PointWeightedOccupancy() <= kMaxOccupancyOverK * k || finer < kMinCellM ||
+        max_extent / finer > static_cast<double>(kMaxCoordinate)) {
+      break;
     }
+    grid = SparseGrid(points, low, finer);
   }
-  std::vector<Eigen::Vector3f> by_cell(n);
-  for (int slot = 0; slot < n; ++slot) by_cell[slot] = points[cell_points[slot]];
+  cell = grid.cell();
 
   // float, as pcl::StatisticalOutlierRemoval stores it, so both agree at the threshold.
   std::vector<float> mean_distance(n);
   // The k smallest squared distances seen, ascending (insertion into a short sorted array: after the first
   // few candidates most are rejected by one comparison).
   std::vector<float> best(k);
+  int found = 0;
+  const auto visit_cell = [&](size_t c, int own_slot, const Eigen::Vector3f& query) {
+    for (int slot = grid.begin(c); slot < grid.end(c); ++slot) {
+      if (slot == own_slot) continue;
+      const float squared_distance = (grid.sorted_point(slot) - query).squaredNorm();
+      if (found == k && squared_distance >= best[k - 1]) continue;
+      int position = found < k ? found++ : k - 1;
+      while (position > 0 && best[position - 1] > squared_distance) {
+        best[position] = best[position - 1];
+        --position;
+      }
+      best[position] = squared_distance;
+    }
+  };
+  const double max_ring = max_extent / cell + 1.0;
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector3f query = points[i];
-    const int own_slot = slot_of[i];
-    int cu = 0, cv = 0;
-    cell_coordinates(query, &cu, &cv);
-    const int max_ring = std::max(cells_u, cells_v);
-    int found = 0;
-    for (int ring = 1;; ++ring) {
+    const int own_slot = grid.slot_of(i);
+    const Eigen::Array3i centre = grid.Coordinates(query);
+    for (int ring = 1;;) {
       found = 0;
-      const int v_first = std::max(0, cv - ring);
-      const int v_last = std::min(cells_v - 1, cv + ring);
-      for (int u = std::max(0, cu - ring); u <= std::min(cells_u - 1, cu + ring); ++u) {
-        const int slot_end = cell_start[u * cells_v + v_last + 1];
-        for (int slot = cell_start[u * cells_v + v_first]; slot < slot_end; ++slot) {
-          if (slot == own_slot) continue;
-          const float squared_distance = (by_cell[slot] - query).squaredNorm();
-          if (found == k && squared_distance >= best[k - 1]) continue;
-          int position = found < k ? found++ : k - 1;
-          while (position > 0 && best[position - 1] > squared_distance) {
-            best[position] = best[position - 1];
-            --position;
+      const double block_cells = std::pow(2.0 * ring + 1.0, 3);
+      if (block_cells > static_cast<double>(grid.occupied_cells())) {
+        // A large block: walk the occupied cells instead of the block's.
+        for (size_t c = 0; c < grid.occupied_cells(); ++c) {
+          if (((SparseGrid::Unpack(grid.cell_key(c)) - centre).abs() <= ring).all()) visit_cell(c, own_slot, query);
+        }
+      } else {
+        const Eigen::Array3i first = (centre - ring).max(0);
+        const Eigen::Array3i last = (centre + ring).min(static_cast<int>(kMaxCoordinate));
+        for (int x = first.x(); x <= last.x(); ++x) {
+          for (int y = first.y(); y <= last.y(); ++y) {
+            for (int z = first.z(); z <= last.z(); ++z) {
+              const int c = grid.Find(SparseGrid::Key(Eigen::Array3i(x, y, z)));
+              if (c >= 0) visit_cell(static_cast<size_t>(c), own_slot, query);
+            }
           }
-          best[position] = squared_distance;
         }
       }
       const double reach = ring * cell;
       if (ring >= max_ring || (found == k && best[k - 1] <= reach * reach)) break;
+      // The next block that can settle the query: the k-th distance found bounds the ring needed; with
+      // fewer than k found (an isolated point) the block doubles.
+      const int needed = found == k ? static_cast<int>(std::ceil(std::sqrt(best[k - 1]) / cell)) : 2 * ring;
+      ring = static_cast<int>(std::min(std::ceil(max_ring), static_cast<double>(std::max(ring + 1, needed))));
     }
     double sum = 0.0;
     for (int j = 0; j < found; ++j) sum += std::sqrt(static_cast<double>(best[j]));

@@ -3,8 +3,8 @@
 
 // Statistical Outlier Removal with the rule of pcl::StatisticalOutlierRemoval: for every point the mean
 // distance to its k nearest neighbours; a point is an outlier when that mean exceeds the cloud's mean of it
-// by more than stddev_multiplier sample standard deviations. The neighbours are found exactly through a 2D grid
-// over the cloud's two widest axes, which on the few hundred points of one detection is several times
+// by more than stddev_multiplier sample standard deviations. The neighbours are found exactly through a sparse 3D grid
+// whose cells adapt to the point density, which on the hundreds to thousands of points of one detection is several times
 // faster than PCL's FLANN kd-tree (that one enters an OpenMP region per query);
 // statistical_outlier_removal_test checks that both keep the same points.
 

@@ -51,6 +51,20 @@ TEST(StatisticalOutlierRemovalTest, KeepsTheSamePointsAsPcl) {
   }
 }
 
+// What a real detection crop looks like: the box face 2 m ahead, a rack beam beside it and a wall 6 m
+// further back seen through the gaps, so that depth is the cloud's widest axis.
+TEST(StatisticalOutlierRemovalTest, KeepsTheSamePointsAsPclWithBackgroundBehindTheFace) {
+  std::mt19937 rng(kSeed);
+  std::vector<Eigen::Vector3f> points = FaceWithOutliers(2000, 20, &rng);
+  std::uniform_real_distribution<float> across(-0.3f, 0.3f);
+  for (int i = 0; i < 300; ++i) points.emplace_back(across(rng), across(rng), 8.0f);
+  for (int i = 0; i < 200; ++i) points.emplace_back(0.28f, across(rng), 2.0f + 3.0f * (across(rng) + 0.3f));
+  points.emplace_back(5.0f, 5.0f, 20.0f);  // one far stray return
+  for (const int mean_k : {8, 20}) {
+    EXPECT_EQ(StatisticalOutlierInliers(points, mean_k, 1.5), PclInliers(points, mean_k, 1.5)) << "k " << mean_k;
+  }
+}
+
 TEST(StatisticalOutlierRemovalTest, RemovesScatteredOutliersAndKeepsTheFace) {
   std::mt19937 rng(kSeed);
   const std::vector<Eigen::Vector3f> points = FaceWithOutliers(300, 15, &rng);

@@ -152,6 +152,9 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
   const double duration_s = config.seconds > 0 ? config.seconds : route_s;
   std::set<int32_t> seen_boxes;
   detection::MatchResult alone;
+  // Why tracks did or did not reach the map: decision / skip reason / position issue -> count.
+  std::map<std::string, int64_t> track_outcomes;
+  std::map<std::string, int64_t> position_issues;
   int64_t frames = 0;
   double map_ms_total = 0;
   double detector_ms_total = 0;
@@ -196,6 +199,27 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - detect_start).count() -
           result->map_ms;
       map_ms_total += result->map_ms;
+      for (const mapping::TrackResult& track : result->update.tracks) {
+        switch (track.decision) {
+          case mapping::TrackDecision::kAdded:
+            ++track_outcomes[track.uncertain_in_detection || track.position_issues != 0 ? "added_uncertain"
+                                                                                          : "added_certain"];
+            break;
+          case mapping::TrackDecision::kMerged:
+            ++track_outcomes["merged"];
+            break;
+          case mapping::TrackDecision::kSkipped:
+            ++track_outcomes[absl::StrCat("skipped_", mapping::SkipReasonName(track.skip_reason))];
+            break;
+        }
+        if (track.uncertain_in_detection) ++position_issues["uncertain_in_detection"];
+        for (const auto& [bit, name] : {std::pair{mapping::kPlaneTooFar, "plane_too_far"},
+                                        std::pair{mapping::kTooFewInliers, "too_few_inliers"},
+                                        std::pair{mapping::kNotFrontal, "not_frontal"},
+                                        std::pair{mapping::kAtImageSide, "at_image_side"}}) {
+          if (track.position_issues & bit) ++position_issues[name];
+        }
+      }
       const detection::MatchResult match = detection::MatchDetections(result->detections, truth_boxes, {}, kDetectorIou);
       alone.true_positives += match.true_positives;
       alone.false_positives += match.false_positives;
@@ -281,6 +305,8 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
       {"ms_per_frame_map", map_ms_total / frames},
       {"ms_per_frame_detector", detector_ms_total / frames},
       {"wall_seconds", wall_s},
+      {"track_outcomes", track_outcomes},
+      {"track_uncertainty", position_issues},
   };
   figures.ok = true;
   return figures;
