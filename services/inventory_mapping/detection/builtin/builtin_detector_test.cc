@@ -20,11 +20,10 @@ namespace {
 
 using ::testing::HasSubstr;
 
-// Floors just below what the shipped model measures on these 4 fresh frames (README.md, Performance). The
-// shipped model is undertrained (1 epoch: R 0.105, P 0.062 here), so these floors only catch a broken
-// pipeline (a wrong decode or weights mix-up scores 0); raise them when the model is retrained.
-constexpr double kMinRecall = 0.08;
-constexpr double kMinPrecision = 0.04;
+// Floors below what the shipped model measures on these 4 fresh frames (P 0.635, R 0.618: TP 47, FP 27,
+// FN 29; README.md, Performance): a wrong decode, a weights mix-up or a regressed retraining fails them.
+constexpr double kMinRecall = 0.55;
+constexpr double kMinPrecision = 0.55;
 constexpr uint64_t kFreshSeed = 17;  // scoring seeds are 1..999; training used >= 1000
 constexpr int kFreshFrames = 4;
 

@@ -49,14 +49,17 @@ std::vector<std::pair<std::string, torch::Tensor>> NamedTensors(BoxNet& net) {
 }  // namespace
 
 BoxNetImpl::BoxNetImpl() {
-  stem_ = register_module("stem", ConvChain({3, 12, 16, 16}, {2, 2, 1}));
-  stage8_ = register_module("stage8", ConvChain({16, 32, 32}, {2, 1}));
-  stage16_ = register_module("stage16", ConvChain({32, 48, 48}, {2, 1}));
-  lateral16_ = register_module("lateral16", torch::nn::Conv2d(torch::nn::Conv2dOptions(48, 32, 1)));
-  merge8_ = register_module("merge8", ConvChain({32, 32}, {1}));
-  lateral8_ = register_module("lateral8", torch::nn::Conv2d(torch::nn::Conv2dOptions(32, 16, 1)));
-  merge4_ = register_module("merge4", ConvChain({16, 24}, {1}));
-  head_ = register_module("head", torch::nn::Conv2d(torch::nn::Conv2dOptions(24, kNetOutputChannels, 1)));
+  stem_ = register_module("stem", ConvChain({3, 16, 20, 20}, {2, 2, 1}));
+  stage8_ = register_module("stage8", ConvChain({20, 40, 40}, {2, 1}));
+  stage16_ = register_module("stage16", ConvChain({40, 56, 56}, {2, 1}));
+  stage32_ = register_module("stage32", ConvChain({56, 72, 72}, {2, 1}));
+  lateral32_ = register_module("lateral32", torch::nn::Conv2d(torch::nn::Conv2dOptions(72, 56, 1)));
+  merge16_ = register_module("merge16", ConvChain({56, 56}, {1}));
+  lateral16_ = register_module("lateral16", torch::nn::Conv2d(torch::nn::Conv2dOptions(56, 40, 1)));
+  merge8_ = register_module("merge8", ConvChain({40, 40}, {1}));
+  lateral8_ = register_module("lateral8", torch::nn::Conv2d(torch::nn::Conv2dOptions(40, 20, 1)));
+  merge4_ = register_module("merge4", ConvChain({20, 32}, {1}));
+  head_ = register_module("head", torch::nn::Conv2d(torch::nn::Conv2dOptions(32, kNetOutputChannels, 1)));
   torch::NoGradGuard no_grad;
   head_->bias.zero_();
   head_->bias[kHeatmapChannel].fill_(kHeatmapPriorLogit);
@@ -69,13 +72,15 @@ torch::Tensor BoxNetImpl::forward(torch::Tensor x) {
   const torch::Tensor c4 = stem_->forward(x);
   const torch::Tensor c8 = stage8_->forward(c4);
   const torch::Tensor c16 = stage16_->forward(c8);
+  const torch::Tensor c32 = stage32_->forward(c16);
   namespace F = torch::nn::functional;
   const auto upsample_to = [](const torch::Tensor& t, const torch::Tensor& like) {
     return F::interpolate(t, F::InterpolateFuncOptions()
                                  .size(std::vector<int64_t>{like.size(2), like.size(3)})
                                  .mode(torch::kNearest));
   };
-  torch::Tensor p8 = merge8_->forward(c8 + upsample_to(lateral16_->forward(c16), c8));
+  torch::Tensor p16 = merge16_->forward(c16 + upsample_to(lateral32_->forward(c32), c16));
+  torch::Tensor p8 = merge8_->forward(c8 + upsample_to(lateral16_->forward(p16), c8));
   torch::Tensor p4 = merge4_->forward(c4 + upsample_to(lateral8_->forward(p8), c4));
   return head_->forward(p4);
 }

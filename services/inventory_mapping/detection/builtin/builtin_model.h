@@ -2,7 +2,7 @@
 #define RACKSCAN_SERVICES_INVENTORY_MAPPING_DETECTION_BUILTIN_BUILTIN_MODEL_H_
 
 // The network of the builtin detector (libtorch), shared by the trainer and the detector: a small
-// CenterNet-style fully convolutional net. Input: a 1x3x240x320 float tensor (RGB in [0, 1], normalised
+// CenterNet-style fully convolutional net (strides 4 to 32, a top-down merge back to stride 4). Input: a 1x3x240x320 float tensor (RGB in [0, 1], normalised
 // inside the net), the frame stretched to 320x240. Output: 1x5x60x80 at stride 4: channel 0 the centre
 // heatmap logit, 1..2 log(box width, height in output cells), 3..4 the logit of the sub-cell centre offset
 // (sigmoid -> [0, 1) of a cell).
@@ -39,6 +39,9 @@ class BoxNetImpl : public torch::nn::Module {
   torch::nn::Sequential stem_{nullptr};     // stride 4
   torch::nn::Sequential stage8_{nullptr};   // stride 8
   torch::nn::Sequential stage16_{nullptr};  // stride 16
+  torch::nn::Sequential stage32_{nullptr};  // stride 32: the context of the largest (nearest) boxes
+  torch::nn::Conv2d lateral32_{nullptr};
+  torch::nn::Sequential merge16_{nullptr};
   torch::nn::Conv2d lateral16_{nullptr};
   torch::nn::Sequential merge8_{nullptr};
   torch::nn::Conv2d lateral8_{nullptr};

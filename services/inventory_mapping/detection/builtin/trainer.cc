@@ -43,10 +43,10 @@ constexpr double kValidationIou = 0.5;
 constexpr double kValidationNmsIou = 0.5;
 constexpr int kValidationMaxDetections = 100;
 // Training runs on random crops of the net input (the net is fully convolutional): crop size in net-input
-// pixels (multiples of 16, the coarsest stride). A box cut by the crop stays a positive when at least
+// pixels (multiples of 32, the coarsest stride), large enough to hold the nearest boxes whole. A box cut by the crop stays a positive when at least
 // kMinCroppedAreaFraction of its area is inside, else it becomes an ignore region.
-constexpr int kCropWidthPx = 160;
-constexpr int kCropHeightPx = 128;
+constexpr int kCropWidthPx = 256;
+constexpr int kCropHeightPx = 192;
 constexpr double kMinCroppedAreaFraction = 0.6;
 
 // One frame as stored for training: the net input image and boxes in net-input pixels.

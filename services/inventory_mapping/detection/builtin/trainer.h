@@ -29,8 +29,8 @@ struct TrainOptions {
   uint64_t first_seed = 1000;       // simulator seeds, inclusive; first_seed >= 1000
   uint64_t last_seed = 1059;
   int validation_seeds = 4;         // the last seeds of the range, held out
-  int frames = 2000;                // rendered frames in total (training + validation)
-  int epochs = 12;
+  int frames = 5000;                // rendered frames in total (training + validation)
+  int epochs = 20;
   int batch_size = 16;
   double learning_rate = 2e-3;      // Adam, cosine decay to 5 % over the run
   int threads = 2;                  // libtorch and render threads
