@@ -128,9 +128,10 @@ void ExtendAway(double view, double min_size, double* low, double* high) {
 }
 
 // The box with the given yaw that encloses the points, each dimension extended to min_size away from the
-// viewpoint (world frame). `points` must not be empty.
+// viewpoint (world frame), and the floor-plane axis closest to the face normal (yaw face_yaw_rad) to at least
+// min_depth_m. `points` must not be empty.
 Cuboid FitCuboid(const std::vector<Eigen::Vector3f>& points, double yaw_rad, const Eigen::Vector3d& viewpoint,
-                 double min_size_m) {
+                 double min_size_m, double face_yaw_rad, double min_depth_m) {
   const Eigen::Vector2d u(std::cos(yaw_rad), std::sin(yaw_rad));
   const Eigen::Vector2d v(-u.y(), u.x());
   Eigen::Vector3d low = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
@@ -143,7 +144,11 @@ Cuboid FitCuboid(const std::vector<Eigen::Vector3f>& points, double yaw_rad, con
   }
   const Eigen::Vector2d view_xy = viewpoint.head<2>();
   const Eigen::Vector3d view_local(view_xy.dot(u), view_xy.dot(v), viewpoint.z());
-  for (int axis = 0; axis < 3; ++axis) ExtendAway(view_local[axis], min_size_m, &low[axis], &high[axis]);
+  const int depth_axis = std::abs(std::cos(face_yaw_rad - yaw_rad)) >= std::abs(std::sin(face_yaw_rad - yaw_rad)) ? 0 : 1;
+  for (int axis = 0; axis < 3; ++axis) {
+    const double min_extent_m = axis == depth_axis ? std::max(min_size_m, min_depth_m) : min_size_m;
+    ExtendAway(view_local[axis], min_extent_m, &low[axis], &high[axis]);
+  }
   const Eigen::Vector3d center_local = 0.5 * (low + high);
   Cuboid cuboid;
   cuboid.center_m.head<2>() = center_local.x() * u + center_local.y() * v;
@@ -279,7 +284,8 @@ class MapCreator::Impl {
   void DeleteUncertainNear(const MapObject& certain, const TrackKey& key, CallChanges* changes);
   void DiscardCloseUncertain(const FrameObservation& frame, CallChanges* changes);
   void Remove(const std::vector<int64_t>& ids, RemovalReason reason, CallChanges* changes);
-  void Refit(MapObject* object, const Eigen::Vector3d& viewpoint) const;
+  // Refits the cuboid after a merge seen from `viewpoint` on a face of normal yaw face_yaw_rad.
+  void Refit(MapObject* object, const Eigen::Vector3d& viewpoint, double face_yaw_rad) const;
   bool NearOrOverlapping(const Cuboid& a, const Cuboid& b) const {
     return (a.center_m - b.center_m).norm() <= options_.uncertain_delete_radius_m ||
            OverlapFraction(a, b) >= options_.overlap_threshold;
@@ -410,15 +416,16 @@ bool MapCreator::Impl::Filter(const FrameObservation& frame, const TrackObservat
   }
   detection->face_yaw_rad = std::atan2(normal_world.y(), normal_world.x());
   detection->cuboid = FitCuboid(detection->points_world, YawFromVotes(YawVote(detection->face_yaw_rad, 1.0)),
-                                frame.world_from_camera.translation(), options_.min_object_size_m);
+                                frame.world_from_camera.translation(), options_.min_object_size_m,
+                                detection->face_yaw_rad, options_.min_object_depth_m);
   result->uncertain_in_detection = detection->uncertain_in_detection;
   result->position_issues = issues;
   return true;
 }
 
-void MapCreator::Impl::Refit(MapObject* object, const Eigen::Vector3d& viewpoint) const {
-  object->cuboid =
-      FitCuboid(object->points_world, YawFromVotes(object->yaw_votes), viewpoint, options_.min_object_size_m);
+void MapCreator::Impl::Refit(MapObject* object, const Eigen::Vector3d& viewpoint, double face_yaw_rad) const {
+  object->cuboid = FitCuboid(object->points_world, YawFromVotes(object->yaw_votes), viewpoint,
+                             options_.min_object_size_m, face_yaw_rad, options_.min_object_depth_m);
 }
 
 void MapCreator::Impl::Remove(const std::vector<int64_t>& ids, RemovalReason reason, CallChanges* changes) {
@@ -524,7 +531,7 @@ void MapCreator::Impl::Integrate(const FrameObservation& frame, Detection detect
   target->kind = certain                                             ? UncertaintyKind::kCertain
                  : target->confidence < options_.detection_threshold ? UncertaintyKind::kDetection
                                                                      : UncertaintyKind::kPosition;
-  Refit(target, viewpoint);
+  Refit(target, viewpoint, detection.face_yaw_rad);
   result->object_id = target->id;
   (certain ? certain_owner_ : uncertain_owner_)[detection.key] = target->id;
 

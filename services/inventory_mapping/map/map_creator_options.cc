@@ -39,21 +39,21 @@ absl::Status ValidatePosition(const PositionThresholds& position) {
 
 PositionThresholds HighPositionThresholds() {
   PositionThresholds thresholds;
-  thresholds.max_plane_distance_m = 4.0;
+  thresholds.max_plane_distance_m = 5.0;
   thresholds.min_inliers = 60;
   thresholds.min_inlier_fraction = 0.7;
-  thresholds.max_view_angle_deg = 40.0;
-  thresholds.image_side_margin_px = 40.0;
+  thresholds.max_view_angle_deg = 60.0;
+  thresholds.image_side_margin_px = 20.0;
   return thresholds;
 }
 
 PositionThresholds LowPositionThresholds() {
   PositionThresholds thresholds;
-  thresholds.max_plane_distance_m = 6.0;
+  thresholds.max_plane_distance_m = 7.0;
   thresholds.min_inliers = 25;
   thresholds.min_inlier_fraction = 0.5;
-  thresholds.max_view_angle_deg = 60.0;
-  thresholds.image_side_margin_px = 10.0;
+  thresholds.max_view_angle_deg = 75.0;
+  thresholds.image_side_margin_px = 5.0;
   return thresholds;
 }
 
@@ -100,6 +100,9 @@ absl::Status ValidateMapCreatorOptions(const MapCreatorOptions& options) {
     return OutOfRange("max_plane_tilt_deg", options.max_plane_tilt_deg, "in [0, 90] degrees");
   }
   if (!Positive(options.voxel_size_m)) return OutOfRange("voxel_size_m", options.voxel_size_m, "> 0 metres");
+  if (!(options.min_object_depth_m >= 0.0) || !std::isfinite(options.min_object_depth_m)) {
+    return OutOfRange("min_object_depth_m", options.min_object_depth_m, ">= 0 metres");
+  }
   if (!Positive(options.min_object_size_m)) {
     return OutOfRange("min_object_size_m", options.min_object_size_m, "> 0 metres");
   }

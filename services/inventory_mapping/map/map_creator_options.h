@@ -16,7 +16,7 @@ namespace rackscan::mapping {
 struct PositionThresholds {
   // The plane is "too far away" when the distance from the camera centre to the centroid of the plane's
   // inliers exceeds this (metres, > 0).
-  double max_plane_distance_m = 4.0;
+  double max_plane_distance_m = 5.0;
   // The plane has "a low number of inliers" when it has fewer than this many inlier points (>= 3) ...
   int min_inliers = 60;
   // ... or when its inliers are a smaller fraction than this of the points that reached the plane fit
@@ -24,13 +24,17 @@ struct PositionThresholds {
   double min_inlier_fraction = 0.7;
   // The plane is "not seen frontally" when the angle between the camera's view ray to the inlier centroid
   // and the plane normal exceeds this (degrees, 0..90).
-  double max_view_angle_deg = 40.0;
+  double max_view_angle_deg = 60.0;
   // The box is "at the side of the image" when its 2D box comes closer than this to the left or right image
   // border (pixels, >= 0).
-  double image_side_margin_px = 40.0;
+  double image_side_margin_px = 20.0;
 };
 
-// Table 1's "H": strict thresholds, few detections counted but precise positions.
+// Table 1's "H": strict thresholds, few detections counted but precise positions. Chosen on simulator seed 7
+// (small warehouse, oracle detector, the sweep route): with a forward camera driving down an aisle a rack face
+// is never within 40 degrees of frontal while in view, so the first 40 degree / 40 px / 4 m preset left
+// two thirds of the boxes uncertain (recall 0.36); 60 degrees / 20 px / 5 m doubled recall (0.70) at the
+// same precision (0.84), together with min_object_depth_m 0.5.
 PositionThresholds HighPositionThresholds();
 // Table 1's "L": lax thresholds, more detections counted, positions less sure.
 PositionThresholds LowPositionThresholds();
@@ -74,6 +78,11 @@ struct MapCreatorOptions {
   // Each cuboid dimension is extended to at least this, away from the viewpoint (metres, > 0): one face of a
   // box is seen, so its depth is unknown.
   double min_object_size_m = 0.3;
+  // ... and its extent along the seen face's normal (the depth into the rack) to at least this (metres,
+  // >= 0; below min_object_size_m it has no effect). The same box seen from the two aisles of a rack gives two
+  // faces up to the box's depth apart; their cuboids overlap by at least overlap_threshold only when this is
+  // at least depth / (2 - overlap_threshold): 0.5 m covers boxes up to 0.85 m deep.
+  double min_object_depth_m = 0.5;
 
   // Overlap test: a detection is merged into the map object it overlaps most when the overlap volume is at
   // least this fraction of the smaller of the two cuboid volumes (0..1].

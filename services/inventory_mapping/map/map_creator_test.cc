@@ -102,9 +102,9 @@ TEST(MapCreatorTest, FrontFaceSeenInFiveFramesFromAMovingCameraBecomesOneCertain
   EXPECT_FLOAT_EQ(object.confidence, 0.9f);
   EXPECT_THAT(object.vehicle_ids, ElementsAre("agv1"));
   EXPECT_NEAR(FoldedYaw(object.cuboid.yaw_rad), 0.0, 0.03);
-  // The face is seen, the depth is the minimum size behind it (away from the camera).
+  // The face is seen, the depth is the minimum depth behind it (away from the camera).
   EXPECT_NEAR(object.cuboid.center_m.x() - 0.5 * object.cuboid.size_m.x(), 2.75, kCuboidToleranceM);
-  EXPECT_NEAR(object.cuboid.size_m.x(), options.min_object_size_m, kCuboidToleranceM);
+  EXPECT_NEAR(object.cuboid.size_m.x(), options.min_object_depth_m, kCuboidToleranceM);
   EXPECT_NEAR(object.cuboid.center_m.y(), 0.0, kCuboidToleranceM);
   EXPECT_NEAR(object.cuboid.size_m.y(), 0.6, kCuboidToleranceM);
   EXPECT_NEAR(object.cuboid.center_m.z(), 0.5, kCuboidToleranceM);
@@ -143,6 +143,30 @@ TEST(MapCreatorTest, TwoVehiclesSeeingTheSameBoxGiveOneObject) {
   const MapUpdate update = feeder.See("agv2", CameraAt(1.5, 3.0), {1}, {1}, 0.9f);
   EXPECT_EQ(update.tracks[0].decision, TrackDecision::kAdded);
   EXPECT_EQ(map.certain_count(), 2);
+}
+
+// A rack is open to two aisles: the same 0.75 m deep box is seen from the front by one vehicle and from the
+// back by another. Only the two faces are seen, 0.75 m apart.
+TEST(MapCreatorTest, BoxSeenFromBothSidesOfTheRackIsOneObject) {
+  for (const double min_depth_m : {0.5, 0.0}) {
+    MapCreatorOptions options;
+    options.min_object_depth_m = min_depth_m;
+    MapCreator map(options);
+    Feeder feeder(&map, {Box(3.0, 0.0, 0.5, 0.75, 0.6, 0.4)});
+    feeder.See("agv1", CameraAt(1.5, 0.0), {0}, {1}, 0.9f);
+    feeder.See("agv2", CameraAt(4.5, 0.0, M_PI), {0}, {1}, 0.9f);
+    if (min_depth_m > 0.0) {
+      ASSERT_EQ(map.certain_count(), 1) << "min_object_depth_m " << min_depth_m;
+      EXPECT_THAT(map.objects()[0].vehicle_ids, ElementsAre("agv1", "agv2"));
+      // Both faces are in the merged points: the cuboid spans the box's whole depth.
+      EXPECT_NEAR(map.objects()[0].cuboid.size_m.x(), 0.75, kCuboidToleranceM);
+      EXPECT_NEAR(map.objects()[0].cuboid.center_m.x(), 3.0, kCuboidToleranceM);
+    } else {
+      // With only min_object_size_m (0.3) the two face cuboids do not meet: the double count this option
+      // exists to prevent.
+      EXPECT_EQ(map.certain_count(), 2);
+    }
+  }
 }
 
 TEST(MapCreatorTest, LowConfidenceDetectionIsUncertainAndDeletedWhenItsTrackBecomesCertain) {

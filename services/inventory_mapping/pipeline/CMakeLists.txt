@@ -5,4 +5,4 @@ rackscan_add_library(rackscan_inventory_pipeline
 
 rackscan_add_eval(rackscan_inventory_eval
   SOURCES inventory_eval.cc
-  DEPS rackscan_inventory_pipeline rackscan_oracle_detector rackscan_simulator nlohmann_json::nlohmann_json)
+  DEPS rackscan_inventory_pipeline rackscan_map_scoring rackscan_oracle_detector rackscan_simulator nlohmann_json::nlohmann_json)

@@ -3,6 +3,9 @@
 //
 //   rackscan-eval inventory --seed S --warehouse small|medium --agvs N --detector builtin|oracle[:...]|yolo:CFG:WEIGHTS
 //                           --tt T --td D --tp high|low --nav route [--seconds T] [--frames N] --json
+//                           [--max-plane-distance M] [--min-inliers N] [--min-inlier-fraction F]
+//                           [--max-view-angle DEG] [--side-margin PX]   (single Tp thresholds over the preset)
+//                           [--overlap-threshold F]                     (the merge test's overlap fraction)
 //
 // Scoring (docs: services/inventory_mapping/README.md): counted boxes are matched one to one to ground-truth
 // boxes, nearest unclaimed box whose centre is within 0.5 m in the floor plane and whose height band
@@ -23,13 +26,13 @@
 #include "services/inventory_mapping/detection/box_matching.h"
 #include "services/inventory_mapping/detection/oracle_detector.h"
 #include "services/inventory_mapping/pipeline/inventory_pipeline.h"
+#include "services/inventory_mapping/scoring/map_scoring.h"
 #include "services/simulator/simulator.h"
 #include "tests/eval/eval_registry.h"
 
 namespace rackscan::inventory {
 namespace {
 
-constexpr double kMatchRadiusM = 0.5;
 constexpr double kDetectorIou = 0.5;
 constexpr double kVisibleForRecall = 0.3;
 constexpr double kFramePeriodS = 0.1;
@@ -42,6 +45,13 @@ struct EvalConfig {
   double tt = 0.3;
   double td = 0.5;
   std::string tp = "high";
+  // Overrides of single Tp thresholds of the preset (NaN = the preset's value), for tuning.
+  double max_plane_distance_m = std::nan("");
+  double min_inliers = std::nan("");
+  double min_inlier_fraction = std::nan("");
+  double max_view_angle_deg = std::nan("");
+  double image_side_margin_px = std::nan("");
+  double overlap_threshold = std::nan("");  // MapCreatorOptions::overlap_threshold override
   double seconds = 0;  // 0: one pass of the sweep route
   int64_t max_frames = 0;
 };
@@ -57,36 +67,6 @@ double RouteLengthM(const std::vector<Eigen::Vector2d>& route) {
   for (size_t i = 0; i + 1 < route.size(); ++i) length += (route[i + 1] - route[i]).norm();
   if (route.size() > 2) length += (route.front() - route.back()).norm();
   return length;
-}
-
-bool HeightBandsOverlap(const Cuboid& a, const Cuboid& b) {
-  const double a_min = a.center_m.z() - a.size_m.z() / 2, a_max = a.center_m.z() + a.size_m.z() / 2;
-  const double b_min = b.center_m.z() - b.size_m.z() / 2, b_max = b.center_m.z() + b.size_m.z() / 2;
-  return a_min <= b_max && b_min <= a_max;
-}
-
-// Index of the nearest unclaimed ground-truth box within the match radius, -1 when none; `any_claimed` is
-// set when the nearest box within the radius (claimed or not) was already claimed.
-int MatchBox(const Cuboid& counted, const std::vector<sim::BoxTruth>& truth, const std::vector<bool>& claimed,
-             bool* nearest_was_claimed) {
-  int best = -1;
-  int best_any = -1;
-  double best_distance = kMatchRadiusM;
-  double best_any_distance = kMatchRadiusM;
-  for (size_t i = 0; i < truth.size(); ++i) {
-    if (!HeightBandsOverlap(counted, truth[i].cuboid)) continue;
-    const double d = (counted.center_m.head<2>() - truth[i].cuboid.center_m.head<2>()).norm();
-    if (d <= best_any_distance) {
-      best_any_distance = d;
-      best_any = static_cast<int>(i);
-    }
-    if (!claimed[i] && d <= best_distance) {
-      best_distance = d;
-      best = static_cast<int>(i);
-    }
-  }
-  *nearest_was_claimed = best == -1 && best_any >= 0;
-  return best;
 }
 
 EvalFigures RunInventoryEval(const EvalConfig& config) {
@@ -117,6 +97,17 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
     options.map.position = mapping::HighPositionThresholds();
   } else {
     figures.error = "--tp must be high or low";
+    return figures;
+  }
+  mapping::PositionThresholds& position = options.map.position;
+  if (!std::isnan(config.max_plane_distance_m)) position.max_plane_distance_m = config.max_plane_distance_m;
+  if (!std::isnan(config.min_inliers)) position.min_inliers = static_cast<int>(config.min_inliers);
+  if (!std::isnan(config.min_inlier_fraction)) position.min_inlier_fraction = config.min_inlier_fraction;
+  if (!std::isnan(config.max_view_angle_deg)) position.max_view_angle_deg = config.max_view_angle_deg;
+  if (!std::isnan(config.image_side_margin_px)) position.image_side_margin_px = config.image_side_margin_px;
+  if (!std::isnan(config.overlap_threshold)) options.map.overlap_threshold = config.overlap_threshold;
+  if (absl::Status valid = mapping::ValidateMapCreatorOptions(options.map); !valid.ok()) {
+    figures.error = std::string(valid.message());
     return figures;
   }
   std::unique_ptr<detection::BoxDetector> detector;
@@ -233,49 +224,39 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
   }
 
   // Score the map.
-  std::vector<bool> claimed(warehouse.boxes.size(), false);
-  int true_positives = 0;
-  int false_positives = 0;
-  int double_counts = 0;
-  double position_error_sum = 0;
-  int counted = 0;
-  std::vector<const mapping::MapObject*> certain;
-  std::vector<const mapping::MapObject*> uncertain;
+  std::vector<scoring::ScoredObject> certain;
+  std::vector<scoring::ScoredObject> uncertain;
   for (const mapping::MapObject& object : (*pipeline)->map().objects()) {
-    (object.certain() ? certain : uncertain).push_back(&object);
+    (object.certain() ? certain : uncertain).push_back(scoring::ScoredObject{object.cuboid, object.confidence});
   }
-  // Most confident first, so a weak duplicate is the one called a double count.
-  std::sort(certain.begin(), certain.end(), [](auto* a, auto* b) { return a->confidence > b->confidence; });
-  for (const mapping::MapObject* object : certain) {
-    ++counted;
-    bool nearest_was_claimed = false;
-    const int match = MatchBox(object->cuboid, warehouse.boxes, claimed, &nearest_was_claimed);
-    if (match >= 0) {
-      claimed[match] = true;
-      ++true_positives;
-      position_error_sum +=
-          (object->cuboid.center_m.head<2>() - warehouse.boxes[match].cuboid.center_m.head<2>()).norm();
-    } else {
-      ++false_positives;
-      if (nearest_was_claimed) ++double_counts;
-    }
+  std::vector<Cuboid> truth;
+  for (const sim::BoxTruth& box : warehouse.boxes) truth.push_back(box.cuboid);
+  const scoring::MapScore score = scoring::ScoreMap(certain, uncertain, truth);
+  // Each false positive: where it is, how it was built, and (double counts) the box already counted there.
+  nlohmann::json false_positive_details = nlohmann::json::array();
+  std::vector<const mapping::MapObject*> certain_objects;
+  for (const mapping::MapObject& object : (*pipeline)->map().objects()) {
+    if (object.certain()) certain_objects.push_back(&object);
   }
-  int uncertain_true = 0;
-  int uncertain_false = 0;
-  std::vector<bool> uncertain_claimed = claimed;
-  for (const mapping::MapObject* object : uncertain) {
-    bool nearest_was_claimed = false;
-    const int match = MatchBox(object->cuboid, warehouse.boxes, uncertain_claimed, &nearest_was_claimed);
-    if (match >= 0) {
-      uncertain_claimed[match] = true;
-      ++uncertain_true;
-    } else {
-      ++uncertain_false;
+  for (size_t i = 0; i < certain_objects.size(); ++i) {
+    if (score.truth_of_counted[i] >= 0) continue;
+    const mapping::MapObject& object = *certain_objects[i];
+    nlohmann::json detail = {{"id", object.id},
+                             {"center_m", {object.cuboid.center_m.x(), object.cuboid.center_m.y(), object.cuboid.center_m.z()}},
+                             {"size_m", {object.cuboid.size_m.x(), object.cuboid.size_m.y(), object.cuboid.size_m.z()}},
+                             {"observations", object.observations},
+                             {"tracks", object.tracks.size()}};
+    const int claimed = score.claimed_truth_of_double_count[i];
+    if (claimed >= 0) {
+      const Cuboid& box = truth[static_cast<size_t>(claimed)];
+      detail["double_count_of"] = {{"center_m", {box.center_m.x(), box.center_m.y(), box.center_m.z()}},
+                                   {"size_m", {box.size_m.x(), box.size_m.y(), box.size_m.z()}}};
     }
+    false_positive_details.push_back(detail);
   }
   int seen_and_counted = 0;
   for (size_t i = 0; i < warehouse.boxes.size(); ++i) {
-    if (claimed[i] && seen_boxes.count(warehouse.boxes[i].id)) ++seen_and_counted;
+    if (score.matched[i] && seen_boxes.count(warehouse.boxes[i].id)) ++seen_and_counted;
   }
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   figures.json = {
@@ -286,26 +267,34 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
       {"tt", config.tt},
       {"td", config.td},
       {"tp", config.tp},
+      {"tp_thresholds",
+       {{"max_plane_distance_m", position.max_plane_distance_m},
+        {"min_inliers", position.min_inliers},
+        {"min_inlier_fraction", position.min_inlier_fraction},
+        {"max_view_angle_deg", position.max_view_angle_deg},
+        {"image_side_margin_px", position.image_side_margin_px}}},
+      {"overlap_threshold", options.map.overlap_threshold},
       {"nav", "route"},
       {"frames", frames},
       {"simulated_seconds", (*simulator)->time_s()},
       {"ground_truth_boxes", warehouse.boxes.size()},
       {"boxes_seen", seen_boxes.size()},
-      {"counted", counted},
-      {"true_positives", true_positives},
-      {"false_positives", false_positives},
-      {"double_counts", double_counts},
-      {"precision", counted > 0 ? static_cast<double>(true_positives) / counted : 0.0},
+      {"counted", score.counted},
+      {"true_positives", score.true_positives},
+      {"false_positives", score.false_positives},
+      {"double_counts", score.double_counts},
+      {"precision", score.Precision()},
       {"recall", seen_boxes.empty() ? 0.0 : static_cast<double>(seen_and_counted) / seen_boxes.size()},
-      {"uncertain_true", uncertain_true},
-      {"uncertain_false", uncertain_false},
+      {"uncertain_true", score.uncertain_true},
+      {"uncertain_false", score.uncertain_false},
       {"detector_alone_precision", alone.Precision()},
       {"detector_alone_recall", alone.Recall()},
-      {"mean_position_error_m", true_positives > 0 ? position_error_sum / true_positives : 0.0},
+      {"mean_position_error_m", score.MeanPositionErrorM()},
       {"ms_per_frame_map", map_ms_total / frames},
       {"ms_per_frame_detector", detector_ms_total / frames},
       {"wall_seconds", wall_s},
       {"track_outcomes", track_outcomes},
+      {"false_positive_details", false_positive_details},
       {"track_uncertainty", position_issues},
   };
   figures.ok = true;
@@ -333,6 +322,17 @@ absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
   config.warehouse = args.GetString("warehouse", "small");
   config.detector = args.GetString("detector", "oracle");
   config.tp = args.GetString("tp", "high");
+  const std::pair<const char*, double*> overrides[] = {{"max-plane-distance", &config.max_plane_distance_m},
+                                                       {"min-inliers", &config.min_inliers},
+                                                       {"min-inlier-fraction", &config.min_inlier_fraction},
+                                                       {"max-view-angle", &config.max_view_angle_deg},
+                                                       {"side-margin", &config.image_side_margin_px},
+                                                       {"overlap-threshold", &config.overlap_threshold}};
+  for (const auto& [flag, value] : overrides) {
+    const absl::StatusOr<double> parsed = args.GetDouble(flag, std::nan(""));
+    if (!parsed.ok()) return parsed.status();
+    *value = *parsed;
+  }
   const std::string nav = args.GetString("nav", "route");
   if (nav != "route") {
     return absl::InvalidArgumentError("--nav route is the only navigation of this evaluation; exploration is scored by "

@@ -1,0 +1,52 @@
+#include "services/inventory_mapping/scoring/map_scoring.h"
+
+#include "gtest/gtest.h"
+
+namespace rackscan::scoring {
+namespace {
+
+Cuboid Box(double x, double y, double z) {
+  Cuboid cuboid;
+  cuboid.center_m = Eigen::Vector3d(x, y, z);
+  cuboid.size_m = Eigen::Vector3d(0.4, 0.4, 0.4);
+  return cuboid;
+}
+
+ScoredObject Object(double x, double y, double z, double confidence) { return ScoredObject{Box(x, y, z), confidence}; }
+
+TEST(MapScoringTest, MatchesOneToOneAndCallsTheWeakerDuplicateADoubleCount) {
+  const std::vector<Cuboid> truth = {Box(0, 0, 0.5), Box(2, 0, 0.5), Box(4, 0, 0.5)};
+  const MapScore score = ScoreMap({Object(0.1, 0, 0.5, 0.6), Object(0.0, 0.05, 0.5, 0.9), Object(2.2, 0, 0.5, 0.8),
+                                   Object(9, 9, 0.5, 0.7)},
+                                  {Object(4.1, 0, 0.5, 0.3), Object(2.0, 0, 0.5, 0.3)}, truth);
+  EXPECT_EQ(score.counted, 4);
+  EXPECT_EQ(score.true_positives, 2);
+  EXPECT_EQ(score.false_positives, 2);
+  EXPECT_EQ(score.double_counts, 1);  // the 0.6 box on the box the 0.9 one claimed; (9, 9) is far from all
+  EXPECT_EQ(score.uncertain_true, 1);
+  EXPECT_EQ(score.uncertain_false, 1);  // on a box already counted
+  EXPECT_DOUBLE_EQ(score.Precision(), 0.5);
+  EXPECT_NEAR(score.MeanPositionErrorM(), (0.05 + 0.2) / 2, 1e-9);
+  EXPECT_EQ(score.matched, (std::vector<bool>{true, true, false}));
+  EXPECT_EQ(score.truth_of_counted, (std::vector<int>{-1, 0, 1, -1}));
+  EXPECT_EQ(score.claimed_truth_of_double_count, (std::vector<int>{0, -1, -1, -1}));
+}
+
+TEST(MapScoringTest, BoxesAtOtherHeightsOrBeyondTheRadiusDoNotMatch) {
+  const std::vector<Cuboid> truth = {Box(0, 0, 0.5)};
+  const MapScore score = ScoreMap({Object(0, 0, 1.5, 0.9), Object(0.6, 0, 0.5, 0.9)}, {}, truth);
+  EXPECT_EQ(score.true_positives, 0);
+  EXPECT_EQ(score.false_positives, 2);
+  EXPECT_EQ(score.double_counts, 0);
+  EXPECT_EQ(score.Precision(), 0.0);
+}
+
+TEST(MapScoringTest, AnEmptyMapScoresZero) {
+  const MapScore score = ScoreMap({}, {}, {Box(0, 0, 0.5)});
+  EXPECT_EQ(score.counted, 0);
+  EXPECT_EQ(score.Precision(), 0.0);
+  EXPECT_EQ(score.MeanPositionErrorM(), 0.0);
+}
+
+}  // namespace
+}  // namespace rackscan::scoring

@@ -1,0 +1,147 @@
+// `rackscan-eval score-map`: scores an exported inventory (the CSV of `rackscan-wms export`) against the
+// simulator's ground truth (the JSON of `rackscan-sim --truth_out`), by the rule of map_scoring.h.
+//
+//   rackscan-eval score-map --counts counts.csv --truth truth.json [--json]
+//
+// Rows of kind "item" are the counted boxes; "uncertain_detection" / "uncertain_position" rows are the
+// uncertain areas. recall is over every ground-truth box of the warehouse (a short run that never saw part of
+// it scores low; `rackscan-eval inventory` scores recall over the boxes the route saw).
+
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "services/inventory_mapping/scoring/map_scoring.h"
+#include "tests/eval/eval_registry.h"
+
+namespace rackscan::scoring {
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitError = 1;
+
+int Fail(const std::string& message) {
+  std::cerr << "rackscan-eval score-map: " << message << "\n";
+  return kExitError;
+}
+
+struct Inventory {
+  std::vector<ScoredObject> counted;
+  std::vector<ScoredObject> uncertain;
+};
+
+absl::StatusOr<Inventory> ReadCountsCsv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return absl::NotFoundError(absl::StrCat("cannot read --counts ", path));
+  std::string line;
+  if (!std::getline(in, line)) return absl::InvalidArgumentError(absl::StrCat(path, " is empty"));
+  std::map<std::string, size_t> column;
+  const std::vector<std::string> header = absl::StrSplit(line, ',');
+  for (size_t i = 0; i < header.size(); ++i) column[header[i]] = i;
+  for (const char* name : {"kind", "x", "y", "z", "length", "width", "height", "yaw", "confidence"}) {
+    if (!column.count(name)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, " has no column '", name, "': is it a CSV from `rackscan-wms export --format csv`?"));
+    }
+  }
+  Inventory inventory;
+  int line_number = 1;
+  while (std::getline(in, line)) {
+    ++line_number;
+    if (line.empty()) continue;
+    const std::vector<std::string> fields = absl::StrSplit(line, ',');
+    if (fields.size() != header.size()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ":", line_number, ": ", fields.size(), " fields, the header has ", header.size()));
+    }
+    double values[8];
+    const char* names[8] = {"x", "y", "z", "length", "width", "height", "yaw", "confidence"};
+    for (int i = 0; i < 8; ++i) {
+      if (!absl::SimpleAtod(fields[column[names[i]]], &values[i])) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(path, ":", line_number, ": '", fields[column[names[i]]], "' is not a number (", names[i], ")"));
+      }
+    }
+    ScoredObject object;
+    object.cuboid.center_m = Eigen::Vector3d(values[0], values[1], values[2]);
+    object.cuboid.size_m = Eigen::Vector3d(values[3], values[4], values[5]);
+    object.cuboid.yaw_rad = values[6];
+    object.confidence = values[7];
+    const std::string& kind = fields[column["kind"]];
+    if (kind == "item") {
+      inventory.counted.push_back(object);
+    } else if (kind.rfind("uncertain", 0) == 0) {
+      inventory.uncertain.push_back(object);
+    } else {
+      return absl::InvalidArgumentError(absl::StrCat(path, ":", line_number, ": unknown kind '", kind, "'"));
+    }
+  }
+  return inventory;
+}
+
+absl::StatusOr<std::vector<Cuboid>> ReadTruthJson(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return absl::NotFoundError(absl::StrCat("cannot read --truth ", path));
+  const nlohmann::json json = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  if (json.is_discarded() || !json.contains("boxes") || !json["boxes"].is_array()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, " is not a ground-truth file with a 'boxes' array (from `rackscan-sim --truth_out`)"));
+  }
+  std::vector<Cuboid> truth;
+  for (const nlohmann::json& box : json["boxes"]) {
+    const nlohmann::json& cuboid = box.value("cuboid", nlohmann::json());
+    if (!cuboid.is_object() || !cuboid.contains("center_m") || !cuboid.contains("size_m") ||
+        cuboid["center_m"].size() != 3 || cuboid["size_m"].size() != 3) {
+      return absl::InvalidArgumentError(absl::StrCat(path, ": box ", truth.size(), " has no cuboid with center_m and size_m"));
+    }
+    Cuboid c;
+    for (int i = 0; i < 3; ++i) {
+      c.center_m[i] = cuboid["center_m"][i].get<double>();
+      c.size_m[i] = cuboid["size_m"][i].get<double>();
+    }
+    c.yaw_rad = cuboid.value("yaw_rad", 0.0);
+    truth.push_back(c);
+  }
+  return truth;
+}
+
+int RunScoreMap(const eval::EvalArgs& args) {
+  const std::string counts_path = args.GetString("counts", "");
+  const std::string truth_path = args.GetString("truth", "");
+  const bool json = args.GetBool("json");
+  if (absl::Status status = args.Finish(); !status.ok()) return Fail(std::string(status.message()));
+  if (counts_path.empty() || truth_path.empty()) return Fail("give --counts counts.csv and --truth truth.json");
+  absl::StatusOr<Inventory> inventory = ReadCountsCsv(counts_path);
+  if (!inventory.ok()) return Fail(std::string(inventory.status().message()));
+  absl::StatusOr<std::vector<Cuboid>> truth = ReadTruthJson(truth_path);
+  if (!truth.ok()) return Fail(std::string(truth.status().message()));
+  const MapScore score = ScoreMap(inventory->counted, inventory->uncertain, *truth);
+  const nlohmann::json result = {
+      {"counted", score.counted},
+      {"ground_truth_boxes", truth->size()},
+      {"true_positives", score.true_positives},
+      {"false_positives", score.false_positives},
+      {"double_counts", score.double_counts},
+      {"precision", score.Precision()},
+      {"recall", truth->empty() ? 0.0 : static_cast<double>(score.true_positives) / truth->size()},
+      {"uncertain_areas", inventory->uncertain.size()},
+      {"uncertain_true", score.uncertain_true},
+      {"uncertain_false", score.uncertain_false},
+      {"mean_position_error_m", score.MeanPositionErrorM()},
+  };
+  std::cout << (json ? result.dump() : result.dump(2)) << "\n";
+  return kExitOk;
+}
+
+RACKSCAN_EVAL_SUBCOMMAND("score-map", "an exported inventory CSV scored against the simulator's ground-truth JSON",
+                         RunScoreMap);
+
+}  // namespace
+}  // namespace rackscan::scoring
