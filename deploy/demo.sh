@@ -3,14 +3,13 @@
 # vehicle detection, navigation and speech intent; says "start counting" and "explore" as an operator would
 # (WAVs made by espeak-ng, through the speech service; DEMO_INPUT=text types them; a misheard WAV falls back
 # to typing, and says so); shows progress on one line; at the time limit stops
-# every service with SIGTERM and writes out/inventory.db, out/counts.csv, out/counts_by_rack.txt, out/summary.json.
-#   DEMO_SECONDS (default 180)  DEMO_WAREHOUSE (medium)  DEMO_AGVS (1)  DEMO_SEED (7)
-# Not yet: out/map.png (RenderMap exists in the API; no client writes it yet) and the ground-truth scoring of
-# the counts (rackscan-eval inventory does that in process).
+# every service with SIGTERM and writes out/map.png, out/inventory.db, out/counts.csv, out/counts_by_rack.txt and
+# out/summary.json (the counts scored against the simulator's ground truth by `rackscan-eval score-map`).
+#   DEMO_SECONDS (default 180)  DEMO_WAREHOUSE (medium)  DEMO_AGVS (1)  DEMO_SEED (7)  DEMO_OUT (out)
 set -euo pipefail
 build_dir="${1:-build}"
 bin="$build_dir/bin"
-out="out"
+out="${DEMO_OUT:-out}"
 seconds="${DEMO_SECONDS:-180}"
 warehouse="${DEMO_WAREHOUSE:-medium}"
 agvs="${DEMO_AGVS:-1}"
@@ -20,7 +19,7 @@ mkdir -p "$out" "$run"
 rm -f "$out/inventory.db" "$out/inventory.db-wal" "$out/inventory.db-shm" "$run"/*.ports
 
 for binary in rackscan-sensing rackscan-sim rackscan-inventory-mapping rackscan-vehicle-detection \
-              rackscan-navigation rackscan-speech-intent rackscan-wms rackscan-operator; do
+              rackscan-navigation rackscan-speech-intent rackscan-wms rackscan-operator rackscan-eval rackscan-probe; do
   [ -x "$bin/$binary" ] || { echo "demo: $bin/$binary is missing; run make first" >&2; exit 1; }
 done
 
@@ -117,19 +116,28 @@ while :; do
   sleep 2
 done
 echo
+vehicle_detection=$(address_of "$run/vehicle_detection.ports")
+for address in "$sensing" "$navigation" "$inventory" "$vehicle_detection" "$speech"; do
+  "$bin/rackscan-probe" --address "$address" --timeout_s 5 > /dev/null ||
+    { echo "demo: the service at $address is not healthy; see $run/*.log" >&2; exit 1; }
+done
+echo "demo: all five services report SERVING"
 "${operator[@]}" stop || true
 "$bin/rackscan-wms" --address "$inventory" counts --session "$session" --group-by rack | tee "$out/counts_by_rack.txt"
 "$bin/rackscan-wms" --address "$inventory" export --session "$session" --format csv --out "$out/counts.csv"
-total=$("$bin/rackscan-wms" --address "$inventory" --json counts --session "$session" |
-  python3 -c 'import json,sys; print(json.load(sys.stdin).get("total",0))')
-truth=$(python3 -c 'import json,sys; print(len(json.load(open(sys.argv[1]))["boxes"]))' "$run/truth.json")
-python3 - "$out/summary.json" "$session" "$total" "$truth" "$seconds" <<'PY'
-import json, sys
-path, session, total, truth, seconds = sys.argv[1:]
-json.dump({"session": session, "counted": int(total), "ground_truth_boxes": int(truth),
-           "seconds": int(seconds),
-           "note": "precision/recall against ground truth: rackscan-eval inventory (in process)"},
-          open(path, "w"), indent=1)
-PY
+"$bin/rackscan-wms" --address "$inventory" render --session "$session" --out "$out/map.png"
+"$bin/rackscan-eval" score-map --counts "$out/counts.csv" --truth "$run/truth.json" --json > "$run/score.json"
 "$bin/rackscan-wms" --address "$inventory" end --session "$session" || true
-echo "demo: counted $total boxes of $truth in the warehouse; wrote $out/inventory.db, $out/counts.csv, $out/summary.json"
+python3 - "$out/summary.json" "$session" "$seconds" "$warehouse" "$agvs" "$seed" "$run/score.json" <<'PY'
+import json, sys
+path, session, seconds, warehouse, agvs, seed, score_path = sys.argv[1:]
+score = json.load(open(score_path))
+summary = {"session": session, "warehouse": warehouse, "agvs": int(agvs), "seed": int(seed),
+           "seconds": int(seconds)}
+summary.update(score)
+json.dump(summary, open(path, "w"), indent=1)
+print("demo: counted %d boxes of %d; precision %.3f, recall %.3f (of every box in the warehouse), "
+      "double counts %d, uncertain areas %d" % (score["counted"], score["ground_truth_boxes"], score["precision"],
+                                                score["recall"], score["double_counts"], score["uncertain_areas"]))
+PY
+echo "demo: wrote $out/map.png, $out/inventory.db, $out/counts.csv, $out/counts_by_rack.txt, $out/summary.json"

@@ -51,6 +51,7 @@ constexpr char kUsage[] =
     "  items --session NAME [--filter F] [--page-size N]      every item, following pages\n"
     "  discrepancies --session NAME --expected FILE.csv       counted vs expected per location\n"
     "  export --session NAME --format csv|json [--out FILE]   the session's items\n"
+    "  render --session NAME --out FILE.png [--pixels-per-metre P]  the map as a top-down PNG\n"
     "  watch --session NAME [--max_s S]                       print changes until Ctrl-C or the session ends\n"
     "  start --warehouse W [--zone Z] [--vehicle agv-1 ...]   start a counting session\n"
     "  end --session NAME                                     end a session\n"
@@ -125,6 +126,7 @@ class WmsClient {
     if (command == "items") return Items(args);
     if (command == "discrepancies") return Discrepancies(args);
     if (command == "export") return Export(args);
+    if (command == "render") return Render(args);
     if (command == "watch") return Watch(args);
     if (command == "start") return Start(args);
     if (command == "end") return End(args);
@@ -315,6 +317,38 @@ class WmsClient {
     return cli::kExitOk;
   }
 
+  int Render(const ParsedArgs& args) {
+    v1::RenderMapRequest request;
+    request.set_session(args.Get("session"));
+    if (args.Has("pixels-per-metre")) {
+      double pixels_per_metre = 0.0;
+      if (!absl::SimpleAtod(args.Get("pixels-per-metre"), &pixels_per_metre) || !(pixels_per_metre > 0.0)) {
+        return Usage(absl::StrCat("--pixels-per-metre must be a positive number, got '", args.Get("pixels-per-metre"),
+                                  "'"));
+      }
+      request.set_pixels_per_metre(pixels_per_metre);
+    }
+    grpc::ClientContext context;
+    Prepare(&context);
+    v1::RenderMapResponse response;
+    const grpc::Status status = stub_->RenderMap(&context, request, &response);
+    if (!status.ok()) return Fail(status);
+    const std::string out = args.Get("out");
+    std::ofstream file(out, std::ios::binary | std::ios::trunc);
+    file << response.png();
+    file.close();
+    if (!file) {
+      std::cerr << "rackscan-wms: cannot write " << out << "\n";
+      return cli::kExitOther;
+    }
+    if (json_) {
+      std::cout << json{{"out", out}, {"bytes", response.png().size()}}.dump() << "\n";
+    } else {
+      std::cerr << "rackscan-wms: wrote the map (" << response.png().size() << " bytes of PNG) to " << out << "\n";
+    }
+    return cli::kExitOk;
+  }
+
   int Watch(const ParsedArgs& args) {
     double max_s = kDefaultWatchMaxS;
     if (args.Has("max_s")) {
@@ -455,6 +489,7 @@ const std::map<std::string, CommandSpec>& Commands() {
       {"items", {{"session", "filter", "page-size"}, {"session"}}},
       {"discrepancies", {{"session", "expected"}, {"session", "expected"}}},
       {"export", {{"session", "format", "out"}, {"session", "format"}}},
+      {"render", {{"session", "out", "pixels-per-metre"}, {"session", "out"}}},
       {"watch", {{"session", "max_s"}, {"session"}}},
       {"start", {{"warehouse", "zone", "vehicle"}, {"warehouse"}}},
       {"end", {{"session"}, {"session"}}},

@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# The main job end to end (ctest label e2e): deploy/demo.sh with every binary on ephemeral loopback ports, a
+# short session in a small warehouse with typed commands, then checks what a user gets: the five services
+# healthy (the demo probes them), every output file, counts scored against ground truth, every service
+# stopped by SIGTERM, and the SQLite database intact afterwards.
+# The tolerances are what the system reaches now, not the goal (zero double counts): a 40 s run with the
+# builtin detector measured 36 counted, precision 0.667, 5 double counts (services/inventory_mapping/README.md).
+#   demo_e2e_test.sh SOURCE_DIR BUILD_DIR
+set -euo pipefail
+source_dir="$1"
+build_dir="$2"
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cd "$work"
+export DEMO_OUT="$work/out" DEMO_WAREHOUSE=small DEMO_SECONDS="${E2E_SECONDS:-40}" DEMO_INPUT=text DEMO_SEED=11
+bash "$source_dir/deploy/demo.sh" "$build_dir" > "$work/demo.txt" 2>&1 || { cat "$work/demo.txt"; exit 1; }
+cat "$work/demo.txt"
+fail() { echo "demo_e2e_test: $*" >&2; exit 1; }
+grep -q "all five services report SERVING" "$work/demo.txt" || fail "the services were not all healthy"
+for file in map.png inventory.db counts.csv summary.json; do
+  [ -s "$DEMO_OUT/$file" ] || fail "out/$file is missing or empty"
+done
+[ "$(head -c 8 "$DEMO_OUT/map.png" | od -An -tx1 | tr -d ' \n')" = 89504e470d0a1a0a ] || fail "map.png is not a PNG"
+# No service outlives the demo.
+for ports in "$DEMO_OUT"/run/*.ports; do
+  port=$(sed -n 's/.*grpc=[^:]*:\([0-9]*\).*/\1/p' "$ports")
+  if "$build_dir/bin/rackscan-probe" --address "127.0.0.1:$port" --timeout_s 1 > /dev/null 2>&1; then
+    fail "a service still answers on port $port after the demo"
+  fi
+done
+python3 - "$DEMO_OUT" <<'PY'
+import json, sqlite3, sys
+out = sys.argv[1]
+summary = json.load(open(out + "/summary.json"))
+print("summary:", json.dumps(summary))
+for key in ("precision", "recall", "double_counts", "counted", "ground_truth_boxes", "seconds"):
+    assert key in summary, "summary.json has no " + key
+assert summary["counted"] >= 5, "only %d boxes counted" % summary["counted"]
+assert summary["double_counts"] * 4 <= summary["counted"], "double counts: %d of %d" % (
+    summary["double_counts"], summary["counted"])
+assert summary["precision"] >= 0.5, "precision %.3f < 0.5" % summary["precision"]
+db = sqlite3.connect("file:%s/inventory.db?mode=ro" % out, uri=True)
+assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok", "the database is damaged"
+rows = sum(1 for line in open(out + "/counts.csv") if line.startswith("item,"))
+assert rows == summary["counted"], "counts.csv has %d items, the summary %d" % (rows, summary["counted"])
+PY
+echo "demo_e2e_test: ok"
