@@ -10,7 +10,7 @@ namespace rackscan::mapping {
 namespace {
 
 // Cell edge over the expected k-neighbour radius: larger cells, fewer second rings.
-constexpr double kCellScale = 1.2;
+constexpr double kCellScale = 2.0;
 // Bounds that keep the cells non-degenerate (metres, square metres).
 constexpr double kMinCellM = 1e-4;
 constexpr double kMinAreaM2 = 1e-8;
@@ -34,10 +34,10 @@ class SparseGrid {
     for (int i = 0; i < n; ++i) keyed[i] = {Key(Coordinates(points[i])), i};
     std::sort(keyed.begin(), keyed.end());
     sorted_points_.resize(n);
-    slot_of_.resize(n);
+    original_of_.resize(n);
     for (int slot = 0; slot < n; ++slot) {
       sorted_points_[slot] = points[keyed[slot].second];
-      slot_of_[keyed[slot].second] = slot;
+      original_of_[slot] = keyed[slot].second;
       if (slot == 0 || keyed[slot].first != keyed[slot - 1].first) {
         cell_keys_.push_back(keyed[slot].first);
         cell_begin_.push_back(slot);
@@ -81,7 +81,7 @@ class SparseGrid {
   uint64_t cell_key(size_t c) const { return cell_keys_[c]; }
   int begin(size_t c) const { return cell_begin_[c]; }
   int end(size_t c) const { return cell_begin_[c + 1]; }
-  int slot_of(int point) const { return slot_of_[point]; }
+  int original_of(int slot) const { return original_of_[slot]; }
   const Eigen::Vector3f& sorted_point(int slot) const { return sorted_points_[slot]; }
   // Mean over the points of the number of points in their cell.
   double PointWeightedOccupancy() const {
@@ -97,7 +97,7 @@ class SparseGrid {
   double cell_;
   double inverse_cell_;
   std::vector<Eigen::Vector3f> sorted_points_;
-  std::vector<int> slot_of_;
+  std::vector<int> original_of_;
   std::vector<uint64_t> cell_keys_;
   std::vector<int> cell_begin_;
   std::vector<int> table_;
@@ -162,40 +162,56 @@ std::vector<int> StatisticalOutlierInliers(const std::vector<Eigen::Vector3f>& p
     }
   };
   const double max_ring = max_extent / cell + 1.0;
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3f query = points[i];
-    const int own_slot = grid.slot_of(i);
-    const Eigen::Array3i centre = grid.Coordinates(query);
-    for (int ring = 1;;) {
-      found = 0;
-      const double block_cells = std::pow(2.0 * ring + 1.0, 3);
-      if (block_cells > static_cast<double>(grid.occupied_cells())) {
-        // A large block: walk the occupied cells instead of the block's.
-        for (size_t c = 0; c < grid.occupied_cells(); ++c) {
-          if (((SparseGrid::Unpack(grid.cell_key(c)) - centre).abs() <= ring).all()) visit_cell(c, own_slot, query);
+  // The queries go cell by cell, so the occupied cells of the first block (ring 1) are looked up once per
+  // cell, not once per point.
+  std::vector<int> first_block;
+  for (size_t query_cell = 0; query_cell < grid.occupied_cells(); ++query_cell) {
+    const Eigen::Array3i centre = SparseGrid::Unpack(grid.cell_key(query_cell));
+    first_block.clear();
+    const Eigen::Array3i block_first = (centre - 1).max(0);
+    const Eigen::Array3i block_last = (centre + 1).min(static_cast<int>(kMaxCoordinate));
+    for (int x = block_first.x(); x <= block_last.x(); ++x) {
+      for (int y = block_first.y(); y <= block_last.y(); ++y) {
+        for (int z = block_first.z(); z <= block_last.z(); ++z) {
+          const int c = grid.Find(SparseGrid::Key(Eigen::Array3i(x, y, z)));
+          if (c >= 0) first_block.push_back(c);
         }
-      } else {
-        const Eigen::Array3i first = (centre - ring).max(0);
-        const Eigen::Array3i last = (centre + ring).min(static_cast<int>(kMaxCoordinate));
-        for (int x = first.x(); x <= last.x(); ++x) {
-          for (int y = first.y(); y <= last.y(); ++y) {
-            for (int z = first.z(); z <= last.z(); ++z) {
-              const int c = grid.Find(SparseGrid::Key(Eigen::Array3i(x, y, z)));
-              if (c >= 0) visit_cell(static_cast<size_t>(c), own_slot, query);
+      }
+    }
+    for (int own_slot = grid.begin(query_cell); own_slot < grid.end(query_cell); ++own_slot) {
+      const Eigen::Vector3f query = grid.sorted_point(own_slot);
+      for (int ring = 1;;) {
+        found = 0;
+        if (ring == 1) {
+          for (const int c : first_block) visit_cell(static_cast<size_t>(c), own_slot, query);
+        } else if (std::pow(2.0 * ring + 1.0, 3) > static_cast<double>(grid.occupied_cells())) {
+          // A large block: walk the occupied cells instead of the block's.
+          for (size_t c = 0; c < grid.occupied_cells(); ++c) {
+            if (((SparseGrid::Unpack(grid.cell_key(c)) - centre).abs() <= ring).all()) visit_cell(c, own_slot, query);
+          }
+        } else {
+          const Eigen::Array3i first = (centre - ring).max(0);
+          const Eigen::Array3i last = (centre + ring).min(static_cast<int>(kMaxCoordinate));
+          for (int x = first.x(); x <= last.x(); ++x) {
+            for (int y = first.y(); y <= last.y(); ++y) {
+              for (int z = first.z(); z <= last.z(); ++z) {
+                const int c = grid.Find(SparseGrid::Key(Eigen::Array3i(x, y, z)));
+                if (c >= 0) visit_cell(static_cast<size_t>(c), own_slot, query);
+              }
             }
           }
         }
+        const double reach = ring * cell;
+        if (ring >= max_ring || (found == k && best[k - 1] <= reach * reach)) break;
+        // The next block that can settle the query: the k-th distance found bounds the ring needed; with
+        // fewer than k found (an isolated point) the block doubles.
+        const int needed = found == k ? static_cast<int>(std::ceil(std::sqrt(best[k - 1]) / cell)) : 2 * ring;
+        ring = static_cast<int>(std::min(std::ceil(max_ring), static_cast<double>(std::max(ring + 1, needed))));
       }
-      const double reach = ring * cell;
-      if (ring >= max_ring || (found == k && best[k - 1] <= reach * reach)) break;
-      // The next block that can settle the query: the k-th distance found bounds the ring needed; with
-      // fewer than k found (an isolated point) the block doubles.
-      const int needed = found == k ? static_cast<int>(std::ceil(std::sqrt(best[k - 1]) / cell)) : 2 * ring;
-      ring = static_cast<int>(std::min(std::ceil(max_ring), static_cast<double>(std::max(ring + 1, needed))));
+      double sum = 0.0;
+      for (int j = 0; j < found; ++j) sum += std::sqrt(static_cast<double>(best[j]));
+      mean_distance[grid.original_of(own_slot)] = static_cast<float>(sum / k);
     }
-    double sum = 0.0;
-    for (int j = 0; j < found; ++j) sum += std::sqrt(static_cast<double>(best[j]));
-    mean_distance[i] = static_cast<float>(sum / k);
   }
 
   double sum = 0.0;
