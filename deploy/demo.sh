@@ -109,9 +109,12 @@ fi
 start=$(date +%s)
 while :; do
   elapsed=$(( $(date +%s) - start ))
-  counted=$("$bin/rackscan-wms" --address "$inventory" --json counts --session "$session" |
-    python3 -c 'import json,sys; print(json.load(sys.stdin).get("total",0))' 2>/dev/null || echo "?")
-  printf '\relapsed %4ds  counted boxes %s  ' "$elapsed" "$counted"
+  progress=$("$bin/rackscan-wms" --address "$inventory" --json sessions --warehouse main |
+    python3 -c 'import json,sys
+s=[x for x in json.load(sys.stdin).get("sessions",[]) if x.get("name")==sys.argv[1]]
+print("counted boxes %s  uncertain areas %s" % ((s[0].get("counted_items",0), s[0].get("uncertain_areas",0)) if s else ("?","?")))' "$session" \
+    2>/dev/null || echo "counted boxes ?  uncertain areas ?")
+  printf '\relapsed %4ds  %s  ' "$elapsed" "$progress"
   [ "$elapsed" -ge "$seconds" ] && break
   sleep 2
 done
