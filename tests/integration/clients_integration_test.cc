@@ -124,6 +124,15 @@ TEST_F(ClientsIntegrationTest, WmsRunsASessionFromStartToEndWithTheDocumentedExi
   ASSERT_EQ(Wms({"items", "--session", session, "--page-size", "5", "--json"}, &out), 0) << out;
   EXPECT_TRUE(FirstJsonLine(out)["items"].empty()) << out;
 
+  const std::string png = dir_ + "/map.png";
+  ASSERT_EQ(Wms({"render", "--session", session, "--out", png}, &out), 0) << out;
+  std::ifstream png_file(png, std::ios::binary);
+  std::string magic(8, '\0');
+  png_file.read(magic.data(), 8);
+  EXPECT_EQ(magic, std::string("\x89PNG\r\n\x1a\n", 8));
+  EXPECT_EQ(Wms({"render", "--session", session, "--out", png, "--pixels-per-metre", "-3"}, &out), 2) << out;
+  EXPECT_THAT(out, HasSubstr("--pixels-per-metre must be a positive number"));
+
   ASSERT_EQ(Wms({"end", "--session", session}, &out), 0) << out;
   EXPECT_THAT(out, HasSubstr("ended " + session));
 
@@ -141,6 +150,7 @@ TEST_F(ClientsIntegrationTest, WmsRejectsBadUsageWithExitCodeTwo) {
   EXPECT_THAT(out, HasSubstr("counts needs --session"));
   EXPECT_EQ(Wms({"counts", "--session", "x", "--group-by", "shelf"}, &out), 2) << out;
   EXPECT_EQ(Wms({"frobnicate"}, &out), 2) << out;
+  EXPECT_EQ(Wms({"render", "--session", "x"}, &out), 2) << out;
   EXPECT_EQ(RunCommand(BinaryPath("rackscan-wms"), {"sessions"}, &out), 2) << out;
   EXPECT_THAT(out, HasSubstr("--address"));
 }

@@ -3,8 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <utility>
 #include <numeric>
+#include <utility>
+#include <vector>
 
 namespace rackscan::mapping {
 namespace {
