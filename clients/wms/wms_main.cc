@@ -59,6 +59,15 @@ constexpr char kUsage[] =
     "Exit codes: 0 ok, 2 usage, 3 unreachable/deadline, 4 not found, 5 invalid argument/failed precondition, "
     "1 other.\n";
 
+// Writes `content` to `path` (replacing it); false, with a message on stderr, when it cannot.
+bool WriteFile(const std::string& path, const std::string& content) {
+  std::ofstream file(path, std::ios::binary | std::ios::trunc);
+  file << content;
+  file.close();
+  if (!file) std::cerr << "rackscan-wms: cannot write " << path << "\n";
+  return static_cast<bool>(file);
+}
+
 std::atomic<bool> g_interrupted{false};
 void OnInterrupt(int) { g_interrupted = true; }
 
@@ -305,13 +314,7 @@ class WmsClient {
       std::cout << response.content();
       return cli::kExitOk;
     }
-    std::ofstream file(out, std::ios::binary | std::ios::trunc);
-    file << response.content();
-    file.close();
-    if (!file) {
-      std::cerr << "rackscan-wms: cannot write " << out << "\n";
-      return cli::kExitOther;
-    }
+    if (!WriteFile(out, response.content())) return cli::kExitOther;
     std::cerr << "rackscan-wms: wrote " << response.content().size() << " bytes (" << response.mime_type() << ") to "
               << out << "\n";
     return cli::kExitOk;
@@ -334,13 +337,7 @@ class WmsClient {
     const grpc::Status status = stub_->RenderMap(&context, request, &response);
     if (!status.ok()) return Fail(status);
     const std::string out = args.Get("out");
-    std::ofstream file(out, std::ios::binary | std::ios::trunc);
-    file << response.png();
-    file.close();
-    if (!file) {
-      std::cerr << "rackscan-wms: cannot write " << out << "\n";
-      return cli::kExitOther;
-    }
+    if (!WriteFile(out, response.png())) return cli::kExitOther;
     if (json_) {
       std::cout << json{{"out", out}, {"bytes", response.png().size()}}.dump() << "\n";
     } else {
