@@ -143,9 +143,9 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
   const double duration_s = config.seconds > 0 ? config.seconds : route_s;
   std::set<int32_t> seen_boxes;
   detection::MatchResult alone;
-  // Why tracks did or did not reach the map: decision / skip reason / position issue -> count.
+  // Why tracks did or did not reach the map (decision or skip reason -> count), and why they were uncertain.
   std::map<std::string, int64_t> track_outcomes;
-  std::map<std::string, int64_t> position_issues;
+  std::map<std::string, int64_t> track_uncertainty;
   int64_t frames = 0;
   double map_ms_total = 0;
   double detector_ms_total = 0;
@@ -203,12 +203,12 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
             ++track_outcomes[absl::StrCat("skipped_", mapping::SkipReasonName(track.skip_reason))];
             break;
         }
-        if (track.uncertain_in_detection) ++position_issues["uncertain_in_detection"];
+        if (track.uncertain_in_detection) ++track_uncertainty["uncertain_in_detection"];
         for (const auto& [bit, name] : {std::pair{mapping::kPlaneTooFar, "plane_too_far"},
                                         std::pair{mapping::kTooFewInliers, "too_few_inliers"},
                                         std::pair{mapping::kNotFrontal, "not_frontal"},
                                         std::pair{mapping::kAtImageSide, "at_image_side"}}) {
-          if (track.position_issues & bit) ++position_issues[name];
+          if (track.position_issues & bit) ++track_uncertainty[name];
         }
       }
       const detection::MatchResult match = detection::MatchDetections(result->detections, truth_boxes, {}, kDetectorIou);
@@ -295,7 +295,7 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
       {"wall_seconds", wall_s},
       {"track_outcomes", track_outcomes},
       {"false_positive_details", false_positive_details},
-      {"track_uncertainty", position_issues},
+      {"track_uncertainty", track_uncertainty},
   };
   figures.ok = true;
   return figures;
