@@ -54,6 +54,8 @@ absl::StatusOr<ExplorationRunResult> RunExploration(ExplorationPolicy& policy, u
     absl::StatusOr<int> action = policy.ChooseAction(input);
     policy_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     if (!action.ok()) return action.status();
+    result.poses.push_back(input.pose);
+    result.actions.push_back(*action);
     absl::StatusOr<StepResult> step = env->Step(*action);
     if (!step.ok()) return step.status();
     record(env->elapsed_s(), env->coverage());

@@ -34,6 +34,9 @@ struct ExplorationRunResult {
   double final_coverage = 0.0;
   int steps = 0;
   double policy_ms_per_step = 0.0;  // wall time of ChooseAction, mean
+  // Per step: the pose before the step and the action chosen (for looking at where a policy stalls).
+  std::vector<Pose2> poses;
+  std::vector<int> actions;
 };
 
 // Resets the policy, runs it in the warehouse of `warehouse_seed`. INVALID_ARGUMENT for a non-positive budget

@@ -3,13 +3,15 @@
 // below that).
 //
 //   rackscan-eval explore --seed S --policy rl|frontier|random --minutes M [--seeds K] [--policy-path FILE]
-//                         [--sample-period-s 10] [--json]
+//                         [--sample-period-s 10] [--trace-dir DIR] [--json]
+// --trace-dir writes DIR/trace_SEED.csv: the pose before each step and the action chosen.
 //
 // Runs warehouses S, S+1, ..., S+K-1 (K = 1 by default). JSON (last stdout line): seed, policy, minutes,
 // coverage_curve (fraction of rack faces seen, one sample per period; with K > 1 the mean over the
 // warehouses), time_to_90_s and time_to_95_s (with K > 1 the mean over runs that reached it, null when none
 // did), collisions (total), uncertain_resolved (total), and per_seed[] with each run's figures.
 
+#include <fstream>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -17,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "absl/strings/str_cat.h"
 #include "services/navigation/exploration_policy.h"
 #include "services/navigation/explore/exploration_runner.h"
 #include "tests/eval/eval_registry.h"
@@ -47,6 +50,7 @@ int RunExploreEval(const eval::EvalArgs& args) {
   auto period = args.GetDouble("sample-period-s", 10.0);
   const std::string backend = args.GetString("policy", "rl");
   const std::string policy_path = args.GetString("policy-path", "");
+  const std::string trace_dir = args.GetString("trace-dir", "");
   const bool json = args.GetBool("json");
   for (const absl::Status& s : {seed.status(), seeds.status(), minutes.status(), period.status(), args.Finish()}) {
     if (!s.ok()) {
@@ -94,6 +98,19 @@ int RunExploreEval(const eval::EvalArgs& args) {
     if (mean_curve.empty()) mean_curve.assign(result->coverage_curve.size(), 0.0);
     for (size_t i = 0; i < mean_curve.size() && i < result->coverage_curve.size(); ++i) {
       mean_curve[i] += result->coverage_curve[i] / static_cast<double>(*seeds);
+    }
+    if (!trace_dir.empty()) {
+      const std::string path = absl::StrCat(trace_dir, "/trace_", warehouse_seed, ".csv");
+      std::ofstream trace(path, std::ios::trunc);
+      trace << "step,x_m,y_m,yaw_rad,action\n";
+      for (size_t i = 0; i < result->poses.size(); ++i) {
+        trace << i << "," << result->poses[i].x_m << "," << result->poses[i].y_m << "," << result->poses[i].yaw_rad << ","
+              << result->actions[i] << "\n";
+      }
+      if (!trace) {
+        std::cerr << "explore: cannot write " << path << "\n";
+        return 1;
+      }
     }
     t90.push_back(result->time_to_90_s);
     t95.push_back(result->time_to_95_s);

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "services/navigation/exploration_policy.h"
 #include "services/navigation/explore/exploration_runner.h"
 #include "services/navigation/explore/frontier_policy.h"
@@ -39,6 +42,35 @@ TEST(ExploreEvalTest, FrontierCoversMoreThanRandomWithoutCollisions) {
   const double random = MeanFinalCoverage("random", &random_collisions);
   EXPECT_EQ(frontier_collisions, 0);
   EXPECT_GT(frontier, random);
+}
+
+// Warehouse 3 once trapped the frontier follower in a forward-left / backward-left loop after one minute
+// (coverage stuck at 0.10 for ten minutes); the stagnation check gives the goal up. Now 0.66.
+TEST(ExploreEvalTest, FrontierDoesNotStallInAManoeuvreThatUndoesItself) {
+  ExplorationPolicyOptions policy_options;
+  policy_options.backend = "frontier";
+  absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateExplorationPolicy(policy_options);
+  ASSERT_TRUE(policy.ok()) << policy.status();
+  ExplorationRunOptions options;
+  options.minutes = 10.0;
+  absl::StatusOr<ExplorationRunResult> result = RunExploration(**policy, 3, options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->collisions, 0);
+  EXPECT_GE(result->final_coverage, 0.4);
+  // The first loop (forward-left / backward-left) is gone for the whole first 7 minutes: never 2 simulated
+  // minutes within 1 m. (After 7.7 minutes a forward / backward shuffle at a wall remains, without a
+  // diagnosis yet: navigation/README.md.)
+  constexpr size_t kWindowSteps = 240;
+  constexpr size_t kCheckedSteps = 840;
+  ASSERT_GE(result->poses.size(), kCheckedSteps + kWindowSteps);
+  for (size_t i = 0; i < kCheckedSteps; i += 20) {
+    double farthest_m = 0.0;
+    for (size_t j = i; j < i + kWindowSteps; ++j) {
+      farthest_m = std::max(farthest_m, std::hypot(result->poses[j].x_m - result->poses[i].x_m,
+                                                   result->poses[j].y_m - result->poses[i].y_m));
+    }
+    ASSERT_GT(farthest_m, 1.0) << "stalled from step " << i;
+  }
 }
 
 TEST(ExploreEvalTest, RunRejectsANonPositiveBudget) {

@@ -1,6 +1,7 @@
 #include "services/navigation/explore/frontier_policy.h"
 
 #include <algorithm>
+#include <deque>
 #include <cmath>
 #include <limits>
 #include <queue>
@@ -36,6 +37,7 @@ class FrontierPolicy : public ExplorationPolicy {
     BuildWindow(input.pose);
     std::vector<Eigen::Vector2d> path = PlanToClosestGoal(*input.ego, input.pose);
     TrackProgress(path, input.pose);
+    TrackStagnation(path, input.pose);
     return FollowPath(path, input);
   }
 
@@ -48,6 +50,7 @@ class FrontierPolicy : public ExplorationPolicy {
     goal_ = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
     best_goal_distance_m_ = std::numeric_limits<double>::infinity();
     steps_without_progress_ = 0;
+    recent_positions_.clear();
   }
 
   std::string Name() const override { return "frontier"; }
@@ -70,6 +73,23 @@ class FrontierPolicy : public ExplorationPolicy {
       steps_without_progress_ = 0;
       best_goal_distance_m_ = std::numeric_limits<double>::infinity();
     }
+  }
+
+  // A vehicle that stays within stagnation_radius_m for stagnation_steps steps (a manoeuvre that undoes
+  // itself, or goals that take turns) gives up the goal it is heading for, whatever the goal tracking says.
+  void TrackStagnation(const std::vector<Eigen::Vector2d>& path, const Pose2& pose) {
+    const Eigen::Vector2d position(pose.x_m, pose.y_m);
+    recent_positions_.push_back(position);
+    if (static_cast<int>(recent_positions_.size()) <= options_.stagnation_steps) return;
+    recent_positions_.pop_front();
+    const Eigen::Vector2d& oldest = recent_positions_.front();
+    for (const Eigen::Vector2d& p : recent_positions_) {
+      if ((p - oldest).norm() > options_.stagnation_radius_m) return;
+    }
+    if (!path.empty()) blacklist_.push_back(path.back());
+    hold_steps_left_ = 0;
+    reversing_ = false;
+    recent_positions_.clear();
   }
 
   bool Blacklisted(const Eigen::Vector2d& point) const {
@@ -386,6 +406,7 @@ class FrontierPolicy : public ExplorationPolicy {
   int win_h_ = 0;
   bool reversing_ = false;
   std::vector<Eigen::Vector2d> blacklist_;
+  std::deque<Eigen::Vector2d> recent_positions_;
   Eigen::Vector2d goal_ = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
   double best_goal_distance_m_ = std::numeric_limits<double>::infinity();
   int steps_without_progress_ = 0;
@@ -442,10 +463,10 @@ absl::StatusOr<std::unique_ptr<ExplorationPolicy>> CreateFrontierPolicy(const Fr
       !(options.inflation_radius_m >= 0.0) || !(options.soft_clearance_m > 0.0) || !(options.lookahead_m > 0.0) ||
       !(options.horizon_s > 0.0) || !(options.control_step_s > 0.0) || !(options.footprint_radius_m > 0.0) ||
       options.footprint_front_x_m < options.footprint_rear_x_m || options.ego.size_px < 2 ||
-      !(options.ego.metres_per_pixel > 0.0)) {
+      !(options.ego.metres_per_pixel > 0.0) || options.stagnation_steps < 1 || !(options.stagnation_radius_m > 0.0)) {
     return absl::InvalidArgumentError(
-        "frontier options: sizes, ranges, radii, lookahead and times must be > 0, rays >= 4, map_size_m >= "
-        "planning_window_m, footprint_front_x_m >= footprint_rear_x_m");
+        "frontier options: sizes, ranges, radii, lookahead and times must be > 0, rays >= 4, stagnation_steps "
+        ">= 1, map_size_m >= planning_window_m, footprint_front_x_m >= footprint_rear_x_m");
   }
   return std::make_unique<FrontierPolicy>(options, *model);
 }

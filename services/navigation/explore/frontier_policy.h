@@ -16,7 +16,8 @@
 //      safety_margin_m to a known obstacle, the safe action whose rollout ends closest to the pursuit point is
 //      taken instead (backward actions cost extra).
 // A goal the vehicle does not get closer to for stuck_steps steps is given up (goals within blacklist_radius_m
-// of it are skipped from then on). With no reachable goal left it keeps moving along the safest action.
+// of it are skipped from then on); so is the current goal when the vehicle stays within stagnation_radius_m
+// for stagnation_steps steps (an oscillating manoeuvre). With no reachable goal left it keeps moving along the safest action.
 //
 // Threading: one instance per vehicle; calls serialized by the caller.
 
@@ -57,6 +58,9 @@ struct FrontierPolicyOptions {
   int stuck_steps = 20;                // a goal not approached by progress_m in this many steps is given up
   double progress_m = 0.5;
   double blacklist_radius_m = 1.5;     // goals this close to a given-up goal are skipped
+  // A vehicle that stays within stagnation_radius_m for stagnation_steps steps gives up its current goal.
+  int stagnation_steps = 30;
+  double stagnation_radius_m = 1.0;
   int fallback_hold_steps = 4;         // a fallback action is held this many further steps while safe
   double fast_min_path_m = 3.0;        // the fast action needs this much straight path left
   double fast_clearance_m = 1.5;       // the fast action needs this much footprint margin
