@@ -98,6 +98,8 @@ json SessionJson(const v1::Session& s) {
               {"end_time", cli::FormatUnixSeconds(Seconds(s.end_time()))},
               {"counted_items", s.counted_items()},
               {"uncertain_areas", s.uncertain_areas()},
+              {"frames_mapped", s.frames_mapped()},
+              {"face_coverage", s.face_coverage()},
               {"vehicle_ids", std::vector<std::string>(s.vehicle_ids().begin(), s.vehicle_ids().end())}};
 }
 
@@ -177,9 +179,11 @@ class WmsClient {
     for (const auto& s : sessions) {
       rows.push_back({s.name(), StateName(s.state()), s.zone(), cli::FormatUnixSeconds(Seconds(s.start_time())),
                       cli::FormatUnixSeconds(Seconds(s.end_time())), absl::StrCat(s.counted_items()),
-                      absl::StrCat(s.uncertain_areas()), Join(s.vehicle_ids())});
+                      absl::StrCat(s.uncertain_areas()), absl::StrCat(s.frames_mapped()),
+                      absl::StrFormat("%.3f", s.face_coverage()), Join(s.vehicle_ids())});
     }
-    std::cout << cli::FormatTable({"name", "state", "zone", "started", "ended", "counted", "uncertain", "vehicles"},
+    std::cout << cli::FormatTable({"name", "state", "zone", "started", "ended", "counted", "uncertain", "frames",
+                                   "coverage", "vehicles"},
                                   rows);
     return cli::kExitOk;
   }

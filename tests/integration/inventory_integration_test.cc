@@ -100,6 +100,17 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
     v1::CountItemsResponse response;
     EXPECT_TRUE(stub_->CountItems(&context, request, &response).ok());
   }
+  {
+    // The session reports its progress: frames mapped; no layout was imported, so no face coverage.
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::GetSessionRequest request;
+    request.set_name(session.name());
+    v1::GetSessionResponse response;
+    ASSERT_TRUE(stub_->GetSession(&context, request, &response).ok());
+    EXPECT_GT(response.session().frames_mapped(), 0u);
+    EXPECT_EQ(response.session().face_coverage(), 0.0);
+  }
   // Bad requests get the right codes and the service keeps serving.
   {
     grpc::ClientContext context;

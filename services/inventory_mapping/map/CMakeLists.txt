@@ -26,3 +26,13 @@ rackscan_add_test(statistical_outlier_removal_test
 rackscan_add_benchmark(map_creator_benchmark
   SOURCES map_creator_benchmark.cc
   DEPS rackscan_map_creator rackscan_map_synthetic_scene)
+
+# Rack face coverage of a session (how much of the layout's faces the cameras have looked at).
+rackscan_add_library(rackscan_rack_face_coverage
+  SOURCES rack_face_coverage.cc
+  DEPS rackscan_depth Eigen3::Eigen absl::status absl::statusor absl::strings)
+
+rackscan_add_test(rack_face_coverage_test
+  SOURCES rack_face_coverage_test.cc
+  DEPS rackscan_rack_face_coverage
+  LABEL unit)

@@ -182,9 +182,31 @@ absl::Status InventoryMappingService::Activate(const SessionRecord& record) {
   if (!objects.empty()) {
     if (absl::Status status = (*pipeline)->mutable_map()->Restore(std::move(objects)); !status.ok()) return status;
   }
+  std::optional<mapping::RackFaceCoverage> coverage;
+  absl::StatusOr<WarehouseLayout> layout = store_->GetLayout(ParentOf(record.name));
+  if (layout.ok() && !layout->racks.empty()) {
+    std::vector<Cuboid> footprints;
+    for (const LayoutRack& rack : layout->racks) footprints.push_back(rack.footprint);
+    absl::StatusOr<mapping::RackFaceCoverage> created =
+        mapping::RackFaceCoverage::Create(footprints, mapping::FaceCoverageOptions{});
+    if (!created.ok()) return created.status();
+    coverage = std::move(*created);
+  }
   std::lock_guard<std::mutex> lock(session_mutex_);
-  active_ = std::make_unique<ActiveSession>(ActiveSession{record, std::move(*pipeline)});
+  active_ = std::make_unique<ActiveSession>(ActiveSession{record, std::move(*pipeline), std::move(coverage)});
+  std::lock_guard<std::mutex> progress_lock(progress_mutex_);
+  progress_ = Progress{record.name, 0, 0.0};
   return absl::OkStatus();
+}
+
+v1::Session InventoryMappingService::SessionWithProgress(const SessionRecord& record) const {
+  v1::Session session = ToProto(record);
+  std::lock_guard<std::mutex> lock(progress_mutex_);
+  if (progress_.session == record.name) {
+    session.set_frames_mapped(progress_.frames_mapped);
+    session.set_face_coverage(progress_.face_coverage);
+  }
+  return session;
 }
 
 void InventoryMappingService::Start() {
@@ -238,6 +260,14 @@ void InventoryMappingService::OnFrame(const v1::Frame& frame) {
     return;
   }
   ++frames_mapped_;
+  if (active_->coverage.has_value()) {
+    active_->coverage->Observe(input.world_from_vehicle * input.vehicle_from_camera, input.intrinsics);
+  }
+  {
+    std::lock_guard<std::mutex> progress_lock(progress_mutex_);
+    ++progress_.frames_mapped;
+    progress_.face_coverage = active_->coverage.has_value() ? active_->coverage->coverage() : 0.0;
+  }
   std::vector<v1::WatchInventoryResponse> changes;
   const uint64_t counted = static_cast<uint64_t>(active_->pipeline->map().certain_count());
   for (const ItemRecord& item : batch.upsert_items) {
@@ -292,7 +322,7 @@ grpc::Status InventoryMappingService::StartSession(grpc::ServerContext*, const v
   if (!record.ok()) return ToGrpcStatus(record.status());
   if (absl::Status status = Activate(*record); !status.ok()) return ToGrpcStatus(status);
   spdlog::info("started session {} for {} vehicle(s)", record->name, vehicles.size());
-  *response->mutable_session() = ToProto(*record);
+  *response->mutable_session() = SessionWithProgress(*record);
   return grpc::Status::OK;
 }
 
@@ -300,7 +330,7 @@ grpc::Status InventoryMappingService::GetSession(grpc::ServerContext*, const v1:
                                                  v1::GetSessionResponse* response) {
   absl::StatusOr<SessionRecord> record = store_->GetSession(request->name());
   if (!record.ok()) return ToGrpcStatus(record.status());
-  *response->mutable_session() = ToProto(*record);
+  *response->mutable_session() = SessionWithProgress(*record);
   return grpc::Status::OK;
 }
 
@@ -309,7 +339,7 @@ grpc::Status InventoryMappingService::ListSessions(grpc::ServerContext*, const v
   absl::StatusOr<Page<SessionRecord>> page =
       store_->ListSessions(request->parent(), request->page_size(), request->page_token());
   if (!page.ok()) return ToGrpcStatus(page.status());
-  for (const SessionRecord& record : page->entries) *response->add_sessions() = ToProto(record);
+  for (const SessionRecord& record : page->entries) *response->add_sessions() = SessionWithProgress(record);
   response->set_next_page_token(page->next_page_token);
   return grpc::Status::OK;
 }
@@ -326,7 +356,12 @@ grpc::Status InventoryMappingService::EndSession(grpc::ServerContext*, const v1:
   ended.set_change(v1::INVENTORY_CHANGE_SESSION_ENDED);
   ended.set_counted_items(record->counted_items);
   Publish(request->name(), {ended});
-  *response->mutable_session() = ToProto(*record);
+  // The final progress goes out with the ended session once, then the session no longer reports any.
+  *response->mutable_session() = SessionWithProgress(*record);
+  {
+    std::lock_guard<std::mutex> progress_lock(progress_mutex_);
+    if (progress_.session == request->name()) progress_ = Progress{};
+  }
   return grpc::Status::OK;
 }
 

@@ -12,12 +12,14 @@
 #include <list>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 
 #include "absl/status/statusor.h"
 #include "common/sensing_client.h"
 #include "rackscan/v1/inventory_mapping.grpc.pb.h"
 #include "rackscan/v1/inventory_mapping_options.pb.h"
+#include "services/inventory_mapping/map/rack_face_coverage.h"
 #include "services/inventory_mapping/pipeline/inventory_pipeline.h"
 #include "services/inventory_mapping/store/inventory_store.h"
 
@@ -59,6 +61,14 @@ class InventoryMappingService final : public v1::InventoryMappingService::Servic
   struct ActiveSession {
     SessionRecord record;
     std::unique_ptr<InventoryPipeline> pipeline;
+    std::optional<mapping::RackFaceCoverage> coverage;  // empty without a layout for the warehouse
+  };
+  // What GetSession and ListSessions report of the active session, kept apart from active_ so that they
+  // do not wait for a frame being mapped.
+  struct Progress {
+    std::string session;
+    uint64_t frames_mapped = 0;
+    double face_coverage = 0.0;
   };
   struct Watcher {
     std::string session;
@@ -80,6 +90,10 @@ class InventoryMappingService final : public v1::InventoryMappingService::Servic
 
   std::mutex session_mutex_;  // guards active_ and serializes the pipeline
   std::unique_ptr<ActiveSession> active_;
+  mutable std::mutex progress_mutex_;  // guards progress_
+  Progress progress_;
+  // Session proto of `record` with the progress fields when it is the active session.
+  v1::Session SessionWithProgress(const SessionRecord& record) const;
 
   std::mutex watch_mutex_;  // guards watchers_ and change_version_
   std::condition_variable changed_;
