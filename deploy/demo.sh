@@ -2,15 +2,19 @@
 # make demo: the main job on loopback. Starts sensing, the simulator (a medium warehouse), inventory mapping,
 # vehicle detection, navigation and speech intent; says "start counting" and "explore" as an operator would
 # (WAVs made by espeak-ng, through the speech service; DEMO_INPUT=text types them; a misheard WAV falls back
-# to typing, and says so); shows progress on one line; at the time limit stops
-# every service with SIGTERM and writes out/map.png, out/inventory.db, out/counts.csv, out/counts_by_rack.txt and
-# out/summary.json (the counts scored against the simulator's ground truth by `rackscan-eval score-map`).
-#   DEMO_SECONDS (default 180)  DEMO_WAREHOUSE (medium)  DEMO_AGVS (1)  DEMO_SEED (7)  DEMO_OUT (out)
+# to typing, and says so); shows progress on one line (elapsed time, frames mapped, counted boxes, uncertain
+# areas, rack face coverage); ends when the coverage goal or the time limit is reached; prints the counts per
+# rack against the simulator's ground truth; stops every service with SIGTERM and writes out/map.png,
+# out/inventory.db, out/counts.csv, out/counts_by_rack.txt and out/summary.json (the counts scored against the
+# ground truth by `rackscan-eval score-map`).
+#   DEMO_SECONDS (time limit, default 180)  DEMO_COVERAGE (face coverage goal in [0, 1], default 0.9)
+#   DEMO_WAREHOUSE (medium)  DEMO_AGVS (1)  DEMO_SEED (7)  DEMO_OUT (out)
 set -euo pipefail
 build_dir="${1:-build}"
 bin="$build_dir/bin"
 out="${DEMO_OUT:-out}"
 seconds="${DEMO_SECONDS:-180}"
+coverage_goal="${DEMO_COVERAGE:-0.9}"
 warehouse="${DEMO_WAREHOUSE:-medium}"
 agvs="${DEMO_AGVS:-1}"
 seed="${DEMO_SEED:-7}"
@@ -107,18 +111,25 @@ if [ -z "$session" ]; then
   exit 1
 fi
 start=$(date +%s)
+ended_by="time limit"
 while :; do
   elapsed=$(( $(date +%s) - start ))
+  # Prints the progress line's fields, then "goal" when the coverage goal is reached.
   progress=$("$bin/rackscan-wms" --address "$inventory" --json sessions --warehouse main |
     python3 -c 'import json,sys
 s=[x for x in json.load(sys.stdin).get("sessions",[]) if x.get("name")==sys.argv[1]]
-print("counted boxes %s  uncertain areas %s" % ((s[0].get("counted_items",0), s[0].get("uncertain_areas",0)) if s else ("?","?")))' "$session" \
-    2>/dev/null || echo "counted boxes ?  uncertain areas ?")
-  printf '\relapsed %4ds  %s  ' "$elapsed" "$progress"
+if not s: print("frames ?  counted boxes ?  uncertain areas ?  coverage ?"); sys.exit()
+s=s[0]; c=s.get("face_coverage",0.0)
+print("frames %d  counted boxes %d  uncertain areas %d  coverage %.0f %%%s" % (s.get("frames_mapped",0),
+      s.get("counted_items",0), s.get("uncertain_areas",0), 100*c, "  goal" if c>=float(sys.argv[2]) else ""))' \
+    "$session" "$coverage_goal" 2>/dev/null || echo "frames ?  counted boxes ?  uncertain areas ?  coverage ?")
+  printf '\relapsed %4ds  %s  ' "$elapsed" "${progress%  goal}"
+  if [[ "$progress" == *"  goal" ]]; then ended_by="coverage goal"; break; fi
   [ "$elapsed" -ge "$seconds" ] && break
   sleep 2
 done
 echo
+echo "demo: ended at the $ended_by after $elapsed s"
 vehicle_detection=$(address_of "$run/vehicle_detection.ports")
 for address in "$sensing" "$navigation" "$inventory" "$vehicle_detection" "$speech"; do
   "$bin/rackscan-probe" --address "$address" --timeout_s 5 > /dev/null ||
@@ -131,14 +142,20 @@ echo "demo: all five services report SERVING"
 "$bin/rackscan-wms" --address "$inventory" render --session "$session" --out "$out/map.png"
 "$bin/rackscan-eval" score-map --counts "$out/counts.csv" --truth "$run/truth.json" --json > "$run/score.json"
 "$bin/rackscan-wms" --address "$inventory" end --session "$session" || true
-python3 - "$out/summary.json" "$session" "$seconds" "$warehouse" "$agvs" "$seed" "$run/score.json" <<'PY'
-import json, sys
-path, session, seconds, warehouse, agvs, seed, score_path = sys.argv[1:]
+python3 - "$out/summary.json" "$session" "$elapsed" "$warehouse" "$agvs" "$seed" "$run/score.json" "$ended_by" \
+  "$progress" <<'PY'
+import json, re, sys
+path, session, seconds, warehouse, agvs, seed, score_path, ended_by, progress = sys.argv[1:]
 score = json.load(open(score_path))
+coverage = re.search(r"coverage (\d+) %", progress)
 summary = {"session": session, "warehouse": warehouse, "agvs": int(agvs), "seed": int(seed),
-           "seconds": int(seconds)}
+           "seconds": int(seconds), "ended_by": ended_by,
+           "face_coverage": int(coverage.group(1)) / 100 if coverage else None}
 summary.update(score)
 json.dump(summary, open(path, "w"), indent=1)
+print("%-10s %8s %8s %8s" % ("rack", "counted", "truth", "matched"))
+for rack in score["per_rack"]:
+    print("%-10s %8d %8d %8d" % (rack["rack"] or "(none)", rack["counted"], rack["truth"], rack["matched"]))
 print("demo: counted %d boxes of %d; precision %.3f, recall %.3f (of every box in the warehouse), "
       "double counts %d, uncertain areas %d" % (score["counted"], score["ground_truth_boxes"], score["precision"],
                                                 score["recall"], score["double_counts"], score["uncertain_areas"]))

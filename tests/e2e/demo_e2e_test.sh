@@ -17,6 +17,8 @@ bash "$source_dir/deploy/demo.sh" "$build_dir" > "$work/demo.txt" 2>&1 || { cat 
 cat "$work/demo.txt"
 fail() { echo "demo_e2e_test: $*" >&2; exit 1; }
 grep -q "all five services report SERVING" "$work/demo.txt" || fail "the services were not all healthy"
+grep -q "frames [1-9][0-9]*  counted boxes" "$work/demo.txt" || fail "the progress line never showed a mapped frame"
+grep -q "demo: ended at the " "$work/demo.txt" || fail "the demo did not say why it ended"
 for file in map.png inventory.db counts.csv summary.json; do
   [ -s "$DEMO_OUT/$file" ] || fail "out/$file is missing or empty"
 done
@@ -42,6 +44,11 @@ assert summary["precision"] >= 0.5, "precision %.3f < 0.5" % summary["precision"
 db = sqlite3.connect("file:%s/inventory.db?mode=ro" % out, uri=True)
 assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok", "the database is damaged"
 rows = sum(1 for line in open(out + "/counts.csv") if line.startswith("item,"))
+racks = summary["per_rack"]
+assert sum(r["counted"] for r in racks) == summary["counted"], "per_rack counted does not add up"
+assert sum(r["truth"] for r in racks) == summary["ground_truth_boxes"], "per_rack truth does not add up"
+assert all(r["matched"] <= r["truth"] for r in racks), "a rack matched more boxes than it holds"
+assert 0.0 < summary["face_coverage"] <= 1.0, "face coverage %s after a run" % summary["face_coverage"]
 assert rows == summary["counted"], "counts.csv has %d items, the summary %d" % (rows, summary["counted"])
 PY
 echo "demo_e2e_test: ok"

@@ -6,6 +6,9 @@
 // Rows of kind "item" are the counted boxes; "uncertain_detection" / "uncertain_position" rows are the
 // uncertain areas. recall is over every ground-truth box of the warehouse (a short run that never saw part of
 // it scores low; `rackscan-eval inventory` scores recall over the boxes the route saw).
+// per_rack lists, for each rack of either side, the boxes counted on it (the CSV's rack column, from the
+// layout), its ground-truth boxes (the rack of a truth box is its location code up to the rack,
+// "A01-R01-L2-B03" -> "A01-R01", the store's naming of simulator layouts) and how many of those were matched.
 
 #include <fstream>
 #include <iostream>
@@ -34,8 +37,22 @@ int Fail(const std::string& message) {
 
 struct Inventory {
   std::vector<ScoredObject> counted;
+  std::vector<std::string> counted_rack;  // per counted box; "" outside every rack or without the column
   std::vector<ScoredObject> uncertain;
 };
+
+struct Truth {
+  std::vector<Cuboid> boxes;
+  std::vector<std::string> rack;  // per box
+};
+
+// "A01-R01-L2-B03" -> "A01-R01"; a code without two dashes is its own rack.
+std::string RackOfLocationCode(const std::string& code) {
+  const size_t first = code.find('-');
+  if (first == std::string::npos) return code;
+  const size_t second = code.find('-', first + 1);
+  return second == std::string::npos ? code : code.substr(0, second);
+}
 
 absl::StatusOr<Inventory> ReadCountsCsv(const std::string& path) {
   std::ifstream in(path);
@@ -77,6 +94,7 @@ absl::StatusOr<Inventory> ReadCountsCsv(const std::string& path) {
     const std::string& kind = fields[column["kind"]];
     if (kind == "item") {
       inventory.counted.push_back(object);
+      inventory.counted_rack.push_back(column.count("rack") ? fields[column["rack"]] : "");
     } else if (kind.rfind("uncertain", 0) == 0) {
       inventory.uncertain.push_back(object);
     } else {
@@ -86,7 +104,7 @@ absl::StatusOr<Inventory> ReadCountsCsv(const std::string& path) {
   return inventory;
 }
 
-absl::StatusOr<std::vector<Cuboid>> ReadTruthJson(const std::string& path) {
+absl::StatusOr<Truth> ReadTruthJson(const std::string& path) {
   std::ifstream in(path);
   if (!in) return absl::NotFoundError(absl::StrCat("cannot read --truth ", path));
   const nlohmann::json json = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
@@ -94,12 +112,13 @@ absl::StatusOr<std::vector<Cuboid>> ReadTruthJson(const std::string& path) {
     return absl::InvalidArgumentError(
         absl::StrCat(path, " is not a ground-truth file with a 'boxes' array (from `rackscan-sim --truth_out`)"));
   }
-  std::vector<Cuboid> truth;
+  Truth truth;
   for (const nlohmann::json& box : json["boxes"]) {
     const nlohmann::json& cuboid = box.value("cuboid", nlohmann::json());
     if (!cuboid.is_object() || !cuboid.contains("center_m") || !cuboid.contains("size_m") ||
         cuboid["center_m"].size() != 3 || cuboid["size_m"].size() != 3) {
-      return absl::InvalidArgumentError(absl::StrCat(path, ": box ", truth.size(), " has no cuboid with center_m and size_m"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ": box ", truth.boxes.size(), " has no cuboid with center_m and size_m"));
     }
     Cuboid c;
     for (int i = 0; i < 3; ++i) {
@@ -107,7 +126,9 @@ absl::StatusOr<std::vector<Cuboid>> ReadTruthJson(const std::string& path) {
       c.size_m[i] = cuboid["size_m"][i].get<double>();
     }
     c.yaw_rad = cuboid.value("yaw_rad", 0.0);
-    truth.push_back(c);
+    truth.boxes.push_back(c);
+    const nlohmann::json code = box.value("location_code", nlohmann::json());
+    truth.rack.push_back(code.is_string() ? RackOfLocationCode(code.get<std::string>()) : "");
   }
   return truth;
 }
@@ -120,21 +141,40 @@ int RunScoreMap(const eval::EvalArgs& args) {
   if (counts_path.empty() || truth_path.empty()) return Fail("give --counts counts.csv and --truth truth.json");
   absl::StatusOr<Inventory> inventory = ReadCountsCsv(counts_path);
   if (!inventory.ok()) return Fail(std::string(inventory.status().message()));
-  absl::StatusOr<std::vector<Cuboid>> truth = ReadTruthJson(truth_path);
+  absl::StatusOr<Truth> truth = ReadTruthJson(truth_path);
   if (!truth.ok()) return Fail(std::string(truth.status().message()));
-  const MapScore score = ScoreMap(inventory->counted, inventory->uncertain, *truth);
+  const MapScore score = ScoreMap(inventory->counted, inventory->uncertain, truth->boxes);
+  struct RackTally {
+    int64_t counted = 0;
+    int64_t truth = 0;
+    int64_t matched = 0;
+  };
+  std::map<std::string, RackTally> racks;
+  for (const std::string& rack : inventory->counted_rack) ++racks[rack].counted;
+  for (size_t i = 0; i < truth->boxes.size(); ++i) {
+    RackTally& tally = racks[truth->rack[i]];
+    ++tally.truth;
+    if (score.matched[i]) ++tally.matched;
+  }
+  nlohmann::json per_rack = nlohmann::json::array();
+  for (const auto& [rack, tally] : racks) {
+    per_rack.push_back({{"rack", rack}, {"counted", tally.counted}, {"truth", tally.truth},
+                        {"matched", tally.matched}});
+  }
+  const size_t truth_boxes = truth->boxes.size();
   const nlohmann::json result = {
       {"counted", score.counted},
-      {"ground_truth_boxes", truth->size()},
+      {"ground_truth_boxes", truth_boxes},
       {"true_positives", score.true_positives},
       {"false_positives", score.false_positives},
       {"double_counts", score.double_counts},
       {"precision", score.Precision()},
-      {"recall", truth->empty() ? 0.0 : static_cast<double>(score.true_positives) / truth->size()},
+      {"recall", truth_boxes == 0 ? 0.0 : static_cast<double>(score.true_positives) / truth_boxes},
       {"uncertain_areas", inventory->uncertain.size()},
       {"uncertain_true", score.uncertain_true},
       {"uncertain_false", score.uncertain_false},
       {"mean_position_error_m", score.MeanPositionErrorM()},
+      {"per_rack", per_rack},
   };
   std::cout << (json ? result.dump() : result.dump(2)) << "\n";
   return kExitOk;
