@@ -2,6 +2,7 @@
 //
 //   rackscan-train-detector --seed S --out FILE [--train-seeds A-B] [--frames N] [--epochs E]
 //       [--batch B] [--lr 0.002] [--threads T] [--validation-seeds K] [--max-train-minutes M] [--log CSV]
+//       [--init WEIGHTS]   (start from these weights instead of a seeded random initialisation)
 
 #include <cstdint>
 #include <iostream>
@@ -17,7 +18,7 @@ namespace {
 
 constexpr char kUsage[] =
     "usage: rackscan-train-detector --seed S --out FILE [--train-seeds A-B] [--frames N] [--epochs E] [--batch B]\n"
-    "       [--lr LR] [--threads T] [--validation-seeds K] [--max-train-minutes M] [--log CSV]\n";
+    "       [--lr LR] [--threads T] [--validation-seeds K] [--max-train-minutes M] [--log CSV] [--init WEIGHTS]\n";
 
 int Fail(const std::string& message) {
   std::cerr << "rackscan-train-detector: " << message << "\n" << kUsage;
@@ -42,6 +43,8 @@ int main(int argc, char** argv) {
       have_seed = ok;
     } else if (name == "out") {
       options.out_path = value;
+    } else if (name == "init") {
+      options.init_weights_path = value;
     } else if (name == "log") {
       options.log_path = value;
     } else if (name == "train-seeds") {

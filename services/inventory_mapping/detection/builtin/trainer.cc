@@ -294,6 +294,10 @@ absl::Status TrainBoxDetector(const TrainOptions& options) {
                                train.size(), train_boxes, validation.size(), render_s);
 
   BoxNet net;
+  if (!options.init_weights_path.empty()) {
+    if (absl::Status status = LoadBoxNetWeights(options.init_weights_path, net); !status.ok()) return status;
+    std::cerr << "starting from weights " << options.init_weights_path << "\n";
+  }
   net->train();
   torch::optim::Adam optimizer(net->parameters(), torch::optim::AdamOptions(options.learning_rate));
   std::mt19937_64 random(options.seed);

@@ -35,9 +35,11 @@ struct TrainOptions {
   double learning_rate = 2e-3;      // Adam, cosine decay to 5 % over the run
   int threads = 2;                  // libtorch and render threads
   double max_train_minutes = 0.0;   // wall-clock cap on the training loop; 0 = none
+  std::string init_weights_path;    // RSBD weights to start from (fine-tuning); empty = seeded random init
 };
 
-// Renders, trains and writes the weights and the log. INVALID_ARGUMENT for bad options.
+// Renders, trains and writes the weights and the log. INVALID_ARGUMENT for bad options; the status of
+// LoadBoxNetWeights when init_weights_path cannot be read.
 absl::Status TrainBoxDetector(const TrainOptions& options);
 
 }  // namespace rackscan::detection::builtin
