@@ -48,6 +48,9 @@ struct VirtualScanOptions {
   int num_segments = 720;
   int num_bins = 400;
   double bin_size_m = 0.2;
+  // Returns at most this high above the ground show how far the lidar saw at vehicle height; higher ones
+  // (over the top of a rack) do not observe the space behind what they pass over, metres.
+  double observation_height_m = 2.5;
 };
 
 // Scan differencing with ego-motion compensation (see scan_differencing.h).
@@ -108,6 +111,12 @@ struct MotionOptions {
   double max_scan_interval_s = 0.5;      // A longer gap between stamps restarts the history.
   double min_difference_interval_s = 0.0;  // Difference against the newest scan at least this old (0: the
                                            // previous scan, as in the paper).
+  // Motion evidence kept up over a track's life (an addition to the paper, which checks it at birth only):
+  // a confirmed track whose support points lie less than min_newly_occupied_fraction in space that the scan
+  // at least track_evidence_interval_s older saw free, for more than max_static_track_scans scans in a row,
+  // is dropped. It stops a rectangle that stays on static structure from being reported on. 0 s: off.
+  double track_evidence_interval_s = 0.0;
+  int max_static_track_scans = 3;
 };
 
 // The tracker that keeps ids stable from scan to scan.
@@ -131,7 +140,8 @@ struct DetectorOptions {
   TrackerOptions tracker;
   // The point the lidar views from, vehicle frame (x forward), for the visible-edge test, metres.
   Eigen::Vector2d viewpoint_in_vehicle_m = Eigen::Vector2d::Zero();
-  // Objects whose xy extent is larger than this (walls, racks) are never fitted, metres.
+  // Objects whose xy extent (diagonal) is larger than this (walls, racks) are never fitted, and their points
+  // support no track, metres.
   double max_object_extent_m = 8.0;
   int max_points_per_scan = 1 << 20;         // Larger scans are rejected as absurd.
   double max_abs_coordinate_m = 1000.0;      // Points farther from the vehicle origin are rejected.

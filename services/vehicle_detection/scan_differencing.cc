@@ -21,6 +21,14 @@ bool OccupiedNearby(const VirtualScan& scan, int segment, int bin, const Differe
   return false;
 }
 
+// Observed free: see scan_differencing.h.
+bool ObservedFreeBin(const VirtualScan& scan, int segment, int bin, const DifferencingOptions& options) {
+  const BinState state = scan.state(segment, bin);
+  if (state == BinState::kUnknown || state == BinState::kOccupied) return false;
+  if (state == BinState::kFree && bin >= scan.observed_bins(segment)) return false;
+  return !OccupiedNearby(scan, segment, bin, options);
+}
+
 // Compares the marked bins of `from` against `to`. `forward` is true for current-against-previous.
 void CompareMarked(const VirtualScan& from, const Pose2& map_from_from, const VirtualScan& to,
                    const Pose2& to_from_map, bool forward, const DifferencingOptions& options,
@@ -40,13 +48,11 @@ void CompareMarked(const VirtualScan& from, const Pose2& map_from_from, const Vi
     const BinState there = to.state(segment, bin);
     const int32_t object = from.object_at(marked.segment, marked.bin);
     ChangedBin change{ChangeType::kNew, map_from_from.Apply(center), marked.segment, marked.bin, object};
-    // Not occupied there (free or occluded) and no occupied bin within the tolerance.
-    const bool unoccupied_there =
-        there != BinState::kUnknown && there != BinState::kOccupied && !OccupiedNearby(to, segment, bin, options);
+    const bool observed_free_there = ObservedFreeBin(to, segment, bin, options);
     if (forward) {
       if (here == BinState::kOccupied) {
         if (object >= 0) ++difference->occupied_bins_per_object[object];
-        if (unoccupied_there) {
+        if (observed_free_there) {
           change.type = ChangeType::kNew;
           if (object >= 0) ++difference->new_bins_per_object[object];
           difference->changes.push_back(change);
@@ -57,7 +63,7 @@ void CompareMarked(const VirtualScan& from, const Pose2& map_from_from, const Vi
       }
     } else {
       // `from` is the previous scan, `to` the current one.
-      if (here == BinState::kOccupied && unoccupied_there) {
+      if (here == BinState::kOccupied && observed_free_there) {
         change.type = ChangeType::kVanished;
         difference->changes.push_back(change);
       } else if (here == BinState::kOccluded && there == BinState::kFree) {
@@ -71,13 +77,12 @@ void CompareMarked(const VirtualScan& from, const Pose2& map_from_from, const Vi
 
 }  // namespace
 
-bool IsUnoccupiedWithMargin(const VirtualScan& scan, const Eigen::Vector2d& point_vehicle_m,
-                            const DifferencingOptions& options) {
+bool IsObservedFree(const VirtualScan& scan, const Eigen::Vector2d& point_vehicle_m,
+                    const DifferencingOptions& options) {
   int segment = 0;
   int bin = 0;
   if (!scan.Locate(point_vehicle_m, &segment, &bin)) return false;
-  const BinState state = scan.state(segment, bin);
-  return state != BinState::kUnknown && state != BinState::kOccupied && !OccupiedNearby(scan, segment, bin, options);
+  return ObservedFreeBin(scan, segment, bin, options);
 }
 
 int ScanDifference::CountOf(ChangeType type) const {

@@ -4,17 +4,22 @@
 // Scan differencing (Petrovskaya & Thrun; Chen et al. Fig. 3) between two consecutive virtual scans, with the
 // ego-motion compensated by the two map_from_vehicle poses: the centre of each bin of one scan is carried
 // through the map frame into the other scan's polar grid and the two states are compared.
-//   kNew:            occupied now, not occupied (free or occluded) before (red in Fig. 3).
-//   kVanished:       occupied before, not occupied now (green).
+//   kNew:            occupied now, observed free before (red in Fig. 3).
+//   kVanished:       occupied before, observed free now (green).
 //   kNewlyFree:      occluded before, free now (yellow).
 //   kNewlyOccluded:  free before, occluded now (cyan).
 // Only bins that an object's span marked in either scan are compared (VirtualScan::marked_bins()); these
 // hold every occupied and occluded bin of the improved scan, so no change of those kinds is missed, while
-// the cost stays proportional to the objects, not to the 288 000 bins. A "new" or "vanished" bin needs the
-// other scan to have no occupied bin within (tolerance_segments, tolerance_bins) of it, which absorbs the
-// aliasing between two polar grids that moved against each other. "Not occupied" includes occluded: in the
-// paper's improved scan an object's span marks everything behind its nearest bins up to its furthest bin
-// as occluded, so a vehicle moving behind a long low object moves through occluded, not free, bins.
+// the cost stays proportional to the objects, not to the 288 000 bins.
+// "Observed free" (IsObservedFree) is the motion evidence of Petrovskaya & Thrun: no occupied bin lies
+// within (tolerance_segments, tolerance_bins) of the bin, which absorbs the aliasing between two polar grids
+// that moved against each other, and the bin is either occluded by an object's span or free and within the
+// range the lidar saw at vehicle height in its segment (VirtualScan::observed_bins). Occluded counts: in the
+// improved scan the lidar saw over the lower object that marked it, so a vehicle moving behind a long low
+// object, or a vehicle's near face moving into the span it had, still makes new bins (kept for the original
+// scan too, as before, so the comparison of the two scans differs in the scan alone). A free bin beyond the
+// observed range was never seen: a surface that only comes into view there (a far rack through a gap in the
+// near one, the rest of a face as the AGV passes a rack's end) is not new.
 // A current object is a dynamic candidate when at least `min_new_bins` of its occupied bins are new and they
 // are at least `min_new_fraction` of them.
 
@@ -52,10 +57,10 @@ struct ScanDifference {
   int CountOf(ChangeType type) const;
 };
 
-// True when the vehicle-frame point lies in a bin of `scan` that is free or occluded, with no occupied bin
-// within the tolerance window (false beyond the last bin).
-bool IsUnoccupiedWithMargin(const VirtualScan& scan, const Eigen::Vector2d& point_vehicle_m,
-                            const DifferencingOptions& options);
+// True when the vehicle-frame point lies in a bin of `scan` that is observed free (above); false beyond the
+// last bin.
+bool IsObservedFree(const VirtualScan& scan, const Eigen::Vector2d& point_vehicle_m,
+                    const DifferencingOptions& options);
 
 // Compares `current` (taken at map_from_current) against `previous` (taken at map_from_previous).
 // `num_current_objects` sizes the per-object counters. INVALID_ARGUMENT when the two scans differ in

@@ -74,6 +74,7 @@ struct VehicleDetector::Track {
   int age_scans = 1;
   int support_points = 0;
   double last_innovation_mps = 0.0;
+  int static_scans = 0;  // Consecutive scans without kept-up motion evidence.
 };
 
 VehicleDetector::VehicleDetector(const DetectorOptions& options)
@@ -197,15 +198,12 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
     tracks_.clear();
   }
   last_difference_.reset();
-  if (!history_.empty()) UpdateTracks(*frame, stamp_s - history_.back()->stamp_s, &statistics);
-  // The reference scan: the newest at least min_difference_interval_s old.
-  const Frame* reference = nullptr;
-  for (auto it = history_.rbegin(); it != history_.rend(); ++it) {
-    if (stamp_s - (*it)->stamp_s >= mo.min_difference_interval_s) {
-      reference = it->get();
-      break;
-    }
+  if (!history_.empty()) {
+    const Frame* evidence_reference =
+        mo.track_evidence_interval_s > 0.0 ? NewestAtLeast(stamp_s, mo.track_evidence_interval_s) : nullptr;
+    UpdateTracks(*frame, evidence_reference, stamp_s - history_.back()->stamp_s, &statistics);
   }
+  const Frame* reference = NewestAtLeast(stamp_s, mo.min_difference_interval_s);
   if (reference != nullptr) {
     absl::StatusOr<ScanDifference> difference =
         DifferenceScans(*reference->virtual_scan, reference->map_from_vehicle, *frame->virtual_scan,
@@ -245,12 +243,39 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
     result.vehicles.push_back(vehicle);
   }
   history_.push_back(std::move(frame));
-  // Keep what a later reference search can use: scans younger than the interval plus one older.
-  while (history_.size() > 1 && (history_.size() > kMaxHistoryScans ||
-                                 stamp_s - history_[1]->stamp_s >= mo.min_difference_interval_s)) {
+  // Keep what a later reference search can use: scans younger than the longer interval plus one older.
+  const double kept_interval_s = std::max(mo.min_difference_interval_s, mo.track_evidence_interval_s);
+  while (history_.size() > 1 &&
+         (history_.size() > kMaxHistoryScans || stamp_s - history_[1]->stamp_s >= kept_interval_s)) {
     history_.pop_front();
   }
   return result;
+}
+
+const VehicleDetector::Frame* VehicleDetector::NewestAtLeast(double stamp_s, double interval_s) const {
+  for (auto it = history_.rbegin(); it != history_.rend(); ++it) {
+    if (stamp_s - (*it)->stamp_s >= interval_s) return it->get();
+  }
+  return nullptr;
+}
+
+double VehicleDetector::NewlyOccupiedFraction(const std::vector<Eigen::Vector2d>& points_map, const Pose2& pose,
+                                              const Frame& reference, int* inside) const {
+  const MeasurementModelOptions& m = options_.model;
+  const double hx = 0.5 * (m.length_m + m.surface_thickness_m);
+  const double hy = 0.5 * (m.width_m + m.surface_thickness_m);
+  const Pose2 reference_from_map = reference.map_from_vehicle.Inverse();
+  int on_vehicle = 0;
+  int newly_occupied = 0;
+  for (const Eigen::Vector2d& p : points_map) {
+    if (!InsideRectangle(pose, hx, hy, p)) continue;
+    ++on_vehicle;
+    if (IsObservedFree(*reference.virtual_scan, reference_from_map.Apply(p), options_.differencing)) {
+      ++newly_occupied;
+    }
+  }
+  *inside = on_vehicle;
+  return on_vehicle > 0 ? static_cast<double>(newly_occupied) / on_vehicle : 0.0;
 }
 
 ScanEvidence VehicleDetector::Gather(const Frame& frame, const Eigen::Vector2d& center_map, double radius_m,
@@ -262,6 +287,7 @@ ScanEvidence VehicleDetector::Gather(const Frame& frame, const Eigen::Vector2d& 
   const double radius_squared = radius_m * radius_m;
   for (size_t o = 0; o < frame.objects.size(); ++o) {
     if ((frame.object_centroid_map[o] - center_map).norm() > radius_m + frame.object_radius_m[o]) continue;
+    if (frame.objects[o].extent_m.sizes().norm() > options_.max_object_extent_m) continue;
     for (const Eigen::Vector2d& p : frame.object_points_map[o]) {
       if ((p - center_map).squaredNorm() <= radius_squared) evidence.points_map_m.push_back(p);
     }
@@ -271,7 +297,8 @@ ScanEvidence VehicleDetector::Gather(const Frame& frame, const Eigen::Vector2d& 
   return evidence;
 }
 
-void VehicleDetector::UpdateTracks(const Frame& current, double dt_s, ScanStatistics* statistics) {
+void VehicleDetector::UpdateTracks(const Frame& current, const Frame* evidence_reference, double dt_s,
+                                   ScanStatistics* statistics) {
   const MeasurementModelOptions& m = options_.model;
   const TrackerOptions& t = options_.tracker;
   std::vector<Track> kept;
@@ -321,6 +348,16 @@ void VehicleDetector::UpdateTracks(const Frame& current, double dt_s, ScanStatis
     track.pose_map.yaw_rad = WrapAngleRad(track.pose_map.yaw_rad);
     track.misses = 0;
     track.support_points = fit.support_points;
+    if (track.confirmed && evidence_reference != nullptr) {
+      int inside = 0;
+      const double fraction = NewlyOccupiedFraction(evidence.points_map_m, track.pose_map, *evidence_reference,
+                                                    &inside);
+      track.static_scans = fraction >= options_.motion.min_newly_occupied_fraction ? 0 : track.static_scans + 1;
+      if (track.static_scans > options_.motion.max_static_track_scans) {
+        ++statistics->dropped_as_static;
+        continue;
+      }
+    }
     track.supported_this_scan = true;
     kept.push_back(track);
   }
@@ -372,7 +409,7 @@ void VehicleDetector::DetectCandidates(const Frame& previous, const Frame& curre
     const Pose2 previous_from_map = previous.map_from_vehicle.Inverse();
     int cluster_unoccupied = 0;
     for (const Eigen::Vector2d& p : cluster) {
-      if (IsUnoccupiedWithMargin(*previous.virtual_scan, previous_from_map.Apply(p), options_.differencing)) {
+      if (IsObservedFree(*previous.virtual_scan, previous_from_map.Apply(p), options_.differencing)) {
         ++cluster_unoccupied;
       }
     }
@@ -433,27 +470,15 @@ void VehicleDetector::DetectCandidates(const Frame& previous, const Frame& curre
     const Eigen::Vector2d velocity = chosen->velocity;
 
     // Motion evidence.
-    int previously_unoccupied = 0;
     int on_vehicle = 0;
-    const double c = std::cos(fit.pose_map.yaw_rad);
-    const double s = std::sin(fit.pose_map.yaw_rad);
-    const double hx = 0.5 * (m.length_m + m.surface_thickness_m);
-    const double hy = 0.5 * (m.width_m + m.surface_thickness_m);
-    for (const Eigen::Vector2d& p : evidence.points_map_m) {
-      const Eigen::Vector2d d = p - Eigen::Vector2d(fit.pose_map.x_m, fit.pose_map.y_m);
-      if (std::abs(c * d.x() + s * d.y()) > hx || std::abs(-s * d.x() + c * d.y()) > hy) continue;
-      ++on_vehicle;
-      if (IsUnoccupiedWithMargin(*previous.virtual_scan, previous_from_map.Apply(p), options_.differencing)) {
-        ++previously_unoccupied;
-      }
-    }
+    const double newly_occupied_fraction = NewlyOccupiedFraction(evidence.points_map_m, fit.pose_map, previous,
+                                                                 &on_vehicle);
     const double static_score = fitter_.model().LogLikelihood(fit.pose_map, before);
     const bool moving = velocity.norm() >= mo.min_speed_mps &&
                         static_score <= mo.max_static_score_ratio * motion.best_log_likelihood;
     const bool was_there = motion.best_log_likelihood > 0.0 &&
                            motion.best_log_likelihood >= mo.min_previous_score_ratio * fit.log_likelihood;
-    const bool entered_new_space =
-        on_vehicle > 0 && previously_unoccupied >= mo.min_newly_occupied_fraction * on_vehicle;
+    const bool entered_new_space = on_vehicle > 0 && newly_occupied_fraction >= mo.min_newly_occupied_fraction;
     if (!moving || !was_there || !entered_new_space) {
       ++statistics->rejected_by_motion_evidence;
       continue;

@@ -15,6 +15,8 @@
 //     prediction in scan k. A tentative track (born at k-1) is confirmed when the velocity measured now
 //     agrees with the one it was born with within max_velocity_change_mps (motion consistency, the paper's
 //     third scan), otherwise dropped. A confirmed track that finds no support coasts for max_misses scans.
+//     With motion.track_evidence_interval_s > 0 a confirmed track must keep showing motion evidence (its
+//     support in space the older scan saw free) or it is dropped after max_static_track_scans scans.
 //  5. Each candidate not explained by a track is fitted (vehicle_fitter.h). Its velocity comes from a
 //     particle search of the displacement d in U(-v_max dt, v_max dt)^2 (plus a small yaw change), each
 //     particle the fitted rectangle moved back by d and weighted by the measurement model on the reference
@@ -72,6 +74,7 @@ struct ScanStatistics {
   int candidate_fits = 0;            // Candidates fitted this scan.
   int rejected_by_motion_evidence = 0;
   int rejected_by_consistency = 0;
+  int dropped_as_static = 0;         // Confirmed tracks dropped for lack of kept-up motion evidence.
   int tentative_tracks = 0;
   int confirmed_tracks = 0;
 };
@@ -116,9 +119,19 @@ class VehicleDetector {
   explicit VehicleDetector(const DetectorOptions& options);
   absl::Status ValidateScan(const PointCloud& cloud, const Rigid3& map_from_vehicle, double stamp_s) const;
   // Obstacle points of `frame` within `radius_m` of `center_map`, thinned to max_points (0: the model's).
+  // Points of objects larger than max_object_extent_m (racks, walls) are left out: no rectangle, neither a
+  // new fit nor a track, feeds on them.
   ScanEvidence Gather(const Frame& frame, const Eigen::Vector2d& center_map, double radius_m,
                       int max_points = 0) const;
-  void UpdateTracks(const Frame& current, double dt_s, ScanStatistics* statistics);
+  // `evidence_reference`: the scan for the tracks' kept-up motion evidence, or null to skip it this scan.
+  void UpdateTracks(const Frame& current, const Frame* evidence_reference, double dt_s,
+                    ScanStatistics* statistics);
+  // The newest kept scan at least `interval_s` older than `stamp_s`, or null.
+  const Frame* NewestAtLeast(double stamp_s, double interval_s) const;
+  // Share of `points_map` inside the rectangle `pose` (model size plus surface thickness) that lie where
+  // `reference` saw free space (IsObservedFree); `*inside` receives how many lay inside.
+  double NewlyOccupiedFraction(const std::vector<Eigen::Vector2d>& points_map, const Pose2& pose,
+                               const Frame& reference, int* inside) const;
   void DetectCandidates(const Frame& previous, const Frame& current, const ScanDifference& difference,
                         double dt_s, ScanStatistics* statistics);
   uint64_t NextSeed();

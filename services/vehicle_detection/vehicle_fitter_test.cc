@@ -46,11 +46,16 @@ TEST(VehicleFitterTest, RecoversThePoseOfALShapedCarWithinCentimetres) {
 TEST(VehicleFitterTest, RecoversAForkliftWithTheWarehousePreset) {
   const DetectorOptions options = WarehouseForkliftOptions();
   const VehicleFitter fitter(VirtualScanType::kImproved, options.model, options.scaling_series);
-  testing::SyntheticBox box{Pose2{5.0, 3.0, 0.7}, 3.0, 1.2, 2.1, 0.0};
+  // Seen at 31 degrees azimuth with its length 20 degrees off the line of sight, so both the end and the side
+  // show. (Seen end-on, yaw near the azimuth, a 2.4 x 1.1 m body is ambiguous by 90 degrees for one fit; the
+  // detector keeps the rotated fit as a second hypothesis and the direction of motion decides.)
+  constexpr double kYawRad = 0.2;
+  testing::SyntheticBox box{Pose2{5.0, 3.0, kYawRad}, options.model.length_m, options.model.width_m, 2.1, 0.0};
   const ScanEvidence evidence = VisibleSides(box, 4);
   const VehicleFit fit = fitter.FitCluster(evidence, evidence.points_map_m, 4);
-  EXPECT_LT(std::hypot(fit.pose_map.x_m - 5.0, fit.pose_map.y_m - 3.0), 0.06);
-  EXPECT_LT(YawErrorDeg(fit.pose_map.yaw_rad, 0.7), 2.0);
+  // 8 cm measured: the short body shows fewer side points than the earlier 3.0 m preset's (6 cm bound).
+  EXPECT_LT(std::hypot(fit.pose_map.x_m - 5.0, fit.pose_map.y_m - 3.0), 0.1);
+  EXPECT_LT(YawErrorDeg(fit.pose_map.yaw_rad, kYawRad), 2.0);
 }
 
 TEST(VehicleFitterTest, CentroidAndPrincipalAxisFollowAnElongatedCloud) {

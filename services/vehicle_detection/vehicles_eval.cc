@@ -7,6 +7,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <set>
@@ -15,6 +17,9 @@
 
 #include "absl/status/status.h"
 #include "nlohmann/json.hpp"
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include "services/simulator/simulator.h"
 #include "services/vehicle_detection/options.h"
 #include "services/vehicle_detection/vehicle_detector.h"
@@ -90,6 +95,54 @@ std::map<int32_t, Visibility> VisibilityOf(const PointCloud& cloud) {
   return result;
 }
 
+// --trace-dir: one top-down PNG per scan around agv-1 (north up, map frame): obstacle returns grey, new bins
+// of the scan difference red, moving truth vehicles blue and parked ones dark blue (their own footprints),
+// detections green, agv-1 white.
+constexpr double kTraceHalfSideM = 15.0;
+constexpr double kTracePixelsPerM = 25.0;
+
+void WriteTrace(const std::filesystem::path& dir, int scan, const sim::SensorFrame& frame,
+                const VehicleDetector& detector, const DetectionResult& result) {
+  const int side = static_cast<int>(2 * kTraceHalfSideM * kTracePixelsPerM);
+  cv::Mat image(side, side, CV_8UC3, cv::Scalar(0, 0, 0));
+  const Pose2& agv = frame.localization_pose;
+  auto pixel = [&](double x_m, double y_m) {
+    return cv::Point(static_cast<int>((x_m - agv.x_m + kTraceHalfSideM) * kTracePixelsPerM),
+                     static_cast<int>((kTraceHalfSideM - (y_m - agv.y_m)) * kTracePixelsPerM));
+  };
+  auto rectangle = [&](const Pose2& pose, double length_m, double width_m, const cv::Scalar& colour) {
+    std::vector<cv::Point> corners;
+    for (const auto& [u, v] : {std::pair{1, 1}, {-1, 1}, {-1, -1}, {1, -1}}) {
+      const Eigen::Vector2d corner = pose.Apply(Eigen::Vector2d(0.5 * u * length_m, 0.5 * v * width_m));
+      corners.push_back(pixel(corner.x(), corner.y()));
+    }
+    cv::polylines(image, corners, /*isClosed=*/true, colour, 1);
+  };
+  for (const CloudPoint& p : frame.lidar.points) {
+    if (p.z < kObstacleMinZM) continue;
+    const Eigen::Vector2d xy = agv.Apply(Eigen::Vector2d(p.x, p.y));
+    const cv::Point q = pixel(xy.x(), xy.y());
+    if (q.x >= 0 && q.y >= 0 && q.x < side && q.y < side) image.at<cv::Vec3b>(q) = cv::Vec3b(110, 110, 110);
+  }
+  if (const ScanDifference* difference = detector.last_difference()) {
+    for (const ChangedBin& change : difference->changes) {
+      if (change.type == ChangeType::kNew) cv::circle(image, pixel(change.map_xy_m.x(), change.map_xy_m.y()), 2,
+                                                      cv::Scalar(0, 0, 255), cv::FILLED);
+    }
+  }
+  for (const sim::VehicleState& truth : frame.truth.vehicles) {
+    const bool moving = truth.velocity_mps.norm() >= kMovingSpeedMps;
+    rectangle(truth.pose, truth.size_m.x(), truth.size_m.y(), moving ? cv::Scalar(255, 128, 0) : cv::Scalar(120, 40, 0));
+  }
+  for (const DynamicVehicle& vehicle : result.vehicles) {
+    rectangle(vehicle.pose_map, vehicle.length_m, vehicle.width_m, cv::Scalar(0, 255, 0));
+  }
+  cv::circle(image, pixel(agv.x_m, agv.y_m), 4, cv::Scalar(255, 255, 255), cv::FILLED);
+  char name[32];
+  std::snprintf(name, sizeof(name), "scan_%04d.png", scan);
+  cv::imwrite((dir / name).string(), image);
+}
+
 int Fail(const absl::Status& status) {
   std::cerr << "vehicles: " << status << "\n";
   return 1;
@@ -101,10 +154,17 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   const std::string virtual_scan = args.GetString("virtual-scan", "improved");
   const absl::StatusOr<int64_t> scans = args.GetInt("scans", kDefaultScans);
   const bool json = args.GetBool("json");
+  const bool with_details = args.GetBool("details");
+  const std::string trace_dir = args.GetString("trace-dir", "");
   for (const absl::Status& status : {seed.status(), scans.status(), args.Finish()}) {
     if (!status.ok()) return Fail(status);
   }
   if (*scans < 3) return Fail(absl::InvalidArgumentError("--scans must be at least 3"));
+  if (!trace_dir.empty()) {
+    std::error_code error;
+    std::filesystem::create_directories(trace_dir, error);
+    if (error) return Fail(absl::InvalidArgumentError("--trace-dir " + trace_dir + ": " + error.message()));
+  }
   absl::StatusOr<Scenario> scenario = ScenarioFor(scenario_name);
   if (!scenario.ok()) return Fail(scenario.status());
 
@@ -142,6 +202,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   double position_sq = 0, heading_sq = 0, velocity_sq = 0;
   double detector_ms = 0;
   int processed = 0;
+  nlohmann::json false_positive_details = nlohmann::json::array();
   while (processed < *scans) {
     absl::StatusOr<std::vector<sim::SensorFrame>> frames = (*simulator)->Step(kScanPeriodS);
     if (!frames.ok()) return Fail(frames.status());
@@ -152,6 +213,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
           (*detector)->ProcessScan(frame.lidar, frame.localization_pose, frame.stamp_s);
       detector_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
       if (!result.ok()) return Fail(result.status());
+      if (!trace_dir.empty()) WriteTrace(trace_dir, processed, frame, **detector, *result);
       ++processed;
 
       std::vector<const sim::VehicleState*> moving;
@@ -173,6 +235,24 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
         }
         if (best < 0) {
           ++false_positives;
+          if (with_details) {
+            // What the false positive lies on: the nearest truth vehicle (moving or parked) and its distance.
+            double nearest_vehicle_m = -1;
+            int32_t nearest_vehicle_id = -1;
+            for (const sim::VehicleState& truth : frame.truth.vehicles) {
+              const double distance = std::hypot(detection.pose_map.x_m - truth.pose.x_m,
+                                                 detection.pose_map.y_m - truth.pose.y_m);
+              if (nearest_vehicle_m < 0 || distance < nearest_vehicle_m) {
+                nearest_vehicle_m = distance;
+                nearest_vehicle_id = truth.id;
+              }
+            }
+            false_positive_details.push_back(
+                {{"scan", processed - 1}, {"track", detection.id}, {"x_m", detection.pose_map.x_m},
+                 {"y_m", detection.pose_map.y_m}, {"speed_mps", detection.velocity_map_mps.norm()},
+                 {"age_scans", detection.age_scans}, {"nearest_vehicle_id", nearest_vehicle_id},
+                 {"nearest_vehicle_m", nearest_vehicle_m}});
+          }
           continue;
         }
         matched[best] = true;
@@ -225,6 +305,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   summary["velocity_rmse_mps"] = rms(velocity_sq, true_positives);
   summary["ms_per_scan"] = detector_ms / processed;
   summary["seed"] = *seed;
+  if (with_details) summary["false_positive_details"] = false_positive_details;
   if (json) {
     std::cout << summary.dump() << "\n";
   } else {

@@ -17,7 +17,8 @@ VirtualScan::VirtualScan(const VirtualScanOptions& options)
     : options_(options),
       states_(static_cast<size_t>(options.num_segments) * options.num_bins, BinState::kUnknown),
       object_of_bin_(states_.size(), -1),
-      nearest_range_m_(options.num_segments, std::numeric_limits<float>::infinity()) {}
+      nearest_range_m_(options.num_segments, std::numeric_limits<float>::infinity()),
+      observed_bins_(options.num_segments, 0) {}
 
 void VirtualScan::Mark(int segment, int bin, BinState state, int32_t object) {
   const size_t index = Index(segment, bin);
@@ -77,6 +78,16 @@ absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const Gr
   const int num_bins = options.num_bins;
   const double bins_per_m = 1.0 / options.bin_size_m;
   auto bin_of = [&](int point) { return static_cast<int>(ground.range_m[point] * bins_per_m); };
+
+  // Every return at vehicle height counts, also those that ground segmentation ignores for their range (their
+  // height is 0 there): the ray passed through every bin before it, past the grid's end for a far one.
+  for (size_t point = 0; point < cloud.points.size(); ++point) {
+    if (ground.height_above_ground_m[point] > options.observation_height_m) continue;
+    const int bin = std::min(bin_of(static_cast<int>(point)), num_bins - 1);
+    const int segment = scan.SegmentOf(ground.azimuth_rad[point]);
+    int& observed = scan.observed_bins_[segment];
+    observed = std::max(observed, bin + 1);
+  }
 
   // Per object: b_min, b_max and the nearest occupied bin of each covered segment.
   struct Span {

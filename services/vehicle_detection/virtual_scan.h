@@ -11,6 +11,11 @@
 // the paper's Fig. 2b: a 3D lidar sees over low objects, so only objects' own spans carry occlusion. A vehicle
 // behind a lower object in the same segment keeps its occupied bins.
 //
+// Both kinds also keep how far the lidar saw at vehicle height: per segment the farthest ground or obstacle
+// return no higher than `observation_height_m` above the ground, beyond which nothing was observed (hidden
+// behind a tall object, or out of reach). Scan differencing needs "observed free", not merely "nothing
+// marked", before it calls an occupied bin new.
+//
 // kOriginal (Petrovskaya & Thrun): per segment only the range to the nearest obstacle point is kept; bins
 // before it are free, its bin is occupied and all bins behind are occluded; a segment without returns is
 // free. A vehicle behind a lower object is lost.
@@ -60,6 +65,8 @@ class VirtualScan {
   int32_t object_at(int segment, int bin) const { return object_of_bin_[Index(segment, bin)]; }
   // Metric range to the nearest obstacle point of the segment, or +infinity when it has none.
   float nearest_range_m(int segment) const { return nearest_range_m_[segment]; }
+  // One past the farthest bin of the segment that a return at vehicle height lies in (0: none observed).
+  int observed_bins(int segment) const { return observed_bins_[segment]; }
   // The bins that objects' spans marked (improved) or the nearest object's span (original).
   const std::vector<MarkedBin>& marked_bins() const { return marked_bins_; }
 
@@ -86,6 +93,7 @@ class VirtualScan {
   std::vector<BinState> states_;
   std::vector<int32_t> object_of_bin_;
   std::vector<float> nearest_range_m_;
+  std::vector<int> observed_bins_;
   std::vector<MarkedBin> marked_bins_;
 };
 

@@ -181,7 +181,41 @@ TEST(ScanDifferencingTest, AStaticSceneSeenFromAMovingVehicleChangesFarLessThanA
                                                             static_cast<int>(still.objects.size()), DifferencingOptions());
   const ScanDifference moved_difference = *DifferenceScans(scan_a, ego_before, scan_moved, ego_after,
                                                            static_cast<int>(after.objects.size()), DifferencingOptions());
-  EXPECT_LT(3 * static_difference.CountOf(ChangeType::kNew), moved_difference.CountOf(ChangeType::kNew));
+  // 20 against 50 new bins: part of the moved box's near face lies behind where the box was, beyond the range
+  // the first scan saw at vehicle height (no ray over the 1.5 m box came back from the floor behind it), and
+  // is rightly not new.
+  EXPECT_LT(2 * static_difference.CountOf(ChangeType::kNew), moved_difference.CountOf(ChangeType::kNew));
+}
+
+// A surface that only comes into view is not new: a box hidden behind a 3 m wall (above the lidar, so
+// nothing was observed behind it) shows up once the vehicle has driven past the wall's end. The same box
+// appearing in open floor the lidar saw free is new.
+TEST(ScanDifferencingTest, ASurfaceComingIntoViewBehindATallObjectIsNotNew) {
+  testing::SyntheticScene scene;
+  scene.boxes.push_back(testing::SyntheticBox{Pose2{6.0, 0.0, 0.0}, 0.3, 6.0, 3.0, 0.0});   // Tall wall.
+  scene.boxes.push_back(testing::SyntheticBox{Pose2{10.0, 0.0, 0.0}, 1.2, 1.2, 1.0, 0.0});  // Box behind it.
+  const Pose2 ego_hidden{0.0, 0.0, 0.0};
+  const Pose2 ego_in_view{0.0, 9.0, 0.0};
+  const Products hidden = Process(scene, ego_hidden, 21);
+  const Products in_view = Process(scene, ego_in_view, 22);
+  ASSERT_EQ(ObjectOfBox(hidden, 1), -1) << "the box must be hidden behind the wall in the first scan";
+  const int box = ObjectOfBox(in_view, 1);
+  ASSERT_GE(box, 0);
+  const VirtualScan scan_hidden = *VirtualScan::Build(hidden.cloud, hidden.ground, hidden.objects, VirtualScanOptions());
+  const VirtualScan scan_in_view =
+      *VirtualScan::Build(in_view.cloud, in_view.ground, in_view.objects, VirtualScanOptions());
+  const ScanDifference came_into_view = *DifferenceScans(scan_hidden, ego_hidden, scan_in_view, ego_in_view,
+                                                         static_cast<int>(in_view.objects.size()), DifferencingOptions());
+  EXPECT_EQ(came_into_view.new_bins_per_object[box], 0);
+
+  testing::SyntheticScene empty_floor;
+  empty_floor.boxes.push_back(scene.boxes[0]);
+  const Products before_box = Process(empty_floor, ego_in_view, 23);
+  const VirtualScan scan_before_box =
+      *VirtualScan::Build(before_box.cloud, before_box.ground, before_box.objects, VirtualScanOptions());
+  const ScanDifference appeared = *DifferenceScans(scan_before_box, ego_in_view, scan_in_view, ego_in_view,
+                                                   static_cast<int>(in_view.objects.size()), DifferencingOptions());
+  EXPECT_GT(appeared.new_bins_per_object[box], 5);
 }
 
 TEST(ScanDifferencingTest, RejectsScansOfDifferentGeometry) {

@@ -34,11 +34,11 @@ using vehicle_detection::testing::SyntheticScene;
 constexpr double kScanPeriodS = 0.1;
 constexpr int64_t kNanosecondsPerSecond = 1000000000;
 
-// A forklift (3.0 x 1.2 m) driving at 2 m/s along y past a parked AGV, seen by one 32 x 512 lidar.
+// A forklift (2.4 x 1.1 m, the warehouse preset's size) driving at 2 m/s along y past a parked AGV, seen by one 32 x 512 lidar.
 v1::Frame ForkliftScan(int k) {
   SyntheticScene scene;
   const double t = k * kScanPeriodS;
-  scene.boxes.push_back(SyntheticBox{Pose2{9.0, -3.0 + 2.0 * t, M_PI / 2}, 3.0, 1.2, 2.1, 0.0});
+  scene.boxes.push_back(SyntheticBox{Pose2{9.0, -3.0 + 2.0 * t, M_PI / 2}, 2.4, 1.1, 2.1, 0.0});
   scene.boxes.push_back(SyntheticBox{Pose2{-6.0, 4.0, 0.0}, 1.2, 1.2, 1.0, 0.0});  // A static pallet.
   LidarSpec lidar;
   lidar.rings = 32;
@@ -108,7 +108,7 @@ TEST_F(VehicleDetectionIntegrationTest, DetectOnceFindsTheMovingForkliftAndRejec
   EXPECT_EQ(forklift.pose().frame(), "map");
   EXPECT_NEAR(forklift.velocity_mps().y(), 2.0, 0.4);
   EXPECT_NEAR(forklift.velocity_mps().x(), 0.0, 0.4);
-  EXPECT_DOUBLE_EQ(forklift.length_m(), 3.0);
+  EXPECT_DOUBLE_EQ(forklift.length_m(), 2.4);
   EXPECT_GT(forklift.track_id(), 0u);
   EXPECT_GT(forklift.confidence(), 0.0);
 

@@ -10,7 +10,7 @@ rackscan_add_executable(rackscan-vehicle-detection
 # rackscan-eval vehicles (README.md, "The vehicles evaluation"): the simulator library in process.
 rackscan_add_eval(rackscan_vehicles_eval
   SOURCES ../vehicles_eval.cc
-  DEPS rackscan_vehicle_detection rackscan_simulator nlohmann_json::nlohmann_json)
+  DEPS rackscan_vehicle_detection rackscan_simulator nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 if(RACKSCAN_VDETSVC_EVAL_STAGING)
   # A driver with only this subcommand, so it can be run without building every area's evaluation.
   rackscan_add_executable(rackscan-eval-vehicles-staging
