@@ -432,6 +432,18 @@ def flag(args, name):
     return None
 
 
+_DPKG_OWNER_CACHE = {}
+
+
+def dpkg_owner(path):
+    """The Debian package owning `path`, or None; cached, since every binary shares most libraries and each
+    `dpkg -S` reads the whole package database."""
+    if path not in _DPKG_OWNER_CACHE:
+        r = subprocess.run(["dpkg", "-S", path], capture_output=True, text=True)
+        _DPKG_OWNER_CACHE[path] = r.stdout.split(":", 1)[0].strip() if r.returncode == 0 else None
+    return _DPKG_OWNER_CACHE[path]
+
+
 def needed_packages(binary):
     """Debian packages owning the binary's direct DT_NEEDED libraries (as resolved by ldd here)."""
     needed = re.findall(r"\(NEEDED\).*\[(.+?)\]", subprocess.run(["readelf", "-d", binary], capture_output=True,
@@ -450,10 +462,9 @@ def needed_packages(binary):
             candidates = {path, real}
             for p in list(candidates):  # usrmerge: dpkg may know /lib/... or /usr/lib/...
                 candidates.add(p[4:] if p.startswith("/usr/") else "/usr" + p)
-            for p in candidates:
-                r = subprocess.run(["dpkg", "-S", p], capture_output=True, text=True)
-                if r.returncode == 0:
-                    owner = r.stdout.split(":", 1)[0].strip()
+            for p in sorted(candidates):
+                owner = dpkg_owner(p)
+                if owner:
                     break
         if owner:
             pkgs.add(owner)
