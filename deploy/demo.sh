@@ -73,8 +73,13 @@ CONFIG
 pids+=($!)
 inventory=$(address_of "$run/inventory.ports")
 
-"$bin/rackscan-vehicle-detection" --listen 127.0.0.1:0 --ports_file "$run/vehicle_detection.ports" \
-  > "$run/vehicle_detection.log" 2>&1 &
+# The layout's rack footprints are keep-out zones for the vehicle detector: no forklift drives inside a rack.
+cat > "$run/vehicle_detection.pbtxt" <<CONFIG
+server { listen_address: "127.0.0.1:0" ports_file: "$run/vehicle_detection.ports" }
+sensing_address: "$sensing"
+layout_path: "$run/layout.json"
+CONFIG
+"$bin/rackscan-vehicle-detection" --config "$run/vehicle_detection.pbtxt" > "$run/vehicle_detection.log" 2>&1 &
 pids+=($!)
 address_of "$run/vehicle_detection.ports" > /dev/null
 

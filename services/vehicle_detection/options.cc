@@ -176,6 +176,16 @@ absl::Status ValidateOptions(const DetectorOptions& options) {
     return absl::InvalidArgumentError("viewpoint_in_vehicle_m must be finite");
   }
   RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange("max_object_extent_m", options.max_object_extent_m, 0.5, 100.0));
+  for (size_t i = 0; i < options.keep_out_zones.size(); ++i) {
+    const KeepOutZone& zone = options.keep_out_zones[i];
+    const std::string name = absl::StrCat("keep_out_zones[", i, "]");
+    if (!std::isfinite(zone.center_map.x_m) || !std::isfinite(zone.center_map.y_m) ||
+        !std::isfinite(zone.center_map.yaw_rad)) {
+      return absl::InvalidArgumentError(name + ".center_map must be finite");
+    }
+    RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange(name + ".length_m", zone.length_m, 1e-3, 1e4));
+    RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange(name + ".width_m", zone.width_m, 1e-3, 1e4));
+  }
   RACKSCAN_RETURN_IF_ERROR_OPT(CheckPositiveInt("max_points_per_scan", options.max_points_per_scan, 1 << 24));
   RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange("max_abs_coordinate_m", options.max_abs_coordinate_m, 1.0, 1e5));
   return absl::OkStatus();

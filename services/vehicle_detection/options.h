@@ -6,10 +6,12 @@
 // WarehouseForkliftOptions() and RoadCarOptions(), fill in the vehicle size and the velocity prior.
 
 #include <cstdint>
+#include <vector>
 
 #include <Eigen/Core>
 
 #include "absl/status/status.h"
+#include "common/geometry.h"
 
 namespace rackscan::vehicle_detection {
 
@@ -129,6 +131,13 @@ struct TrackerOptions {
   double velocity_smoothing = 0.5;        // Weight of the newest velocity measurement (1 = no smoothing).
 };
 
+// A map-frame rectangle no vehicle centre can lie in, such as a rack's footprint from the warehouse layout.
+struct KeepOutZone {
+  Pose2 center_map;  // centre and orientation of the rectangle (x along its length)
+  double length_m = 0.0;
+  double width_m = 0.0;
+};
+
 struct DetectorOptions {
   GroundSegmentationOptions ground;
   ClusteringOptions clustering;
@@ -143,6 +152,9 @@ struct DetectorOptions {
   // Objects whose xy extent (diagonal) is larger than this (walls, racks) are never fitted, and their points
   // support no track, metres.
   double max_object_extent_m = 8.0;
+  // The static map's keep-out zones (an addition to the paper, which has no map): a candidate fitted with
+  // its centre in a zone is rejected, and a track whose centre moves into one is dropped. Empty: none.
+  std::vector<KeepOutZone> keep_out_zones;
   int max_points_per_scan = 1 << 20;         // Larger scans are rejected as absurd.
   double max_abs_coordinate_m = 1000.0;      // Points farther from the vehicle origin are rejected.
   uint64_t seed = 1;                         // Seeds every sampler; results are deterministic given it.

@@ -104,6 +104,16 @@ const ScanDifference* VehicleDetector::last_difference() const {
   return last_difference_ ? &*last_difference_ : nullptr;
 }
 
+bool VehicleDetector::InKeepOutZone(const Pose2& pose_map) const {
+  for (const KeepOutZone& zone : options_.keep_out_zones) {
+    if (InsideRectangle(zone.center_map, 0.5 * zone.length_m, 0.5 * zone.width_m,
+                        Eigen::Vector2d(pose_map.x_m, pose_map.y_m))) {
+      return true;
+    }
+  }
+  return false;
+}
+
 uint64_t VehicleDetector::NextSeed() { return MixSeed(options_.seed, seed_counter_++); }
 
 absl::Status VehicleDetector::ValidateScan(const PointCloud& cloud, const Rigid3& map_from_vehicle,
@@ -348,6 +358,10 @@ void VehicleDetector::UpdateTracks(const Frame& current, const Frame* evidence_r
     track.pose_map.yaw_rad = WrapAngleRad(track.pose_map.yaw_rad);
     track.misses = 0;
     track.support_points = fit.support_points;
+    if (InKeepOutZone(track.pose_map)) {
+      ++statistics->rejected_by_keep_out;
+      continue;
+    }
     if (track.confirmed && evidence_reference != nullptr) {
       int inside = 0;
       const double fraction = NewlyOccupiedFraction(evidence.points_map_m, track.pose_map, *evidence_reference,
@@ -420,6 +434,10 @@ void VehicleDetector::DetectCandidates(const Frame& previous, const Frame& curre
     VehicleFit fit = fitter_.FitCluster(evidence, cluster, NextSeed());
     const double reach_xy = 0.5 * std::max(m.length_m, m.width_m) + kExplainedMarginM;
     ++statistics->candidate_fits;
+    if (InKeepOutZone(fit.pose_map)) {
+      ++statistics->rejected_by_keep_out;
+      continue;
+    }
     if (fit.support_points < t.min_support_points || fit.log_likelihood <= 0.0 ||
         fit.log_likelihood < t.min_score_per_point * fit.support_points) {
       continue;

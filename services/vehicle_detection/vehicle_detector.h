@@ -29,6 +29,7 @@
 //     differencing tolerance). Survivors
 //     become tentative tracks.
 //  6. Output: confirmed tracks supported in this scan and moving at least min_speed_mps.
+// With keep_out_zones (the static map, e.g. rack footprints) no candidate or track may have its centre in one.
 // A rectangle's heading is ambiguous by pi; the output heading is the one closer to the velocity.
 
 #include <cstdint>
@@ -75,6 +76,7 @@ struct ScanStatistics {
   int rejected_by_motion_evidence = 0;
   int rejected_by_consistency = 0;
   int dropped_as_static = 0;         // Confirmed tracks dropped for lack of kept-up motion evidence.
+  int rejected_by_keep_out = 0;      // Candidates and tracks whose centre lay in a keep-out zone.
   int tentative_tracks = 0;
   int confirmed_tracks = 0;
 };
@@ -135,6 +137,8 @@ class VehicleDetector {
   void DetectCandidates(const Frame& previous, const Frame& current, const ScanDifference& difference,
                         double dt_s, ScanStatistics* statistics);
   uint64_t NextSeed();
+  // True when the map-frame point lies in one of options_.keep_out_zones.
+  bool InKeepOutZone(const Pose2& pose_map) const;
 
   DetectorOptions options_;
   ObjectClusterer clusterer_;

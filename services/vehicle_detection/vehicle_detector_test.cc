@@ -149,6 +149,26 @@ TEST(VehicleDetectorTest, ImprovedVirtualScanFindsAVehicleHiddenBehindALowerObje
   EXPECT_NEAR(results.back().vehicles[0].pose_map.x_m, 14.0, 0.15);
 }
 
+TEST(VehicleDetectorTest, NoVehicleIsReportedWithItsCentreInAKeepOutZone) {
+  MovingBox car;
+  car.box.pose_map = Pose2{12.0, 6.0, -0.5};
+  car.velocity_mps = Eigen::Vector2d(8.0 * std::cos(-0.5), 8.0 * std::sin(-0.5));
+  DetectorOptions options = RoadCarOptions();
+  auto free_detector = MakeDetector(options);
+  const auto free_results = RunScans(free_detector.get(), {car}, 6, Pose2{}, Eigen::Vector2d::Zero(), 11);
+  ASSERT_EQ(free_results.back().vehicles.size(), 1u) << "found without a zone";
+  // A zone over the car's whole path (it moves 8 m/s x 0.5 s = 4 m).
+  options.keep_out_zones.push_back(KeepOutZone{Pose2{13.8, 5.0, -0.5}, 12.0, 6.0});
+  auto zoned_detector = MakeDetector(options);
+  const auto zoned_results = RunScans(zoned_detector.get(), {car}, 6, Pose2{}, Eigen::Vector2d::Zero(), 11);
+  for (const DetectionResult& result : zoned_results) EXPECT_TRUE(result.vehicles.empty());
+  EXPECT_GT(zoned_results.back().statistics.rejected_by_keep_out + zoned_results[2].statistics.rejected_by_keep_out,
+            0);
+  DetectorOptions bad = RoadCarOptions();
+  bad.keep_out_zones.push_back(KeepOutZone{Pose2{0.0, 0.0, 0.0}, 0.0, 1.0});
+  EXPECT_EQ(VehicleDetector::Create(bad).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
 TEST(VehicleDetectorTest, OriginalVirtualScanLosesAVehicleHiddenBehindALowerObject) {
   DetectorOptions options = RoadCarOptions();
   options.virtual_scan.type = VirtualScanType::kOriginal;

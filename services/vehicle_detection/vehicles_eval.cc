@@ -1,5 +1,5 @@
 // rackscan-eval vehicles --seed S --scenario open|occluded|crowded [--virtual-scan improved|original]
-//   [--scans N] --json
+//   [--scans N] [--keep-out none|racks] [--details] [--trace-dir DIR] --json
 //
 // Runs the simulator library in process (services/simulator/simulator.h) and the vehicle detector on every
 // lidar frame of agv-1, and scores the detections against the simulator's ground truth of every other moving
@@ -156,6 +156,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   const bool json = args.GetBool("json");
   const bool with_details = args.GetBool("details");
   const std::string trace_dir = args.GetString("trace-dir", "");
+  const std::string keep_out = args.GetString("keep-out", "none");
   for (const absl::Status& status : {seed.status(), scans.status(), args.Finish()}) {
     if (!status.ok()) return Fail(status);
   }
@@ -168,18 +169,6 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   absl::StatusOr<Scenario> scenario = ScenarioFor(scenario_name);
   if (!scenario.ok()) return Fail(scenario.status());
 
-  DetectorOptions detector_options = WarehouseForkliftOptions();
-  if (virtual_scan == "improved") {
-    detector_options.virtual_scan.type = VirtualScanType::kImproved;
-  } else if (virtual_scan == "original") {
-    detector_options.virtual_scan.type = VirtualScanType::kOriginal;
-  } else {
-    return Fail(absl::InvalidArgumentError("--virtual-scan must be improved or original; got '" + virtual_scan + "'"));
-  }
-  detector_options.seed = static_cast<uint64_t>(*seed);
-  auto detector = VehicleDetector::Create(detector_options);
-  if (!detector.ok()) return Fail(detector.status());
-
   sim::SimulatorOptions sim_options;
   sim_options.seed = static_cast<uint64_t>(*seed);
   sim_options.warehouse = sim::WarehousePreset::kSmall;
@@ -191,6 +180,27 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   sim_options.lidar.with_object_ids = true;
   auto simulator = sim::Simulator::Create(sim_options);
   if (!simulator.ok()) return Fail(simulator.status());
+  DetectorOptions detector_options = WarehouseForkliftOptions();
+  if (virtual_scan == "improved") {
+    detector_options.virtual_scan.type = VirtualScanType::kImproved;
+  } else if (virtual_scan == "original") {
+    detector_options.virtual_scan.type = VirtualScanType::kOriginal;
+  } else {
+    return Fail(absl::InvalidArgumentError("--virtual-scan must be improved or original; got '" + virtual_scan + "'"));
+  }
+  detector_options.seed = static_cast<uint64_t>(*seed);
+  if (keep_out == "racks") {
+    for (const sim::RackRow& rack : (*simulator)->warehouse().racks) {
+      detector_options.keep_out_zones.push_back(KeepOutZone{
+          Pose2{rack.footprint.center_m.x(), rack.footprint.center_m.y(), rack.footprint.yaw_rad},
+          rack.footprint.size_m.x(), rack.footprint.size_m.y()});
+    }
+  } else if (keep_out != "none") {
+    return Fail(absl::InvalidArgumentError("--keep-out must be racks or none; got '" + keep_out + "'"));
+  }
+  auto detector = VehicleDetector::Create(detector_options);
+  if (!detector.ok()) return Fail(detector.status());
+
   if (scenario->parked) {
     if (absl::Status status = (*simulator)->SetDriveCommand(kAgvId, kinematics::DriveCommand{}); !status.ok()) {
       return Fail(status);
@@ -291,6 +301,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   nlohmann::json summary;
   summary["scenario"] = scenario_name;
   summary["virtual_scan"] = virtual_scan;
+  summary["keep_out"] = keep_out;
   summary["scans"] = processed;
   summary["detections"] = true_positives + false_positives;
   summary["true_positives"] = true_positives;

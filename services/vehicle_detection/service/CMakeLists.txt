@@ -1,7 +1,7 @@
 # services/vehicle_detection/service: the gRPC service over the detector library.
 rackscan_add_library(rackscan_vehicle_detection_service
   SOURCES vehicle_detection_service.cc
-  DEPS rackscan_vehicle_detection rackscan_server spdlog::spdlog)
+  DEPS rackscan_vehicle_detection rackscan_warehouse_layout rackscan_server spdlog::spdlog)
 
 rackscan_add_executable(rackscan-vehicle-detection
   SOURCES vehicle_detection_main.cc

@@ -2,6 +2,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <fstream>
+#include <sstream>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -9,6 +11,7 @@
 #include "common/proto_geometry.h"
 #include "common/server_bootstrap.h"
 #include "common/status_conversion.h"
+#include "services/inventory_mapping/store/warehouse_layout.h"
 #include "spdlog/spdlog.h"
 
 namespace rackscan::vehicle_detection {
@@ -55,6 +58,28 @@ absl::StatusOr<v1::VehicleDetectionOptions> ResolveServiceOptions(v1::VehicleDet
   return options;
 }
 
+absl::StatusOr<std::vector<KeepOutZone>> KeepOutZonesFromLayout(const std::string& layout_path) {
+  std::ifstream in(layout_path);
+  if (!in) {
+    return absl::NotFoundError(absl::StrCat("layout_path: cannot read '", layout_path, "'"));
+  }
+  std::stringstream text;
+  text << in.rdbuf();
+  const bool csv = layout_path.size() > 4 && layout_path.compare(layout_path.size() - 4, 4, ".csv") == 0;
+  absl::StatusOr<inventory::WarehouseLayout> layout =
+      csv ? inventory::ParseLayoutCsv(text.str()) : inventory::ParseLayoutJson(text.str());
+  if (!layout.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("layout_path '", layout_path, "': ", layout.status().message()));
+  }
+  std::vector<KeepOutZone> zones;
+  for (const inventory::LayoutRack& rack : layout->racks) {
+    const Cuboid& footprint = rack.footprint;
+    zones.push_back(KeepOutZone{Pose2{footprint.center_m.x(), footprint.center_m.y(), footprint.yaw_rad},
+                                footprint.size_m.x(), footprint.size_m.y()});
+  }
+  return zones;
+}
+
 absl::StatusOr<DetectorOptions> ToDetectorOptions(const v1::VehicleDetectionOptions& options) {
   DetectorOptions detector;
   if (options.preset() == "warehouse" || options.preset().empty()) {
@@ -76,6 +101,11 @@ absl::StatusOr<DetectorOptions> ToDetectorOptions(const v1::VehicleDetectionOpti
   if (options.vehicle_length_m() != 0) detector.model.length_m = options.vehicle_length_m();
   if (options.vehicle_width_m() != 0) detector.model.width_m = options.vehicle_width_m();
   if (options.seed() != 0) detector.seed = options.seed();
+  if (!options.layout_path().empty()) {
+    absl::StatusOr<std::vector<KeepOutZone>> zones = KeepOutZonesFromLayout(options.layout_path());
+    if (!zones.ok()) return zones.status();
+    detector.keep_out_zones = *std::move(zones);
+  }
   if (absl::Status status = ValidateOptions(detector); !status.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("detector options: ", status.message()));
   }

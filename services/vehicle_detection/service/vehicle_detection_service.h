@@ -34,8 +34,12 @@ inline constexpr int kMaxDetectOnceScans = 64;
 
 // Fills defaults into unset fields and checks them; INVALID_ARGUMENT names the field.
 absl::StatusOr<v1::VehicleDetectionOptions> ResolveServiceOptions(v1::VehicleDetectionOptions options);
-// The detector options a resolved service configuration stands for (preset, virtual scan, sizes, seed).
+// The detector options a resolved service configuration stands for (preset, virtual scan, sizes, seed, and
+// the keep-out zones of layout_path: NOT_FOUND when the file cannot be read, INVALID_ARGUMENT when it does
+// not parse).
 absl::StatusOr<DetectorOptions> ToDetectorOptions(const v1::VehicleDetectionOptions& options);
+// The rack footprints of a layout file (JSON, or CSV by its .csv extension) as keep-out zones.
+absl::StatusOr<std::vector<KeepOutZone>> KeepOutZonesFromLayout(const std::string& layout_path);
 
 // One frame's cloud and pose, decoded and checked: INVALID_ARGUMENT naming `what` (e.g. "scans[3]") for a
 // missing or malformed cloud or pose. The stamp is the frame's stamp_ns, else the pose's.

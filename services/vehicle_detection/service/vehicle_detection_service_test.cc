@@ -1,6 +1,7 @@
 #include "services/vehicle_detection/service/vehicle_detection_service.h"
 
 #include <cstring>
+#include <fstream>
 #include <limits>
 
 #include "common/cloud_codec.h"
@@ -49,6 +50,33 @@ TEST(VehicleDetectionServiceTest, ResolvesDefaultsToTheWarehousePresetAndImprove
   absl::StatusOr<DetectorOptions> detector = ToDetectorOptions(*options);
   ASSERT_TRUE(detector.ok());
   EXPECT_DOUBLE_EQ(detector->model.length_m, WarehouseForkliftOptions().model.length_m);
+}
+
+TEST(VehicleDetectionServiceTest, ALayoutsRacksBecomeKeepOutZonesAndABadLayoutIsAClearError) {
+  const std::string dir = ::testing::TempDir();
+  const std::string layout_path = dir + "vdet_layout.json";
+  std::ofstream(layout_path) << R"({"format": "rackscan.warehouse_layout.v1", "frame": "map",
+      "racks": [{"rack": 1, "front_aisle": 1, "back_aisle": 2,
+                 "footprint": {"center_m": [10, 3, 2.4], "size_m": [10.8, 1.1, 4.8], "yaw_rad": 0.1}}],
+      "locations": [{"location_code": "A01-R01-L1-B01", "aisle": 1, "rack": 1, "level": 1, "bin": 1,
+                     "volume": {"center_m": [5.95, 3, 0.8], "size_m": [2.7, 1.1, 1.5], "yaw_rad": 0}}]})";
+  v1::VehicleDetectionOptions options;
+  options.set_layout_path(layout_path);
+  absl::StatusOr<DetectorOptions> detector = ToDetectorOptions(options);
+  ASSERT_TRUE(detector.ok()) << detector.status();
+  ASSERT_EQ(detector->keep_out_zones.size(), 1u);
+  EXPECT_DOUBLE_EQ(detector->keep_out_zones[0].center_map.x_m, 10.0);
+  EXPECT_DOUBLE_EQ(detector->keep_out_zones[0].center_map.yaw_rad, 0.1);
+  EXPECT_DOUBLE_EQ(detector->keep_out_zones[0].length_m, 10.8);
+  EXPECT_DOUBLE_EQ(detector->keep_out_zones[0].width_m, 1.1);
+
+  options.set_layout_path(dir + "no_such_layout.json");
+  EXPECT_EQ(ToDetectorOptions(options).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(ResolveServiceOptions(options).status().message(), HasSubstr("no_such_layout.json"));
+  const std::string garbage_path = dir + "vdet_garbage.json";
+  std::ofstream(garbage_path) << "{ not json";
+  options.set_layout_path(garbage_path);
+  EXPECT_EQ(ToDetectorOptions(options).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
 TEST(VehicleDetectionServiceTest, RejectsUnknownPresetsAndAbsurdVehicleSizesNamingTheField) {
