@@ -5,7 +5,10 @@
 // the warehouse map frame; the vehicle frame has x forward; camera frames follow OpenCV (x right, y down,
 // z forward).
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <utility>
 
 #include <Eigen/Geometry>
 
@@ -69,6 +72,32 @@ struct Cuboid {
   Eigen::Vector3d size_m = Eigen::Vector3d::Zero();
   double yaw_rad = 0.0;
 };
+
+// Entry and exit parameters of the 2D ray origin + t * direction, t >= 0, through the axis-aligned box
+// |x| <= half_x, |y| <= half_y (slab test, in the box's frame). False when the ray misses the box or the box
+// lies behind the origin. A segment a-b crosses the box when this holds for (a, b - a) with t_enter <= 1.
+inline bool IntersectRayWithBox2d(const Eigen::Vector2d& origin, const Eigen::Vector2d& direction, double half_x,
+                                  double half_y, double* t_enter, double* t_exit) {
+  constexpr double kParallelEpsilon = 1e-12;
+  double t0 = 0.0;
+  double t1 = std::numeric_limits<double>::infinity();
+  const double half[2] = {half_x, half_y};
+  for (int axis = 0; axis < 2; ++axis) {
+    if (std::abs(direction[axis]) < kParallelEpsilon) {
+      if (std::abs(origin[axis]) > half[axis]) return false;
+      continue;
+    }
+    double ta = (-half[axis] - origin[axis]) / direction[axis];
+    double tb = (half[axis] - origin[axis]) / direction[axis];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+    if (t0 > t1) return false;
+  }
+  *t_enter = t0;
+  *t_exit = t1;
+  return true;
+}
 
 }  // namespace rackscan
 

@@ -5,34 +5,6 @@
 #include <limits>
 
 namespace rackscan::vehicle_detection {
-namespace {
-
-// Entry and exit range of the ray origin + t * direction through the box |x| <= hx, |y| <= hy (box frame).
-// False when the ray misses it or the box lies behind the origin.
-bool IntersectBox(const Eigen::Vector2d& origin, const Eigen::Vector2d& direction, double hx, double hy,
-                  double* t_enter, double* t_exit) {
-  double t0 = 0.0;
-  double t1 = std::numeric_limits<double>::infinity();
-  const double half[2] = {hx, hy};
-  for (int axis = 0; axis < 2; ++axis) {
-    constexpr double kParallelEpsilon = 1e-12;
-    if (std::abs(direction[axis]) < kParallelEpsilon) {
-      if (std::abs(origin[axis]) > half[axis]) return false;
-      continue;
-    }
-    double ta = (-half[axis] - origin[axis]) / direction[axis];
-    double tb = (half[axis] - origin[axis]) / direction[axis];
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
-    if (t0 > t1) return false;
-  }
-  *t_enter = t0;
-  *t_exit = t1;
-  return true;
-}
-
-}  // namespace
 
 double VirtualScanRayModel::LogLikelihood(const Pose2& vehicle_map, const ScanEvidence& evidence) const {
   const VirtualScan* scan = evidence.virtual_scan;
@@ -72,10 +44,10 @@ double VirtualScanRayModel::LogLikelihood(const Pose2& vehicle_map, const ScanEv
     const Eigen::Vector2d direction(c * std::cos(azimuth) - s * std::sin(azimuth),
                                     s * std::cos(azimuth) + c * std::sin(azimuth));
     double outer_in = 0, outer_out = 0;
-    if (!IntersectBox(origin_box, direction, ox, oy, &outer_in, &outer_out)) continue;
+    if (!IntersectRayWithBox2d(origin_box, direction, ox, oy, &outer_in, &outer_out)) continue;
     const double z = scan->nearest_range_m(segment);
     double body_in = 0, body_out = 0;
-    if (IntersectBox(origin_box, direction, hx, hy, &body_in, &body_out)) {
+    if (IntersectRayWithBox2d(origin_box, direction, hx, hy, &body_in, &body_out)) {
       if (z < outer_in) {
         sum += options_.ray_occluded_score;
       } else if (z < body_in - half_delta) {

@@ -22,27 +22,13 @@ bool InsideFootprint(const Cuboid& rack, const Eigen::Vector2d& world) {
   return std::abs(local.x()) <= 0.5 * rack.size_m.x() && std::abs(local.y()) <= 0.5 * rack.size_m.y();
 }
 
-// Slab test of the segment a-b against the footprint rectangle.
 bool SegmentCrossesFootprint(const Cuboid& rack, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   const Eigen::Vector2d p = ToFootprint(rack, a);
-  const Eigen::Vector2d q = ToFootprint(rack, b);
-  const Eigen::Vector2d half = 0.5 * rack.size_m.head<2>();
-  double t_min = 0.0;
-  double t_max = 1.0;
-  for (int axis = 0; axis < 2; ++axis) {
-    const double d = q[axis] - p[axis];
-    if (std::abs(d) < 1e-12) {
-      if (std::abs(p[axis]) > half[axis]) return false;
-      continue;
-    }
-    double t0 = (-half[axis] - p[axis]) / d;
-    double t1 = (half[axis] - p[axis]) / d;
-    if (t0 > t1) std::swap(t0, t1);
-    t_min = std::max(t_min, t0);
-    t_max = std::min(t_max, t1);
-    if (t_min > t_max) return false;
-  }
-  return true;
+  double t_enter = 0.0;
+  double t_exit = 0.0;
+  return IntersectRayWithBox2d(p, ToFootprint(rack, b) - p, 0.5 * rack.size_m.x(), 0.5 * rack.size_m.y(), &t_enter,
+                               &t_exit) &&
+         t_enter <= 1.0;
 }
 
 }  // namespace
