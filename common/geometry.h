@@ -73,22 +73,22 @@ struct Cuboid {
   double yaw_rad = 0.0;
 };
 
-// Entry and exit parameters of the 2D ray origin + t * direction, t >= 0, through the axis-aligned box
-// |x| <= half_x, |y| <= half_y (slab test, in the box's frame). False when the ray misses the box or the box
-// lies behind the origin. A segment a-b crosses the box when this holds for (a, b - a) with t_enter <= 1.
-inline bool IntersectRayWithBox2d(const Eigen::Vector2d& origin, const Eigen::Vector2d& direction, double half_x,
-                                  double half_y, double* t_enter, double* t_exit) {
+// Entry and exit parameters of the ray origin + t * direction, t >= 0, through the axis-aligned box
+// |x_k| <= half_extent_k (slab test, in the box's frame; 2D or 3D). False when the ray misses the box or the
+// box lies behind the origin. A segment a-b crosses the box when this holds for (a, b - a) with t_enter <= 1.
+template <int kDims>
+bool IntersectRayWithBox(const Eigen::Matrix<double, kDims, 1>& origin, const Eigen::Matrix<double, kDims, 1>& direction,
+                         const Eigen::Matrix<double, kDims, 1>& half_extent, double* t_enter, double* t_exit) {
   constexpr double kParallelEpsilon = 1e-12;
   double t0 = 0.0;
   double t1 = std::numeric_limits<double>::infinity();
-  const double half[2] = {half_x, half_y};
-  for (int axis = 0; axis < 2; ++axis) {
+  for (int axis = 0; axis < kDims; ++axis) {
     if (std::abs(direction[axis]) < kParallelEpsilon) {
-      if (std::abs(origin[axis]) > half[axis]) return false;
+      if (std::abs(origin[axis]) > half_extent[axis]) return false;
       continue;
     }
-    double ta = (-half[axis] - origin[axis]) / direction[axis];
-    double tb = (half[axis] - origin[axis]) / direction[axis];
+    double ta = (-half_extent[axis] - origin[axis]) / direction[axis];
+    double tb = (half_extent[axis] - origin[axis]) / direction[axis];
     if (ta > tb) std::swap(ta, tb);
     t0 = std::max(t0, ta);
     t1 = std::min(t1, tb);

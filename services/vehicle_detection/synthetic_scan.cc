@@ -33,22 +33,13 @@ double IntersectBox(const Eigen::Vector3d& origin, const Eigen::Vector3d& direct
   const Eigen::Vector3d o(c * relative.x() + s * relative.y(), -s * relative.x() + c * relative.y(), relative.z());
   const Eigen::Vector3d d(c * direction.x() + s * direction.y(), -s * direction.x() + c * direction.y(),
                           direction.z());
-  const double half[3] = {0.5 * box.length_m, 0.5 * box.width_m, 0.5 * box.height_m};
-  double t0 = 0.0;
-  double t1 = kNoHit;
-  for (int axis = 0; axis < 3; ++axis) {
-    if (std::abs(d[axis]) < 1e-12) {
-      if (std::abs(o[axis]) > half[axis]) return kNoHit;
-      continue;
-    }
-    double ta = (-half[axis] - o[axis]) / d[axis];
-    double tb = (half[axis] - o[axis]) / d[axis];
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
-    if (t0 > t1) return kNoHit;
+  double t_enter = 0.0;
+  double t_exit = 0.0;
+  if (!IntersectRayWithBox<3>(o, d, Eigen::Vector3d(0.5 * box.length_m, 0.5 * box.width_m, 0.5 * box.height_m),
+                              &t_enter, &t_exit)) {
+    return kNoHit;
   }
-  return t0 > 0.0 ? t0 : kNoHit;
+  return t_enter > 0.0 ? t_enter : kNoHit;
 }
 
 }  // namespace

@@ -44,10 +44,10 @@ double VirtualScanRayModel::LogLikelihood(const Pose2& vehicle_map, const ScanEv
     const Eigen::Vector2d direction(c * std::cos(azimuth) - s * std::sin(azimuth),
                                     s * std::cos(azimuth) + c * std::sin(azimuth));
     double outer_in = 0, outer_out = 0;
-    if (!IntersectRayWithBox2d(origin_box, direction, ox, oy, &outer_in, &outer_out)) continue;
+    if (!IntersectRayWithBox<2>(origin_box, direction, Eigen::Vector2d(ox, oy), &outer_in, &outer_out)) continue;
     const double z = scan->nearest_range_m(segment);
     double body_in = 0, body_out = 0;
-    if (IntersectRayWithBox2d(origin_box, direction, hx, hy, &body_in, &body_out)) {
+    if (IntersectRayWithBox<2>(origin_box, direction, Eigen::Vector2d(hx, hy), &body_in, &body_out)) {
       if (z < outer_in) {
         sum += options_.ray_occluded_score;
       } else if (z < body_in - half_delta) {

@@ -26,8 +26,7 @@ bool SegmentCrossesFootprint(const Cuboid& rack, const Eigen::Vector2d& a, const
   const Eigen::Vector2d p = ToFootprint(rack, a);
   double t_enter = 0.0;
   double t_exit = 0.0;
-  return IntersectRayWithBox2d(p, ToFootprint(rack, b) - p, 0.5 * rack.size_m.x(), 0.5 * rack.size_m.y(), &t_enter,
-                               &t_exit) &&
+  return IntersectRayWithBox<2>(p, ToFootprint(rack, b) - p, 0.5 * rack.size_m.head<2>(), &t_enter, &t_exit) &&
          t_enter <= 1.0;
 }
 
