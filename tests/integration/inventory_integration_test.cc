@@ -61,6 +61,15 @@ class InventoryIntegrationTest : public ::testing::Test {
     return *ports;
   }
 
+  // GetSession with a 10 s deadline.
+  grpc::Status GetSession(const std::string& name, v1::GetSessionResponse* response) {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::GetSessionRequest request;
+    request.set_name(name);
+    return stub_->GetSession(&context, request, response);
+  }
+
   std::string dir_;
   std::string detector_;
   std::string sensing_address_;
@@ -102,23 +111,15 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
   }
   {
     // The session reports its progress: frames mapped; no layout was imported, so no face coverage.
-    grpc::ClientContext context;
-    context.set_deadline(In(10));
-    v1::GetSessionRequest request;
-    request.set_name(session.name());
     v1::GetSessionResponse response;
-    ASSERT_TRUE(stub_->GetSession(&context, request, &response).ok());
+    ASSERT_TRUE(GetSession(session.name(), &response).ok());
     EXPECT_GT(response.session().frames_mapped(), 0u);
     EXPECT_EQ(response.session().face_coverage(), 0.0);
   }
   // Bad requests get the right codes and the service keeps serving.
   {
-    grpc::ClientContext context;
-    context.set_deadline(In(10));
-    v1::GetSessionRequest request;
-    request.set_name("warehouses/test/sessions/nope");
     v1::GetSessionResponse response;
-    EXPECT_EQ(stub_->GetSession(&context, request, &response).error_code(), grpc::NOT_FOUND);
+    EXPECT_EQ(GetSession("warehouses/test/sessions/nope", &response).error_code(), grpc::NOT_FOUND);
   }
   {
     grpc::ClientContext context;
@@ -167,12 +168,8 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
   ASSERT_TRUE(inventory_->WaitForExit(std::chrono::seconds(10)).has_value());
   StartInventory();
   {
-    grpc::ClientContext context;
-    context.set_deadline(In(10));
-    v1::GetSessionRequest request;
-    request.set_name(session.name());
     v1::GetSessionResponse response;
-    ASSERT_TRUE(stub_->GetSession(&context, request, &response).ok());
+    ASSERT_TRUE(GetSession(session.name(), &response).ok());
     EXPECT_EQ(response.session().state(), v1::SESSION_STATE_OPEN);
   }
   {
