@@ -270,15 +270,9 @@ class FrontierPolicy : public ExplorationPolicy {
 
   // The smallest footprint margin (clearance minus disc radius) at a pose, metres.
   double FootprintMargin(const Pose2& pose) const {
-    const double span = options_.footprint_front_x_m - options_.footprint_rear_x_m;
-    const int discs = std::max(2, static_cast<int>(std::ceil(span / options_.footprint_radius_m)) + 1);
-    double margin = std::numeric_limits<double>::infinity();
-    for (int i = 0; i < discs; ++i) {
-      const double x = options_.footprint_rear_x_m + span * i / (discs - 1);
-      margin = std::min(margin, ClearanceAt(pose.Apply(Eigen::Vector2d(x, 0.0))) - 0.5 * options_.cell_size_m -
-                                    options_.footprint_radius_m);
-    }
-    return margin;
+    return navigation::FootprintMargin(options_.footprint, pose, [this](const Eigen::Vector2d& point) {
+      return ClearanceAt(point) - 0.5 * options_.cell_size_m;
+    });
   }
 
   // The smallest footprint margin along the rollout of `action` over `duration_s`.
@@ -298,7 +292,7 @@ class FrontierPolicy : public ExplorationPolicy {
     Pose2 end;
     const bool fast = command.speed_mps > kinematics::kSlowSpeedMps;
     const double needed =
-        options_.safety_margin_m + (fast ? options_.fast_clearance_m - options_.footprint_radius_m : 0.0);
+        options_.safety_margin_m + (fast ? options_.fast_clearance_m - options_.footprint.radius_m : 0.0);
     return RolloutMargin(pose, command, options_.horizon_s, &end) >= needed;
   }
 
@@ -461,12 +455,11 @@ absl::StatusOr<std::unique_ptr<ExplorationPolicy>> CreateFrontierPolicy(const Fr
   if (!(options.cell_size_m > 0.0) || !(options.map_size_m >= options.planning_window_m) ||
       !(options.planning_window_m > 0.0) || !(options.free_range_m > 0.0) || options.rays < 4 ||
       !(options.inflation_radius_m >= 0.0) || !(options.soft_clearance_m > 0.0) || !(options.lookahead_m > 0.0) ||
-      !(options.horizon_s > 0.0) || !(options.control_step_s > 0.0) || !(options.footprint_radius_m > 0.0) ||
-      options.footprint_front_x_m < options.footprint_rear_x_m || options.ego.size_px < 2 ||
-      !(options.ego.metres_per_pixel > 0.0) || options.stagnation_steps < 1 || !(options.stagnation_radius_m > 0.0)) {
+      !(options.horizon_s > 0.0) || !(options.control_step_s > 0.0) || !IsValidFootprint(options.footprint) ||
+      options.ego.size_px < 2 || !(options.ego.metres_per_pixel > 0.0) || options.stagnation_steps < 1 || !(options.stagnation_radius_m > 0.0)) {
     return absl::InvalidArgumentError(
         "frontier options: sizes, ranges, radii, lookahead and times must be > 0, rays >= 4, stagnation_steps "
-        ">= 1, map_size_m >= planning_window_m, footprint_front_x_m >= footprint_rear_x_m");
+        ">= 1, map_size_m >= planning_window_m, a valid footprint");
   }
   return std::make_unique<FrontierPolicy>(options, *model);
 }

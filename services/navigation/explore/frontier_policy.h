@@ -31,6 +31,7 @@
 #include "absl/status/statusor.h"
 #include "common/kinematics/bicycle_model.h"
 #include "services/navigation/exploration_policy.h"
+#include "services/navigation/explore/disc_footprint.h"
 
 namespace rackscan::navigation {
 
@@ -65,9 +66,7 @@ struct FrontierPolicyOptions {
   double fast_min_path_m = 3.0;        // the fast action needs this much straight path left
   double fast_clearance_m = 1.5;       // the fast action needs this much footprint margin
   // The footprint used for the safety check of rollouts (discs along base_link x), as the environment's.
-  double footprint_rear_x_m = -0.2;
-  double footprint_front_x_m = 1.2;
-  double footprint_radius_m = 0.55;
+  DiscFootprint footprint;
   double safety_margin_m = 0.1;        // extra clearance a rollout needs
 };
 

@@ -200,11 +200,10 @@ absl::StatusOr<TrainingEnv> TrainingEnv::Create(const TrainingEnvOptions& option
   if (options.max_episode_steps < 1 || options.trajectory_length < 1) {
     return absl::InvalidArgumentError("max_episode_steps and trajectory_length must be >= 1");
   }
-  if (!(options.footprint_radius_m > 0.0) || !(options.camera_range_m > 0.0) || !(options.camera_fov_rad > 0.0) ||
-      !(options.reach_radius_m > 0.0) || !(options.near_miss_margin_m >= 0.0) ||
-      options.footprint_front_x_m < options.footprint_rear_x_m) {
+  if (!IsValidFootprint(options.footprint) || !(options.camera_range_m > 0.0) || !(options.camera_fov_rad > 0.0) ||
+      !(options.reach_radius_m > 0.0) || !(options.near_miss_margin_m >= 0.0)) {
     return absl::InvalidArgumentError("footprint radius, camera range/FOV and reach radius must be > 0, the near "
-                                      "miss margin >= 0 and footprint_front_x_m >= footprint_rear_x_m");
+                                      "miss margin >= 0 and footprint front_x_m >= rear_x_m");
   }
   if (options.ego.size_px < 2 || !(options.ego.metres_per_pixel > 0.0)) {
     return absl::InvalidArgumentError("ego image needs size_px >= 2 and metres_per_pixel > 0");
@@ -213,16 +212,10 @@ absl::StatusOr<TrainingEnv> TrainingEnv::Create(const TrainingEnvOptions& option
 }
 
 double TrainingEnv::FootprintMargin(const Pose2& pose) const {
-  const double span = options_.footprint_front_x_m - options_.footprint_rear_x_m;
-  const int discs = std::max(2, static_cast<int>(std::ceil(span / options_.footprint_radius_m)) + 1);
-  double margin = std::numeric_limits<double>::infinity();
-  for (int i = 0; i < discs; ++i) {
-    const double x = options_.footprint_rear_x_m + span * i / (discs - 1);
-    // The clearance is measured between cell centres: half a cell is the obstacle cell's own extent.
-    const double clearance = warehouse_.ClearanceAt(pose.Apply(Eigen::Vector2d(x, 0.0))) - 0.5 * warehouse_.cell_size_m;
-    margin = std::min(margin, clearance - options_.footprint_radius_m);
-  }
-  return margin;
+  // The clearance is measured between cell centres: half a cell is the obstacle cell's own extent.
+  return navigation::FootprintMargin(options_.footprint, pose, [this](const Eigen::Vector2d& point) {
+    return warehouse_.ClearanceAt(point) - 0.5 * warehouse_.cell_size_m;
+  });
 }
 
 bool TrainingEnv::InCollision(const Pose2& pose) const { return FootprintMargin(pose) < 0.0; }
@@ -238,7 +231,7 @@ absl::Status TrainingEnv::Reset(uint64_t warehouse_seed) {
   for (int attempt = 0; attempt < kMaxStartAttempts && !placed; ++attempt) {
     Pose2 pose{Uniform(rng, warehouse_.origin.x(), x_max), Uniform(rng, warehouse_.origin.y(), y_max),
                Uniform(rng, -M_PI, M_PI)};
-    if (FootprintMargin(pose) >= options_.start_clearance_m - options_.footprint_radius_m) {
+    if (FootprintMargin(pose) >= options_.start_clearance_m - options_.footprint.radius_m) {
       pose_ = pose;
       placed = true;
     }

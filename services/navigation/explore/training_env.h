@@ -28,6 +28,7 @@
 #include "absl/status/statusor.h"
 #include "common/geometry.h"
 #include "common/kinematics/bicycle_model.h"
+#include "services/navigation/explore/disc_footprint.h"
 #include "services/navigation/ego_image.h"
 
 namespace rackscan::navigation {
@@ -113,9 +114,7 @@ struct TrainingEnvOptions {
   int max_episode_steps = 400;      // then the episode is truncated (200 s at the default step)
   int trajectory_length = 240;      // positions kept for the trajectory channel (one per step)
   // Vehicle footprint: discs along the x axis of base_link (the reference point).
-  double footprint_rear_x_m = -0.2;
-  double footprint_front_x_m = 1.2;
-  double footprint_radius_m = 0.55;
+  DiscFootprint footprint;
   double near_miss_margin_m = 0.35;  // a footprint disc this close to an obstacle is a near miss
   // Front camera: mounted at camera_x_m on the vehicle axis, looking forwards.
   double camera_x_m = 1.0;
