@@ -43,6 +43,9 @@ struct ExplorationPolicyOptions {
   // The TorchScript / weights file of the rl backend; empty uses the shipped policy.
   std::string policy_path;
   uint64_t seed = 1;  // for "random" and any stochastic choice
+  // The rl backend samples only among the actions the safety shield allows (explore/action_shield.h). Off
+  // only to measure the bare policy.
+  bool shield_rl_actions = true;
   EgoImageOptions ego;
 };
 

@@ -13,7 +13,7 @@ endif()
 
 # The 2D training environment, the frontier and random backends and the evaluation runner (no libtorch).
 rackscan_add_library(rackscan_exploration_core
-  SOURCES exploration_runner.cc frontier_policy.cc training_env.cc
+  SOURCES action_shield.cc exploration_runner.cc frontier_policy.cc training_env.cc
   DEPS ${RACKSCAN_EGO_IMAGE_LIB} rackscan_kinematics absl::status absl::statusor absl::strings Eigen3::Eigen
        opencv_core opencv_imgproc)
 
@@ -47,7 +47,7 @@ rackscan_add_benchmark(policy_benchmark
   DEPS rackscan_exploration rackscan_exploration_core rackscan_torch)
 
 rackscan_add_test(exploration_core_test
-  SOURCES training_env_test.cc frontier_policy_test.cc
+  SOURCES action_shield_test.cc training_env_test.cc frontier_policy_test.cc
   DEPS rackscan_exploration_core
   LABEL unit)
 

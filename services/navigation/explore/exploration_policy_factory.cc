@@ -1,5 +1,6 @@
 // The factory of services/navigation/exploration_policy.h.
 
+#include <optional>
 #include <string>
 
 #include <spdlog/spdlog.h>
@@ -22,7 +23,10 @@ absl::StatusOr<std::unique_ptr<ExplorationPolicy>> CreateExplorationPolicy(const
         absl::StrCat("unknown exploration backend '", options.backend, "': use \"rl\", \"frontier\" or \"random\""));
   }
   const std::string path = options.policy_path.empty() ? DefaultPolicyPath() : options.policy_path;
-  absl::StatusOr<std::unique_ptr<ExplorationPolicy>> rl = CreateRlPolicy(path, options.seed, options.ego);
+  absl::StatusOr<std::unique_ptr<ExplorationPolicy>> rl = CreateRlPolicy(path, options.seed, options.ego,
+                                                                  options.shield_rl_actions
+                                                                      ? std::optional<ActionShieldOptions>(ActionShieldOptions{})
+                                                                      : std::nullopt);
   if (absl::IsNotFound(rl.status())) {
     spdlog::warn("exploration: {}; falling back to the frontier policy", std::string(rl.status().message()));
     return CreateFrontierPolicy(frontier);

@@ -2,9 +2,13 @@
 
 #include <filesystem>
 #include <fstream>
+#include <optional>
 
 #include <gtest/gtest.h>
+#include <torch/torch.h>
 
+#include "services/navigation/explore/exploration_runner.h"
+#include "services/navigation/explore/policy_network.h"
 #include "services/navigation/explore/rl_policy.h"
 #include "services/navigation/explore/training_env.h"
 
@@ -45,6 +49,32 @@ TEST(ExplorationPolicyTest, RlBackendIsReproducibleForASeed) {
   ExplorationInput input;
   input.ego = &ego;
   for (int i = 0; i < 10; ++i) EXPECT_EQ(*(*a)->ChooseAction(input), *(*b)->ChooseAction(input));
+}
+
+// An untrained network acts about at random and soon drives into something; the shield must keep even that
+// policy clear of every obstacle, with the same network and seeds.
+TEST(ExplorationPolicyTest, TheShieldKeepsAnUntrainedNetworkFromColliding) {
+  const std::string path = (std::filesystem::temp_directory_path() / "rackscan_untrained_policy.pt").string();
+  torch::manual_seed(7);
+  PolicyNet untrained;
+  torch::save(untrained, path);
+  ExplorationRunOptions run;
+  run.minutes = 3.0;
+  int collisions[2] = {0, 0};
+  for (bool shield : {false, true}) {
+    for (uint64_t warehouse = 2001; warehouse <= 2004; ++warehouse) {
+      absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy =
+          CreateRlPolicy(path, warehouse, EgoImageOptions(),
+                         shield ? std::optional<ActionShieldOptions>(ActionShieldOptions{}) : std::nullopt);
+      ASSERT_TRUE(policy.ok()) << policy.status();
+      absl::StatusOr<ExplorationRunResult> result = RunExploration(**policy, warehouse, run);
+      ASSERT_TRUE(result.ok()) << result.status();
+      collisions[shield ? 1 : 0] += result->collisions;
+    }
+  }
+  std::filesystem::remove(path);
+  EXPECT_GE(collisions[0], 2) << "the unshielded control run should collide";
+  EXPECT_EQ(collisions[1], 0);
 }
 
 TEST(ExplorationPolicyTest, MissingPolicyFileFallsBackToFrontier) {

@@ -3,7 +3,8 @@
 // below that).
 //
 //   rackscan-eval explore --seed S --policy rl|frontier|random --minutes M [--seeds K] [--policy-path FILE]
-//                         [--sample-period-s 10] [--trace-dir DIR] [--json]
+//                         [--sample-period-s 10] [--trace-dir DIR] [--no-shield] [--json]
+// --no-shield runs the rl network without its action shield (action_shield.h), to measure the bare policy.
 // --trace-dir writes DIR/trace_SEED.csv: the pose before each step and the action chosen.
 //
 // Runs warehouses S, S+1, ..., S+K-1 (K = 1 by default). JSON (last stdout line): seed, policy, minutes,
@@ -52,6 +53,7 @@ int RunExploreEval(const eval::EvalArgs& args) {
   const std::string policy_path = args.GetString("policy-path", "");
   const std::string trace_dir = args.GetString("trace-dir", "");
   const bool json = args.GetBool("json");
+  const bool shield = !args.GetBool("no-shield");
   for (const absl::Status& s : {seed.status(), seeds.status(), minutes.status(), period.status(), args.Finish()}) {
     if (!s.ok()) {
       std::cerr << "explore: " << s << "\n";
@@ -67,6 +69,7 @@ int RunExploreEval(const eval::EvalArgs& args) {
   policy_options.backend = backend;
   policy_options.policy_path = policy_path;
   policy_options.seed = static_cast<uint64_t>(*seed);
+  policy_options.shield_rl_actions = shield;
   auto policy = CreateExplorationPolicy(policy_options);
   if (!policy.ok()) {
     std::cerr << "explore: " << policy.status() << "\n";
@@ -134,6 +137,7 @@ int RunExploreEval(const eval::EvalArgs& args) {
                         {"seeds", *seeds},
                         {"policy", backend},
                         {"backend", (*policy)->Name()},
+                        {"shield", backend == "rl" && shield},
                         {"minutes", *minutes},
                         {"sample_period_s", *period},
                         {"coverage_curve", mean_curve},

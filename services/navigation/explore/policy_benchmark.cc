@@ -1,6 +1,8 @@
 // Per-step cost of the exploration backends on one core (torch::set_num_threads(1)), on ego images of the 2D
 // environment. The rl figure is the one the 2 ms budget of the issue applies to.
 
+#include <optional>
+
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
@@ -28,16 +30,20 @@ void RunPolicy(benchmark::State& state, ExplorationPolicy& policy) {
   }
 }
 
+// state.range(0): 1 with the action shield (the default backend), 0 the bare network.
 void BM_RlPolicyChooseAction(benchmark::State& state) {
   torch::set_num_threads(1);
-  absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateRlPolicy(DefaultPolicyPath(), 1, EgoImageOptions());
+  const std::optional<ActionShieldOptions> shield =
+      state.range(0) != 0 ? std::optional<ActionShieldOptions>(ActionShieldOptions{}) : std::nullopt;
+  absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy =
+      CreateRlPolicy(DefaultPolicyPath(), 1, EgoImageOptions(), shield);
   if (!policy.ok()) {
     state.SkipWithError(std::string(policy.status().message()).c_str());
     return;
   }
   RunPolicy(state, **policy);
 }
-BENCHMARK(BM_RlPolicyChooseAction)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RlPolicyChooseAction)->ArgName("shield")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_FrontierPolicyChooseAction(benchmark::State& state) {
   absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateFrontierPolicy(FrontierPolicyOptions());

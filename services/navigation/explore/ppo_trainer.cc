@@ -1,6 +1,7 @@
 #include "services/navigation/explore/ppo_trainer.h"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <numeric>
@@ -193,6 +194,18 @@ absl::Status PpoTrainer::SavePolicy(const std::string& path) const {
     torch::save(network_, path);
   } catch (const c10::Error& e) {
     return absl::InternalError(absl::StrCat("cannot write policy weights to ", path, ": ", e.what_without_backtrace()));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status PpoTrainer::LoadPolicy(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return absl::NotFoundError(absl::StrCat("no policy file at '", path, "'"));
+  try {
+    torch::load(network_, path);
+  } catch (const c10::Error& e) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("'", path, "' is not a weights file of the exploration network: ", e.what_without_backtrace()));
   }
   return absl::OkStatus();
 }

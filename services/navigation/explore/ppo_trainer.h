@@ -73,6 +73,9 @@ class PpoTrainer {
   absl::Status LoadCheckpoint(const std::string& dir);
   // Writes only the network weights (the file the rl backend loads).
   absl::Status SavePolicy(const std::string& path) const;
+  // Starts from the weights SavePolicy wrote (a fine-tune: the optimiser and the counters stay fresh).
+  // NOT_FOUND when `path` does not exist, INVALID_ARGUMENT when it holds another network.
+  absl::Status LoadPolicy(const std::string& path);
 
   const IterationStats& last_stats() const { return stats_; }
   PolicyNet& network() { return network_; }

@@ -1,5 +1,6 @@
 #include "services/navigation/explore/rl_policy.h"
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <random>
@@ -17,11 +18,13 @@ namespace {
 
 // The ego image resolution the network was trained on (TrainingEnvOptions::ego).
 constexpr double kTrainedMetresPerPixel = 0.25;
+// Below this total probability of the allowed actions the policy's preference among them is noise.
+constexpr double kMinAllowedProbability = 1e-6;
 
 class RlPolicy : public ExplorationPolicy {
  public:
-  RlPolicy(PolicyNet network, uint64_t seed, const EgoImageOptions& ego)
-      : network_(std::move(network)), seed_(seed), rng_(seed), ego_(ego) {
+  RlPolicy(PolicyNet network, uint64_t seed, const EgoImageOptions& ego, std::optional<ActionShield> shield)
+      : network_(std::move(network)), seed_(seed), rng_(seed), ego_(ego), shield_(std::move(shield)) {
     network_->eval();
   }
 
@@ -34,12 +37,33 @@ class RlPolicy : public ExplorationPolicy {
     torch::Tensor speed = torch::full({1, 1}, static_cast<float>(input.speed_mps / kPolicySpeedScaleMps));
     torch::Tensor probabilities = torch::softmax(network_->forward(image, speed).logits, 1).squeeze(0);
     auto p = probabilities.accessor<float, 1>();
-    double u = std::uniform_real_distribution<double>(0.0, 1.0)(rng_);
+    std::array<double, kinematics::kNumDiscreteActions> weights{};
+    for (int action = 0; action < kinematics::kNumDiscreteActions; ++action) weights[action] = p[action];
+    if (shield_.has_value()) {
+      const ShieldVerdict verdict = shield_->Check(*input.ego);
+      int fallback = -1;
+      double total = 0.0;
+      for (int action = 0; action < kinematics::kNumDiscreteActions; ++action) {
+        if (!verdict.allowed[action]) weights[action] = 0.0;
+        if (verdict.allowed[action] && (fallback < 0 || verdict.margins_m[action] > verdict.margins_m[fallback])) {
+          fallback = action;
+        }
+        total += weights[action];
+      }
+      // The policy gives the allowed actions (next to) no probability: take the one with the most room.
+      if (!(total > kMinAllowedProbability)) return fallback;
+    }
+    double total = 0.0;
+    for (double w : weights) total += w;
+    double u = std::uniform_real_distribution<double>(0.0, total)(rng_);
+    int last_possible = 0;
     for (int action = 0; action < kinematics::kNumDiscreteActions; ++action) {
-      u -= p[action];
+      if (weights[action] <= 0.0) continue;
+      last_possible = action;
+      u -= weights[action];
       if (u <= 0.0) return action;
     }
-    return kinematics::kNumDiscreteActions - 1;
+    return last_possible;
   }
 
   void Reset() override { rng_.seed(seed_); }
@@ -50,6 +74,7 @@ class RlPolicy : public ExplorationPolicy {
   uint64_t seed_;
   std::mt19937_64 rng_;
   EgoImageOptions ego_;
+  std::optional<ActionShield> shield_;
 };
 
 }  // namespace
@@ -57,7 +82,8 @@ class RlPolicy : public ExplorationPolicy {
 std::string DefaultPolicyPath() { return std::string(RACKSCAN_EXPLORE_POLICY_DIR) + "/explore_policy.pt"; }
 
 absl::StatusOr<std::unique_ptr<ExplorationPolicy>> CreateRlPolicy(const std::string& path, uint64_t seed,
-                                                                  const EgoImageOptions& ego) {
+                                                                  const EgoImageOptions& ego,
+                                                                  std::optional<ActionShieldOptions> shield) {
   if (ego.size_px != kPolicyImageSizePx || std::abs(ego.metres_per_pixel - kTrainedMetresPerPixel) > 1e-9) {
     return absl::InvalidArgumentError(absl::StrCat("the rl policy was trained on ", kPolicyImageSizePx, " px ego images of ",
                                                    kTrainedMetresPerPixel, " m; got ", ego.size_px, " px of ",
@@ -67,6 +93,12 @@ absl::StatusOr<std::unique_ptr<ExplorationPolicy>> CreateRlPolicy(const std::str
   if (!std::filesystem::is_regular_file(path, ec)) {
     return absl::NotFoundError(absl::StrCat("no rl policy file at '", path, "'"));
   }
+  std::optional<ActionShield> action_shield;
+  if (shield.has_value()) {
+    absl::StatusOr<ActionShield> created = ActionShield::Create(*shield);
+    if (!created.ok()) return created.status();
+    action_shield = *std::move(created);
+  }
   PolicyNet network;
   try {
     torch::load(network, path);
@@ -74,7 +106,7 @@ absl::StatusOr<std::unique_ptr<ExplorationPolicy>> CreateRlPolicy(const std::str
     return absl::InvalidArgumentError(
         absl::StrCat("'", path, "' is not a weights file of the exploration network: ", e.what_without_backtrace()));
   }
-  return std::make_unique<RlPolicy>(std::move(network), seed, ego);
+  return std::make_unique<RlPolicy>(std::move(network), seed, ego, std::move(action_shield));
 }
 
 }  // namespace rackscan::navigation

@@ -1,13 +1,15 @@
 // rackscan-train-policy: trains the rl exploration policy from scratch with PPO (ppo_trainer.h).
 //
 //   rackscan-train-policy --seed S --iterations N --out DIR [--num-envs 8] [--rollout-steps 128]
-//                         [--threads 1] [--checkpoint-every 5]
+//                         [--threads 1] [--checkpoint-every 5] [--init WEIGHTS]
 //
 // Writes into DIR, as it goes: curve.csv (one row per iteration: iteration, env_steps, mean_episode_reward,
 // coverage, collision_rate, episodes, entropy, wall_s), a checkpoint (policy.pt, optimizer.pt,
 // trainer_state.txt) every --checkpoint-every iterations and at the end, and best_policy.pt (+ best.txt) each
 // time the windowed score (mean final coverage minus collision rate) improves. Run it again with the same DIR
 // and seed to resume from the last checkpoint; --iterations is the total count, not the count to add.
+// --init starts a new run (no checkpoint in DIR yet) from a policy file instead of random weights: a second
+// training stage, with a fresh optimiser and counters; use another --seed to train on unseen warehouses.
 
 #include <chrono>
 #include <cstdlib>
@@ -25,7 +27,7 @@ constexpr int kMinEpisodesForBest = 10;
 
 int Usage(const std::string& message) {
   std::cerr << "error: " << message << "\nusage: rackscan-train-policy --seed S --iterations N --out DIR "
-            << "[--num-envs 8] [--rollout-steps 128] [--threads 1] [--checkpoint-every 5]\n";
+            << "[--num-envs 8] [--rollout-steps 128] [--threads 1] [--checkpoint-every 5] [--init WEIGHTS]\n";
   return 2;
 }
 
@@ -36,6 +38,7 @@ int main(int argc, char** argv) {
   int iterations = 0;
   int checkpoint_every = 5;
   std::string out_dir;
+  std::string init_path;
   bool have_seed = false;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
@@ -45,6 +48,8 @@ int main(int argc, char** argv) {
     const bool numeric = absl::SimpleAtoi(value, &number);
     if (flag == "--out") {
       out_dir = value;
+    } else if (flag == "--init") {
+      init_path = value;
     } else if (!numeric || number < 0) {
       return Usage("flag " + flag + " needs a non-negative integer, got '" + value + "'");
     } else if (flag == "--seed") {
@@ -82,6 +87,12 @@ int main(int argc, char** argv) {
   } else if (!absl::IsNotFound(loaded)) {
     std::cerr << "error: " << loaded << "\n";
     return 1;
+  } else if (!init_path.empty()) {
+    if (absl::Status s = (*trainer)->LoadPolicy(init_path); !s.ok()) {
+      std::cerr << "error: " << s << "\n";
+      return 1;
+    }
+    std::cerr << "starting from the weights in " << init_path << "\n";
   }
   double best_score = -1e9;
   {
