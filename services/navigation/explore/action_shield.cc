@@ -13,6 +13,8 @@ namespace {
 
 // An ego pixel at or above this value is set (the images hold 0 or 1).
 constexpr float kPixelOnThreshold = 0.5F;
+// Inside the safety margin an action must gain at least this much room (metres) to count as moving away.
+constexpr double kMinMarginGainM = 0.01;
 
 }  // namespace
 
@@ -45,15 +47,23 @@ ShieldVerdict ActionShield::Check(const EgoImage& ego) const {
   }
   cv::Mat distance_px;
   if (any_obstacle) cv::distanceTransform(free_pixels, distance_px, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
-  // In the vehicle frame: the image is centred on base_link and rotated with it.
+  // In the vehicle frame (the image is centred on base_link and rotated with it), bilinear between pixel
+  // centres, so that the margin changes smoothly along an arc.
+  const double half_px = size / 2.0;
   auto clearance_m = [&](const Eigen::Vector2d& point_vehicle) {
-    int row = 0;
-    int column = 0;
-    if (!any_obstacle || !ego.VehicleToPixel(point_vehicle, &row, &column)) {
-      return std::numeric_limits<double>::infinity();
-    }
+    if (!any_obstacle) return std::numeric_limits<double>::infinity();
+    // Continuous pixel coordinates with pixel centres at integers (ego_image.h: forward is up, left is column 0).
+    const double r = half_px - point_vehicle.x() / metres_per_pixel - 0.5;
+    const double c = half_px - point_vehicle.y() / metres_per_pixel - 0.5;
+    if (!(r >= 0.0 && c >= 0.0 && r <= size - 1 && c <= size - 1)) return std::numeric_limits<double>::infinity();
+    const int r0 = std::min(static_cast<int>(r), size - 2);
+    const int c0 = std::min(static_cast<int>(c), size - 2);
+    const double fr = r - r0;
+    const double fc = c - c0;
+    const double d = (1 - fr) * ((1 - fc) * distance_px.at<float>(r0, c0) + fc * distance_px.at<float>(r0, c0 + 1)) +
+                     fr * ((1 - fc) * distance_px.at<float>(r0 + 1, c0) + fc * distance_px.at<float>(r0 + 1, c0 + 1));
     // Half a pixel is the obstacle pixel's own extent.
-    return (distance_px.at<float>(row, column) - 0.5) * metres_per_pixel;
+    return (d - 0.5) * metres_per_pixel;
   };
 
   ShieldVerdict verdict;
@@ -68,11 +78,13 @@ ShieldVerdict ActionShield::Check(const EgoImage& ego) const {
     }
     verdict.margins_m[action] = margin;
   }
-  const double required_m = std::min(options_.safety_margin_m, verdict.current_margin_m);
+  // Inside the safety margin only actions that gain room are allowed.
+  const bool inside = verdict.current_margin_m < options_.safety_margin_m;
   int best = 0;
   bool any_allowed = false;
   for (int action = 0; action < kinematics::kNumDiscreteActions; ++action) {
-    verdict.allowed[action] = verdict.margins_m[action] >= required_m;
+    verdict.allowed[action] = inside ? verdict.margins_m[action] > verdict.current_margin_m + kMinMarginGainM
+                                     : verdict.margins_m[action] >= options_.safety_margin_m;
     any_allowed = any_allowed || verdict.allowed[action];
     if (verdict.margins_m[action] > verdict.margins_m[best]) best = action;
   }

@@ -7,7 +7,8 @@
 // the shield allows.
 //
 // The arc of each action (the shared bicycle model, from the image's vehicle pose) is checked at `substeps`
-// points against a clearance field of the obstacle channel (Euclidean distance transform). Because the model
+// points against a clearance field of the obstacle channel (Euclidean distance transform between pixel
+// centres, interpolated bilinearly). Because the model
 // has no inertia and a backward action with the same steering retraces a forward arc exactly (and the other
 // way round), a step that keeps clear always leaves a way back out: checking one step ahead is enough in a
 // static scene. Obstacles outside the image are unknown and count as clear.
@@ -39,8 +40,8 @@ struct ShieldVerdict {
   // step; +inf when no obstacle pixel is near.
   std::array<double, kinematics::kNumDiscreteActions> margins_m{};
   double current_margin_m = 0.0;  // the footprint's margin at the image's vehicle pose
-  // The actions that keep safety_margin_m, or, when the vehicle is already closer than that, those that do
-  // not bring it closer than it is. When none qualifies, only the action with the largest margin.
+  // The actions that keep safety_margin_m, or, when the vehicle is already closer than that, those that gain
+  // room. When none qualifies, only the action with the largest margin.
   std::array<bool, kinematics::kNumDiscreteActions> allowed{};
 };
 
