@@ -62,8 +62,8 @@ absl::StatusOr<GroundSegmentation> SegmentGround(const PointCloud& cloud, const 
 
   GroundSegmentation result;
   result.labels.assign(n, PointLabel::kIgnored);
-  result.range_m.resize(n);
-  result.azimuth_rad.resize(n);
+  result.range_m.reserve(n);  // filled below, without zeroing first
+  result.azimuth_rad.reserve(n);
   result.height_above_ground_m.assign(n, 0.0f);
   std::vector<int32_t> cell_of_point(n, -1);
   std::vector<float> lowest_z(static_cast<size_t>(num_sectors) * num_cells, std::numeric_limits<float>::infinity());
@@ -75,8 +75,8 @@ absl::StatusOr<GroundSegmentation> SegmentGround(const PointCloud& cloud, const 
     }
     const float range = std::sqrt(p.x * p.x + p.y * p.y);
     const float azimuth = FastAtan2(p.y, p.x);
-    result.range_m[i] = range;
-    result.azimuth_rad[i] = azimuth;
+    result.range_m.push_back(range);
+    result.azimuth_rad.push_back(azimuth);
     if (range >= options.max_range_m) continue;
     const int sector = std::min(num_sectors - 1, static_cast<int>((azimuth + M_PI) * sector_per_rad));
     const int cell = std::min(num_cells - 1, static_cast<int>(range * cells_per_m));

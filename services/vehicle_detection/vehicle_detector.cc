@@ -129,14 +129,14 @@ absl::Status VehicleDetector::ValidateScan(const PointCloud& cloud, const Rigid3
   const float limit = static_cast<float>(options_.max_abs_coordinate_m);
   for (size_t i = 0; i < cloud.points.size(); ++i) {
     const CloudPoint& p = cloud.points[i];
+    // One test per point for the common case; NaN fails every comparison.
+    if (std::abs(p.x) <= limit && std::abs(p.y) <= limit && std::abs(p.z) <= limit) continue;
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
       return absl::InvalidArgumentError(absl::StrCat("point ", i, " of the scan has a NaN or infinite coordinate"));
     }
-    if (std::abs(p.x) > limit || std::abs(p.y) > limit || std::abs(p.z) > limit) {
-      return absl::InvalidArgumentError(absl::StrCat("point ", i, " (", p.x, ", ", p.y, ", ", p.z,
-                                                     ") is farther than max_abs_coordinate_m = ", limit,
-                                                     " m from the vehicle"));
-    }
+    return absl::InvalidArgumentError(absl::StrCat("point ", i, " (", p.x, ", ", p.y, ", ", p.z,
+                                                   ") is farther than max_abs_coordinate_m = ", limit,
+                                                   " m from the vehicle"));
   }
   if (!map_from_vehicle.matrix().allFinite()) {
     return absl::InvalidArgumentError("map_from_vehicle has a NaN or infinite entry");

@@ -18,7 +18,14 @@ VirtualScan::VirtualScan(const VirtualScanOptions& options)
       states_(static_cast<size_t>(options.num_segments) * options.num_bins, BinState::kUnknown),
       object_of_bin_(states_.size(), -1),
       nearest_range_m_(options.num_segments, std::numeric_limits<float>::infinity()),
-      observed_bins_(options.num_segments, 0) {}
+      observed_bins_(options.num_segments, 0),
+      segments_per_rad_(options.num_segments / (2.0 * M_PI)) {
+  segment_directions_.reserve(options.num_segments);
+  for (int segment = 0; segment < options.num_segments; ++segment) {
+    const double azimuth = SegmentAzimuthRad(segment);
+    segment_directions_.emplace_back(std::cos(azimuth), std::sin(azimuth));
+  }
+}
 
 void VirtualScan::Mark(int segment, int bin, BinState state, int32_t object) {
   const size_t index = Index(segment, bin);
@@ -27,8 +34,10 @@ void VirtualScan::Mark(int segment, int bin, BinState state, int32_t object) {
 }
 
 int VirtualScan::SegmentOf(double azimuth_rad) const {
-  const double wrapped = azimuth_rad - 2.0 * M_PI * std::floor((azimuth_rad + M_PI) / (2.0 * M_PI));
-  const int segment = static_cast<int>((wrapped + M_PI) * options_.num_segments / (2.0 * M_PI));
+  double shifted = azimuth_rad + M_PI;
+  // atan2's range needs no wrapping; this is the hot path (every point of a scan).
+  if (!(shifted >= 0.0 && shifted < 2.0 * M_PI)) shifted -= 2.0 * M_PI * std::floor(shifted / (2.0 * M_PI));
+  const int segment = static_cast<int>(shifted * segments_per_rad_);
   return std::clamp(segment, 0, options_.num_segments - 1);
 }
 
@@ -37,16 +46,14 @@ double VirtualScan::SegmentAzimuthRad(int segment) const {
 }
 
 Eigen::Vector2d VirtualScan::BinCenter(int segment, int bin) const {
-  const double azimuth = SegmentAzimuthRad(segment);
-  const double range = (bin + 0.5) * options_.bin_size_m;
-  return Eigen::Vector2d(range * std::cos(azimuth), range * std::sin(azimuth));
+  return (bin + 0.5) * options_.bin_size_m * segment_directions_[segment];
 }
 
 bool VirtualScan::Locate(const Eigen::Vector2d& point_vehicle_m, int* segment, int* bin) const {
   const double range = point_vehicle_m.norm();
   const int b = static_cast<int>(range / options_.bin_size_m);
   if (b >= options_.num_bins) return false;
-  *segment = SegmentOf(std::atan2(point_vehicle_m.y(), point_vehicle_m.x()));
+  *segment = SegmentOf(FastAtan2(static_cast<float>(point_vehicle_m.y()), static_cast<float>(point_vehicle_m.x())));
   *bin = b;
   return true;
 }

@@ -95,6 +95,9 @@ class VirtualScan {
   std::vector<float> nearest_range_m_;
   std::vector<int> observed_bins_;
   std::vector<MarkedBin> marked_bins_;
+  double segments_per_rad_ = 0.0;
+  // Unit vector of each segment's centre azimuth (the cos and sin of SegmentAzimuthRad).
+  std::vector<Eigen::Vector2d> segment_directions_;
 };
 
 }  // namespace rackscan::vehicle_detection
