@@ -1,6 +1,7 @@
 # services/vehicle_detection: the likelihood-field dynamic vehicle detector (no gRPC in it).
 rackscan_add_library(rackscan_vehicle_detection
   SOURCES
+    constant_velocity_filter.cc
     fit_evaluation.cc
     ground_segmentation.cc
     likelihood_field_model.cc
@@ -22,6 +23,7 @@ rackscan_add_library(rackscan_vehicle_detection_testing
 
 rackscan_add_test(vehicle_detection_test
   SOURCES
+    constant_velocity_filter_test.cc
     ground_segmentation_test.cc
     likelihood_field_model_test.cc
     scaling_series_test.cc

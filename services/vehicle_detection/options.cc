@@ -170,7 +170,11 @@ absl::Status ValidateOptions(const DetectorOptions& options) {
   if (t.max_misses < 0 || t.max_misses > 1000) {
     return absl::InvalidArgumentError("tracker.max_misses must lie in [0, 1000]");
   }
-  RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange("tracker.velocity_smoothing", t.velocity_smoothing, 0.01, 1.0));
+  RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange("tracker.position_noise_m", t.position_noise_m, 1e-3, 10.0));
+  RACKSCAN_RETURN_IF_ERROR_OPT(
+      CheckRange("tracker.acceleration_noise_mps2", t.acceleration_noise_mps2, 1e-3, 100.0));
+  RACKSCAN_RETURN_IF_ERROR_OPT(
+      CheckRange("tracker.birth_velocity_sigma_mps", t.birth_velocity_sigma_mps, 1e-3, kMaxSpeedLimitMps));
 
   if (!options.viewpoint_in_vehicle_m.allFinite()) {
     return absl::InvalidArgumentError("viewpoint_in_vehicle_m must be finite");

@@ -128,7 +128,12 @@ struct TrackerOptions {
   int min_support_points = 8;             // Points on the fitted rectangle needed to count a hit.
   double min_score_per_point = 0.05;      // Mean log-likelihood per support point needed to count a hit.
   int max_misses = 2;                     // A track is dropped after this many scans without a hit.
-  double velocity_smoothing = 0.5;        // Weight of the newest velocity measurement (1 = no smoothing).
+  // A track's position and velocity are filtered (constant_velocity_filter.h) with these noises: the fitted
+  // rectangle centre's error (metres) and the vehicles' acceleration (m/s^2), each a standard deviation per axis.
+  double position_noise_m = 0.15;
+  double acceleration_noise_mps2 = 1.0;
+  // How uncertain the velocity of a new track (from the displacement search) is taken to be, m/s per axis.
+  double birth_velocity_sigma_mps = 0.5;
 };
 
 // A map-frame rectangle no vehicle centre can lie in, such as a rack's footprint from the warehouse layout.

@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "services/vehicle_detection/constant_velocity_filter.h"
 #include "services/vehicle_detection/scaling_series.h"
 
 namespace rackscan::vehicle_detection {
@@ -66,8 +67,9 @@ struct VehicleDetector::Frame {
 
 struct VehicleDetector::Track {
   int64_t id = 0;
-  Pose2 pose_map;
-  Eigen::Vector2d velocity_mps = Eigen::Vector2d::Zero();
+  Pose2 pose_map;  // x, y: the filter's position
+  Eigen::Vector2d velocity_mps = Eigen::Vector2d::Zero();  // the filter's velocity
+  ConstantVelocityFilter filter;
   bool confirmed = false;
   bool supported_this_scan = false;
   int misses = 0;
@@ -312,10 +314,12 @@ void VehicleDetector::UpdateTracks(const Frame& current, const Frame* evidence_r
   const MeasurementModelOptions& m = options_.model;
   const TrackerOptions& t = options_.tracker;
   std::vector<Track> kept;
+  const ConstantVelocityNoise noise{t.position_noise_m, t.acceleration_noise_mps2};
   for (Track& track : tracks_) {
     track.supported_this_scan = false;
-    const Eigen::Vector2d predicted =
-        Eigen::Vector2d(track.pose_map.x_m, track.pose_map.y_m) + track.velocity_mps * dt_s;
+    const Eigen::Vector2d previous(track.pose_map.x_m, track.pose_map.y_m);
+    track.filter.Predict(dt_s, noise);
+    const Eigen::Vector2d predicted = track.filter.position();
     const double search = t.search_half_extent_m + (track.confirmed ? 0.0 : options_.motion.max_velocity_change_mps * dt_s);
     const ScanEvidence evidence = Gather(current, predicted,
                                          0.5 * Diagonal(m) + m.outside_margin_m + m.surface_thickness_m + search,
@@ -338,9 +342,9 @@ void VehicleDetector::UpdateTracks(const Frame& current, const Frame* evidence_r
       kept.push_back(track);
       continue;
     }
-    const Eigen::Vector2d measured =
-        (Eigen::Vector2d(fit.pose_map.x_m, fit.pose_map.y_m) - Eigen::Vector2d(track.pose_map.x_m, track.pose_map.y_m)) /
-        dt_s;
+    const Eigen::Vector2d fitted(fit.pose_map.x_m, fit.pose_map.y_m);
+    // The raw scan-to-scan velocity: the motion consistency test of a tentative track, and the confidence.
+    const Eigen::Vector2d measured = (fitted - previous) / dt_s;
     track.last_innovation_mps = (measured - track.velocity_mps).norm();
     if (!track.confirmed) {
       if (track.last_innovation_mps > options_.motion.max_velocity_change_mps) {
@@ -348,12 +352,11 @@ void VehicleDetector::UpdateTracks(const Frame& current, const Frame* evidence_r
         continue;
       }
       track.confirmed = true;
-      track.velocity_mps = 0.5 * (track.velocity_mps + measured);
-    } else {
-      track.velocity_mps += t.velocity_smoothing * (measured - track.velocity_mps);
     }
+    track.filter.Update(fitted, noise);
+    track.velocity_mps = track.filter.velocity();
     // Keep the yaw continuous with the track (the fit searched only near it).
-    track.pose_map = Pose2{fit.pose_map.x_m, fit.pose_map.y_m,
+    track.pose_map = Pose2{track.filter.position().x(), track.filter.position().y(),
                            track.pose_map.yaw_rad + WrapAngleRad(fit.pose_map.yaw_rad - track.pose_map.yaw_rad)};
     track.pose_map.yaw_rad = WrapAngleRad(track.pose_map.yaw_rad);
     track.misses = 0;
@@ -506,6 +509,8 @@ void VehicleDetector::DetectCandidates(const Frame& previous, const Frame& curre
     track.pose_map = fit.pose_map;
     track.pose_map.yaw_rad = AlignHeading(fit.pose_map.yaw_rad, std::atan2(velocity.y(), velocity.x()));
     track.velocity_mps = velocity;
+    track.filter = ConstantVelocityFilter(Eigen::Vector2d(fit.pose_map.x_m, fit.pose_map.y_m), velocity,
+                                          options_.tracker.position_noise_m, options_.tracker.birth_velocity_sigma_mps);
     track.support_points = fit.support_points;
     track.supported_this_scan = true;
     tracks_.push_back(track);
