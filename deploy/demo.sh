@@ -8,7 +8,7 @@
 # out/inventory.db, out/counts.csv, out/counts_by_rack.txt and out/summary.json (the counts scored against the
 # ground truth by `rackscan-eval score-map`).
 #   DEMO_SECONDS (time limit, default 180)  DEMO_COVERAGE (face coverage goal in [0, 1], default 0.9)
-#   DEMO_WAREHOUSE (medium)  DEMO_AGVS (1)  DEMO_SEED (7)  DEMO_OUT (out)  DEMO_POLICY (frontier | rl)
+#   DEMO_WAREHOUSE (medium)  DEMO_AGVS (1)  DEMO_SEED (7)  DEMO_OUT (out)  DEMO_POLICY (rl | frontier)
 set -euo pipefail
 build_dir="${1:-build}"
 bin="$build_dir/bin"
@@ -51,7 +51,7 @@ sensing=$(address_of "$run/sensing.ports")
 cat > "$run/navigation.pbtxt" <<CONFIG
 server { listen_address: "127.0.0.1:0" ports_file: "$run/navigation.ports" }
 sensing_address: "$sensing"
-policy: "${DEMO_POLICY:-frontier}"
+policy: "${DEMO_POLICY:-rl}"
 CONFIG
 "$bin/rackscan-navigation" --config "$run/navigation.pbtxt" > "$run/navigation.log" 2>&1 &
 pids+=($!)
