@@ -137,7 +137,7 @@ int RunExploreEval(const eval::EvalArgs& args) {
                         {"seeds", *seeds},
                         {"policy", backend},
                         {"backend", (*policy)->Name()},
-                        {"shield", backend == "rl" && shield},
+                        {"shield", (*policy)->Name() == "rl" && shield},
                         {"minutes", *minutes},
                         {"sample_period_s", *period},
                         {"coverage_curve", mean_curve},
