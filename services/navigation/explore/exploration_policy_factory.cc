@@ -23,10 +23,9 @@ absl::StatusOr<std::unique_ptr<ExplorationPolicy>> CreateExplorationPolicy(const
         absl::StrCat("unknown exploration backend '", options.backend, "': use \"rl\", \"frontier\" or \"random\""));
   }
   const std::string path = options.policy_path.empty() ? DefaultPolicyPath() : options.policy_path;
-  absl::StatusOr<std::unique_ptr<ExplorationPolicy>> rl = CreateRlPolicy(path, options.seed, options.ego,
-                                                                  options.shield_rl_actions
-                                                                      ? std::optional<ActionShieldOptions>(ActionShieldOptions{})
-                                                                      : std::nullopt);
+  std::optional<ActionShieldOptions> shield;
+  if (options.shield_rl_actions) shield = ActionShieldOptions{};
+  absl::StatusOr<std::unique_ptr<ExplorationPolicy>> rl = CreateRlPolicy(path, options.seed, options.ego, shield);
   if (absl::IsNotFound(rl.status())) {
     spdlog::warn("exploration: {}; falling back to the frontier policy", std::string(rl.status().message()));
     return CreateFrontierPolicy(frontier);

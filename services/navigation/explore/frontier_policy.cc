@@ -456,7 +456,8 @@ absl::StatusOr<std::unique_ptr<ExplorationPolicy>> CreateFrontierPolicy(const Fr
       !(options.planning_window_m > 0.0) || !(options.free_range_m > 0.0) || options.rays < 4 ||
       !(options.inflation_radius_m >= 0.0) || !(options.soft_clearance_m > 0.0) || !(options.lookahead_m > 0.0) ||
       !(options.horizon_s > 0.0) || !(options.control_step_s > 0.0) || !IsValidFootprint(options.footprint) ||
-      options.ego.size_px < 2 || !(options.ego.metres_per_pixel > 0.0) || options.stagnation_steps < 1 || !(options.stagnation_radius_m > 0.0)) {
+      options.ego.size_px < 2 || !(options.ego.metres_per_pixel > 0.0) || options.stagnation_steps < 1 ||
+      !(options.stagnation_radius_m > 0.0)) {
     return absl::InvalidArgumentError(
         "frontier options: sizes, ranges, radii, lookahead and times must be > 0, rays >= 4, stagnation_steps "
         ">= 1, map_size_m >= planning_window_m, a valid footprint");

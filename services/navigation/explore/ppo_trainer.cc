@@ -200,7 +200,9 @@ absl::Status PpoTrainer::SavePolicy(const std::string& path) const {
 
 absl::Status PpoTrainer::LoadPolicy(const std::string& path) {
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) return absl::NotFoundError(absl::StrCat("no policy file at '", path, "'"));
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    return absl::NotFoundError(absl::StrCat("no policy file at '", path, "'"));
+  }
   try {
     torch::load(network_, path);
   } catch (const c10::Error& e) {
