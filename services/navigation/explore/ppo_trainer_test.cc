@@ -1,6 +1,7 @@
 #include "services/navigation/explore/ppo_trainer.h"
 
 #include <filesystem>
+#include <fstream>
 
 #include <gtest/gtest.h>
 
@@ -62,6 +63,37 @@ TEST(PpoTrainerTest, ResumesFromACheckpoint) {
   EXPECT_EQ((*wrong)->LoadCheckpoint(dir).code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ((*wrong)->LoadCheckpoint(dir + "/missing").code(), absl::StatusCode::kNotFound);
   std::filesystem::remove_all(dir);
+}
+
+// A further training stage (--init): another seed starts from the saved weights and trains on from them.
+TEST(PpoTrainerTest, AStageStartsFromAnotherRunsWeights) {
+  const std::string path = (std::filesystem::temp_directory_path() / "rackscan_ppo_init_test.pt").string();
+  auto first = PpoTrainer::Create(TinyOptions());
+  ASSERT_TRUE(first.ok());
+  ASSERT_TRUE((*first)->RunIteration().ok());
+  ASSERT_TRUE((*first)->SavePolicy(path).ok());
+  PpoOptions next_stage = TinyOptions();
+  next_stage.seed = 5;
+  auto second = PpoTrainer::Create(next_stage);
+  ASSERT_TRUE(second.ok());
+  ASSERT_TRUE((*second)->LoadPolicy(path).ok());
+  auto p = (*first)->network()->parameters();
+  auto q = (*second)->network()->parameters();
+  ASSERT_EQ(p.size(), q.size());
+  for (size_t i = 0; i < p.size(); ++i) EXPECT_TRUE(torch::equal(p[i], q[i]));
+  EXPECT_EQ((*second)->last_stats().iteration, 0);
+  // The optimiser trains the loaded tensors: one iteration changes them.
+  ASSERT_TRUE((*second)->RunIteration().ok());
+  bool changed = false;
+  for (size_t i = 0; i < p.size(); ++i) changed = changed || !torch::equal(p[i], (*second)->network()->parameters()[i]);
+  EXPECT_TRUE(changed);
+  EXPECT_EQ((*second)->LoadPolicy(path + ".missing").code(), absl::StatusCode::kNotFound);
+  {
+    std::ofstream garbage(path, std::ios::trunc);
+    garbage << "not weights";
+  }
+  EXPECT_EQ((*second)->LoadPolicy(path).code(), absl::StatusCode::kInvalidArgument);
+  std::filesystem::remove(path);
 }
 
 TEST(PpoTrainerTest, BadOptionsAreInvalidArgument) {
