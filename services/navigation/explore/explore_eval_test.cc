@@ -1,4 +1,5 @@
-// The explore evaluation in short form: two unseen warehouses, three simulated minutes, frontier and random.
+// The explore evaluation in short form: two unseen warehouses, three simulated minutes, the shipped rl policy,
+// frontier and random.
 
 #include <gtest/gtest.h>
 
@@ -42,6 +43,17 @@ TEST(ExploreEvalTest, FrontierCoversMoreThanRandomWithoutCollisions) {
   const double random = MeanFinalCoverage("random", &random_collisions);
   EXPECT_EQ(frontier_collisions, 0);
   EXPECT_GT(frontier, random);
+}
+
+// The shipped policy (with its shield) against the baseline on the same warehouses: a guard for the weights
+// file. Measured when it was shipped: rl 0.917 / 0.675, frontier 0.370 / 0.537, no collisions.
+TEST(ExploreEvalTest, ShippedRlPolicyCoversMoreThanFrontierWithoutCollisions) {
+  int rl_collisions = 0;
+  int frontier_collisions = 0;
+  const double rl = MeanFinalCoverage("rl", &rl_collisions);
+  const double frontier = MeanFinalCoverage("frontier", &frontier_collisions);
+  EXPECT_EQ(rl_collisions, 0);
+  EXPECT_GT(rl, frontier);
 }
 
 // Warehouse 3 once trapped the frontier follower in a forward-left / backward-left loop after one minute
