@@ -14,7 +14,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <iterator>
 #include <map>
+#include <numeric>
 #include <set>
 #include <utility>
 
@@ -192,6 +194,75 @@ struct Detection {
   bool certain() const { return !uncertain_in_detection && position_issues == 0; }
 };
 
+// One plane of a track's points: indices into the cloud it was fitted to, the unit normal (camera frame,
+// facing the camera) and the offset of the plane n . p + d = 0.
+struct FittedPlane {
+  std::vector<int> indices;
+  Eigen::Vector3d normal_camera = Eigen::Vector3d::Zero();
+  double offset_m = 0.0;
+};
+
+// The RANSAC plane of the points of `cloud` listed in `candidates` (indices into cloud); false when the fit
+// keeps fewer than min_points inliers or returns a degenerate normal.
+bool FitPlane(const CloudXYZ::ConstPtr& cloud, const std::vector<int>& candidates, const MapCreatorOptions& options,
+              FittedPlane* plane) {
+  pcl::SACSegmentation<pcl::PointXYZ> segmentation;  // not randomly seeded: deterministic
+  segmentation.setOptimizeCoefficients(true);
+  segmentation.setModelType(pcl::SACMODEL_PLANE);
+  segmentation.setMethodType(pcl::SAC_RANSAC);
+  segmentation.setDistanceThreshold(options.plane_inlier_distance_m);
+  segmentation.setMaxIterations(options.plane_max_iterations);
+  segmentation.setInputCloud(cloud);
+  segmentation.setIndices(pcl::IndicesPtr(new std::vector<int>(candidates)));
+  pcl::PointIndices inliers;
+  pcl::ModelCoefficients coefficients;
+  segmentation.segment(inliers, coefficients);
+  if (static_cast<int>(inliers.indices.size()) < options.min_points || coefficients.values.size() != 4) return false;
+  Eigen::Vector3d normal(coefficients.values[0], coefficients.values[1], coefficients.values[2]);
+  const double norm = normal.norm();
+  if (!std::isfinite(norm) || norm * norm < kTinySquaredNorm) return false;
+  double offset = coefficients.values[3] / norm;
+  normal /= norm;
+  if (offset < 0.0) {  // the camera (origin) is on the positive side: n . 0 + d > 0
+    normal = -normal;
+    offset = -offset;
+  }
+  plane->indices = std::move(inliers.indices);
+  plane->normal_camera = normal;
+  plane->offset_m = offset;
+  return true;
+}
+
+// The spread of `values` between its 5th and 95th percentiles (reorders them). 0 when empty.
+double RobustExtent(std::vector<double>* values) {
+  if (values->empty()) return 0.0;
+  constexpr double kLowQuantile = 0.05;
+  constexpr double kHighQuantile = 0.95;
+  const auto at = [values](double quantile) {
+    const size_t k = static_cast<size_t>(std::lround(quantile * static_cast<double>(values->size() - 1)));
+    std::nth_element(values->begin(), values->begin() + static_cast<std::ptrdiff_t>(k), values->end());
+    return (*values)[k];
+  };
+  const double low = at(kLowQuantile);
+  return at(kHighQuantile) - low;
+}
+
+// Width (along the horizontal in-plane axis) and height (world z) of a plane's inliers, robust extents.
+Eigen::Vector2d FaceSizeM(const CloudXYZ& cloud, const FittedPlane& plane, const Rigid3& world_from_camera) {
+  const Eigen::Vector3d normal_world = world_from_camera.linear() * plane.normal_camera;
+  const Eigen::Vector3d across = Eigen::Vector3d::UnitZ().cross(normal_world).normalized();
+  std::vector<double> horizontal;
+  std::vector<double> vertical;
+  horizontal.reserve(plane.indices.size());
+  vertical.reserve(plane.indices.size());
+  for (const int index : plane.indices) {
+    const Eigen::Vector3d world = world_from_camera * cloud.points[index].getVector3fMap().cast<double>();
+    horizontal.push_back(world.dot(across));
+    vertical.push_back(world.z());
+  }
+  return Eigen::Vector2d(RobustExtent(&horizontal), RobustExtent(&vertical));
+}
+
 }  // namespace
 
 double CuboidOverlapVolume(const Cuboid& a, const Cuboid& b) {
@@ -234,6 +305,8 @@ const char* SkipReasonName(SkipReason reason) {
       return "track_already_certain";
     case SkipReason::kCoveredByCertain:
       return "covered_by_certain";
+    case SkipReason::kFaceTooSmall:
+      return "face_too_small";
   }
   return "unknown";
 }
@@ -356,37 +429,64 @@ bool MapCreator::Impl::Filter(const FrameObservation& frame, const TrackObservat
                                                        " after passthrough, need ", options_.min_points));
   }
 
-  pcl::SACSegmentation<pcl::PointXYZ> segmentation;  // not randomly seeded: deterministic
-  segmentation.setOptimizeCoefficients(true);
-  segmentation.setModelType(pcl::SACMODEL_PLANE);
-  segmentation.setMethodType(pcl::SAC_RANSAC);
-  segmentation.setDistanceThreshold(options_.plane_inlier_distance_m);
-  segmentation.setMaxIterations(options_.plane_max_iterations);
-  segmentation.setInputCloud(near);
-  pcl::PointIndices inliers;
-  pcl::ModelCoefficients coefficients;
-  segmentation.segment(inliers, coefficients);
-  const int inlier_count = static_cast<int>(inliers.indices.size());
+  // The face: the first vertical plane of at least min_face_size_m among up to plane_fit_attempts planes, each
+  // fitted to the points the earlier ones left.
+  std::vector<int> remaining(near->size());
+  std::iota(remaining.begin(), remaining.end(), 0);
+  FittedPlane face;
+  size_t face_candidates = 0;  // points the face was fitted to: all but the inliers of rejected planes
+  SkipReason rejection = SkipReason::kNoPlane;
+  std::string rejection_detail;
+  bool found_face = false;
+  const auto remove_inliers = [&remaining](const std::vector<int>& inliers) {
+    std::vector<int> left;
+    left.reserve(remaining.size());
+    std::set_difference(remaining.begin(), remaining.end(), inliers.begin(), inliers.end(), std::back_inserter(left));
+    remaining = std::move(left);
+  };
+  const auto is_vertical = [&](const FittedPlane& plane, double* tilt_deg) {
+    const Eigen::Vector3d normal = frame.world_from_camera.linear() * plane.normal_camera;
+    *tilt_deg = std::asin(std::min(1.0, std::abs(normal.z()))) / kDegToRad;
+    return *tilt_deg <= options_.max_plane_tilt_deg;
+  };
+  for (int attempt = 0; attempt < options_.plane_fit_attempts; ++attempt) {
+    FittedPlane plane;
+    if (static_cast<int>(remaining.size()) < options_.min_points || !FitPlane(near, remaining, options_, &plane)) {
+      if (attempt == 0) {
+        rejection_detail = absl::StrCat("plane fit kept fewer than ", options_.min_points, " inliers of ",
+                                        near->size(), " points");
+      }
+      break;
+    }
+    std::sort(plane.indices.begin(), plane.indices.end());
+    double tilt_deg = 0.0;
+    if (!is_vertical(plane, &tilt_deg)) {
+      if (attempt == 0 || rejection != SkipReason::kFaceTooSmall) {
+        rejection = SkipReason::kPlaneNotVertical;
+        rejection_detail = absl::StrCat("plane normal is ", tilt_deg, " deg out of the floor plane, max ",
+                                        options_.max_plane_tilt_deg);
+      }
+    } else if (const Eigen::Vector2d size = FaceSizeM(*near, plane, frame.world_from_camera);
+               size.minCoeff() < options_.min_face_size_m) {
+      rejection = SkipReason::kFaceTooSmall;
+      rejection_detail = absl::StrCat("vertical plane of ", size.x(), " x ", size.y(), " m is smaller than ",
+                                      options_.min_face_size_m, " m, too small for a box face");
+    } else {
+      face = std::move(plane);
+      face_candidates = remaining.size();
+      found_face = true;
+      break;
+    }
+    result->inliers = std::max(result->inliers, static_cast<int>(plane.indices.size()));
+    remove_inliers(plane.indices);
+  }
+  if (!found_face) return skip(rejection, rejection_detail);
+  const Eigen::Vector3d normal_world = frame.world_from_camera.linear() * face.normal_camera;
+  const int inlier_count = static_cast<int>(face.indices.size());
   result->inliers = inlier_count;
-  if (inlier_count < options_.min_points || coefficients.values.size() != 4) {
-    return skip(SkipReason::kNoPlane, absl::StrCat("plane fit kept ", inlier_count, " inliers of ", near->size(),
-                                                   ", need ", options_.min_points));
-  }
-  Eigen::Vector3d normal_camera(coefficients.values[0], coefficients.values[1], coefficients.values[2]);
-  if (!normal_camera.allFinite() || normal_camera.squaredNorm() < kTinySquaredNorm) {
-    return skip(SkipReason::kNoPlane, "plane fit returned a degenerate normal");
-  }
-  normal_camera.normalize();
-  const Eigen::Vector3d normal_world = frame.world_from_camera.linear() * normal_camera;
-  const double tilt_deg = std::asin(std::min(1.0, std::abs(normal_world.z()))) / kDegToRad;
-  if (tilt_deg > options_.max_plane_tilt_deg) {
-    return skip(
-        SkipReason::kPlaneNotVertical,
-        absl::StrCat("plane normal is ", tilt_deg, " deg out of the floor plane, max ", options_.max_plane_tilt_deg));
-  }
 
   Eigen::Vector3d centroid_camera = Eigen::Vector3d::Zero();
-  for (const int index : inliers.indices) centroid_camera += near->points[index].getVector3fMap().cast<double>();
+  for (const int index : face.indices) centroid_camera += near->points[index].getVector3fMap().cast<double>();
   centroid_camera /= inlier_count;
 
   // Uncertainty: detection (Td) and position (Tp).
@@ -394,10 +494,10 @@ bool MapCreator::Impl::Filter(const FrameObservation& frame, const TrackObservat
   uint32_t issues = 0;
   const double plane_distance_m = centroid_camera.norm();
   if (plane_distance_m > tp.max_plane_distance_m) issues |= kPlaneTooFar;
-  const double inlier_fraction = static_cast<double>(inlier_count) / static_cast<double>(near->size());
+  const double inlier_fraction = static_cast<double>(inlier_count) / static_cast<double>(face_candidates);
   if (inlier_count < tp.min_inliers || inlier_fraction < tp.min_inlier_fraction) issues |= kTooFewInliers;
   const double cos_view =
-      plane_distance_m > 0.0 ? std::abs(normal_camera.dot(centroid_camera) / plane_distance_m) : 0.0;
+      plane_distance_m > 0.0 ? std::abs(face.normal_camera.dot(centroid_camera) / plane_distance_m) : 0.0;
   const double view_angle_deg = std::acos(std::min(1.0, cos_view)) / kDegToRad;
   if (view_angle_deg > tp.max_view_angle_deg) issues |= kNotFrontal;
   if (track.x_min < tp.image_side_margin_px || track.x_max > frame.image_width - tp.image_side_margin_px) {
@@ -409,9 +509,9 @@ bool MapCreator::Impl::Filter(const FrameObservation& frame, const TrackObservat
   detection->confidence = track.confidence;
   detection->uncertain_in_detection = track.confidence < options_.detection_threshold;
   detection->position_issues = issues;
-  detection->points_world.reserve(inliers.indices.size());
+  detection->points_world.reserve(face.indices.size());
   const Eigen::Isometry3f world_from_camera = frame.world_from_camera.cast<float>();
-  for (const int index : inliers.indices) {
+  for (const int index : face.indices) {
     detection->points_world.push_back(world_from_camera * near->points[index].getVector3fMap());
   }
   detection->face_yaw_rad = std::atan2(normal_world.y(), normal_world.x());

@@ -116,6 +116,7 @@ enum class SkipReason {
   kPlaneNotVertical = 5,     // the plane's normal is not horizontal in the world
   kTrackAlreadyCertain = 6,  // an uncertain detection of a (vehicle, track) already counted
   kCoveredByCertain = 7,     // an uncertain detection on top of a counted box
+  kFaceTooSmall = 8,         // the vertical planes found are narrower or lower than min_face_size_m
 };
 
 const char* SkipReasonName(SkipReason reason);
@@ -136,7 +137,7 @@ struct TrackResult {
   int64_t object_id = 0;  // the map object it went into, 0 when skipped
   bool uncertain_in_detection = false;
   uint32_t position_issues = 0;  // PositionIssue bits; non-zero means uncertain in position
-  int inliers = 0;               // plane inliers (0 when skipped before the fit)
+  int inliers = 0;               // inliers of the face kept, or of the largest plane tried when skipped
 };
 
 enum class RemovalReason {

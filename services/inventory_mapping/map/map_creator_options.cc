@@ -99,6 +99,10 @@ absl::Status ValidateMapCreatorOptions(const MapCreatorOptions& options) {
   if (!InClosed(options.max_plane_tilt_deg, 0.0, 90.0)) {
     return OutOfRange("max_plane_tilt_deg", options.max_plane_tilt_deg, "in [0, 90] degrees");
   }
+  if (!Positive(options.min_face_size_m)) return OutOfRange("min_face_size_m", options.min_face_size_m, "> 0 metres");
+  if (options.plane_fit_attempts < 1) {
+    return OutOfRange("plane_fit_attempts", options.plane_fit_attempts, ">= 1");
+  }
   if (!Positive(options.voxel_size_m)) return OutOfRange("voxel_size_m", options.voxel_size_m, "> 0 metres");
   if (!(options.min_object_depth_m >= 0.0) || !std::isfinite(options.min_object_depth_m)) {
     return OutOfRange("min_object_depth_m", options.min_object_depth_m, ">= 0 metres");

@@ -72,6 +72,14 @@ struct MapCreatorOptions {
   // The plane must be vertical in the world: the angle between its normal and the floor plane must not
   // exceed this (degrees, 0..90). A plane that fails is rejected (boxes are never seen from above).
   double max_plane_tilt_deg = 15.0;
+  // A box face is at least this wide and tall (metres, > 0): the extent of the plane's inliers along the
+  // horizontal in-plane axis and along the vertical, between their 5th and 95th percentiles. A narrower plane
+  // is a rack upright (0.08 m) or beam (0.12 m) in front of the box, widened by the depth inflation, not a box
+  // face (the simulator's boxes are at least 0.25 m on a side).
+  double min_face_size_m = 0.12;
+  // Planes tried per track: when the dominant plane is not vertical or narrower than min_face_size_m, its
+  // inliers are removed and the next plane of the remaining points is tried (>= 1; 1 = the paper's one fit).
+  int plane_fit_attempts = 3;
 
   // Edge of the cubic voxels of the merged object clouds (metres, > 0).
   double voxel_size_m = 0.03;

@@ -4,6 +4,7 @@
 #include <limits>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "gmock/gmock.h"
@@ -280,6 +281,63 @@ TEST(MapCreatorTest, FarPlaneIsUncertainWithTheStrictPresetAndCountedWithTheLaxO
   }
 }
 
+// A rack upright: 8 cm square, 1.5 m tall, standing 3 m ahead of the camera.
+const Cuboid kUpright = Box(2.6, 0.0, 0.75, 0.08, 0.08, 1.5);
+
+TEST(MapCreatorTest, RackUprightIsSkippedAsTooSmallForABoxFace) {
+  MapCreator map(MapCreatorOptions{});
+  SyntheticCamera camera;
+  const Rigid3 pose = CameraAt(0.0, 0.0);
+  std::mt19937 rng(kSeed);
+  FrameObservation frame = MakeFrame("agv1", 1, pose, camera);
+  auto track = ObserveBox({kUpright}, 0, pose, camera, 1, 0.95f, kPointsPerTrack, kNoiseM, &rng);
+  ASSERT_TRUE(track.has_value());
+  frame.tracks.push_back(*track);
+  const absl::StatusOr<MapUpdate> update = map.Update(frame);
+  ASSERT_TRUE(update.ok()) << update.status();
+  EXPECT_EQ(update->tracks[0].decision, TrackDecision::kSkipped);
+  EXPECT_EQ(update->tracks[0].skip_reason, SkipReason::kFaceTooSmall) << update->tracks[0].detail;
+  EXPECT_TRUE(map.objects().empty());
+}
+
+// The detection of a box with an upright in front of it: its points are the box face and, more of them, the
+// upright. The upright's plane is fitted first, rejected as too small, and the box face behind it is used.
+TEST(MapCreatorTest, UprightInFrontOfABoxIsSetAsideAndTheBoxFaceBehindItIsCounted) {
+  const Cuboid box = Box(3.0, 0.2, 0.5, 0.5, 0.6, 0.4);
+  const Rigid3 pose = CameraAt(0.0, 0.0);
+  SyntheticCamera camera;
+  std::mt19937 rng(kSeed);
+  auto track = ObserveBox({box}, 0, pose, camera, 1, 0.95f, kPointsPerTrack, kNoiseM, &rng);
+  auto upright = ObserveBox({kUpright}, 0, pose, camera, 2, 0.95f, 2 * kPointsPerTrack, kNoiseM, &rng);
+  ASSERT_TRUE(track.has_value() && upright.has_value());
+  track->points_camera.insert(track->points_camera.end(), upright->points_camera.begin(),
+                              upright->points_camera.end());
+  for (const int attempts : {1, 3}) {
+    MapCreatorOptions options;
+    options.plane_fit_attempts = attempts;
+    MapCreator map(options);
+    FrameObservation frame = MakeFrame("agv1", 1, pose, camera);
+    frame.tracks.push_back(*track);
+    const absl::StatusOr<MapUpdate> update = map.Update(frame);
+    ASSERT_TRUE(update.ok()) << update.status();
+    const TrackResult& result = update->tracks[0];
+    if (attempts == 1) {
+      EXPECT_EQ(result.skip_reason, SkipReason::kFaceTooSmall) << result.detail;
+      EXPECT_TRUE(map.objects().empty());
+      continue;
+    }
+    ASSERT_EQ(result.decision, TrackDecision::kAdded) << result.detail;
+    // The points of the upright do not count against the face's inlier fraction: the box is certain.
+    EXPECT_EQ(result.position_issues, 0u);
+    ASSERT_EQ(map.certain_count(), 1);
+    const Cuboid& cuboid = map.objects()[0].cuboid;
+    EXPECT_NEAR(cuboid.center_m.y(), box.center_m.y(), kCuboidToleranceM);
+    EXPECT_NEAR(cuboid.size_m.y(), box.size_m.y(), kCuboidToleranceM);
+    EXPECT_NEAR(cuboid.center_m.x() - 0.5 * cuboid.size_m.x(), box.center_m.x() - 0.5 * box.size_m.x(),
+                kCuboidToleranceM);  // the front face
+  }
+}
+
 TEST(MapCreatorTest, TwoAdjacentBoxesWithAFiveCentimetreGapStayTwoObjects) {
   MapCreator map(MapCreatorOptions{});
   // 0.5 wide faces at y = -0.275 and y = +0.275: a 5 cm gap.
@@ -364,6 +422,15 @@ TEST(MapCreatorTest, InvalidOptionsAreRefusedNamingTheField) {
   MapCreator map(options);
   EXPECT_EQ(map.Update(MakeFrame("agv1", 1, CameraAt(0.0, 0.0), SyntheticCamera{})).status().code(),
             absl::StatusCode::kInvalidArgument);
+  for (const auto& [field, set] : std::vector<std::pair<std::string, void (*)(MapCreatorOptions*)>>{
+           {"min_face_size_m", [](MapCreatorOptions* o) { o->min_face_size_m = 0.0; }},
+           {"plane_fit_attempts", [](MapCreatorOptions* o) { o->plane_fit_attempts = 0; }}}) {
+    MapCreatorOptions bad;
+    set(&bad);
+    const auto refused = MapCreator::Create(bad);
+    ASSERT_FALSE(refused.ok()) << field;
+    EXPECT_THAT(std::string(refused.status().message()), ::testing::HasSubstr(field));
+  }
   PositionThresholds thresholds;
   EXPECT_FALSE(PositionThresholdsFromName("medium", &thresholds).ok());
   ASSERT_TRUE(PositionThresholdsFromName("low", &thresholds).ok());

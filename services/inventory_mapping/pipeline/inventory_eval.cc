@@ -6,6 +6,8 @@
 //                           [--max-plane-distance M] [--min-inliers N] [--min-inlier-fraction F]
 //                           [--max-view-angle DEG] [--side-margin PX]   (single Tp thresholds over the preset)
 //                           [--overlap-threshold F]                     (the merge test's overlap fraction)
+//                           [--min-face-size M] [--plane-fit-attempts N]   (face fitting)
+//                           [--map-out FILE]   (the final map and the truth, matched, as JSON)
 //
 // Scoring (docs: services/inventory_mapping/README.md): counted boxes are matched one to one to ground-truth
 // boxes, nearest unclaimed box whose centre is within 0.5 m in the floor plane and whose height band
@@ -14,6 +16,7 @@
 // min_visible_fraction). detector_alone_* score per-frame 2D detections at IoU 0.5 against the visible boxes.
 
 #include <chrono>
+#include <fstream>
 #include <cmath>
 #include <iostream>
 #include <map>
@@ -52,8 +55,11 @@ struct EvalConfig {
   double max_view_angle_deg = std::nan("");
   double image_side_margin_px = std::nan("");
   double overlap_threshold = std::nan("");  // MapCreatorOptions::overlap_threshold override
+  double min_face_size_m = std::nan("");     // MapCreatorOptions::min_face_size_m override
+  double plane_fit_attempts = std::nan("");  // MapCreatorOptions::plane_fit_attempts override
   double seconds = 0;  // 0: one pass of the sweep route
   int64_t max_frames = 0;
+  std::string map_out_path;  // non-empty: the final map and the truth, matched, as JSON (for diagnosis)
 };
 
 struct EvalFigures {
@@ -67,6 +73,45 @@ double RouteLengthM(const std::vector<Eigen::Vector2d>& route) {
   for (size_t i = 0; i + 1 < route.size(); ++i) length += (route[i + 1] - route[i]).norm();
   if (route.size() > 2) length += (route.front() - route.back()).norm();
   return length;
+}
+
+nlohmann::json CuboidJson(const Cuboid& cuboid) {
+  return {{"center_m", {cuboid.center_m.x(), cuboid.center_m.y(), cuboid.center_m.z()}},
+          {"size_m", {cuboid.size_m.x(), cuboid.size_m.y(), cuboid.size_m.z()}},
+          {"yaw_rad", cuboid.yaw_rad}};
+}
+
+// The map at the end of the run and the truth, with the scorer's matching: per counted object the truth box
+// it matched (index into "truth", -1 for none) or, for a double count, the truth box another object claimed.
+absl::Status WriteMapDump(const std::string& path, const std::vector<mapping::MapObject>& objects,
+                          const std::vector<const mapping::MapObject*>& certain_objects,
+                          const scoring::MapScore& score, const sim::Warehouse& warehouse,
+                          const std::set<int32_t>& seen_boxes) {
+  nlohmann::json dump = {{"objects", nlohmann::json::array()}, {"truth", nlohmann::json::array()}};
+  for (const mapping::MapObject& object : objects) {
+    nlohmann::json entry = CuboidJson(object.cuboid);
+    entry["id"] = object.id;
+    entry["observations"] = object.observations;
+    entry["tracks"] = object.tracks.size();
+    entry["confidence"] = object.confidence;
+    for (size_t i = 0; i < certain_objects.size(); ++i) {
+      if (certain_objects[i] != &object) continue;
+      entry["truth"] = score.truth_of_counted[i];
+      entry["double_count_of"] = score.claimed_truth_of_double_count[i];
+    }
+    dump["objects"].push_back(entry);
+  }
+  for (size_t i = 0; i < warehouse.boxes.size(); ++i) {
+    nlohmann::json entry = CuboidJson(warehouse.boxes[i].cuboid);
+    entry["id"] = warehouse.boxes[i].id;
+    entry["seen"] = seen_boxes.count(warehouse.boxes[i].id) > 0;
+    entry["matched"] = static_cast<bool>(score.matched[i]);
+    dump["truth"].push_back(entry);
+  }
+  std::ofstream out(path);
+  out << dump.dump() << "\n";
+  if (!out) return absl::InvalidArgumentError(absl::StrCat("cannot write --map-out file ", path));
+  return absl::OkStatus();
 }
 
 EvalFigures RunInventoryEval(const EvalConfig& config) {
@@ -106,6 +151,8 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
   if (!std::isnan(config.max_view_angle_deg)) position.max_view_angle_deg = config.max_view_angle_deg;
   if (!std::isnan(config.image_side_margin_px)) position.image_side_margin_px = config.image_side_margin_px;
   if (!std::isnan(config.overlap_threshold)) options.map.overlap_threshold = config.overlap_threshold;
+  if (!std::isnan(config.min_face_size_m)) options.map.min_face_size_m = config.min_face_size_m;
+  if (!std::isnan(config.plane_fit_attempts)) options.map.plane_fit_attempts = static_cast<int>(config.plane_fit_attempts);
   if (absl::Status valid = mapping::ValidateMapCreatorOptions(options.map); !valid.ok()) {
     figures.error = std::string(valid.message());
     return figures;
@@ -258,6 +305,14 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
   for (size_t i = 0; i < warehouse.boxes.size(); ++i) {
     if (score.matched[i] && seen_boxes.count(warehouse.boxes[i].id)) ++seen_and_counted;
   }
+  if (!config.map_out_path.empty()) {
+    if (absl::Status written = WriteMapDump(config.map_out_path, (*pipeline)->map().objects(), certain_objects, score,
+                                            warehouse, seen_boxes);
+        !written.ok()) {
+      figures.error = std::string(written.message());
+      return figures;
+    }
+  }
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   figures.json = {
       {"seed", config.seed},
@@ -322,12 +377,15 @@ absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
   config.warehouse = args.GetString("warehouse", "small");
   config.detector = args.GetString("detector", "oracle");
   config.tp = args.GetString("tp", "high");
+  config.map_out_path = args.GetString("map-out", "");
   const std::pair<const char*, double*> overrides[] = {{"max-plane-distance", &config.max_plane_distance_m},
                                                        {"min-inliers", &config.min_inliers},
                                                        {"min-inlier-fraction", &config.min_inlier_fraction},
                                                        {"max-view-angle", &config.max_view_angle_deg},
                                                        {"side-margin", &config.image_side_margin_px},
-                                                       {"overlap-threshold", &config.overlap_threshold}};
+                                                       {"overlap-threshold", &config.overlap_threshold},
+                                                       {"min-face-size", &config.min_face_size_m},
+                                                       {"plane-fit-attempts", &config.plane_fit_attempts}};
   for (const auto& [flag, value] : overrides) {
     const absl::StatusOr<double> parsed = args.GetDouble(flag, std::nan(""));
     if (!parsed.ok()) return parsed.status();

@@ -1,0 +1,82 @@
+// `rackscan-eval inventory` in short form, as a process: the JSON contract of ../shared/docs/EVAL.md, the
+// face size test of the map creator measured against the paper's single plane fit on the same frames, and
+// the failure modes of bad flags.
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+
+namespace rackscan::inventory {
+namespace {
+
+// The first 70 simulated seconds of the route on seed 101 (a seed no default was tuned on).
+constexpr char kShortRun[] = "--seed 101 --warehouse small --agvs 1 --detector oracle --nav route --frames 700 --json";
+
+struct ProcessResult {
+  int exit_code = -1;
+  std::string output;  // stdout, plus stderr when asked for
+};
+
+ProcessResult RunEval(const std::string& arguments, bool with_stderr) {
+  const char* bin_dir = std::getenv("RACKSCAN_BIN_DIR");
+  ProcessResult result;
+  if (bin_dir == nullptr) return result;
+  const std::string command = std::string("'") + bin_dir + "/rackscan-eval' inventory " + arguments +
+                              (with_stderr ? " 2>&1" : " 2>/dev/null");
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return result;
+  char buffer[4096];
+  size_t read = 0;
+  while ((read = fread(buffer, 1, sizeof(buffer), pipe)) > 0) result.output.append(buffer, read);
+  const int status = pclose(pipe);
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return result;
+}
+
+nlohmann::json RunJson(const std::string& arguments) {
+  const ProcessResult run = RunEval(arguments, false);
+  EXPECT_EQ(run.exit_code, 0) << arguments;
+  return nlohmann::json::parse(run.output, nullptr, false);
+}
+
+// Measured when written: the paper's single fit P 0.913 / R 0.600 / 21 false uncertain areas; with the face
+// size test and refitting P 0.938 / R 0.643 / 7.
+TEST(InventoryEvalTest, FaceSizeTestRaisesPrecisionWithoutLosingRecall) {
+  ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "ctest sets RACKSCAN_BIN_DIR";
+  const nlohmann::json with_test = RunJson(kShortRun);
+  const nlohmann::json single_fit = RunJson(std::string(kShortRun) + " --min-face-size 0.001 --plane-fit-attempts 1");
+  ASSERT_TRUE(with_test.is_object() && single_fit.is_object());
+  for (const char* field : {"ground_truth_boxes", "counted", "precision", "recall", "double_counts", "uncertain_true",
+                            "uncertain_false", "detector_alone_precision", "detector_alone_recall",
+                            "mean_position_error_m", "frames", "ms_per_frame_map", "seed"}) {
+    EXPECT_TRUE(with_test.contains(field)) << field;
+  }
+  EXPECT_EQ(with_test["frames"], 700);
+  EXPECT_EQ(with_test["detector_alone_recall"], single_fit["detector_alone_recall"]) << "not the same frames";
+  EXPECT_GT(with_test["precision"].get<double>(), single_fit["precision"].get<double>());
+  EXPECT_GE(with_test["recall"].get<double>(), single_fit["recall"].get<double>());
+  EXPECT_LE(with_test["uncertain_false"].get<int>(), single_fit["uncertain_false"].get<int>());
+  EXPECT_GT(with_test["track_outcomes"].value("skipped_face_too_small", 0), 0);
+}
+
+TEST(InventoryEvalTest, BadFlagsExitWithTwoAndSayWhy) {
+  ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "ctest sets RACKSCAN_BIN_DIR";
+  const ProcessResult bad_face = RunEval("--frames 5 --min-face-size -1 --json", true);
+  EXPECT_NE(bad_face.exit_code, 0);
+  EXPECT_THAT(bad_face.output, ::testing::HasSubstr("min_face_size_m"));
+  const ProcessResult bad_agvs = RunEval("--frames 5 --agvs 0 --json", true);
+  EXPECT_EQ(bad_agvs.exit_code, 2);
+  EXPECT_THAT(bad_agvs.output, ::testing::HasSubstr("--agvs"));
+  const ProcessResult bad_nav = RunEval("--frames 5 --nav rl --json", true);
+  EXPECT_EQ(bad_nav.exit_code, 2);
+  EXPECT_THAT(bad_nav.output, ::testing::HasSubstr("--nav route"));
+}
+
+}  // namespace
+}  // namespace rackscan::inventory
