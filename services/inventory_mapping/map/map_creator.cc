@@ -114,6 +114,25 @@ Eigen::Vector2d YawVote(double yaw_rad, double weight) {
   return weight * Eigen::Vector2d(std::cos(kYawVoteHarmonic * yaw_rad), std::sin(kYawVoteHarmonic * yaw_rad));
 }
 
+// The extent of points in the floor-plane frame of yaw_rad (x along the yaw, y across it) and in z.
+struct FrameExtent {
+  Eigen::Vector3d low = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d high = -Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+};
+
+FrameExtent ExtentInFrame(const std::vector<Eigen::Vector3f>& points, double yaw_rad) {
+  const Eigen::Vector2d u(std::cos(yaw_rad), std::sin(yaw_rad));
+  const Eigen::Vector2d v(-u.y(), u.x());
+  FrameExtent extent;
+  for (const Eigen::Vector3f& point : points) {
+    const Eigen::Vector2d xy = point.head<2>().cast<double>();
+    const Eigen::Vector3d local(xy.dot(u), xy.dot(v), point.z());
+    extent.low = extent.low.cwiseMin(local);
+    extent.high = extent.high.cwiseMax(local);
+  }
+  return extent;
+}
+
 // Extends [low, high] to at least min_size, away from the viewpoint coordinate `view`: the far side moves
 // when the viewpoint is outside the interval, both sides when it is inside.
 void ExtendAway(double view, double min_size, double* low, double* high) {
@@ -136,14 +155,9 @@ Cuboid FitCuboid(const std::vector<Eigen::Vector3f>& points, double yaw_rad, con
                  double min_size_m, double face_yaw_rad, double min_depth_m) {
   const Eigen::Vector2d u(std::cos(yaw_rad), std::sin(yaw_rad));
   const Eigen::Vector2d v(-u.y(), u.x());
-  Eigen::Vector3d low = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector3d high = -low;
-  for (const Eigen::Vector3f& point : points) {
-    const Eigen::Vector2d xy = point.head<2>().cast<double>();
-    const Eigen::Vector3d local(xy.dot(u), xy.dot(v), point.z());
-    low = low.cwiseMin(local);
-    high = high.cwiseMax(local);
-  }
+  const FrameExtent extent = ExtentInFrame(points, yaw_rad);
+  Eigen::Vector3d low = extent.low;
+  Eigen::Vector3d high = extent.high;
   const Eigen::Vector2d view_xy = viewpoint.head<2>();
   const Eigen::Vector3d view_local(view_xy.dot(u), view_xy.dot(v), viewpoint.z());
   const int depth_axis = std::abs(std::cos(face_yaw_rad - yaw_rad)) >= std::abs(std::sin(face_yaw_rad - yaw_rad)) ? 0 : 1;
@@ -193,6 +207,13 @@ struct Detection {
   Cuboid cuboid;
   bool certain() const { return !uncertain_in_detection && position_issues == 0; }
 };
+
+// Intersection over union of the intervals [a_low, a_high] and [b_low, b_high]; 0 when either is empty.
+double IntervalIou(double a_low, double a_high, double b_low, double b_high) {
+  const double intersection = std::min(a_high, b_high) - std::max(a_low, b_low);
+  const double united = std::max(a_high, b_high) - std::min(a_low, b_low);
+  return intersection > 0.0 && united > 0.0 ? intersection / united : 0.0;
+}
 
 // One plane of a track's points: indices into the cloud it was fitted to, the unit normal (camera frame,
 // facing the camera) and the offset of the plane n . p + d = 0.
@@ -355,6 +376,9 @@ class MapCreator::Impl {
   // Lines 12-19: the overlap test, merge or add, and the deletion of uncertain areas.
   void Integrate(const FrameObservation& frame, Detection detection, TrackResult* result, CallChanges* changes);
   void DeleteUncertainNear(const MapObject& certain, const TrackKey& key, CallChanges* changes);
+  // The index of the certain object that is the other face of the detection's box (merge_opposite_faces),
+  // or -1.
+  int FindOppositeFace(const Detection& detection) const;
   void DiscardCloseUncertain(const FrameObservation& frame, CallChanges* changes);
   void Remove(const std::vector<int64_t>& ids, RemovalReason reason, CallChanges* changes);
   // Refits the cuboid after a merge seen from `viewpoint` on a face of normal yaw face_yaw_rad.
@@ -595,6 +619,8 @@ void MapCreator::Impl::Integrate(const FrameObservation& frame, Detection detect
     }
   }
 
+  if (best_index < 0 && certain && options_.merge_opposite_faces) best_index = FindOppositeFace(detection);
+
   const Eigen::Vector3d viewpoint = frame.world_from_camera.translation();
   const double weight = static_cast<double>(detection.points_world.size());
   MapObject* target = nullptr;
@@ -640,6 +666,45 @@ void MapCreator::Impl::Integrate(const FrameObservation& frame, Detection detect
     const MapObject counted = *target;  // Remove() may move objects_ around.
     DeleteUncertainNear(counted, detection.key, changes);
   }
+}
+
+int MapCreator::Impl::FindOppositeFace(const Detection& detection) const {
+  if (detection.points_world.empty()) return -1;
+  // The frame of the detection's cuboid; `normal_axis` is its floor-plane axis nearest the face's outward
+  // normal and `outward` the sign of the normal along it.
+  const double yaw_rad = detection.cuboid.yaw_rad;
+  const double along_x = std::cos(detection.face_yaw_rad - yaw_rad);
+  const double along_y = std::sin(detection.face_yaw_rad - yaw_rad);
+  const int normal_axis = std::abs(along_x) >= std::abs(along_y) ? 0 : 1;
+  const int across_axis = 1 - normal_axis;
+  const double outward = (normal_axis == 0 ? along_x : along_y) >= 0.0 ? 1.0 : -1.0;
+  const FrameExtent face = ExtentInFrame(detection.points_world, yaw_rad);
+  // The face plane along the normal: its outermost point (the inliers spread by the plane tolerance).
+  const double face_plane = outward > 0.0 ? face.high[normal_axis] : face.low[normal_axis];
+  const double search_radius_m = options_.opposite_face_max_distance_m + detection.cuboid.size_m.head<2>().norm();
+  int best_index = -1;
+  double best_iou = options_.opposite_face_min_iou;
+  for (size_t i = 0; i < objects_.size(); ++i) {
+    const MapObject& object = objects_[i];
+    if (!object.certain() || object.points_world.empty()) continue;
+    if ((object.cuboid.center_m.head<2>() - detection.cuboid.center_m.head<2>()).norm() > search_radius_m) continue;
+    const FrameExtent other = ExtentInFrame(object.points_world, yaw_rad);
+    if (other.high[normal_axis] - other.low[normal_axis] > options_.opposite_face_max_thickness_m) continue;
+    // Depth of the other face's points behind this face (positive: behind), nearest and farthest.
+    const double behind_near = outward > 0.0 ? face_plane - other.high[normal_axis] : other.low[normal_axis] - face_plane;
+    const double behind_far = outward > 0.0 ? face_plane - other.low[normal_axis] : other.high[normal_axis] - face_plane;
+    if (behind_near < options_.opposite_face_max_thickness_m || behind_far > options_.opposite_face_max_distance_m) {
+      continue;
+    }
+    const double iou = IntervalIou(face.low[across_axis], face.high[across_axis], other.low[across_axis],
+                                   other.high[across_axis]) *
+                       IntervalIou(face.low.z(), face.high.z(), other.low.z(), other.high.z());
+    if (iou >= best_iou) {
+      best_iou = iou;
+      best_index = static_cast<int>(i);
+    }
+  }
+  return best_index;
 }
 
 void MapCreator::Impl::DiscardCloseUncertain(const FrameObservation& frame, CallChanges* changes) {

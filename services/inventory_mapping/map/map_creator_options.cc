@@ -103,6 +103,16 @@ absl::Status ValidateMapCreatorOptions(const MapCreatorOptions& options) {
   if (options.plane_fit_attempts < 1) {
     return OutOfRange("plane_fit_attempts", options.plane_fit_attempts, ">= 1");
   }
+  if (!Positive(options.opposite_face_max_thickness_m)) {
+    return OutOfRange("opposite_face_max_thickness_m", options.opposite_face_max_thickness_m, "> 0 metres");
+  }
+  if (!Positive(options.opposite_face_max_distance_m)) {
+    return OutOfRange("opposite_face_max_distance_m", options.opposite_face_max_distance_m, "> 0 metres");
+  }
+  if (!std::isfinite(options.opposite_face_min_iou) || options.opposite_face_min_iou <= 0.0 ||
+      options.opposite_face_min_iou > 1.0) {
+    return OutOfRange("opposite_face_min_iou", options.opposite_face_min_iou, "in (0, 1]");
+  }
   if (!Positive(options.voxel_size_m)) return OutOfRange("voxel_size_m", options.voxel_size_m, "> 0 metres");
   if (!(options.min_object_depth_m >= 0.0) || !std::isfinite(options.min_object_depth_m)) {
     return OutOfRange("min_object_depth_m", options.min_object_depth_m, ">= 0 metres");

@@ -92,6 +92,18 @@ struct MapCreatorOptions {
   // at least depth / (2 - overlap_threshold): 0.5 m covers boxes up to 0.85 m deep.
   double min_object_depth_m = 0.5;
 
+  // Opposite faces: a certain detection that passes no overlap test is merged into the certain object that is
+  // the other side of the same box, when there is one: an object seen on one face only (its points at most
+  // opposite_face_max_thickness_m thick along the detection's face normal), wholly behind the detection's face
+  // and at most opposite_face_max_distance_m from it, whose face covers nearly the same rectangle (the
+  // intersection over union of the two faces' extents across the normal and in height at least
+  // opposite_face_min_iou). A box seen from both ends of an aisle, or from both aisles when it is deeper than
+  // min_object_depth_m covers, then counts once.
+  bool merge_opposite_faces = true;
+  double opposite_face_max_thickness_m = 0.25;  // > 0; covers the spread of localisation along the normal
+  double opposite_face_max_distance_m = 1.0;    // > 0; the largest box dimension expected
+  double opposite_face_min_iou = 0.5;           // (0, 1]
+
   // Overlap test: a detection is merged into the map object it overlaps most when the overlap volume is at
   // least this fraction of the smaller of the two cuboid volumes (0..1].
   double overlap_threshold = 0.3;

@@ -152,6 +152,7 @@ TEST(MapCreatorTest, BoxSeenFromBothSidesOfTheRackIsOneObject) {
   for (const double min_depth_m : {0.5, 0.0}) {
     MapCreatorOptions options;
     options.min_object_depth_m = min_depth_m;
+    options.merge_opposite_faces = false;
     MapCreator map(options);
     Feeder feeder(&map, {Box(3.0, 0.0, 0.5, 0.75, 0.6, 0.4)});
     feeder.See("agv1", CameraAt(1.5, 0.0), {0}, {1}, 0.9f);
@@ -167,6 +168,41 @@ TEST(MapCreatorTest, BoxSeenFromBothSidesOfTheRackIsOneObject) {
       // exists to prevent.
       EXPECT_EQ(map.certain_count(), 2);
     }
+  }
+}
+
+// A box 0.95 m deep, deeper than min_object_depth_m covers, seen on its two faces from the two aisles: the
+// overlap test cannot join the two face cuboids; the opposite-face rule does.
+TEST(MapCreatorTest, DeepBoxSeenFromBothSidesIsOneObjectByItsOppositeFaces) {
+  for (const bool merge_opposite_faces : {true, false}) {
+    MapCreatorOptions options;
+    options.merge_opposite_faces = merge_opposite_faces;
+    MapCreator map(options);
+    Feeder feeder(&map, {Box(3.0, 0.0, 0.5, 0.95, 0.6, 0.4)});
+    feeder.See("agv1", CameraAt(1.5, 0.0), {0}, {1}, 0.9f);
+    const MapUpdate update = feeder.See("agv2", CameraAt(4.5, 0.0, M_PI), {0}, {1}, 0.9f);
+    if (!merge_opposite_faces) {
+      EXPECT_EQ(map.certain_count(), 2);
+      continue;
+    }
+    EXPECT_EQ(update.tracks[0].decision, TrackDecision::kMerged);
+    ASSERT_EQ(map.certain_count(), 1);
+    EXPECT_NEAR(map.objects()[0].cuboid.size_m.x(), 0.95, kCuboidToleranceM);
+    EXPECT_NEAR(map.objects()[0].cuboid.center_m.x(), 3.0, kCuboidToleranceM);
+  }
+}
+
+// Two boxes side by side, 5 cm apart, seen only from their outer ends: the faces seen are 0.85 m apart, but
+// one box is 0.5 m tall and the other 0.2 m, so they do not cover the same rectangle and stay two boxes.
+TEST(MapCreatorTest, OuterFacesOfTwoNeighbouringBoxesOfDifferentHeightsAreNotJoined) {
+  for (const bool merge_opposite_faces : {true, false}) {
+    MapCreatorOptions options;
+    options.merge_opposite_faces = merge_opposite_faces;
+    MapCreator map(options);
+    Feeder feeder(&map, {Box(3.0, 0.0, 0.25, 0.4, 0.6, 0.5), Box(3.45, 0.0, 0.1, 0.4, 0.6, 0.2)});
+    feeder.See("agv1", CameraAt(1.0, 0.0, 0.0, 0.3), {0}, {1}, 0.9f);
+    feeder.See("agv2", CameraAt(5.5, 0.0, M_PI, 0.3), {1}, {1}, 0.9f);
+    EXPECT_EQ(map.certain_count(), 2) << "merge_opposite_faces " << merge_opposite_faces;
   }
 }
 
@@ -424,7 +460,8 @@ TEST(MapCreatorTest, InvalidOptionsAreRefusedNamingTheField) {
             absl::StatusCode::kInvalidArgument);
   for (const auto& [field, set] : std::vector<std::pair<std::string, void (*)(MapCreatorOptions*)>>{
            {"min_face_size_m", [](MapCreatorOptions* o) { o->min_face_size_m = 0.0; }},
-           {"plane_fit_attempts", [](MapCreatorOptions* o) { o->plane_fit_attempts = 0; }}}) {
+           {"plane_fit_attempts", [](MapCreatorOptions* o) { o->plane_fit_attempts = 0; }},
+           {"opposite_face_min_iou", [](MapCreatorOptions* o) { o->opposite_face_min_iou = 0.0; }}}) {
     MapCreatorOptions bad;
     set(&bad);
     const auto refused = MapCreator::Create(bad);

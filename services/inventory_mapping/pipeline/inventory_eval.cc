@@ -7,6 +7,7 @@
 //                           [--max-view-angle DEG] [--side-margin PX]   (single Tp thresholds over the preset)
 //                           [--overlap-threshold F]                     (the merge test's overlap fraction)
 //                           [--min-face-size M] [--plane-fit-attempts N]   (face fitting)
+//                           [--min-object-depth M] [--opposite-faces 0|1]   (one box seen on two faces)
 //                           [--map-out FILE]   (the final map and the truth, matched, as JSON)
 //
 // Scoring (docs: services/inventory_mapping/README.md): counted boxes are matched one to one to ground-truth
@@ -57,6 +58,8 @@ struct EvalConfig {
   double overlap_threshold = std::nan("");  // MapCreatorOptions::overlap_threshold override
   double min_face_size_m = std::nan("");     // MapCreatorOptions::min_face_size_m override
   double plane_fit_attempts = std::nan("");  // MapCreatorOptions::plane_fit_attempts override
+  double min_object_depth_m = std::nan("");  // MapCreatorOptions::min_object_depth_m override
+  double opposite_faces = std::nan("");      // MapCreatorOptions::merge_opposite_faces override (0 or 1)
   double seconds = 0;  // 0: one pass of the sweep route
   int64_t max_frames = 0;
   std::string map_out_path;  // non-empty: the final map and the truth, matched, as JSON (for diagnosis)
@@ -94,6 +97,16 @@ absl::Status WriteMapDump(const std::string& path, const std::vector<mapping::Ma
     entry["observations"] = object.observations;
     entry["tracks"] = object.tracks.size();
     entry["confidence"] = object.confidence;
+    if (!object.points_world.empty()) {  // the extent of the merged points, world axes
+      Eigen::Vector3f low = object.points_world.front();
+      Eigen::Vector3f high = low;
+      for (const Eigen::Vector3f& point : object.points_world) {
+        low = low.cwiseMin(point);
+        high = high.cwiseMax(point);
+      }
+      entry["points_min_m"] = {low.x(), low.y(), low.z()};
+      entry["points_max_m"] = {high.x(), high.y(), high.z()};
+    }
     for (size_t i = 0; i < certain_objects.size(); ++i) {
       if (certain_objects[i] != &object) continue;
       entry["truth"] = score.truth_of_counted[i];
@@ -152,6 +165,8 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
   if (!std::isnan(config.image_side_margin_px)) position.image_side_margin_px = config.image_side_margin_px;
   if (!std::isnan(config.overlap_threshold)) options.map.overlap_threshold = config.overlap_threshold;
   if (!std::isnan(config.min_face_size_m)) options.map.min_face_size_m = config.min_face_size_m;
+  if (!std::isnan(config.min_object_depth_m)) options.map.min_object_depth_m = config.min_object_depth_m;
+  if (!std::isnan(config.opposite_faces)) options.map.merge_opposite_faces = config.opposite_faces != 0.0;
   if (!std::isnan(config.plane_fit_attempts)) options.map.plane_fit_attempts = static_cast<int>(config.plane_fit_attempts);
   if (absl::Status valid = mapping::ValidateMapCreatorOptions(options.map); !valid.ok()) {
     figures.error = std::string(valid.message());
@@ -385,7 +400,9 @@ absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
                                                        {"side-margin", &config.image_side_margin_px},
                                                        {"overlap-threshold", &config.overlap_threshold},
                                                        {"min-face-size", &config.min_face_size_m},
-                                                       {"plane-fit-attempts", &config.plane_fit_attempts}};
+                                                       {"plane-fit-attempts", &config.plane_fit_attempts},
+                                                       {"min-object-depth", &config.min_object_depth_m},
+                                                       {"opposite-faces", &config.opposite_faces}};
   for (const auto& [flag, value] : overrides) {
     const absl::StatusOr<double> parsed = args.GetDouble(flag, std::nan(""));
     if (!parsed.ok()) return parsed.status();
