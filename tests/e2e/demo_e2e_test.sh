@@ -3,10 +3,10 @@
 # short session in a small warehouse with typed commands, then checks what a user gets: the five services
 # healthy (the demo probes them), every output file, counts scored against ground truth, every service
 # stopped by SIGTERM, and the SQLite database intact afterwards.
-# The tolerances leave room under what the system reaches now, not the goal (zero double counts): 40 s runs
-# with the builtin detector and the rl policy measured 19 and 18 counted, precision 1.000, 0 double counts
-# (2026-12-17, after the map creator's face size test; runs at an earlier state, with the frontier policy,
-# measured 36 and 41 counted, precision 0.667 and 0.659, 5 and 7 double counts).
+# Zero double counts, as the issue asks; the other tolerances leave room under what the system reaches now:
+# seven 40 s runs with the builtin detector and the rl policy (2026-12-17, two of them with an inventory
+# evaluation on the other core) counted 16-20 boxes at precision 1.000 with no double count. Runs at an
+# earlier state (frontier policy, before the map creator's face size test) had 5 and 7 double counts.
 #   demo_e2e_test.sh SOURCE_DIR BUILD_DIR
 set -euo pipefail
 source_dir="$1"
@@ -40,7 +40,7 @@ print("summary:", json.dumps(summary))
 for key in ("precision", "recall", "double_counts", "counted", "ground_truth_boxes", "seconds"):
     assert key in summary, "summary.json has no " + key
 assert summary["counted"] >= 5, "only %d boxes counted" % summary["counted"]
-assert summary["double_counts"] * 5 <= summary["counted"], "double counts: %d of %d" % (
+assert summary["double_counts"] == 0, "%d double counts among %d counted boxes" % (
     summary["double_counts"], summary["counted"])
 assert summary["precision"] >= 0.75, "precision %.3f < 0.75" % summary["precision"]
 db = sqlite3.connect("file:%s/inventory.db?mode=ro" % out, uri=True)
