@@ -328,6 +328,8 @@ const char* SkipReasonName(SkipReason reason) {
       return "covered_by_certain";
     case SkipReason::kFaceTooSmall:
       return "face_too_small";
+    case SkipReason::kFaceTooLarge:
+      return "face_too_large";
   }
   return "unknown";
 }
@@ -485,7 +487,7 @@ bool MapCreator::Impl::Filter(const FrameObservation& frame, const TrackObservat
     std::sort(plane.indices.begin(), plane.indices.end());
     double tilt_deg = 0.0;
     if (!is_vertical(plane, &tilt_deg)) {
-      if (attempt == 0 || rejection != SkipReason::kFaceTooSmall) {
+      if (attempt == 0 || (rejection != SkipReason::kFaceTooSmall && rejection != SkipReason::kFaceTooLarge)) {
         rejection = SkipReason::kPlaneNotVertical;
         rejection_detail = absl::StrCat("plane normal is ", tilt_deg, " deg out of the floor plane, max ",
                                         options_.max_plane_tilt_deg);
@@ -495,6 +497,10 @@ bool MapCreator::Impl::Filter(const FrameObservation& frame, const TrackObservat
       rejection = SkipReason::kFaceTooSmall;
       rejection_detail = absl::StrCat("vertical plane of ", size.x(), " x ", size.y(), " m is smaller than ",
                                       options_.min_face_size_m, " m, too small for a box face");
+    } else if (size.maxCoeff() > options_.max_face_size_m) {
+      rejection = SkipReason::kFaceTooLarge;
+      rejection_detail = absl::StrCat("vertical plane of ", size.x(), " x ", size.y(), " m is larger than ",
+                                      options_.max_face_size_m, " m, too large for a box face");
     } else {
       face = std::move(plane);
       face_candidates = remaining.size();

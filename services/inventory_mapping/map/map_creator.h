@@ -117,6 +117,7 @@ enum class SkipReason {
   kTrackAlreadyCertain = 6,  // an uncertain detection of a (vehicle, track) already counted
   kCoveredByCertain = 7,     // an uncertain detection on top of a counted box
   kFaceTooSmall = 8,         // the vertical planes found are narrower or lower than min_face_size_m
+  kFaceTooLarge = 9,         // ... or wider or taller than max_face_size_m
 };
 
 const char* SkipReasonName(SkipReason reason);

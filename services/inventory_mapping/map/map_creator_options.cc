@@ -100,6 +100,9 @@ absl::Status ValidateMapCreatorOptions(const MapCreatorOptions& options) {
     return OutOfRange("max_plane_tilt_deg", options.max_plane_tilt_deg, "in [0, 90] degrees");
   }
   if (!Positive(options.min_face_size_m)) return OutOfRange("min_face_size_m", options.min_face_size_m, "> 0 metres");
+  if (!std::isfinite(options.max_face_size_m) || options.max_face_size_m <= options.min_face_size_m) {
+    return OutOfRange("max_face_size_m", options.max_face_size_m, "> min_face_size_m (metres)");
+  }
   if (options.plane_fit_attempts < 1) {
     return OutOfRange("plane_fit_attempts", options.plane_fit_attempts, ">= 1");
   }

@@ -77,7 +77,10 @@ struct MapCreatorOptions {
   // is a rack upright (0.08 m) or beam (0.12 m) in front of the box, widened by the depth inflation, not a box
   // face (the simulator's boxes are at least 0.25 m on a side).
   double min_face_size_m = 0.12;
-  // Planes tried per track: when the dominant plane is not vertical or narrower than min_face_size_m, its
+  // ... and at most this wide and tall (metres, > min_face_size_m): a wider plane cuts through several boxes or
+  // the structure behind them (its inliers spread along a line through a rack), not one box face.
+  double max_face_size_m = 1.5;
+  // Planes tried per track: when the dominant plane is not vertical or its size is out of those bounds, its
   // inliers are removed and the next plane of the remaining points is tried (>= 1; 1 = the paper's one fit).
   int plane_fit_attempts = 3;
 

@@ -336,6 +336,23 @@ TEST(MapCreatorTest, RackUprightIsSkippedAsTooSmallForABoxFace) {
   EXPECT_TRUE(map.objects().empty());
 }
 
+// A plane 2.5 m wide (the structure behind a detection, or several boxes in a row) is no single box face.
+TEST(MapCreatorTest, PlaneWiderThanAnyBoxIsSkippedAsTooLargeForABoxFace) {
+  MapCreator map(MapCreatorOptions{});
+  SyntheticCamera camera;
+  const Rigid3 pose = CameraAt(0.0, 0.0);
+  std::mt19937 rng(kSeed);
+  FrameObservation frame = MakeFrame("agv1", 1, pose, camera);
+  auto track = ObserveBox({Box(3.0, 0.0, 0.5, 0.5, 2.5, 0.6)}, 0, pose, camera, 1, 0.95f, kPointsPerTrack, kNoiseM,
+                          &rng);
+  ASSERT_TRUE(track.has_value());
+  frame.tracks.push_back(*track);
+  const absl::StatusOr<MapUpdate> update = map.Update(frame);
+  ASSERT_TRUE(update.ok()) << update.status();
+  EXPECT_EQ(update->tracks[0].skip_reason, SkipReason::kFaceTooLarge) << update->tracks[0].detail;
+  EXPECT_TRUE(map.objects().empty());
+}
+
 // The detection of a box with an upright in front of it: its points are the box face and, more of them, the
 // upright. The upright's plane is fitted first, rejected as too small, and the box face behind it is used.
 TEST(MapCreatorTest, UprightInFrontOfABoxIsSetAsideAndTheBoxFaceBehindItIsCounted) {
@@ -461,6 +478,7 @@ TEST(MapCreatorTest, InvalidOptionsAreRefusedNamingTheField) {
   for (const auto& [field, set] : std::vector<std::pair<std::string, void (*)(MapCreatorOptions*)>>{
            {"min_face_size_m", [](MapCreatorOptions* o) { o->min_face_size_m = 0.0; }},
            {"plane_fit_attempts", [](MapCreatorOptions* o) { o->plane_fit_attempts = 0; }},
+           {"max_face_size_m", [](MapCreatorOptions* o) { o->max_face_size_m = 0.1; }},
            {"opposite_face_min_iou", [](MapCreatorOptions* o) { o->opposite_face_min_iou = 0.0; }}}) {
     MapCreatorOptions bad;
     set(&bad);

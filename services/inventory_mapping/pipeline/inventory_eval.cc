@@ -6,7 +6,7 @@
 //                           [--max-plane-distance M] [--min-inliers N] [--min-inlier-fraction F]
 //                           [--max-view-angle DEG] [--side-margin PX]   (single Tp thresholds over the preset)
 //                           [--overlap-threshold F]                     (the merge test's overlap fraction)
-//                           [--min-face-size M] [--plane-fit-attempts N]   (face fitting)
+//                           [--min-face-size M] [--max-face-size M] [--plane-fit-attempts N]   (face fitting)
 //                           [--min-object-depth M] [--opposite-faces 0|1]   (one box seen on two faces)
 //                           [--map-out FILE]   (the final map and the truth, matched, as JSON)
 //
@@ -57,6 +57,7 @@ struct EvalConfig {
   double image_side_margin_px = std::nan("");
   double overlap_threshold = std::nan("");  // MapCreatorOptions::overlap_threshold override
   double min_face_size_m = std::nan("");     // MapCreatorOptions::min_face_size_m override
+  double max_face_size_m = std::nan("");     // MapCreatorOptions::max_face_size_m override
   double plane_fit_attempts = std::nan("");  // MapCreatorOptions::plane_fit_attempts override
   double min_object_depth_m = std::nan("");  // MapCreatorOptions::min_object_depth_m override
   double opposite_faces = std::nan("");      // MapCreatorOptions::merge_opposite_faces override (0 or 1)
@@ -165,6 +166,7 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
   if (!std::isnan(config.image_side_margin_px)) position.image_side_margin_px = config.image_side_margin_px;
   if (!std::isnan(config.overlap_threshold)) options.map.overlap_threshold = config.overlap_threshold;
   if (!std::isnan(config.min_face_size_m)) options.map.min_face_size_m = config.min_face_size_m;
+  if (!std::isnan(config.max_face_size_m)) options.map.max_face_size_m = config.max_face_size_m;
   if (!std::isnan(config.min_object_depth_m)) options.map.min_object_depth_m = config.min_object_depth_m;
   if (!std::isnan(config.opposite_faces)) options.map.merge_opposite_faces = config.opposite_faces != 0.0;
   if (!std::isnan(config.plane_fit_attempts)) options.map.plane_fit_attempts = static_cast<int>(config.plane_fit_attempts);
@@ -400,6 +402,7 @@ absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
                                                        {"side-margin", &config.image_side_margin_px},
                                                        {"overlap-threshold", &config.overlap_threshold},
                                                        {"min-face-size", &config.min_face_size_m},
+                                                       {"max-face-size", &config.max_face_size_m},
                                                        {"plane-fit-attempts", &config.plane_fit_attempts},
                                                        {"min-object-depth", &config.min_object_depth_m},
                                                        {"opposite-faces", &config.opposite_faces}};
