@@ -25,7 +25,8 @@ rackscan_add_test(kitti_label_test SOURCES kitti_label_test.cc DEPS rackscan_det
 # The real yolo-fastest model on the real KITTI image (shared data, read in place).
 rackscan_add_test(yolo_detector_kitti_test SOURCES yolo_detector_kitti_test.cc DEPS rackscan_detection LABEL unit)
 # `rackscan-eval detect` run as a process (needs the rackscan-eval binary).
-rackscan_add_test(detect_eval_test SOURCES detect_eval_test.cc DEPS nlohmann_json::nlohmann_json LABEL integration)
+rackscan_add_test(detect_eval_test SOURCES detect_eval_test.cc DEPS rackscan_eval_process nlohmann_json::nlohmann_json
+  LABEL integration)
 add_dependencies(detect_eval_test rackscan-eval)
 
 # The ONNX layout tests generate their models with testdata/make_onnx_models.py, which needs a python3 with

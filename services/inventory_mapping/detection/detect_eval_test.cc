@@ -1,39 +1,22 @@
 // `rackscan-eval detect` as a process: the JSON contract of ../shared/docs/EVAL.md and its failure modes.
 
-#include <sys/wait.h>
-
-#include <cstdio>
 #include <cstdlib>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "tests/eval/eval_process.h"
 
 namespace rackscan::detection {
 namespace {
 
 using ::testing::HasSubstr;
 
-struct ProcessResult {
-  int exit_code = -1;
-  std::string output;  // stdout, plus stderr when asked for
-};
+using eval::EvalProcessResult;
 
-ProcessResult RunEval(const std::string& arguments, bool with_stderr) {
-  const char* bin_dir = std::getenv("RACKSCAN_BIN_DIR");
-  ProcessResult result;
-  if (bin_dir == nullptr) return result;
-  const std::string command =
-      std::string("'") + bin_dir + "/rackscan-eval' detect " + arguments + (with_stderr ? " 2>&1" : " 2>/dev/null");
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return result;
-  char buffer[4096];
-  size_t read = 0;
-  while ((read = fread(buffer, 1, sizeof(buffer), pipe)) > 0) result.output.append(buffer, read);
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return result;
+EvalProcessResult RunEval(const std::string& arguments, bool with_stderr) {
+  return eval::RunEvalProcess("detect", arguments, with_stderr);
 }
 
 std::string YoloFastestOnKitti() {
@@ -45,7 +28,7 @@ std::string YoloFastestOnKitti() {
 
 TEST(DetectEvalTest, PrintsPrecisionRecallAndTimingAsOneJsonObjectOnTheLastLine) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
-  const ProcessResult run = RunEval(YoloFastestOnKitti() + " --repeat 1 --json", /*with_stderr=*/false);
+  const EvalProcessResult run = RunEval(YoloFastestOnKitti() + " --repeat 1 --json", /*with_stderr=*/false);
   ASSERT_EQ(run.exit_code, 0) << run.output;
   std::string last_line = run.output.substr(0, run.output.find_last_not_of('\n') + 1);
   last_line = last_line.substr(last_line.find_last_of('\n') + 1);
@@ -64,7 +47,7 @@ TEST(DetectEvalTest, PrintsPrecisionRecallAndTimingAsOneJsonObjectOnTheLastLine)
 
 TEST(DetectEvalTest, ScoresTheBuiltinDetectorOnFreshSimulatorFrames) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
-  const ProcessResult run = RunEval("--detector builtin --seed 3 --frames 2 --json", /*with_stderr=*/false);
+  const EvalProcessResult run = RunEval("--detector builtin --seed 3 --frames 2 --json", /*with_stderr=*/false);
   ASSERT_EQ(run.exit_code, 0) << run.output;
   std::string last_line = run.output.substr(0, run.output.find_last_not_of('\n') + 1);
   last_line = last_line.substr(last_line.find_last_of('\n') + 1);
@@ -81,7 +64,7 @@ TEST(DetectEvalTest, ScoresTheBuiltinDetectorOnFreshSimulatorFrames) {
 
 TEST(DetectEvalTest, TheBuiltinBackendNeedsASeedAndFrames) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
-  const ProcessResult run = RunEval("--detector builtin --json", /*with_stderr=*/true);
+  const EvalProcessResult run = RunEval("--detector builtin --json", /*with_stderr=*/true);
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_THAT(run.output, HasSubstr("--seed"));
 }
@@ -89,7 +72,7 @@ TEST(DetectEvalTest, TheBuiltinBackendNeedsASeedAndFrames) {
 TEST(DetectEvalTest, BackendsThatAreNotBuiltYetFailLoudly) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
   for (const char* arguments : {"--detector oracle:miss=0.1"}) {
-    const ProcessResult run = RunEval(arguments, /*with_stderr=*/true);
+    const EvalProcessResult run = RunEval(arguments, /*with_stderr=*/true);
     EXPECT_EQ(run.exit_code, 2) << arguments;
     EXPECT_THAT(run.output, HasSubstr("not built yet")) << arguments;
   }
@@ -97,10 +80,10 @@ TEST(DetectEvalTest, BackendsThatAreNotBuiltYetFailLoudly) {
 
 TEST(DetectEvalTest, UnknownDetectorsAndFlagsFail) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
-  const ProcessResult unknown = RunEval("--detector ssd:model.onnx", /*with_stderr=*/true);
+  const EvalProcessResult unknown = RunEval("--detector ssd:model.onnx", /*with_stderr=*/true);
   EXPECT_EQ(unknown.exit_code, 1);
   EXPECT_THAT(unknown.output, HasSubstr("known backends: yolo"));
-  const ProcessResult typo = RunEval(YoloFastestOnKitti() + " --repaet 3", /*with_stderr=*/true);
+  const EvalProcessResult typo = RunEval(YoloFastestOnKitti() + " --repaet 3", /*with_stderr=*/true);
   EXPECT_EQ(typo.exit_code, 1);
   EXPECT_THAT(typo.output, HasSubstr("--repaet"));
 }

@@ -2,15 +2,13 @@
 // face size test of the map creator measured against the paper's single plane fit on the same frames, and
 // the failure modes of bad flags.
 
-#include <sys/wait.h>
-
-#include <cstdio>
 #include <cstdlib>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "tests/eval/eval_process.h"
 
 namespace rackscan::inventory {
 namespace {
@@ -18,29 +16,14 @@ namespace {
 // The first 70 simulated seconds of the route on seed 101 (a seed no default was tuned on).
 constexpr char kShortRun[] = "--seed 101 --warehouse small --agvs 1 --detector oracle --nav route --frames 700 --json";
 
-struct ProcessResult {
-  int exit_code = -1;
-  std::string output;  // stdout, plus stderr when asked for
-};
+using eval::EvalProcessResult;
 
-ProcessResult RunEval(const std::string& arguments, bool with_stderr) {
-  const char* bin_dir = std::getenv("RACKSCAN_BIN_DIR");
-  ProcessResult result;
-  if (bin_dir == nullptr) return result;
-  const std::string command = std::string("'") + bin_dir + "/rackscan-eval' inventory " + arguments +
-                              (with_stderr ? " 2>&1" : " 2>/dev/null");
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return result;
-  char buffer[4096];
-  size_t read = 0;
-  while ((read = fread(buffer, 1, sizeof(buffer), pipe)) > 0) result.output.append(buffer, read);
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return result;
+EvalProcessResult RunEval(const std::string& arguments, bool with_stderr) {
+  return eval::RunEvalProcess("inventory", arguments, with_stderr);
 }
 
 nlohmann::json RunJson(const std::string& arguments) {
-  const ProcessResult run = RunEval(arguments, false);
+  const EvalProcessResult run = RunEval(arguments, false);
   EXPECT_EQ(run.exit_code, 0) << arguments;
   return nlohmann::json::parse(run.output, nullptr, false);
 }
@@ -67,13 +50,13 @@ TEST(InventoryEvalTest, FaceSizeTestRaisesPrecisionWithoutLosingRecall) {
 
 TEST(InventoryEvalTest, BadFlagsExitWithTwoAndSayWhy) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "ctest sets RACKSCAN_BIN_DIR";
-  const ProcessResult bad_face = RunEval("--frames 5 --min-face-size -1 --json", true);
+  const EvalProcessResult bad_face = RunEval("--frames 5 --min-face-size -1 --json", true);
   EXPECT_NE(bad_face.exit_code, 0);
   EXPECT_THAT(bad_face.output, ::testing::HasSubstr("min_face_size_m"));
-  const ProcessResult bad_agvs = RunEval("--frames 5 --agvs 0 --json", true);
+  const EvalProcessResult bad_agvs = RunEval("--frames 5 --agvs 0 --json", true);
   EXPECT_EQ(bad_agvs.exit_code, 2);
   EXPECT_THAT(bad_agvs.output, ::testing::HasSubstr("--agvs"));
-  const ProcessResult bad_nav = RunEval("--frames 5 --nav rl --json", true);
+  const EvalProcessResult bad_nav = RunEval("--frames 5 --nav rl --json", true);
   EXPECT_EQ(bad_nav.exit_code, 2);
   EXPECT_THAT(bad_nav.output, ::testing::HasSubstr("--nav route"));
 }
