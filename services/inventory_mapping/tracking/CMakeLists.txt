@@ -36,7 +36,7 @@ rackscan_add_eval(rackscan_tracking_eval
 # Runs build/bin/rackscan-eval, so building this test builds the eval tool first.
 rackscan_add_test(track_eval_test
   SOURCES track_eval_test.cc
-  DEPS rackscan_tracking_palace_data nlohmann_json::nlohmann_json absl::strings
+  DEPS rackscan_tracking_palace_data rackscan_eval_process nlohmann_json::nlohmann_json absl::strings
   LABEL integration)
 add_dependencies(track_eval_test rackscan-eval)
 

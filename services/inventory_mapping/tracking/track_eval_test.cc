@@ -14,6 +14,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_split.h"
 #include "gtest/gtest.h"
+#include "tests/eval/eval_process.h"
 #include "services/inventory_mapping/tracking/palace_reference_data.h"
 
 namespace rackscan::tracking {
@@ -22,27 +23,6 @@ namespace {
 // The reference tolerance plus the 3-decimal rounding of the result file (pixels).
 constexpr double kTolerancePx = 0.01 + 0.0005;
 
-struct CommandResult {
-  int exit_code = -1;
-  std::string stdout_text;
-};
-
-CommandResult RunCommand(const std::string& command) {
-  CommandResult result;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return result;
-  char buffer[4096];
-  size_t read = 0;
-  while ((read = fread(buffer, 1, sizeof(buffer), pipe)) > 0) result.stdout_text.append(buffer, read);
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return result;
-}
-
-std::string EvalBinary() {
-  const char* bin_dir = std::getenv("RACKSCAN_BIN_DIR");
-  return std::string(bin_dir != nullptr ? bin_dir : "bin") + "/rackscan-eval";
-}
 
 std::filesystem::path MakeTempDir() {
   std::string pattern = (std::filesystem::temp_directory_path() / "track_eval_test_XXXXXX").string();
@@ -76,12 +56,15 @@ TEST(TrackEvalTest, WritesMotChallengeResultsThatMatchTheReferenceTracks) {
   const std::filesystem::path out = dir / "result.txt";
   WritePalaceAsMot(det);
 
-  const CommandResult run = RunCommand(EvalBinary() + " track --mot-det " + det.string() + " --out " + out.string() +
-                                       " --association latest-update --track-thresh 0.5 --high-thresh 0.6"
-                                       " --match-thresh 0.8 --track-buffer 30 --frame-rate 30 --json");
-  ASSERT_EQ(run.exit_code, 0) << run.stdout_text;
-  const nlohmann::json summary = nlohmann::json::parse(LastLine(run.stdout_text), nullptr, false);
-  ASSERT_TRUE(summary.is_object()) << run.stdout_text;
+  const eval::EvalProcessResult run = eval::RunEvalProcess(
+      "track",
+      "--mot-det " + det.string() + " --out " + out.string() +
+          " --association latest-update --track-thresh 0.5 --high-thresh 0.6 --match-thresh 0.8 --track-buffer 30"
+          " --frame-rate 30 --json",
+      /*with_stderr=*/false);
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const nlohmann::json summary = nlohmann::json::parse(LastLine(run.output), nullptr, false);
+  ASSERT_TRUE(summary.is_object()) << run.output;
   EXPECT_EQ(summary.at("frames").get<int>(), 314);
   EXPECT_EQ(summary.at("tracks").get<int>(), 42);
   EXPECT_EQ(summary.at("rows").get<int>(), 6008);
@@ -123,12 +106,15 @@ TEST(TrackEvalTest, FailsLoudlyOnAMalformedDetectionFileOrAnUnknownFlag) {
   const std::filesystem::path dir = MakeTempDir();
   const std::filesystem::path det = dir / "det.txt";
   std::ofstream(det) << "1,-1,10,20,30,40,0.9\n2,-1,10,20\n";
-  const std::string base = EvalBinary() + " track --mot-det " + det.string() + " --out " + (dir / "r.txt").string();
-  EXPECT_NE(RunCommand(base + " --json 2>/dev/null").exit_code, 0);
+  const std::string base = "--mot-det " + det.string() + " --out " + (dir / "r.txt").string();
+  const auto exit_code = [](const std::string& arguments) {
+    return eval::RunEvalProcess("track", arguments, /*with_stderr=*/false).exit_code;
+  };
+  EXPECT_NE(exit_code(base + " --json"), 0);
   std::ofstream(det, std::ios::trunc) << "1,-1,10,20,30,40,0.9\n";
-  EXPECT_EQ(RunCommand(base + " --json 2>/dev/null").exit_code, 0);
-  EXPECT_NE(RunCommand(base + " --trak-thresh 0.4 2>/dev/null").exit_code, 0);
-  EXPECT_NE(RunCommand(base + " --association sideways 2>/dev/null").exit_code, 0);
+  EXPECT_EQ(exit_code(base + " --json"), 0);
+  EXPECT_NE(exit_code(base + " --trak-thresh 0.4"), 0);
+  EXPECT_NE(exit_code(base + " --association sideways"), 0);
   std::filesystem::remove_all(dir);
 }
 
