@@ -215,12 +215,11 @@ double IntervalIou(double a_low, double a_high, double b_low, double b_high) {
   return intersection > 0.0 && united > 0.0 ? intersection / united : 0.0;
 }
 
-// One plane of a track's points: indices into the cloud it was fitted to, the unit normal (camera frame,
-// facing the camera) and the offset of the plane n . p + d = 0.
+// One plane of a track's points: indices into the cloud it was fitted to and the unit normal (camera frame,
+// pointing to the camera's side of the plane).
 struct FittedPlane {
   std::vector<int> indices;
   Eigen::Vector3d normal_camera = Eigen::Vector3d::Zero();
-  double offset_m = 0.0;
 };
 
 // The RANSAC plane of the points of `cloud` listed in `candidates` (indices into cloud); false when the fit
@@ -242,15 +241,10 @@ bool FitPlane(const CloudXYZ::ConstPtr& cloud, const std::vector<int>& candidate
   Eigen::Vector3d normal(coefficients.values[0], coefficients.values[1], coefficients.values[2]);
   const double norm = normal.norm();
   if (!std::isfinite(norm) || norm * norm < kTinySquaredNorm) return false;
-  double offset = coefficients.values[3] / norm;
   normal /= norm;
-  if (offset < 0.0) {  // the camera (origin) is on the positive side: n . 0 + d > 0
-    normal = -normal;
-    offset = -offset;
-  }
+  if (coefficients.values[3] < 0.0f) normal = -normal;  // n . p + d = 0 with d > 0 has the origin on the n side
   plane->indices = std::move(inliers.indices);
   plane->normal_camera = normal;
-  plane->offset_m = offset;
   return true;
 }
 
@@ -455,8 +449,8 @@ bool MapCreator::Impl::Filter(const FrameObservation& frame, const TrackObservat
                                                        " after passthrough, need ", options_.min_points));
   }
 
-  // The face: the first vertical plane of at least min_face_size_m among up to plane_fit_attempts planes, each
-  // fitted to the points the earlier ones left.
+  // The face: the first vertical plane between min_face_size_m and max_face_size_m among up to
+  // plane_fit_attempts planes, each fitted to the points the earlier ones left.
   std::vector<int> remaining(near->size());
   std::iota(remaining.begin(), remaining.end(), 0);
   FittedPlane face;
