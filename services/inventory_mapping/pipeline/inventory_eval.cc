@@ -128,6 +128,34 @@ absl::Status WriteMapDump(const std::string& path, const std::vector<mapping::Ma
   return absl::OkStatus();
 }
 
+// The pipeline's options from the flags; INVALID_ARGUMENT naming the bad option.
+absl::StatusOr<PipelineOptions> BuildPipelineOptions(const EvalConfig& config) {
+  PipelineOptions options;
+  options.map.tracking_threshold = config.tt;
+  options.map.detection_threshold = config.td;
+  if (config.tp == "low") {
+    options.map.position = mapping::LowPositionThresholds();
+  } else if (config.tp == "high") {
+    options.map.position = mapping::HighPositionThresholds();
+  } else {
+    return absl::InvalidArgumentError("--tp must be high or low");
+  }
+  mapping::PositionThresholds& position = options.map.position;
+  if (!std::isnan(config.max_plane_distance_m)) position.max_plane_distance_m = config.max_plane_distance_m;
+  if (!std::isnan(config.min_inliers)) position.min_inliers = static_cast<int>(config.min_inliers);
+  if (!std::isnan(config.min_inlier_fraction)) position.min_inlier_fraction = config.min_inlier_fraction;
+  if (!std::isnan(config.max_view_angle_deg)) position.max_view_angle_deg = config.max_view_angle_deg;
+  if (!std::isnan(config.image_side_margin_px)) position.image_side_margin_px = config.image_side_margin_px;
+  if (!std::isnan(config.overlap_threshold)) options.map.overlap_threshold = config.overlap_threshold;
+  if (!std::isnan(config.min_face_size_m)) options.map.min_face_size_m = config.min_face_size_m;
+  if (!std::isnan(config.max_face_size_m)) options.map.max_face_size_m = config.max_face_size_m;
+  if (!std::isnan(config.min_object_depth_m)) options.map.min_object_depth_m = config.min_object_depth_m;
+  if (!std::isnan(config.opposite_faces)) options.map.merge_opposite_faces = config.opposite_faces != 0.0;
+  if (!std::isnan(config.plane_fit_attempts)) options.map.plane_fit_attempts = static_cast<int>(config.plane_fit_attempts);
+  if (absl::Status valid = mapping::ValidateMapCreatorOptions(options.map); !valid.ok()) return valid;
+  return options;
+}
+
 EvalFigures RunInventoryEval(const EvalConfig& config) {
   EvalFigures figures;
   absl::StatusOr<sim::WarehousePreset> preset = sim::ParseWarehousePreset(config.warehouse);
@@ -147,33 +175,13 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
   }
   const sim::Warehouse& warehouse = (*simulator)->warehouse();
 
-  PipelineOptions options;
-  options.map.tracking_threshold = config.tt;
-  options.map.detection_threshold = config.td;
-  if (config.tp == "low") {
-    options.map.position = mapping::LowPositionThresholds();
-  } else if (config.tp == "high") {
-    options.map.position = mapping::HighPositionThresholds();
-  } else {
-    figures.error = "--tp must be high or low";
+  absl::StatusOr<PipelineOptions> built = BuildPipelineOptions(config);
+  if (!built.ok()) {
+    figures.error = std::string(built.status().message());
     return figures;
   }
-  mapping::PositionThresholds& position = options.map.position;
-  if (!std::isnan(config.max_plane_distance_m)) position.max_plane_distance_m = config.max_plane_distance_m;
-  if (!std::isnan(config.min_inliers)) position.min_inliers = static_cast<int>(config.min_inliers);
-  if (!std::isnan(config.min_inlier_fraction)) position.min_inlier_fraction = config.min_inlier_fraction;
-  if (!std::isnan(config.max_view_angle_deg)) position.max_view_angle_deg = config.max_view_angle_deg;
-  if (!std::isnan(config.image_side_margin_px)) position.image_side_margin_px = config.image_side_margin_px;
-  if (!std::isnan(config.overlap_threshold)) options.map.overlap_threshold = config.overlap_threshold;
-  if (!std::isnan(config.min_face_size_m)) options.map.min_face_size_m = config.min_face_size_m;
-  if (!std::isnan(config.max_face_size_m)) options.map.max_face_size_m = config.max_face_size_m;
-  if (!std::isnan(config.min_object_depth_m)) options.map.min_object_depth_m = config.min_object_depth_m;
-  if (!std::isnan(config.opposite_faces)) options.map.merge_opposite_faces = config.opposite_faces != 0.0;
-  if (!std::isnan(config.plane_fit_attempts)) options.map.plane_fit_attempts = static_cast<int>(config.plane_fit_attempts);
-  if (absl::Status valid = mapping::ValidateMapCreatorOptions(options.map); !valid.ok()) {
-    figures.error = std::string(valid.message());
-    return figures;
-  }
+  const PipelineOptions options = *std::move(built);
+  const mapping::PositionThresholds& position = options.map.position;
   std::unique_ptr<detection::BoxDetector> detector;
   std::optional<detection::OracleDetector> oracle;
   if (config.detector.rfind("oracle", 0) == 0) {
@@ -417,6 +425,7 @@ absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
                                       "rackscan-eval explore");
   }
   if (config.agvs < 1 || config.agvs > 8) return absl::InvalidArgumentError("--agvs must be 1..8");
+  if (absl::StatusOr<PipelineOptions> options = BuildPipelineOptions(config); !options.ok()) return options.status();
   return config;
 }
 

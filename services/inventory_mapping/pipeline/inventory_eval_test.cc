@@ -51,7 +51,7 @@ TEST(InventoryEvalTest, FaceSizeTestRaisesPrecisionWithoutLosingRecall) {
 TEST(InventoryEvalTest, BadFlagsExitWithTwoAndSayWhy) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "ctest sets RACKSCAN_BIN_DIR";
   const EvalProcessResult bad_face = RunEval("--frames 5 --min-face-size -1 --json", true);
-  EXPECT_NE(bad_face.exit_code, 0);
+  EXPECT_EQ(bad_face.exit_code, 2);
   EXPECT_THAT(bad_face.output, ::testing::HasSubstr("min_face_size_m"));
   const EvalProcessResult bad_agvs = RunEval("--frames 5 --agvs 0 --json", true);
   EXPECT_EQ(bad_agvs.exit_code, 2);
