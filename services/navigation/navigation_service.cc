@@ -17,9 +17,6 @@ namespace {
 
 constexpr double kDefaultControlRateHz = 10.0;
 constexpr double kMaxControlRateHz = 100.0;
-// Obstacles are thinned to one point per cell of this size (metres) before they reach the controller.
-constexpr double kObstacleCellM = 0.1;
-constexpr double kObstacleRangeM = 12.0;
 
 Mode ModeFromProto(v1::NavigationMode mode) {
   switch (mode) {
@@ -68,6 +65,11 @@ absl::StatusOr<v1::NavigationOptions> ResolveNavigationOptions(v1::NavigationOpt
     return absl::InvalidArgumentError(
         absl::StrCat("policy: '", options.policy(), "' is not one of rl, frontier, random"));
   }
+  if (options.obstacles().empty()) options.set_obstacles("remembered");
+  if (options.obstacles() != "remembered" && options.obstacles() != "latest_scan") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("obstacles: '", options.obstacles(), "' is not one of remembered, latest_scan"));
+  }
   if (options.seed() == 0) options.set_seed(1);
   if (options.stop_margin_m() == 0) options.set_stop_margin_m(SafetyOptions().stop_margin_m);
   if (options.reaction_time_s() == 0) options.set_reaction_time_s(SafetyOptions().reaction_time_s);
@@ -103,10 +105,16 @@ NavigationService::NavigationService(v1::NavigationOptions options, kinematics::
         safety.reaction_time_s = options_.reaction_time_s();
         safety.deceleration_mps2 = options_.deceleration_mps2();
         return safety;
-      }()),
+      }(), model_),
       start_(std::chrono::steady_clock::now()) {}
 
 NavigationService::~NavigationService() { Shutdown(); }
+
+VehicleControllerOptions NavigationService::ControllerOptions() const {
+  VehicleControllerOptions controller;
+  controller.remember_obstacles = options_.obstacles() != "latest_scan";
+  return controller;
+}
 
 double NavigationService::NowS() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -127,7 +135,7 @@ absl::StatusOr<VehicleController*> NavigationService::Controller(const std::stri
   policy_options.seed = options_.seed() + controllers_.size();
   absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateExplorationPolicy(policy_options);
   if (!policy.ok()) return policy.status();
-  auto controller = std::make_unique<VehicleController>(vehicle_id, VehicleControllerOptions(), &planner_, &safety_,
+  auto controller = std::make_unique<VehicleController>(vehicle_id, ControllerOptions(), &planner_, &safety_,
                                                         std::move(*policy));
   VehicleController* raw = controller.get();
   controllers_[vehicle_id] = std::move(controller);
@@ -223,19 +231,7 @@ void NavigationService::OnSensingFrame(const v1::Frame& frame) {
   if (!pose.ok() || !cloud.ok()) return;
   absl::StatusOr<VehicleController*> controller = Controller(frame.vehicle_id(), true);
   if (!controller.ok()) return;
-  // Thin the obstacles to one per cell: the ego image and the safety corridor need occupancy, not density.
-  std::map<std::pair<int, int>, Eigen::Vector3f> cells;
-  for (const CloudPoint& point : cloud->points) {
-    if (std::fabs(point.x) > kObstacleRangeM || std::fabs(point.y) > kObstacleRangeM) continue;
-    const std::pair<int, int> key{static_cast<int>(std::floor(point.x / kObstacleCellM)),
-                                  static_cast<int>(std::floor(point.y / kObstacleCellM))};
-    auto [it, inserted] = cells.try_emplace(key, point.x, point.y, point.z);
-    // Keep the point closest to obstacle height so a floor return does not hide an obstacle in the same cell.
-    if (!inserted && it->second.z() < 0.1f && point.z > it->second.z()) it->second = Eigen::Vector3f(point.x, point.y, point.z);
-  }
-  std::vector<Eigen::Vector3f> obstacles;
-  obstacles.reserve(cells.size());
-  for (const auto& [key, point] : cells) obstacles.push_back(point);
+  std::vector<Eigen::Vector3f> obstacles = ThinObstaclePoints(*cloud, ObstacleOptionsFor(ControllerOptions()));
   (*controller)->UpdateSensing(ToPose2(*pose), std::move(obstacles), (*controller)->last_output().speed_mps, NowS());
 }
 

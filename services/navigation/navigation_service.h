@@ -50,6 +50,8 @@ class NavigationService final : public v1::NavigationService::Service {
   void ControlLoop();
   void OnSensingFrame(const v1::Frame& frame);
   double NowS() const;
+  // The options of every vehicle's controller, from options_.
+  VehicleControllerOptions ControllerOptions() const;
 
   const v1::NavigationOptions options_;
   const kinematics::BicycleModel model_;

@@ -48,13 +48,13 @@ TEST(MovePlannerTest, MetresWinOverAmountAndBadDistancesAreRejected) {
 }
 
 TEST(SafetyMonitorTest, EnvelopeGrowsWithSpeed) {
-  const SafetyMonitor safety{SafetyOptions()};
+  const SafetyMonitor safety{SafetyOptions(), Model()};
   EXPECT_LT(safety.EnvelopeM(0.3), safety.EnvelopeM(0.5));
   EXPECT_NEAR(safety.EnvelopeM(0.0), SafetyOptions().stop_margin_m, 1e-12);
 }
 
 TEST(SafetyMonitorTest, StopsForAnObstacleAheadButNotBesideOrBehind) {
-  const SafetyMonitor safety{SafetyOptions()};
+  const SafetyMonitor safety{SafetyOptions(), Model()};
   const int forward = static_cast<int>(DiscreteAction::kForwardStraight);
   // 0.3 m ahead of the bumper (front at 1.4 m).
   EXPECT_EQ(safety.Check(forward, Pose2(), {Eigen::Vector3f(1.7f, 0.0f, 1.0f)}, {}).verdict, SafetyVerdict::kStop);
@@ -67,8 +67,22 @@ TEST(SafetyMonitorTest, StopsForAnObstacleAheadButNotBesideOrBehind) {
   EXPECT_EQ(safety.Check(backward, Pose2(), {Eigen::Vector3f(-0.9f, 0.0f, 1.0f)}, {}).verdict, SafetyVerdict::kStop);
 }
 
+// A tight right turn swings the body's front into what stands to the front right; a straight corridor would
+// see nothing there. The same point does not stop a left turn or straight driving.
+TEST(SafetyMonitorTest, ATurnIsCheckedAlongThePathItSweeps) {
+  const SafetyMonitor safety{SafetyOptions(), Model()};
+  const std::vector<Eigen::Vector3f> front_right = {Eigen::Vector3f(1.6f, -0.95f, 1.0f)};
+  const int right = static_cast<int>(DiscreteAction::kForwardRightLarge);
+  const int left = static_cast<int>(DiscreteAction::kForwardLeftLarge);
+  const int straight = static_cast<int>(DiscreteAction::kForwardStraight);
+  const SafetyDecision turning = safety.Check(right, Pose2(), front_right, {});
+  EXPECT_EQ(turning.verdict, SafetyVerdict::kStop) << turning.reason;
+  EXPECT_EQ(safety.Check(left, Pose2(), front_right, {}).verdict, SafetyVerdict::kClear);
+  EXPECT_EQ(safety.Check(straight, Pose2(), front_right, {}).verdict, SafetyVerdict::kClear);
+}
+
 TEST(SafetyMonitorTest, FastActionIsSlowedBeforeItIsStopped) {
-  const SafetyMonitor safety{SafetyOptions()};
+  const SafetyMonitor safety{SafetyOptions(), Model()};
   const int fast = static_cast<int>(DiscreteAction::kForwardStraightFast);
   const double envelope = safety.EnvelopeM(0.5);
   const float x = static_cast<float>(1.4 + 1.5 * envelope);
@@ -78,7 +92,7 @@ TEST(SafetyMonitorTest, FastActionIsSlowedBeforeItIsStopped) {
 }
 
 TEST(SafetyMonitorTest, AVehicleCrossingThePathStopsTheAgv) {
-  const SafetyMonitor safety{SafetyOptions()};
+  const SafetyMonitor safety{SafetyOptions(), Model()};
   const int forward = static_cast<int>(DiscreteAction::kForwardStraight);
   // A forklift 3 m ahead, 4 m to the right, driving left at 2 m/s: in the corridor within the horizon.
   DynamicVehicleEstimate crossing;
@@ -119,7 +133,7 @@ TEST(EgoImageTest, VehicleFrameIsHeadingUpAndLeftIsLeft) {
 
 class VehicleControllerTest : public ::testing::Test {
  protected:
-  VehicleControllerTest() : planner_(MovePlannerOptions(), Model()), safety_(SafetyOptions()) {
+  VehicleControllerTest() : planner_(MovePlannerOptions(), Model()), safety_(SafetyOptions(), Model()) {
     ExplorationPolicyOptions options;
     options.backend = "random";
     options.seed = 3;

@@ -4,10 +4,13 @@
 // The last word on every command: slows down and stops for obstacles (lidar points) and for dynamic vehicles
 // (from vehicle detection) inside a stopping envelope that grows with speed:
 //   envelope(v) = margin + v * reaction_time + v^2 / (2 * deceleration)
-// measured from the body's front (or rear when reversing) along a corridor of the body width plus margins.
-// Inside the envelope of the commanded speed: STOP. Inside the slow-down distance (slow_factor x envelope):
-// the command is replaced by the slow action with the same steering. Dynamic vehicles are checked at their
-// position predicted over the prediction horizon as well as now.
+// The clearance is the distance the vehicle could travel along the arc of the commanded action (the shared
+// bicycle model: straight, or the action's turning circle, forwards or backwards) before its body, widened by
+// the lateral margin on each side, would touch the obstacle. A turn is checked along the path it sweeps: the
+// body's outer front corner swings wide, which a straight corridor would miss.
+// Clearance inside the envelope of the commanded speed: STOP. Inside the slow-down distance (slow_factor x
+// envelope): the command is replaced by the slow action with the same steering. Dynamic vehicles are checked
+// at their position now and predicted over the prediction horizon.
 
 #include <string>
 #include <vector>
@@ -51,7 +54,7 @@ struct SafetyDecision {
 
 class SafetyMonitor {
  public:
-  explicit SafetyMonitor(SafetyOptions options);
+  SafetyMonitor(SafetyOptions options, kinematics::BicycleModel model);
 
   // The stopping envelope at speed |v|, metres.
   double EnvelopeM(double speed_mps) const;
@@ -61,11 +64,14 @@ class SafetyMonitor {
                        const std::vector<DynamicVehicleEstimate>& vehicles) const;
 
  private:
-  // Distance ahead (or behind, for reversing) to the nearest thing in the corridor, metres; +inf when none.
-  double ClearanceM(bool forward, const Pose2& world_from_vehicle, const std::vector<Eigen::Vector3f>& obstacles_vehicle,
+  // Path length along the command's arc, up to horizon_m, before the widened body touches an obstacle point or
+  // a dynamic vehicle (now or predicted), metres; +inf when nothing is touched within horizon_m.
+  double ClearanceM(const kinematics::DriveCommand& command, double horizon_m, const Pose2& world_from_vehicle,
+                    const std::vector<Eigen::Vector3f>& obstacles_vehicle,
                     const std::vector<DynamicVehicleEstimate>& vehicles, std::string* what) const;
 
   SafetyOptions options_;
+  kinematics::BicycleModel model_;
 };
 
 }  // namespace rackscan::navigation

@@ -5,6 +5,12 @@
 #include "common/kinematics/bicycle_model.h"
 
 namespace rackscan::navigation {
+ObstacleMemoryOptions ObstacleOptionsFor(const VehicleControllerOptions& options) {
+  ObstacleMemoryOptions memory = options.obstacle_memory;
+  memory.min_height_m = options.ego.obstacle_min_height_m;
+  memory.max_height_m = options.ego.obstacle_max_height_m;
+  return memory;
+}
 
 const char* ModeName(Mode mode) {
   switch (mode) {
@@ -23,7 +29,8 @@ VehicleController::VehicleController(std::string vehicle_id, VehicleControllerOp
       options_(options),
       planner_(planner),
       safety_(safety),
-      policy_(std::move(policy)) {}
+      policy_(std::move(policy)),
+      obstacle_memory_(ObstacleOptionsFor(options_)) {}
 
 void VehicleController::SetMode(Mode mode) {
   std::lock_guard<std::mutex> lock(mutex_);
@@ -58,7 +65,12 @@ void VehicleController::UpdateSensing(const Pose2& world_from_vehicle, std::vect
   have_pose_ = true;
   speed_mps_ = speed_mps;
   sensing_stamp_s_ = now_s;
-  obstacles_vehicle_ = std::move(obstacles_vehicle);
+  if (options_.remember_obstacles) {
+    obstacle_memory_.Integrate(pose_, obstacles_vehicle);
+    obstacles_vehicle_ = obstacle_memory_.PointsInVehicleFrame(pose_);
+  } else {
+    obstacles_vehicle_ = std::move(obstacles_vehicle);
+  }
   const Eigen::Vector2d position(pose_.x_m, pose_.y_m);
   if (trajectory_.empty() || (trajectory_.back() - position).norm() >= options_.trajectory_spacing_m) {
     trajectory_.push_back(position);

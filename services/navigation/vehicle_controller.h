@@ -20,6 +20,7 @@
 #include "services/navigation/ego_image.h"
 #include "services/navigation/exploration_policy.h"
 #include "services/navigation/move_planner.h"
+#include "services/navigation/obstacle_memory.h"
 #include "services/navigation/safety_monitor.h"
 
 namespace rackscan::navigation {
@@ -42,7 +43,16 @@ struct VehicleControllerOptions {
   double trajectory_spacing_m = 0.25;
   // Sensing older than this (seconds of the Tick clock) is not trusted: explore and manual moves stop.
   double sensing_timeout_s = 1.0;
+  // true: the ego image and the safety check see the remembered obstacles (obstacle_memory.h), which keep
+  // what is too low for the lidars to see near the vehicle; false: the latest scan only.
+  bool remember_obstacles = true;
+  // The memory's height band is the ego image's (ego.obstacle_min_height_m .. obstacle_max_height_m).
+  ObstacleMemoryOptions obstacle_memory;
 };
+
+// The obstacle options the controller works with: options.obstacle_memory in the ego image's height band. Also
+// what the obstacle points given to UpdateSensing should be thinned with.
+ObstacleMemoryOptions ObstacleOptionsFor(const VehicleControllerOptions& options);
 
 class VehicleController {
  public:
@@ -58,7 +68,8 @@ class VehicleController {
   // Enters STOPPED and drops queued moves; the next Tick() stops.
   void Stop(const std::string& source);
 
-  // Latest localization and lidar obstacles (base_link), at `now_s` on the Tick clock.
+  // Latest localization and lidar obstacle points (base_link, e.g. ThinObstaclePoints), at `now_s` on the Tick
+  // clock. With remember_obstacles they are folded into the obstacle memory.
   void UpdateSensing(const Pose2& world_from_vehicle, std::vector<Eigen::Vector3f> obstacles_vehicle, double speed_mps,
                      double now_s);
   void UpdateDynamicVehicles(std::vector<DynamicVehicleEstimate> vehicles);
@@ -92,6 +103,8 @@ class VehicleController {
   bool have_pose_ = false;
   double speed_mps_ = 0.0;
   double sensing_stamp_s_ = -1e9;
+  ObstacleMemory obstacle_memory_;
+  // What the ego image and the safety check see: the memory's cells or the latest scan, in base_link.
   std::vector<Eigen::Vector3f> obstacles_vehicle_;
   std::vector<DynamicVehicleEstimate> vehicles_;
   std::vector<Cuboid> explore_areas_;

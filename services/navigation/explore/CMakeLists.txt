@@ -40,7 +40,7 @@ rackscan_add_executable(rackscan-plot-training-curve
 
 rackscan_add_eval(rackscan_explore_eval
   SOURCES explore_eval.cc
-  DEPS rackscan_exploration rackscan_exploration_core nlohmann_json::nlohmann_json)
+  DEPS rackscan_exploration rackscan_exploration_core rackscan_sim_exploration nlohmann_json::nlohmann_json)
 
 rackscan_add_benchmark(policy_benchmark
   SOURCES policy_benchmark.cc

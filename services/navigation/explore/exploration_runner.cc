@@ -14,6 +14,15 @@ constexpr double kCoverage95 = 0.95;
 
 }  // namespace
 
+void CoverageRecorder::Record(double time_s, double coverage) {
+  while (next_sample_s_ <= time_s + 1e-9 && next_sample_s_ <= budget_s_ + 1e-9) {
+    result_->coverage_curve.push_back(coverage);
+    next_sample_s_ += sample_period_s_;
+  }
+  if (coverage >= kCoverage90 && !result_->time_to_90_s) result_->time_to_90_s = time_s;
+  if (coverage >= kCoverage95 && !result_->time_to_95_s) result_->time_to_95_s = time_s;
+}
+
 absl::StatusOr<ExplorationRunResult> RunExploration(ExplorationPolicy& policy, uint64_t warehouse_seed,
                                                     const ExplorationRunOptions& options) {
   if (!std::isfinite(options.minutes) || options.minutes <= 0.0 || !std::isfinite(options.sample_period_s) ||
@@ -32,16 +41,8 @@ absl::StatusOr<ExplorationRunResult> RunExploration(ExplorationPolicy& policy, u
   result.warehouse_seed = warehouse_seed;
   result.face_segments = static_cast<int>(env->warehouse().faces.size());
   result.uncertain_total = static_cast<int>(env->warehouse().uncertain_areas.size());
-  double next_sample_s = 0.0;
-  auto record = [&](double time_s, double coverage) {
-    while (next_sample_s <= time_s + 1e-9 && next_sample_s <= budget_s + 1e-9) {
-      result.coverage_curve.push_back(coverage);
-      next_sample_s += options.sample_period_s;
-    }
-    if (coverage >= kCoverage90 && !result.time_to_90_s) result.time_to_90_s = time_s;
-    if (coverage >= kCoverage95 && !result.time_to_95_s) result.time_to_95_s = time_s;
-  };
-  record(0.0, env->coverage());
+  CoverageRecorder recorder(budget_s, options.sample_period_s, &result);
+  recorder.Record(0.0, env->coverage());
   double policy_ms = 0.0;
   while (env->running()) {
     const EgoImage ego = env->Observe();
@@ -58,10 +59,10 @@ absl::StatusOr<ExplorationRunResult> RunExploration(ExplorationPolicy& policy, u
     result.actions.push_back(*action);
     absl::StatusOr<StepResult> step = env->Step(*action);
     if (!step.ok()) return step.status();
-    record(env->elapsed_s(), env->coverage());
+    recorder.Record(env->elapsed_s(), env->coverage());
   }
   // After an early end (collision or full coverage) the coverage stays where it is.
-  record(budget_s, env->coverage());
+  recorder.Record(budget_s, env->coverage());
   result.collisions = env->collisions();
   result.uncertain_resolved = env->uncertain_resolved();
   result.final_coverage = env->coverage();

@@ -39,6 +39,21 @@ struct ExplorationRunResult {
   std::vector<int> actions;
 };
 
+// Fills a result's coverage_curve (one sample per period, from t = 0 to the budget) and its times to 90 % and
+// 95 % from coverage readings given in time order. Shared by the 2D and the 3D runs (sim_exploration.h).
+class CoverageRecorder {
+ public:
+  CoverageRecorder(double budget_s, double sample_period_s, ExplorationRunResult* result)
+      : budget_s_(budget_s), sample_period_s_(sample_period_s), result_(result) {}
+  void Record(double time_s, double coverage);
+
+ private:
+  double budget_s_;
+  double sample_period_s_;
+  ExplorationRunResult* result_;
+  double next_sample_s_ = 0.0;
+};
+
 // Resets the policy, runs it in the warehouse of `warehouse_seed`. INVALID_ARGUMENT for a non-positive budget
 // or period; the policy's error when it fails.
 absl::StatusOr<ExplorationRunResult> RunExploration(ExplorationPolicy& policy, uint64_t warehouse_seed,

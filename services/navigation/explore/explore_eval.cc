@@ -1,11 +1,17 @@
 // rackscan-eval explore: the exploration policies in the 2D environment (training_env.h) on warehouses that
 // training never used (PPO trains on warehouse seeds >= kFirstTrainingWarehouseSeed = 1000; --seed must be
-// below that).
+// below that), or with --world 3d in the 3D simulator through the navigation controller (sim_exploration.h).
 //
 //   rackscan-eval explore --seed S --policy rl|frontier|random --minutes M [--seeds K] [--policy-path FILE]
 //                         [--sample-period-s 10] [--trace-dir DIR] [--no-shield] [--json]
+//                         [--world 2d|3d] [--warehouse small|medium|large] [--obstacles remembered|latest_scan]
+//                         [--vehicles none|detector|truth]
 // --no-shield runs the rl network without its action shield (action_shield.h), to measure the bare policy.
-// --trace-dir writes DIR/trace_SEED.csv: the pose before each step and the action chosen.
+// --trace-dir writes DIR/trace_SEED.csv: the pose before each step and the action chosen (-1: stopped).
+// --warehouse, --obstacles and --vehicles are for --world 3d only (the simulator's preset; what the controller
+// takes as obstacles, as the navigation option `obstacles`; whether the safety check also gets tracked vehicles:
+// from the vehicle detection library on the AGV's scans, or the traffic's true poses and velocities). In 3D, collisions are the simulator's contacts
+// and uncertain_* are 0 (no inventory mapping in the loop).
 //
 // Runs warehouses S, S+1, ..., S+K-1 (K = 1 by default). JSON (last stdout line): seed, policy, minutes,
 // coverage_curve (fraction of rack faces seen, one sample per period; with K > 1 the mean over the
@@ -23,6 +29,8 @@
 #include "absl/strings/str_cat.h"
 #include "services/navigation/exploration_policy.h"
 #include "services/navigation/explore/exploration_runner.h"
+#include "services/navigation/sim_exploration.h"
+#include "services/simulator/world.h"
 #include "tests/eval/eval_registry.h"
 
 namespace rackscan::navigation {
@@ -54,6 +62,10 @@ int RunExploreEval(const eval::EvalArgs& args) {
   const std::string trace_dir = args.GetString("trace-dir", "");
   const bool json = args.GetBool("json");
   const bool shield = !args.GetBool("no-shield");
+  const std::string world = args.GetString("world", "2d");
+  const std::string warehouse_name = args.GetString("warehouse", "small");
+  const std::string obstacles = args.GetString("obstacles", "remembered");
+  const std::string vehicles = args.GetString("vehicles", "none");
   for (const absl::Status& s : {seed.status(), seeds.status(), minutes.status(), period.status(), args.Finish()}) {
     if (!s.ok()) {
       std::cerr << "explore: " << s << "\n";
@@ -63,6 +75,23 @@ int RunExploreEval(const eval::EvalArgs& args) {
   if (*seed < 0 || *seeds < 1 || *seed + *seeds > static_cast<int64_t>(kFirstTrainingWarehouseSeed)) {
     std::cerr << "explore: evaluation warehouses must be in [0, " << kFirstTrainingWarehouseSeed
               << ") (training uses the seeds above), got --seed " << *seed << " --seeds " << *seeds << "\n";
+    return 2;
+  }
+  if (world != "2d" && world != "3d") {
+    std::cerr << "explore: --world must be 2d or 3d, got '" << world << "'\n";
+    return 2;
+  }
+  const absl::StatusOr<sim::WarehousePreset> warehouse = sim::ParseWarehousePreset(warehouse_name);
+  if (!warehouse.ok()) {
+    std::cerr << "explore: --warehouse: " << warehouse.status().message() << "\n";
+    return 2;
+  }
+  if (obstacles != "remembered" && obstacles != "latest_scan") {
+    std::cerr << "explore: --obstacles must be remembered or latest_scan, got '" << obstacles << "'\n";
+    return 2;
+  }
+  if (vehicles != "none" && vehicles != "detector" && vehicles != "truth") {
+    std::cerr << "explore: --vehicles must be none, detector or truth, got '" << vehicles << "'\n";
     return 2;
   }
   ExplorationPolicyOptions policy_options;
@@ -79,6 +108,14 @@ int RunExploreEval(const eval::EvalArgs& args) {
   ExplorationRunOptions run_options;
   run_options.minutes = *minutes;
   run_options.sample_period_s = *period;
+  SimExplorationOptions sim_options;
+  sim_options.warehouse = *warehouse;
+  sim_options.minutes = *minutes;
+  sim_options.sample_period_s = *period;
+  sim_options.navigator.remember_obstacles = obstacles == "remembered";
+  sim_options.navigator.dynamic_vehicles = vehicles == "truth"      ? DynamicVehicleSource::kTruth
+                                           : vehicles == "detector" ? DynamicVehicleSource::kDetector
+                                                                    : DynamicVehicleSource::kNone;
   nlohmann::json per_seed = nlohmann::json::array();
   std::vector<double> mean_curve;
   std::vector<std::optional<double>> t90;
@@ -89,7 +126,8 @@ int RunExploreEval(const eval::EvalArgs& args) {
   double ms_per_step = 0.0;
   for (int64_t k = 0; k < *seeds; ++k) {
     const uint64_t warehouse_seed = static_cast<uint64_t>(*seed + k);
-    auto result = RunExploration(**policy, warehouse_seed, run_options);
+    auto result = world == "3d" ? RunSimExploration(policy_options, warehouse_seed, sim_options)
+                                : RunExploration(**policy, warehouse_seed, run_options);
     if (!result.ok()) {
       std::cerr << "explore: warehouse " << warehouse_seed << ": " << result.status() << "\n";
       return 1;
@@ -134,6 +172,7 @@ int RunExploreEval(const eval::EvalArgs& args) {
   int reached_90 = 0;
   for (const auto& v : t90) reached_90 += v ? 1 : 0;
   nlohmann::json out = {{"seed", *seed},
+                        {"world", world},
                         {"seeds", *seeds},
                         {"policy", backend},
                         {"backend", (*policy)->Name()},
@@ -149,6 +188,11 @@ int RunExploreEval(const eval::EvalArgs& args) {
                         {"uncertain_total", uncertain_total},
                         {"policy_ms_per_step", ms_per_step},
                         {"per_seed", per_seed}};
+  if (world == "3d") {
+    out["warehouse"] = warehouse_name;
+    out["obstacles"] = obstacles;
+    out["vehicles"] = vehicles;
+  }
   if (json) {
     std::cout << out.dump() << std::endl;
   } else {
@@ -160,5 +204,6 @@ int RunExploreEval(const eval::EvalArgs& args) {
 }  // namespace
 }  // namespace rackscan::navigation
 
-RACKSCAN_EVAL_SUBCOMMAND("explore", "exploration policies (rl, frontier, random) in the 2D warehouse environment",
+RACKSCAN_EVAL_SUBCOMMAND("explore",
+                         "exploration policies (rl, frontier, random) in the 2D warehouse environment or the 3D simulator",
                          rackscan::navigation::RunExploreEval);

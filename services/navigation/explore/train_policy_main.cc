@@ -1,7 +1,7 @@
 // rackscan-train-policy: trains the rl exploration policy from scratch with PPO (ppo_trainer.h).
 //
 //   rackscan-train-policy --seed S --iterations N --out DIR [--num-envs 8] [--rollout-steps 128]
-//                         [--threads 1] [--checkpoint-every 5] [--init WEIGHTS]
+//                         [--threads 1] [--checkpoint-every 5] [--init WEIGHTS] [--wide-warehouses 0|1]
 //
 // Writes into DIR, as it goes: curve.csv (one row per iteration: iteration, env_steps, mean_episode_reward,
 // coverage, collision_rate, episodes, entropy, wall_s), a checkpoint (policy.pt, optimizer.pt,
@@ -10,6 +10,8 @@
 // and seed to resume from the last checkpoint; --iterations is the total count, not the count to add.
 // --init starts a new run (no checkpoint in DIR yet) from a policy file instead of random weights: a second
 // training stage, with a fresh optimiser and counters; use another --seed to train on unseen warehouses.
+// --wide-warehouses 1 draws cross aisles up to 8 m, side lanes up to 4 m and up to 8 clutter boxes (the 3D
+// simulator's geometry); a resumed run must be given the same value.
 
 #include <chrono>
 #include <cstdlib>
@@ -27,8 +29,21 @@ constexpr int kMinEpisodesForBest = 10;
 
 int Usage(const std::string& message) {
   std::cerr << "error: " << message << "\nusage: rackscan-train-policy --seed S --iterations N --out DIR "
-            << "[--num-envs 8] [--rollout-steps 128] [--threads 1] [--checkpoint-every 5] [--init WEIGHTS]\n";
+            << "[--num-envs 8] [--rollout-steps 128] [--threads 1] [--checkpoint-every 5] [--init WEIGHTS] "
+            << "[--wide-warehouses 0|1]\n";
   return 2;
+}
+
+}  // namespace
+
+namespace {
+
+// The 3D simulator's warehouses (services/simulator/world.h) have 7 m cross aisles, clutter along the end walls
+// and columns in a band along a side wall: wider than the generator's defaults, which the 2D evaluation keeps.
+void WidenWarehouses(rackscan::navigation::WarehouseGenOptions* warehouse) {
+  warehouse->max_cross_aisle_m = 8.0;
+  warehouse->max_side_lane_m = 4.0;
+  warehouse->max_obstacles = 8;
 }
 
 }  // namespace
@@ -65,6 +80,9 @@ int main(int argc, char** argv) {
       options.torch_threads = static_cast<int>(number);
     } else if (flag == "--checkpoint-every") {
       checkpoint_every = static_cast<int>(number);
+    } else if (flag == "--wide-warehouses") {
+      if (number > 1) return Usage("--wide-warehouses takes 0 or 1, got " + value);
+      if (number == 1) WidenWarehouses(&options.env.warehouse);
     } else {
       return Usage("unknown flag " + flag);
     }
