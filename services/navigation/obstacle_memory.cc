@@ -16,25 +16,13 @@ int64_t PackKey(int64_t ix, int64_t iy) { return (ix << kKeyShift) | (iy & kKeyM
 int64_t KeyX(int64_t key) { return key >> kKeyShift; }
 int64_t KeyY(int64_t key) { return static_cast<int32_t>(key & kKeyMask); }
 
-// Whether the segment a-b passes through the axis-aligned box [lo, hi] (slab test).
+// Whether the segment a-b passes through the axis-aligned box [lo, hi].
 bool SegmentHitsBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& lo,
                     const Eigen::Vector3d& hi) {
+  const Eigen::Vector3d center = 0.5 * (lo + hi);
   double t_enter = 0.0;
-  double t_exit = 1.0;
-  const Eigen::Vector3d d = b - a;
-  for (int axis = 0; axis < 3; ++axis) {
-    if (std::fabs(d[axis]) < 1e-12) {
-      if (a[axis] < lo[axis] || a[axis] > hi[axis]) return false;
-      continue;
-    }
-    double t0 = (lo[axis] - a[axis]) / d[axis];
-    double t1 = (hi[axis] - a[axis]) / d[axis];
-    if (t0 > t1) std::swap(t0, t1);
-    t_enter = std::max(t_enter, t0);
-    t_exit = std::min(t_exit, t1);
-    if (t_enter > t_exit) return false;
-  }
-  return true;
+  double t_exit = 0.0;
+  return IntersectRayWithBox<3>(a - center, b - a, 0.5 * (hi - lo), &t_enter, &t_exit) && t_enter <= 1.0;
 }
 
 }  // namespace
