@@ -59,6 +59,8 @@ DetectorOptions WarehouseForkliftOptions() {
   options.max_object_extent_m = 5.0;
   options.ground.max_range_m = kWarehouseRangeM;
   options.clustering.max_range_m = kWarehouseRangeM;
+  constexpr double kKeepOutFitToleranceM = 0.1;
+  options.keep_out_margin_m = 0.5 * kForkliftWidthM - kKeepOutFitToleranceM;
   return options;
 }
 
@@ -190,6 +192,7 @@ absl::Status ValidateOptions(const DetectorOptions& options) {
     RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange(name + ".length_m", zone.length_m, 1e-3, 1e4));
     RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange(name + ".width_m", zone.width_m, 1e-3, 1e4));
   }
+  RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange("keep_out_margin_m", options.keep_out_margin_m, 0.0, 10.0));
   RACKSCAN_RETURN_IF_ERROR_OPT(CheckPositiveInt("max_points_per_scan", options.max_points_per_scan, 1 << 24));
   RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange("max_abs_coordinate_m", options.max_abs_coordinate_m, 1.0, 1e5));
   return absl::OkStatus();

@@ -160,6 +160,11 @@ struct DetectorOptions {
   // The static map's keep-out zones (an addition to the paper, which has no map): a candidate fitted with
   // its centre in a zone is rejected, and a track whose centre moves into one is dropped. Empty: none.
   std::vector<KeepOutZone> keep_out_zones;
+  // The zones are grown by this much on every side when a centre is tested: a vehicle's centre stays at
+  // least half its width away from a rack, so a centre closer than that is a rack edge seen from a moving
+  // viewpoint, not a vehicle. The forklift preset: half its 1.1 m width less 0.1 m for fit and localization
+  // errors. Metres, >= 0.
+  double keep_out_margin_m = 0.0;
   int max_points_per_scan = 1 << 20;         // Larger scans are rejected as absurd.
   double max_abs_coordinate_m = 1000.0;      // Points farther from the vehicle origin are rejected.
   uint64_t seed = 1;                         // Seeds every sampler; results are deterministic given it.

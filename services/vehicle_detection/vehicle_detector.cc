@@ -108,8 +108,8 @@ const ScanDifference* VehicleDetector::last_difference() const {
 
 bool VehicleDetector::InKeepOutZone(const Pose2& pose_map) const {
   for (const KeepOutZone& zone : options_.keep_out_zones) {
-    if (InsideRectangle(zone.center_map, 0.5 * zone.length_m, 0.5 * zone.width_m,
-                        Eigen::Vector2d(pose_map.x_m, pose_map.y_m))) {
+    if (InsideRectangle(zone.center_map, 0.5 * zone.length_m + options_.keep_out_margin_m,
+                        0.5 * zone.width_m + options_.keep_out_margin_m, Eigen::Vector2d(pose_map.x_m, pose_map.y_m))) {
       return true;
     }
   }
