@@ -24,3 +24,5 @@ rackscan_add_executable(rackscan-navigation SOURCES navigation_main.cc DEPS rack
 rackscan_add_test(navigation_test SOURCES navigation_test.cc obstacle_memory_test.cc DEPS rackscan_navigation_controller)
 
 rackscan_add_test(sim_exploration_test SOURCES sim_exploration_test.cc DEPS rackscan_sim_exploration LABEL eval)
+
+rackscan_add_benchmark(navigation_benchmark SOURCES navigation_benchmark.cc DEPS rackscan_sim_exploration)

@@ -23,6 +23,12 @@ depth::PinholeIntrinsics IntrinsicsOf(const sim::PinholeCamera& camera) {
   return depth::PinholeIntrinsics{camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height};
 }
 
+VehicleControllerOptions ControllerOptionsFor(const SimNavigatorOptions& options) {
+  VehicleControllerOptions controller;
+  controller.remember_obstacles = options.remember_obstacles;
+  return controller;
+}
+
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<SimAgvNavigator>> SimAgvNavigator::Create(const std::string& agv_id,
@@ -50,16 +56,6 @@ absl::StatusOr<std::unique_ptr<SimAgvNavigator>> SimAgvNavigator::Create(const s
   return std::unique_ptr<SimAgvNavigator>(
       new SimAgvNavigator(agv_id, options, *model, std::move(*policy), std::move(vehicle_detector)));
 }
-
-namespace {
-
-VehicleControllerOptions ControllerOptionsFor(const SimNavigatorOptions& options) {
-  VehicleControllerOptions controller;
-  controller.remember_obstacles = options.remember_obstacles;
-  return controller;
-}
-
-}  // namespace
 
 SimAgvNavigator::SimAgvNavigator(std::string agv_id, const SimNavigatorOptions& options,
                                  kinematics::BicycleModel model, std::unique_ptr<ExplorationPolicy> policy,

@@ -5,7 +5,8 @@ rackscan_add_library(rackscan_inventory_pipeline
 
 rackscan_add_eval(rackscan_inventory_eval
   SOURCES inventory_eval.cc
-  DEPS rackscan_inventory_pipeline rackscan_map_scoring rackscan_oracle_detector rackscan_simulator nlohmann_json::nlohmann_json)
+  DEPS rackscan_inventory_pipeline rackscan_map_scoring rackscan_oracle_detector rackscan_simulator rackscan_sim_exploration
+       nlohmann_json::nlohmann_json)
 
 # The evaluation in short form: 70 simulated seconds of one route, as a process.
 rackscan_add_test(inventory_eval_test SOURCES inventory_eval_test.cc DEPS rackscan_eval_process nlohmann_json::nlohmann_json

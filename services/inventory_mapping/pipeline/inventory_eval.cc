@@ -2,13 +2,21 @@
 // scored against the simulator's ground truth. rackscan-eval table1: the paper's Table 1 ablations.
 //
 //   rackscan-eval inventory --seed S --warehouse small|medium --agvs N --detector builtin|oracle[:...]|yolo:CFG:WEIGHTS
-//                           --tt T --td D --tp high|low --nav route [--seconds T] [--frames N] --json
+//                           --tt T --td D --tp high|low --nav route|explore [--policy rl|frontier|random]
+//                           [--seconds T] [--frames N] --json
 //                           [--max-plane-distance M] [--min-inliers N] [--min-inlier-fraction F]
 //                           [--max-view-angle DEG] [--side-margin PX]   (single Tp thresholds over the preset)
 //                           [--overlap-threshold F]                     (the merge test's overlap fraction)
 //                           [--min-face-size M] [--max-face-size M] [--plane-fit-attempts N]   (face fitting)
 //                           [--min-object-depth M] [--opposite-faces 0|1]   (one box seen on two faces)
 //                           [--map-out FILE]   (the final map and the truth, matched, as JSON)
+//
+// --nav route: every AGV follows the simulator's aisle sweep. --nav explore: every AGV is driven by the
+// navigation controller in EXPLORE mode (services/navigation/sim_exploration.h: the policy, default rl, on the
+// lidar ego image with the obstacle memory, the action shield and the safety check, which also gets the
+// vehicle detection library's tracks from the AGV's scans), and the map's uncertain areas are drawn into each ego image after every frame, as the
+// inventory service streams them to navigation. The time budget is the same (one sweep's duration unless
+// --seconds is given).
 //
 // Scoring (docs: services/inventory_mapping/README.md): counted boxes are matched one to one to ground-truth
 // boxes, nearest unclaimed box whose centre is within 0.5 m in the floor plane and whose height band
@@ -31,6 +39,7 @@
 #include "services/inventory_mapping/detection/oracle_detector.h"
 #include "services/inventory_mapping/pipeline/inventory_pipeline.h"
 #include "services/inventory_mapping/scoring/map_scoring.h"
+#include "services/navigation/sim_exploration.h"
 #include "services/simulator/simulator.h"
 #include "tests/eval/eval_registry.h"
 
@@ -61,6 +70,8 @@ struct EvalConfig {
   double plane_fit_attempts = std::nan("");  // MapCreatorOptions::plane_fit_attempts override
   double min_object_depth_m = std::nan("");  // MapCreatorOptions::min_object_depth_m override
   double opposite_faces = std::nan("");      // MapCreatorOptions::merge_opposite_faces override (0 or 1)
+  std::string nav = "route";   // "route" or "explore"
+  std::string policy = "rl";   // the exploration policy of --nav explore
   double seconds = 0;  // 0: one pass of the sweep route
   int64_t max_frames = 0;
   std::string map_out_path;  // non-empty: the final map and the truth, matched, as JSON (for diagnosis)
@@ -211,6 +222,26 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
     return figures;
   }
 
+  std::vector<std::unique_ptr<navigation::SimAgvNavigator>> navigators;
+  if (config.nav == "explore") {
+    navigation::SimNavigatorOptions navigator_options;
+    navigator_options.dynamic_vehicles = navigation::DynamicVehicleSource::kDetector;
+    for (const sim::RackRow& rack : warehouse.racks) navigator_options.rack_footprints.push_back(rack.footprint);
+    const std::vector<std::string> agv_ids = (*simulator)->agv_ids();
+    for (size_t i = 0; i < agv_ids.size(); ++i) {
+      navigation::ExplorationPolicyOptions policy_options;
+      policy_options.backend = config.policy;
+      policy_options.seed = config.seed + i;
+      absl::StatusOr<std::unique_ptr<navigation::SimAgvNavigator>> navigator =
+          navigation::SimAgvNavigator::Create(agv_ids[i], policy_options, navigator_options);
+      if (!navigator.ok()) {
+        figures.error = std::string(navigator.status().message());
+        return figures;
+      }
+      navigators.push_back(std::move(*navigator));
+    }
+  }
+
   const double route_s = RouteLengthM(warehouse.sweep_route) / sim_options.route.cruise_speed_mps * 1.15;
   const double duration_s = config.seconds > 0 ? config.seconds : route_s;
   std::set<int32_t> seen_boxes;
@@ -223,12 +254,24 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
   double detector_ms_total = 0;
   const auto wall_start = std::chrono::steady_clock::now();
   while ((*simulator)->time_s() < duration_s && (config.max_frames == 0 || frames < config.max_frames)) {
+    for (const auto& navigator : navigators) {
+      if (absl::StatusOr<int> action = navigator->Command(**simulator); !action.ok()) {
+        figures.error = std::string(action.status().message());
+        return figures;
+      }
+    }
     absl::StatusOr<std::vector<sim::SensorFrame>> step = (*simulator)->Step(kFramePeriodS);
     if (!step.ok()) {
       figures.error = std::string(step.status().message());
       return figures;
     }
     for (const sim::SensorFrame& frame : *step) {
+      for (const auto& navigator : navigators) {
+        if (absl::Status fed = navigator->Feed(frame); !fed.ok()) {
+          figures.error = std::string(fed.message());
+          return figures;
+        }
+      }
       if (!frame.has_image || !frame.has_lidar) continue;
       PipelineFrame input;
       input.vehicle_id = frame.vehicle_id;
@@ -289,6 +332,13 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
       alone.false_negatives += match.false_negatives;
       ++frames;
     }
+    if (!navigators.empty()) {
+      std::vector<Cuboid> uncertain_areas;
+      for (const mapping::MapObject& object : (*pipeline)->map().objects()) {
+        if (object.id < 0) uncertain_areas.push_back(object.cuboid);
+      }
+      for (const auto& navigator : navigators) navigator->SetExploreAreas(uncertain_areas);
+    }
   }
   if (frames == 0) {
     figures.error = "the simulation produced no camera + lidar frame";
@@ -343,6 +393,7 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
       {"seed", config.seed},
       {"warehouse", config.warehouse},
       {"agvs", config.agvs},
+      {"nav", config.nav},
       {"detector", config.detector},
       {"tt", config.tt},
       {"td", config.td},
@@ -419,10 +470,13 @@ absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
     if (!parsed.ok()) return parsed.status();
     *value = *parsed;
   }
-  const std::string nav = args.GetString("nav", "route");
-  if (nav != "route") {
-    return absl::InvalidArgumentError("--nav route is the only navigation of this evaluation; exploration is scored by "
-                                      "rackscan-eval explore");
+  config.nav = args.GetString("nav", "route");
+  if (config.nav != "route" && config.nav != "explore") {
+    return absl::InvalidArgumentError(absl::StrCat("--nav must be route or explore, got '", config.nav, "'"));
+  }
+  config.policy = args.GetString("policy", "rl");
+  if (config.policy != "rl" && config.policy != "frontier" && config.policy != "random") {
+    return absl::InvalidArgumentError(absl::StrCat("--policy must be rl, frontier or random, got '", config.policy, "'"));
   }
   if (config.agvs < 1 || config.agvs > 8) return absl::InvalidArgumentError("--agvs must be 1..8");
   if (absl::StatusOr<PipelineOptions> options = BuildPipelineOptions(config); !options.ok()) return options.status();

@@ -58,7 +58,21 @@ TEST(InventoryEvalTest, BadFlagsExitWithTwoAndSayWhy) {
   EXPECT_THAT(bad_agvs.output, ::testing::HasSubstr("--agvs"));
   const EvalProcessResult bad_nav = RunEval("--frames 5 --nav rl --json", true);
   EXPECT_EQ(bad_nav.exit_code, 2);
-  EXPECT_THAT(bad_nav.output, ::testing::HasSubstr("--nav route"));
+  EXPECT_THAT(bad_nav.output, ::testing::HasSubstr("--nav must be route or explore"));
+  const EvalProcessResult bad_policy = RunEval("--frames 5 --nav explore --policy teleport --json", true);
+  EXPECT_EQ(bad_policy.exit_code, 2);
+  EXPECT_THAT(bad_policy.output, ::testing::HasSubstr("--policy must be rl, frontier or random"));
+}
+
+// Counting while the exploration policy drives (the navigation controller in the loop): 20 simulated seconds.
+TEST(InventoryEvalTest, ExplorationDrivesTheAgvWhileItCounts) {
+  ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "ctest sets RACKSCAN_BIN_DIR";
+  const nlohmann::json run = RunJson("--seed 101 --warehouse small --detector oracle --nav explore --seconds 20 --json");
+  ASSERT_TRUE(run.is_object());
+  EXPECT_EQ(run["nav"], "explore");
+  EXPECT_GE(run["frames"].get<int>(), 190);
+  EXPECT_GT(run["ground_truth_boxes"].get<int>(), 0);
+  EXPECT_GE(run["counted"].get<int>(), 1);
 }
 
 }  // namespace
