@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <thread>
 
 #include <gmock/gmock.h>
@@ -19,6 +20,19 @@ namespace rackscan::testing {
 namespace {
 
 auto In(int seconds) { return std::chrono::system_clock::now() + std::chrono::seconds(seconds); }
+
+// An unknown obstacle source stops the binary at start with exit code 2, naming the option and its values.
+TEST(NavigationIntegrationTest, AnUnknownObstacleSourceIsABadOption) {
+  const std::string dir = MakeTempDir("navigation_bad");
+  const std::string config = dir + "/navigation.pbtxt";
+  std::ofstream(config) << "server { listen_address: \"127.0.0.1:0\" }\nobstacles: \"sonar\"\n";
+  auto navigation = ChildProcess::Start(BinaryPath("rackscan-navigation"), {"--config", config}, dir + "/navigation.log");
+  ASSERT_TRUE(navigation.ok());
+  EXPECT_EQ(navigation->WaitForExit(std::chrono::seconds(20)), std::optional<int>(2));
+  std::ifstream log_file(dir + "/navigation.log");
+  const std::string log((std::istreambuf_iterator<char>(log_file)), std::istreambuf_iterator<char>());
+  EXPECT_NE(log.find("obstacles: 'sonar' is not one of remembered, latest_scan"), std::string::npos) << log;
+}
 
 TEST(NavigationIntegrationTest, MovesExploresAndStops) {
   const std::string dir = MakeTempDir("navigation");
