@@ -5,6 +5,7 @@
 #include "common/kinematics/bicycle_model.h"
 
 namespace rackscan::navigation {
+
 ObstacleMemoryOptions ObstacleOptionsFor(const VehicleControllerOptions& options) {
   ObstacleMemoryOptions memory = options.obstacle_memory;
   memory.min_height_m = options.ego.obstacle_min_height_m;
