@@ -9,6 +9,7 @@
 # ground truth by `rackscan-eval score-map`).
 #   DEMO_SECONDS (time limit, default 180)  DEMO_COVERAGE (face coverage goal in [0, 1], default 0.9)
 #   DEMO_WAREHOUSE (medium)  DEMO_AGVS (1)  DEMO_SEED (7)  DEMO_OUT (out)  DEMO_POLICY (rl | frontier)
+#   DEMO_POLICY_PATH (weights of the rl policy; empty: the shipped default)
 set -euo pipefail
 build_dir="${1:-build}"
 bin="$build_dir/bin"
@@ -52,6 +53,7 @@ cat > "$run/navigation.pbtxt" <<CONFIG
 server { listen_address: "127.0.0.1:0" ports_file: "$run/navigation.ports" }
 sensing_address: "$sensing"
 policy: "${DEMO_POLICY:-rl}"
+policy_path: "${DEMO_POLICY_PATH:-}"
 CONFIG
 "$bin/rackscan-navigation" --config "$run/navigation.pbtxt" > "$run/navigation.log" 2>&1 &
 pids+=($!)

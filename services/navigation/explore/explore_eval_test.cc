@@ -46,8 +46,7 @@ TEST(ExploreEvalTest, FrontierCoversMoreThanRandomWithoutCollisions) {
 }
 
 // The shipped policy (with its shield) against the baseline on the same warehouses: a guard for the weights
-// file. Measured for the stage-5 weights (2026-12-17): rl 0.889 / 0.700 (stage 3: 0.917 / 0.675), frontier
-// 0.370 / 0.537, no collisions.
+// file. Measured when it was shipped: rl 0.917 / 0.675, frontier 0.370 / 0.537, no collisions.
 TEST(ExploreEvalTest, ShippedRlPolicyCoversMoreThanFrontierWithoutCollisions) {
   int rl_collisions = 0;
   int frontier_collisions = 0;
