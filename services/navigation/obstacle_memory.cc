@@ -15,6 +15,9 @@ constexpr int64_t kKeyMask = (int64_t{1} << kKeyShift) - 1;
 int64_t PackKey(int64_t ix, int64_t iy) { return (ix << kKeyShift) | (iy & kKeyMask); }
 int64_t KeyX(int64_t key) { return key >> kKeyShift; }
 int64_t KeyY(int64_t key) { return static_cast<int32_t>(key & kKeyMask); }
+int64_t CellKeyOf(double x_m, double y_m, double cell_size_m) {
+  return PackKey(static_cast<int64_t>(std::floor(x_m / cell_size_m)), static_cast<int64_t>(std::floor(y_m / cell_size_m)));
+}
 
 // Whether the segment a-b passes through the axis-aligned box [lo, hi].
 bool SegmentHitsBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& lo,
@@ -56,9 +59,7 @@ std::vector<Eigen::Vector3f> ThinObstaclePoints(const PointCloud& cloud_base_lin
   for (const CloudPoint& point : cloud_base_link.points) {
     if (std::fabs(point.x) > range || std::fabs(point.y) > range) continue;
     if (point.z < low || point.z > high) continue;
-    const int64_t key = PackKey(static_cast<int64_t>(std::floor(point.x / options.cell_size_m)),
-                                static_cast<int64_t>(std::floor(point.y / options.cell_size_m)));
-    auto [it, inserted] = cells.try_emplace(key, point.x, point.y, point.z);
+    auto [it, inserted] = cells.try_emplace(CellKeyOf(point.x, point.y, options.cell_size_m), point.x, point.y, point.z);
     // The highest point of a cell stands for it: it decides how far away the lidars still see the obstacle.
     if (!inserted && point.z > it->second.z()) it->second = Eigen::Vector3f(point.x, point.y, point.z);
   }
@@ -73,11 +74,6 @@ std::vector<Eigen::Vector3f> ThinObstaclePoints(const PointCloud& cloud_base_lin
 }
 
 ObstacleMemory::ObstacleMemory(const ObstacleMemoryOptions& options) : options_(options) {}
-
-ObstacleMemory::CellKey ObstacleMemory::KeyOf(double x_m, double y_m) const {
-  return PackKey(static_cast<int64_t>(std::floor(x_m / options_.cell_size_m)),
-                 static_cast<int64_t>(std::floor(y_m / options_.cell_size_m)));
-}
 
 bool ObstacleMemory::Observable(const Eigen::Vector2d& vehicle_xy, double top_m) const {
   const double tan_fov = std::tan(options_.lidar_half_vertical_fov_rad);
@@ -107,7 +103,7 @@ void ObstacleMemory::Integrate(const Pose2& world_from_vehicle, const std::vecto
   for (const Eigen::Vector3f& point : points_vehicle) {
     if (point.z() < options_.min_height_m || point.z() > options_.max_height_m) continue;
     const Eigen::Vector2d world(origin.x() + c * point.x() - s * point.y(), origin.y() + s * point.x() + c * point.y());
-    auto [it, inserted] = scan.try_emplace(KeyOf(world.x(), world.y()), Cell{world, point.z()});
+    auto [it, inserted] = scan.try_emplace(CellKeyOf(world.x(), world.y(), options_.cell_size_m), Cell{world, point.z()});
     if (!inserted && point.z() > it->second.top_m) it->second = Cell{world, point.z()};
   }
   const double range_sq = options_.max_range_m * options_.max_range_m;

@@ -78,7 +78,6 @@ class ObstacleMemory {
     Eigen::Vector2d world_xy = Eigen::Vector2d::Zero();
     float top_m = 0.0f;
   };
-  CellKey KeyOf(double x_m, double y_m) const;
   // True when some lidar would see part of an obstacle standing at `vehicle_xy` (base_link) from the
   // lowest obstacle height up to `top_m`: inside its vertical field of view and range, the line of sight to
   // the top clear of the vehicle's body.

@@ -37,6 +37,10 @@ absl::StatusOr<std::unique_ptr<SimAgvNavigator>> SimAgvNavigator::Create(const s
   if (!(options.control_period_s > 0.0)) {
     return absl::InvalidArgumentError(absl::StrCat("control_period_s must be > 0, got ", options.control_period_s));
   }
+  if (absl::Status valid = ValidateObstacleMemoryOptions(ObstacleOptionsFor(ControllerOptionsFor(options)));
+      !valid.ok()) {
+    return valid;
+  }
   absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateExplorationPolicy(policy_options);
   if (!policy.ok()) return policy.status();
   absl::StatusOr<kinematics::BicycleModel> model = kinematics::BicycleModel::Create(kinematics::BicycleModelParams());
