@@ -54,19 +54,30 @@ float FastAtan2(float y, float x) {
 }
 
 absl::StatusOr<GroundSegmentation> SegmentGround(const PointCloud& cloud, const GroundSegmentationOptions& options) {
+  GroundSegmentation result;
+  const absl::Status status = SegmentGround(cloud, options, &result);
+  if (!status.ok()) return status;
+  return result;
+}
+
+absl::Status SegmentGround(const PointCloud& cloud, const GroundSegmentationOptions& options,
+                           GroundSegmentation* result) {
   const int num_sectors = options.num_sectors;
   const int num_cells = static_cast<int>(std::ceil(options.max_range_m / options.cell_length_m));
   const double sector_per_rad = num_sectors / (2.0 * M_PI);
   const double cells_per_m = 1.0 / options.cell_length_m;
   const size_t n = cloud.points.size();
 
-  GroundSegmentation result;
-  result.labels.assign(n, PointLabel::kIgnored);
-  result.range_m.reserve(n);  // filled below, without zeroing first
-  result.azimuth_rad.reserve(n);
-  result.height_above_ground_m.assign(n, 0.0f);
-  std::vector<int32_t> cell_of_point(n, -1);
-  std::vector<float> lowest_z(static_cast<size_t>(num_sectors) * num_cells, std::numeric_limits<float>::infinity());
+  result->labels.assign(n, PointLabel::kIgnored);
+  result->range_m.resize(n);      // every entry is written below
+  result->azimuth_rad.resize(n);  // every entry is written below
+  result->height_above_ground_m.assign(n, 0.0f);
+  result->cell_of_point.assign(n, -1);
+  result->num_ground = 0;
+  result->num_obstacle = 0;
+  // Holds each cell's lowest point first; the walk below replaces it by the cell's ground height.
+  std::vector<float>& ground_z = result->ground_z_m;
+  ground_z.assign(static_cast<size_t>(num_sectors) * num_cells, std::numeric_limits<float>::infinity());
 
   for (size_t i = 0; i < n; ++i) {
     const CloudPoint& p = cloud.points[i];
@@ -75,18 +86,17 @@ absl::StatusOr<GroundSegmentation> SegmentGround(const PointCloud& cloud, const 
     }
     const float range = std::sqrt(p.x * p.x + p.y * p.y);
     const float azimuth = FastAtan2(p.y, p.x);
-    result.range_m.push_back(range);
-    result.azimuth_rad.push_back(azimuth);
+    result->range_m[i] = range;
+    result->azimuth_rad[i] = azimuth;
     if (range >= options.max_range_m) continue;
     const int sector = std::min(num_sectors - 1, static_cast<int>((azimuth + M_PI) * sector_per_rad));
     const int cell = std::min(num_cells - 1, static_cast<int>(range * cells_per_m));
     const int32_t index = sector * num_cells + cell;
-    cell_of_point[i] = index;
-    lowest_z[index] = std::min(lowest_z[index], p.z);
+    result->cell_of_point[i] = index;
+    ground_z[index] = std::min(ground_z[index], p.z);
   }
 
   // Ground height per cell, sector by sector, outwards.
-  std::vector<float> ground_z(lowest_z.size(), static_cast<float>(options.ground_z_at_origin_m));
   std::vector<Prototype> window;
   window.reserve(options.fit_window_cells + 1);
   for (int sector = 0; sector < num_sectors; ++sector) {
@@ -97,8 +107,8 @@ absl::StatusOr<GroundSegmentation> SegmentGround(const PointCloud& cloud, const 
       const int index = sector * num_cells + cell;
       const double cell_range = (cell + 0.5) * options.cell_length_m;
       const double predicted = PredictGround(window, cell_range, options.max_slope);
+      const float z = ground_z[index];  // the cell's lowest point
       ground_z[index] = static_cast<float>(predicted);
-      const float z = lowest_z[index];
       if (!std::isfinite(z)) continue;
       bool accept = false;
       if (!found_ground) {
@@ -121,19 +131,19 @@ absl::StatusOr<GroundSegmentation> SegmentGround(const PointCloud& cloud, const 
   }
 
   for (size_t i = 0; i < n; ++i) {
-    const int32_t index = cell_of_point[i];
+    const int32_t index = result->cell_of_point[i];
     if (index < 0) continue;
     const float height = cloud.points[i].z - ground_z[index];
-    result.height_above_ground_m[i] = height;
+    result->height_above_ground_m[i] = height;
     if (height <= options.ground_height_threshold_m) {
-      result.labels[i] = PointLabel::kGround;
-      ++result.num_ground;
+      result->labels[i] = PointLabel::kGround;
+      ++result->num_ground;
     } else if (height <= options.max_obstacle_height_m) {
-      result.labels[i] = PointLabel::kObstacle;
-      ++result.num_obstacle;
+      result->labels[i] = PointLabel::kObstacle;
+      ++result->num_obstacle;
     }
   }
-  return result;
+  return absl::OkStatus();
 }
 
 }  // namespace rackscan::vehicle_detection

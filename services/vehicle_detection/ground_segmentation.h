@@ -34,6 +34,8 @@ struct GroundSegmentation {
   std::vector<float> range_m;      // Per point: distance from the vehicle origin in the xy plane.
   std::vector<float> azimuth_rad;  // Per point: FastAtan2(y, x) in (-pi, pi], vehicle frame.
   std::vector<float> height_above_ground_m;  // Per point: z minus the local ground height.
+  std::vector<int32_t> cell_of_point;        // Per point: its polar grid cell (sector x cells + cell), or -1.
+  std::vector<float> ground_z_m;             // Per polar grid cell: the ground height.
   int num_ground = 0;
   int num_obstacle = 0;
 };
@@ -45,6 +47,10 @@ float FastAtan2(float y, float x);
 // The caller validates the cloud (finite coordinates); INVALID_ARGUMENT only for non-finite points.
 // Thread-compatible: no shared state.
 absl::StatusOr<GroundSegmentation> SegmentGround(const PointCloud& cloud, const GroundSegmentationOptions& options);
+// The same into `*result`, whose buffers are reused: a caller segmenting scan after scan allocates (and
+// page-faults) nothing after the first. On error `*result` is unspecified.
+absl::Status SegmentGround(const PointCloud& cloud, const GroundSegmentationOptions& options,
+                           GroundSegmentation* result);
 
 }  // namespace rackscan::vehicle_detection
 

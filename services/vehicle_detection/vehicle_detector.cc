@@ -170,8 +170,9 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
   ScanStatistics& statistics = result.statistics;
   statistics.points = static_cast<int>(cloud.points.size());
 
-  absl::StatusOr<GroundSegmentation> ground = SegmentGround(cloud, options_.ground);
-  if (!ground.ok()) return ground.status();
+  const absl::Status segmented = SegmentGround(cloud, options_.ground, &ground_);
+  if (!segmented.ok()) return segmented;
+  const GroundSegmentation* ground = &ground_;
   statistics.ground_points = ground->num_ground;
   statistics.obstacle_points = ground->num_obstacle;
 
@@ -200,7 +201,9 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
     frame->object_centroid_map.push_back(centroid);
     frame->object_radius_m.push_back(std::sqrt(radius));
   }
-  absl::StatusOr<VirtualScan> scan = VirtualScan::Build(cloud, *ground, frame->objects, options_.virtual_scan);
+  absl::StatusOr<VirtualScan> scan = VirtualScan::Build(cloud, *ground, frame->objects, options_.virtual_scan,
+                                                        recycled_scan_ ? &*recycled_scan_ : nullptr);
+  recycled_scan_.reset();
   if (!scan.ok()) return scan.status();
   frame->virtual_scan.emplace(std::move(*scan));
 
@@ -259,6 +262,7 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
   const double kept_interval_s = std::max(mo.min_difference_interval_s, mo.track_evidence_interval_s);
   while (history_.size() > 1 &&
          (history_.size() > kMaxHistoryScans || stamp_s - history_[1]->stamp_s >= kept_interval_s)) {
+    recycled_scan_ = std::move(history_.front()->virtual_scan);
     history_.pop_front();
   }
   return result;

@@ -145,6 +145,9 @@ class VehicleDetector {
   ObjectClusterer clusterer_;
   VehicleFitter fitter_;
   std::deque<std::unique_ptr<Frame>> history_;  // Oldest first; the newest is the previous scan.
+  GroundSegmentation ground_;  // The current scan's; a member only so its buffers are reused.
+  // The virtual scan of the last frame dropped from history_, whose buffers the next scan reuses.
+  std::optional<VirtualScan> recycled_scan_;
   std::optional<ScanDifference> last_difference_;
   std::vector<Track> tracks_;
   int64_t next_track_id_ = 1;

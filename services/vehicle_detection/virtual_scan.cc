@@ -13,13 +13,23 @@ constexpr int kNoBin = std::numeric_limits<int>::max();
 
 }  // namespace
 
-VirtualScan::VirtualScan(const VirtualScanOptions& options)
-    : options_(options),
-      states_(static_cast<size_t>(options.num_segments) * options.num_bins, BinState::kUnknown),
-      object_of_bin_(states_.size(), -1),
-      nearest_range_m_(options.num_segments, std::numeric_limits<float>::infinity()),
-      observed_bins_(options.num_segments, 0),
-      segments_per_rad_(options.num_segments / (2.0 * M_PI)) {
+VirtualScan::VirtualScan(const VirtualScanOptions& options, BinState initial_state, VirtualScan* recycled)
+    : options_(options), segments_per_rad_(options.num_segments / (2.0 * M_PI)) {
+  if (recycled != nullptr) {
+    states_ = std::move(recycled->states_);
+    object_of_bin_ = std::move(recycled->object_of_bin_);
+    nearest_range_m_ = std::move(recycled->nearest_range_m_);
+    observed_bins_ = std::move(recycled->observed_bins_);
+    marked_bins_ = std::move(recycled->marked_bins_);
+    segment_directions_ = std::move(recycled->segment_directions_);
+    marked_bins_.clear();
+    segment_directions_.clear();
+  }
+  const size_t num_cells = static_cast<size_t>(options.num_segments) * options.num_bins;
+  states_.assign(num_cells, initial_state);
+  object_of_bin_.assign(num_cells, -1);
+  nearest_range_m_.assign(options.num_segments, std::numeric_limits<float>::infinity());
+  observed_bins_.assign(options.num_segments, 0);
   segment_directions_.reserve(options.num_segments);
   for (int segment = 0; segment < options.num_segments; ++segment) {
     const double azimuth = SegmentAzimuthRad(segment);
@@ -71,7 +81,7 @@ int VirtualScan::CountBins(BinState state) const {
 
 absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const GroundSegmentation& ground,
                                                const std::vector<ClusteredObject>& objects,
-                                               const VirtualScanOptions& options) {
+                                               const VirtualScanOptions& options, VirtualScan* recycled) {
   if (options.num_segments <= 0 || options.num_bins <= 0 || !(options.bin_size_m > 0.0)) {
     return absl::InvalidArgumentError(absl::StrCat("virtual scan needs positive segments, bins and bin size, got ",
                                                    options.num_segments, " x ", options.num_bins, " x ",
@@ -80,7 +90,9 @@ absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const Gr
   if (ground.range_m.size() != cloud.points.size()) {
     return absl::InvalidArgumentError("ground segmentation does not belong to this cloud (sizes differ)");
   }
-  VirtualScan scan(options);
+  // The improved scan: every bin that no object marks is free (Fig. 2b); the original sets every bin below.
+  VirtualScan scan(options, options.type == VirtualScanType::kImproved ? BinState::kFree : BinState::kUnknown,
+                   recycled);
   const int num_segments = options.num_segments;
   const int num_bins = options.num_bins;
   const double bins_per_m = 1.0 / options.bin_size_m;
@@ -148,8 +160,7 @@ absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const Gr
     return scan;
   }
 
-  // Improved scan: every bin that no object marks is free (Fig. 2b); objects mark their spans.
-  std::fill(scan.states_.begin(), scan.states_.end(), BinState::kFree);
+  // Improved scan: objects mark their spans over the free background.
   // Per object: free before b_j, occupied at b_j, occluded up to b_max.
   for (size_t o = 0; o < objects.size(); ++o) {
     const Span& span = spans[o];

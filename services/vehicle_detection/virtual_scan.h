@@ -51,9 +51,11 @@ class VirtualScan {
  public:
   // Builds the scan of one merged lidar scan in the vehicle frame. `ground` carries the per-point range and
   // azimuth; `objects` the clustered obstacle points. INVALID_ARGUMENT when the options are malformed.
+  // `recycled`, when given, is a scan that is no longer needed: its buffers (1.4 MB at 720 x 400) are reused
+  // instead of allocated and page-faulted anew, and it is left empty. The result does not depend on it.
   static absl::StatusOr<VirtualScan> Build(const PointCloud& cloud, const GroundSegmentation& ground,
                                            const std::vector<ClusteredObject>& objects,
-                                           const VirtualScanOptions& options);
+                                           const VirtualScanOptions& options, VirtualScan* recycled = nullptr);
 
   VirtualScanType type() const { return options_.type; }
   int num_segments() const { return options_.num_segments; }
@@ -85,7 +87,8 @@ class VirtualScan {
   int CountBins(BinState state) const;
 
  private:
-  explicit VirtualScan(const VirtualScanOptions& options);
+  // Every bin starts in `initial_state`, with no object; buffers are taken from `recycled` when given.
+  VirtualScan(const VirtualScanOptions& options, BinState initial_state, VirtualScan* recycled);
   size_t Index(int segment, int bin) const { return static_cast<size_t>(segment) * options_.num_bins + bin; }
   void Mark(int segment, int bin, BinState state, int32_t object);
 
