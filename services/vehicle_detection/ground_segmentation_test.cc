@@ -52,6 +52,30 @@ TEST(GroundSegmentationTest, SeparatesAFlatFloorFromBoxesOnIt) {
                                                                                      PointLabel::kIgnored)));
 }
 
+// Segmenting into a result that holds another, larger scan gives the same labels and heights as a fresh one.
+TEST(GroundSegmentationTest, SegmentingIntoAReusedResultGivesTheFreshResult) {
+  testing::SyntheticScene scene;
+  scene.boxes.push_back(testing::SyntheticBox{Pose2{8.0, 2.0, 0.3}, 4.5, 1.8, 1.5, 0.0});
+  testing::SyntheticScene other;
+  other.boxes.push_back(testing::SyntheticBox{Pose2{-3.0, 1.0, 0.0}, 1.2, 1.0, 0.4, 0.0});
+  const PointCloud cloud = testing::SimulateScan(scene, Pose2{}, {testing::LidarSpec()}, 3);
+  const PointCloud larger =
+      testing::SimulateScan(other, Pose2{}, {testing::LidarSpec(), testing::LidarSpec()}, 4);
+  ASSERT_GT(larger.size(), cloud.size());
+  const GroundSegmentation fresh = *SegmentGround(cloud, GroundSegmentationOptions());
+  GroundSegmentation reused;
+  ASSERT_TRUE(SegmentGround(larger, GroundSegmentationOptions(), &reused).ok());
+  ASSERT_TRUE(SegmentGround(cloud, GroundSegmentationOptions(), &reused).ok());
+  EXPECT_EQ(reused.labels, fresh.labels);
+  EXPECT_EQ(reused.range_m, fresh.range_m);
+  EXPECT_EQ(reused.azimuth_rad, fresh.azimuth_rad);
+  EXPECT_EQ(reused.height_above_ground_m, fresh.height_above_ground_m);
+  EXPECT_EQ(reused.cell_of_point, fresh.cell_of_point);
+  EXPECT_EQ(reused.ground_z_m, fresh.ground_z_m);
+  EXPECT_EQ(reused.num_ground, fresh.num_ground);
+  EXPECT_EQ(reused.num_obstacle, fresh.num_obstacle);
+}
+
 TEST(GroundSegmentationTest, FollowsARampAndStillFindsABoxStandingOnIt) {
   testing::SyntheticScene scene;
   scene.ramp_start_x_m = 4.0;

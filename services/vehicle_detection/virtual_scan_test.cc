@@ -116,6 +116,35 @@ TEST(VirtualScanTest, ImprovedScanKeepsAVehicleSeenOverALowerNearerObjectOccupie
   EXPECT_EQ(original_car_bins, 0) << "in the original scan the hidden car occupies no bin";
 }
 
+// A scan built into the buffers of another (a different scene, with marks and an object per bin) is the
+// same, bin for bin, as one built fresh.
+TEST(VirtualScanTest, BuildingIntoARecycledScanGivesTheSameScanAsBuildingAfresh) {
+  testing::SyntheticScene scene;
+  scene.boxes.push_back(testing::SyntheticBox{Pose2{10.0, 3.0, 0.2}, 4.5, 1.8, 1.5, 0.0});
+  testing::SyntheticScene other;
+  other.boxes.push_back(testing::SyntheticBox{Pose2{-6.0, -4.0, 0.0}, 1.2, 1.0, 0.4, 0.0});
+  other.boxes.push_back(testing::SyntheticBox{Pose2{4.0, -2.0, 1.0}, 4.5, 1.8, 1.5, 0.0});
+  const Products p = Process(scene, Pose2{}, 21);
+  const Products q = Process(other, Pose2{0.5, 0.2, 0.1}, 22);
+  const VirtualScanOptions options;
+  const VirtualScan fresh = *VirtualScan::Build(p.cloud, p.ground, p.objects, options);
+  VirtualScan donor = *VirtualScan::Build(q.cloud, q.ground, q.objects, options);
+  ASSERT_GT(donor.marked_bins().size(), 0u);
+  const VirtualScan recycled = *VirtualScan::Build(p.cloud, p.ground, p.objects, options, &donor);
+  ASSERT_EQ(recycled.marked_bins().size(), fresh.marked_bins().size());
+  int differing_bins = 0;
+  for (int segment = 0; segment < options.num_segments; ++segment) {
+    EXPECT_EQ(recycled.observed_bins(segment), fresh.observed_bins(segment));
+    EXPECT_EQ(recycled.nearest_range_m(segment), fresh.nearest_range_m(segment));
+    EXPECT_EQ(recycled.BinCenter(segment, 7), fresh.BinCenter(segment, 7));
+    for (int bin = 0; bin < options.num_bins; ++bin) {
+      differing_bins += recycled.state(segment, bin) != fresh.state(segment, bin) ||
+                        recycled.object_at(segment, bin) != fresh.object_at(segment, bin);
+    }
+  }
+  EXPECT_EQ(differing_bins, 0);
+}
+
 TEST(VirtualScanTest, RejectsMalformedOptions) {
   Products p = HandMade({{5.0, 0.0}});
   VirtualScanOptions options;
