@@ -11,12 +11,14 @@
 //
 // Threading: one instance per vehicle; calls are serialized by the caller.
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
 
 #include "absl/status/statusor.h"
 #include "common/geometry.h"
+#include "common/kinematics/bicycle_model.h"
 #include "services/navigation/ego_image.h"
 
 namespace rackscan::navigation {
@@ -26,7 +28,16 @@ struct ExplorationInput {
   Pose2 pose;                     // world_from_vehicle
   double speed_mps = 0.0;         // current signed speed
   double stamp_s = 0.0;           // monotonic seconds, for policies that keep time
+  // Per action, whether the vehicle's safety monitor would let it through now (not stop it); null when the
+  // caller has no safety monitor (the 2D training environment). Policies choose among these actions when any is
+  // allowed: the monitor, not the policy's own collision check, decides what moves.
+  const std::array<bool, kinematics::kNumDiscreteActions>* safety_allowed = nullptr;
 };
+
+// True when `input` says nothing about the safety monitor or the monitor lets `action` through.
+inline bool SafetyAllows(const ExplorationInput& input, int action) {
+  return input.safety_allowed == nullptr || (*input.safety_allowed)[action];
+}
 
 class ExplorationPolicy {
  public:

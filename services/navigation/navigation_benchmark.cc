@@ -1,6 +1,9 @@
 // Per-cycle costs of the navigation controller's obstacle handling on one real simulated scan (the 3D small
 // warehouse, the two-lidar rig, 2 x 64 x 1024 rays): thinning (all the latest-scan mode does), the obstacle
-// memory's update on top of it, and the safety check along the arcs of a straight and a turning action.
+// memory's update on top of it, and the safety check along the arcs of a straight and a turning action, and of
+// all 15 actions (every EXPLORE cycle).
+
+#include <algorithm>
 
 #include <benchmark/benchmark.h>
 
@@ -71,6 +74,21 @@ void BM_SafetyCheck(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_SafetyCheck)->Arg(0)->Arg(6)->Arg(14)->Unit(benchmark::kMicrosecond);
+
+// All 15 actions: what the controller checks every EXPLORE cycle so the policy chooses among the allowed ones.
+void BM_SafetyAllowedActions(benchmark::State& state) {
+  const sim::SensorFrame& frame = Frame();
+  const std::vector<Eigen::Vector3f> points = ThinObstaclePoints(frame.lidar, ObstacleMemoryOptions());
+  const SafetyMonitor safety(SafetyOptions(), *kinematics::BicycleModel::Create(kinematics::BicycleModelParams()));
+  int allowed = 0;
+  for (auto _ : state) {
+    const auto mask = safety.AllowedActions(frame.localization_pose, points, {});
+    allowed = static_cast<int>(std::count(mask.begin(), mask.end(), true));
+    benchmark::DoNotOptimize(mask.data());
+  }
+  state.counters["allowed_actions"] = allowed;
+}
+BENCHMARK(BM_SafetyAllowedActions)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace rackscan::navigation

@@ -198,6 +198,32 @@ TEST_F(VehicleControllerTest, ACrossingVehicleStopsAManualMove) {
   EXPECT_THAT(output.safety_reason, HasSubstr("moving vehicle"));
 }
 
+// A forklift about to cross the path ahead is in the safety check but not in the ego image, so the policies' own
+// checks see open floor. The rl and frontier backends must still choose among the actions the safety monitor
+// lets through (backing off, or turning away), not propose moves it would stop.
+TEST(VehicleControllerExploreTest, PoliciesChooseAmongTheActionsTheSafetyMonitorAllows) {
+  MovePlanner planner(MovePlannerOptions(), Model());
+  SafetyMonitor safety(SafetyOptions(), Model());
+  DynamicVehicleEstimate crossing;
+  crossing.position_world = Eigen::Vector2d(3.0, -3.0);
+  crossing.velocity_world = Eigen::Vector2d(0.0, 2.0);
+  ASSERT_EQ(safety.Check(static_cast<int>(DiscreteAction::kForwardStraight), Pose2(), {}, {crossing}).action, -1);
+  for (const std::string backend : {"rl", "frontier"}) {
+    ExplorationPolicyOptions options;
+    options.backend = backend;
+    options.seed = 5;
+    VehicleController controller("agv-1", VehicleControllerOptions(), &planner, &safety,
+                                 *CreateExplorationPolicy(options));
+    controller.SetMode(Mode::kExplore);
+    controller.UpdateDynamicVehicles({crossing});
+    for (int i = 0; i < 30; ++i) {
+      controller.UpdateSensing(Pose2(), {}, 0.0, 0.1 * i);
+      const ControlOutput output = controller.Tick(0.1 * i);
+      ASSERT_GE(output.action, 0) << backend << " proposed an action the monitor stopped: " << output.safety_reason;
+    }
+  }
+}
+
 TEST_F(VehicleControllerTest, EgoImageCarriesObstaclesExploreAreasAndTrajectory) {
   controller_->UpdateSensing(Pose2{0, 0, 0}, {Eigen::Vector3f(2.0f, 0.0f, 1.0f)}, 0.0, 0.0);
   controller_->UpdateSensing(Pose2{1, 0, 0}, {Eigen::Vector3f(2.0f, 0.0f, 1.0f)}, 0.0, 0.1);

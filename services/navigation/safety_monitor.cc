@@ -115,4 +115,14 @@ SafetyDecision SafetyMonitor::Check(int action, const Pose2& world_from_vehicle,
   return decision;
 }
 
+std::array<bool, kinematics::kNumDiscreteActions> SafetyMonitor::AllowedActions(
+    const Pose2& world_from_vehicle, const std::vector<Eigen::Vector3f>& obstacles_vehicle,
+    const std::vector<DynamicVehicleEstimate>& vehicles) const {
+  std::array<bool, kinematics::kNumDiscreteActions> allowed{};
+  for (int action = 0; action < kinematics::kNumDiscreteActions; ++action) {
+    allowed[action] = Check(action, world_from_vehicle, obstacles_vehicle, vehicles).action >= 0;
+  }
+  return allowed;
+}
+
 }  // namespace rackscan::navigation

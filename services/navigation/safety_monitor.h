@@ -12,6 +12,7 @@
 // envelope): the command is replaced by the slow action with the same steering. Dynamic vehicles are checked
 // at their position now and predicted over the prediction horizon.
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -62,6 +63,10 @@ class SafetyMonitor {
   // Checks a proposed action (-1 = stop) against obstacle points in base_link and dynamic vehicles in the world.
   SafetyDecision Check(int action, const Pose2& world_from_vehicle, const std::vector<Eigen::Vector3f>& obstacles_vehicle,
                        const std::vector<DynamicVehicleEstimate>& vehicles) const;
+  // Per discrete action, whether Check lets it through (possibly slowed) rather than stopping the vehicle.
+  std::array<bool, kinematics::kNumDiscreteActions> AllowedActions(
+      const Pose2& world_from_vehicle, const std::vector<Eigen::Vector3f>& obstacles_vehicle,
+      const std::vector<DynamicVehicleEstimate>& vehicles) const;
 
  private:
   // Path length along the command's arc, up to horizon_m, before the widened body touches an obstacle point or

@@ -1,5 +1,7 @@
 #include "services/navigation/vehicle_controller.h"
 
+#include <array>
+
 #include <spdlog/spdlog.h>
 
 #include "common/kinematics/bicycle_model.h"
@@ -136,6 +138,9 @@ ControlOutput VehicleController::Tick(double now_s) {
         input.pose = pose_;
         input.speed_mps = speed_mps_;
         input.stamp_s = now_s;
+        const std::array<bool, kinematics::kNumDiscreteActions> safety_allowed =
+            safety_->AllowedActions(pose_, obstacles_vehicle_, vehicles_);
+        input.safety_allowed = &safety_allowed;
         absl::StatusOr<int> action = policy_->ChooseAction(input);
         if (action.ok()) {
           proposed = *action;

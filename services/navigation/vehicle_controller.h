@@ -4,7 +4,8 @@
 // One vehicle's navigation state machine, without gRPC. Modes:
 //   IDLE     the vehicle holds still;
 //   MANUAL   it runs the queued actions of operator moves, then holds still;
-//   EXPLORE  the exploration policy chooses an action every control cycle from the ego image;
+//   EXPLORE  the exploration policy chooses an action every control cycle from the ego image, among the actions
+//            the safety monitor lets through when there are any;
 //   STOPPED  it holds still until a new mode or move is given.
 // Stop() wins: the very next Tick() returns a stop whatever the mode, and the safety monitor has the last word
 // on every other action. Thread-safe: updates, commands and Tick() may come from different threads.

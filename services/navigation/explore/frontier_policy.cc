@@ -286,6 +286,11 @@ class FrontierPolicy : public ExplorationPolicy {
     return margin;
   }
 
+  // Safe by this policy's rollout and let through by the vehicle's safety monitor (when the input says).
+  bool ActionIsSafe(const ExplorationInput& input, int action) const {
+    return SafetyAllows(input, action) && RolloutIsSafe(input.pose, action);
+  }
+
   // Safe over the rollout horizon (the fast action needs more room).
   bool RolloutIsSafe(const Pose2& pose, int action) const {
     const kinematics::DriveCommand command = *kinematics::CommandForAction(action);
@@ -316,8 +321,9 @@ class FrontierPolicy : public ExplorationPolicy {
     if (hold_steps_left_ > 0) {
       --hold_steps_left_;
       Pose2 end;
-      if (RolloutMargin(input.pose, *kinematics::CommandForAction(held_action_), options_.control_step_s, &end) >=
-          options_.safety_margin_m) {
+      if (SafetyAllows(input, held_action_) &&
+          RolloutMargin(input.pose, *kinematics::CommandForAction(held_action_), options_.control_step_s, &end) >=
+              options_.safety_margin_m) {
         return held_action_;
       }
       hold_steps_left_ = 0;
@@ -344,16 +350,16 @@ class FrontierPolicy : public ExplorationPolicy {
         }
         const int fast = static_cast<int>(kinematics::DiscreteAction::kForwardStraightFast);
         if (preferred == static_cast<int>(kinematics::DiscreteAction::kForwardStraight) &&
-            remaining_m >= options_.fast_min_path_m && RolloutIsSafe(input.pose, fast)) {
+            remaining_m >= options_.fast_min_path_m && ActionIsSafe(input, fast)) {
           preferred = fast;
         }
       }
-      if (preferred >= 0 && RolloutIsSafe(input.pose, preferred)) return preferred;
+      if (preferred >= 0 && ActionIsSafe(input, preferred)) return preferred;
       // No room to turn forwards: back up on the turn that swings the nose towards the point (a
       // three-point turn), until the point is ahead.
       const int reverse = static_cast<int>(alpha > 0 ? kinematics::DiscreteAction::kBackwardRightLarge
                                                      : kinematics::DiscreteAction::kBackwardLeftLarge);
-      if (!reversing_ && RolloutIsSafe(input.pose, reverse)) {
+      if (!reversing_ && ActionIsSafe(input, reverse)) {
         reversing_ = true;
         return reverse;
       }
@@ -363,15 +369,18 @@ class FrontierPolicy : public ExplorationPolicy {
     double best_score = std::numeric_limits<double>::infinity();
     int safest = static_cast<int>(kinematics::DiscreteAction::kForwardStraight);
     double safest_margin = -std::numeric_limits<double>::infinity();
+    bool safest_allowed = false;  // by the safety monitor: such an action is preferred whatever its margin
     for (int action = 0; action < kinematics::kNumDiscreteActions; ++action) {
       const kinematics::DriveCommand command = *kinematics::CommandForAction(action);
       Pose2 end;
       const double step_margin = RolloutMargin(input.pose, command, options_.control_step_s, &end);
-      if (step_margin > safest_margin) {
+      const bool allowed = SafetyAllows(input, action);
+      if ((allowed && !safest_allowed) || (allowed == safest_allowed && step_margin > safest_margin)) {
+        safest_allowed = allowed;
         safest_margin = step_margin;
         safest = action;
       }
-      if (!RolloutIsSafe(input.pose, action)) continue;
+      if (!ActionIsSafe(input, action)) continue;
       RolloutMargin(input.pose, command, options_.horizon_s, &end);
       double score = have_target ? (Eigen::Vector2d(end.x_m, end.y_m) - target).norm() : -step_margin;
       if (command.speed_mps < 0.0) score += options_.backward_cost_m;

@@ -39,19 +39,36 @@ class RlPolicy : public ExplorationPolicy {
     auto p = probabilities.accessor<float, 1>();
     std::array<double, kinematics::kNumDiscreteActions> weights{};
     for (int action = 0; action < kinematics::kNumDiscreteActions; ++action) weights[action] = p[action];
+    // The safety monitor's verdict narrows the choice first; when it lets nothing through, the choice is left
+    // to the shield (the monitor stops the vehicle anyway).
+    std::array<bool, kinematics::kNumDiscreteActions> safety_allowed{};
+    bool any_safety_allowed = false;
+    for (int action = 0; action < kinematics::kNumDiscreteActions; ++action) {
+      safety_allowed[action] = SafetyAllows(input, action);
+      any_safety_allowed = any_safety_allowed || safety_allowed[action];
+    }
+    if (!any_safety_allowed) safety_allowed.fill(true);
     if (shield_.has_value()) {
       const ShieldVerdict verdict = shield_->Check(*input.ego);
+      bool any_both = false;
+      for (int action = 0; action < kinematics::kNumDiscreteActions; ++action) {
+        any_both = any_both || (verdict.allowed[action] && safety_allowed[action]);
+      }
       int fallback = -1;
       double total = 0.0;
       for (int action = 0; action < kinematics::kNumDiscreteActions; ++action) {
-        if (!verdict.allowed[action]) weights[action] = 0.0;
-        if (verdict.allowed[action] && (fallback < 0 || verdict.margins_m[action] > verdict.margins_m[fallback])) {
-          fallback = action;
-        }
+        // Where the shield and the monitor share no action, the monitor's allowed ones are ranked by margin.
+        const bool allowed = safety_allowed[action] && (verdict.allowed[action] || !any_both);
+        if (!allowed) weights[action] = 0.0;
+        if (allowed && (fallback < 0 || verdict.margins_m[action] > verdict.margins_m[fallback])) fallback = action;
         total += weights[action];
       }
       // The policy gives the allowed actions (next to) no probability: take the one with the most room.
       if (!(total > kMinAllowedProbability)) return fallback;
+    } else {
+      for (int action = 0; action < kinematics::kNumDiscreteActions; ++action) {
+        if (!safety_allowed[action]) weights[action] = 0.0;
+      }
     }
     double total = 0.0;
     for (double w : weights) total += w;
