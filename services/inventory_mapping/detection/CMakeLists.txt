@@ -13,7 +13,7 @@ rackscan_add_test(oracle_detector_test SOURCES oracle_detector_test.cc DEPS rack
 
 rackscan_add_eval(rackscan_detection_eval
   SOURCES detect_eval.cc
-  DEPS rackscan_detection rackscan_builtin_sim_frames nlohmann_json::nlohmann_json)
+  DEPS rackscan_detection rackscan_oracle_detector rackscan_builtin_sim_frames nlohmann_json::nlohmann_json)
 
 rackscan_add_benchmark(detector_benchmark
   SOURCES detector_benchmark.cc

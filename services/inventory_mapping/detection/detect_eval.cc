@@ -18,13 +18,21 @@
 // --draw-dir writes every frame as DIR/frame_NNNN.png with the ground truth in green, the ignored (barely
 // visible) boxes in grey and the detections in red, for looking at what the detector misses.
 //
-// `--detector oracle:...` is not built here yet and fails with a message and exit code 2.
+//   rackscan-eval detect --detector oracle[:miss=..,fp=..,jitter=..,conf=..,conf_sd=..,min_visible=..,seed=..]
+//       --seed S --frames N [--json] [the same simulator flags]
+//
+// The evaluation-only oracle (oracle_detector.h) is scored on the same frames as builtin, from their
+// ground truth, so the figures check that its configured quality is the quality it has (e.g. recall near
+// 1 - miss, precision falling with fp); ms_per_frame is then the oracle's own time, not a detector's.
 
 #include <algorithm>
 #include <chrono>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
@@ -39,6 +47,7 @@
 #include "services/inventory_mapping/detection/builtin/sim_frames.h"
 #include "services/inventory_mapping/detection/detector.h"
 #include "services/inventory_mapping/detection/kitti_label.h"
+#include "services/inventory_mapping/detection/oracle_detector.h"
 #include "tests/eval/eval_registry.h"
 
 namespace rackscan::detection {
@@ -46,7 +55,6 @@ namespace {
 
 constexpr int kExitOk = 0;
 constexpr int kExitError = 1;
-constexpr int kExitNotBuilt = 2;
 constexpr double kDefaultIouThreshold = 0.5;
 constexpr int kDefaultRepeat = 10;
 // COCO car and truck: KITTI's Car and Van labels.
@@ -196,14 +204,21 @@ cv::Mat DrawBoxes(const builtin::LabelledFrame& frame, const std::vector<Detecti
   return canvas;
 }
 
-// The builtin backend scored on fresh simulator frames (--seed, --frames).
-int RunBuiltinOnSimulatorFrames(const eval::EvalArgs& args, const std::string& spec) {
-  absl::StatusOr<DetectorOptions> options = ParseDetectorSpec(spec);
+// The builtin or the oracle backend scored on fresh simulator frames (--seed, --frames).
+int RunOnSimulatorFrames(const eval::EvalArgs& args, const std::string& spec) {
+  const bool oracle_backend = spec.substr(0, spec.find(':')) == "oracle";
+  absl::StatusOr<OracleOptions> oracle_options = OracleOptions();
+  if (oracle_backend) oracle_options = ParseOracleSpec(spec);
+  if (!oracle_options.ok()) return Fail(std::string(oracle_options.status().message()));
+  absl::StatusOr<DetectorOptions> options = oracle_backend ? DetectorOptions() : ParseDetectorSpec(spec);
   if (!options.ok()) return Fail(std::string(options.status().message()));
   const absl::StatusOr<int64_t> seed = args.GetInt("seed", -1);
   const absl::StatusOr<int64_t> frames = args.GetInt("frames", 0);
   const absl::StatusOr<int64_t> agvs = args.GetInt("agvs", builtin::SimFrameOptions().num_agvs);
   const std::string warehouse_text = args.GetString("warehouse", "medium");
+  if (oracle_backend && (args.Has("conf") || args.Has("nms"))) {
+    return Fail("--conf and --nms are the builtin net's thresholds; the oracle has none (see its options)");
+  }
   const absl::StatusOr<double> confidence = args.GetDouble("conf", options->builtin.confidence_threshold);
   const absl::StatusOr<double> nms = args.GetDouble("nms", options->builtin.nms_iou_threshold);
   const absl::StatusOr<double> iou_threshold = args.GetDouble("iou", kDefaultIouThreshold);
@@ -215,7 +230,10 @@ int RunBuiltinOnSimulatorFrames(const eval::EvalArgs& args, const std::string& s
                                      iou_threshold.status(), min_visible.status()}) {
     if (!status.ok()) return Fail(std::string(status.message()));
   }
-  if (*seed < 1) return Fail("the builtin backend is scored on simulator frames: give --seed S (1..999) and --frames N");
+  if (*seed < 1) {
+    return Fail(absl::StrCat("the ", oracle_backend ? "oracle" : "builtin",
+                             " backend is scored on simulator frames: give --seed S (1..999) and --frames N"));
+  }
   if (*frames < 1) return Fail("--frames must be >= 1");
   if (!(*iou_threshold > 0.0 && *iou_threshold <= 1.0)) return Fail("--iou must be in (0, 1]");
   absl::StatusOr<sim::WarehousePreset> preset = sim::ParseWarehousePreset(warehouse_text);
@@ -234,13 +252,39 @@ int RunBuiltinOnSimulatorFrames(const eval::EvalArgs& args, const std::string& s
       builtin::RenderLabelledFrames(frame_options, static_cast<int>(*frames));
   if (!labelled.ok()) return Fail(std::string(labelled.status().message()));
 
-  absl::StatusOr<std::unique_ptr<BoxDetector>> detector = CreateDetector(*options);
-  if (!detector.ok()) return Fail(std::string(detector.status().message()));
-  std::cerr << "detector " << (*detector)->Name() << ", " << labelled->size() << " frames of seed " << *seed << " ("
-            << warehouse_text << ")\n";
-  if (absl::StatusOr<std::vector<Detection>> warm = (*detector)->Detect(labelled->front().bgr); !warm.ok()) {
-    return Fail(std::string(warm.status().message()));
+  // One frame's detections: the builtin net on the image, or the oracle on the frame's ground truth.
+  std::function<absl::StatusOr<std::vector<Detection>>(const builtin::LabelledFrame&)> detect;
+  std::string detector_name;
+  std::unique_ptr<BoxDetector> box_detector;
+  std::optional<OracleDetector> oracle;
+  if (oracle_backend) {
+    oracle.emplace(*oracle_options);
+    detector_name = absl::StrFormat("oracle(miss=%g,fp=%g,jitter=%g,conf=%g,conf_sd=%g,min_visible=%g,seed=%d)",
+                                    oracle_options->miss_rate, oracle_options->false_positives_per_frame,
+                                    oracle_options->jitter_px, oracle_options->confidence_mean,
+                                    oracle_options->confidence_stddev, oracle_options->min_visible_fraction,
+                                    oracle_options->seed);
+    detect = [&oracle](const builtin::LabelledFrame& frame) -> absl::StatusOr<std::vector<Detection>> {
+      std::vector<TruthBox> truth;
+      for (size_t i = 0; i < frame.truth.size(); ++i) truth.push_back({frame.truth[i], frame.truth_visible_fraction[i]});
+      for (size_t i = 0; i < frame.ignore.size(); ++i) {
+        truth.push_back({frame.ignore[i], frame.ignore_visible_fraction[i]});
+      }
+      return oracle->Detect(truth, frame.bgr.cols, frame.bgr.rows);
+    };
+  } else {
+    absl::StatusOr<std::unique_ptr<BoxDetector>> created = CreateDetector(*options);
+    if (!created.ok()) return Fail(std::string(created.status().message()));
+    box_detector = std::move(*created);
+    detector_name = box_detector->Name();
+    detect = [&box_detector](const builtin::LabelledFrame& frame) { return box_detector->Detect(frame.bgr); };
+    // A warm-up call, so that the timing below leaves out one-off initialisation.
+    if (absl::StatusOr<std::vector<Detection>> warm = detect(labelled->front()); !warm.ok()) {
+      return Fail(std::string(warm.status().message()));
+    }
   }
+  std::cerr << "detector " << detector_name << ", " << labelled->size() << " frames of seed " << *seed << " ("
+            << warehouse_text << ")\n";
   if (!draw_dir.empty()) {
     std::error_code error;
     std::filesystem::create_directories(draw_dir, error);
@@ -252,7 +296,7 @@ int RunBuiltinOnSimulatorFrames(const eval::EvalArgs& args, const std::string& s
   int frame_index = 0;
   for (const builtin::LabelledFrame& frame : *labelled) {
     const auto start = std::chrono::steady_clock::now();
-    absl::StatusOr<std::vector<Detection>> detections = (*detector)->Detect(frame.bgr);
+    absl::StatusOr<std::vector<Detection>> detections = detect(frame);
     detect_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     if (!detections.ok()) return Fail(std::string(detections.status().message()));
     const MatchResult match = MatchDetections(*detections, frame.truth, frame.ignore, *iou_threshold);
@@ -268,7 +312,7 @@ int RunBuiltinOnSimulatorFrames(const eval::EvalArgs& args, const std::string& s
     ++frame_index;
   }
   const double ms_per_frame = detect_ms / static_cast<double>(labelled->size());
-  const nlohmann::json result = {{"detector", (*detector)->Name()},
+  nlohmann::json result = {{"detector", detector_name},
                                  {"seed", *seed},
                                  {"warehouse", warehouse_text},
                                  {"frames", labelled->size()},
@@ -284,10 +328,14 @@ int RunBuiltinOnSimulatorFrames(const eval::EvalArgs& args, const std::string& s
                                  {"ignored_detections", total.ignored},
                                  {"ms_per_frame", ms_per_frame},
                                  {"threads", options->builtin.num_threads}};
+  if (oracle_backend) {
+    result.erase("confidence_threshold");
+    result.erase("threads");
+  }
   if (json) {
     std::cout << result.dump() << "\n";
   } else {
-    std::cout << "detector " << (*detector)->Name() << "\nprecision " << total.Precision() << " recall "
+    std::cout << "detector " << detector_name << "\nprecision " << total.Precision() << " recall "
               << total.Recall() << " (TP " << total.true_positives << ", FP " << total.false_positives << ", FN "
               << total.false_negatives << ", ignored " << total.ignored << ") at IoU " << *iou_threshold << " over "
               << labelled->size() << " frames\nms_per_frame " << ms_per_frame << "\n";
@@ -295,21 +343,15 @@ int RunBuiltinOnSimulatorFrames(const eval::EvalArgs& args, const std::string& s
   return kExitOk;
 }
 
-// Dispatches on the backend named by --detector. A new backend (builtin on simulator frames with --seed and
-// --frames, oracle) adds its own Run* function here, next to the yolo one.
+// Dispatches on the backend named by --detector: builtin and oracle on simulator frames, yolo on a labelled
+// image.
 int RunDetectEval(const eval::EvalArgs& args) {
   const std::string spec = args.GetString("detector", "");
   if (spec.empty()) {
-    return Fail("--detector is required: yolo:CFG:WEIGHTS, yolo:MODEL.onnx or builtin[:WEIGHTS] (oracle is planned)");
+    return Fail("--detector is required: yolo:CFG:WEIGHTS, yolo:MODEL.onnx, builtin[:WEIGHTS] or oracle[:OPTIONS]");
   }
   const std::string backend = spec.substr(0, spec.find(':'));
-  if (backend == "builtin") return RunBuiltinOnSimulatorFrames(args, spec);
-  if (backend == "oracle") {
-    std::cerr << "rackscan-eval detect: the '" << backend
-              << "' detector backend is not built yet (issue 5); only yolo:... and builtin[:...] run "
-                 "today\n";
-    return kExitNotBuilt;
-  }
+  if (backend == "builtin" || backend == "oracle") return RunOnSimulatorFrames(args, spec);
   return RunYoloOnLabelledImage(args, spec);
 }
 
@@ -318,5 +360,5 @@ int RunDetectEval(const eval::EvalArgs& args) {
 
 RACKSCAN_EVAL_SUBCOMMAND("detect",
                          "score a box detector: --detector yolo:CFG:WEIGHTS --image PNG --kitti-label TXT, or "
-                         "--detector builtin --seed S --frames N",
+                         "--detector builtin|oracle --seed S --frames N",
                          rackscan::detection::RunDetectEval);

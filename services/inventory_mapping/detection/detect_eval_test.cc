@@ -19,6 +19,13 @@ EvalProcessResult RunEval(const std::string& arguments, bool with_stderr) {
   return eval::RunEvalProcess("detect", arguments, with_stderr);
 }
 
+// The JSON object on the last line of `output` (discarded, i.e. not an object, when it does not parse).
+nlohmann::json LastJsonLine(const std::string& output) {
+  std::string last_line = output.substr(0, output.find_last_not_of('\n') + 1);
+  last_line = last_line.substr(last_line.find_last_of('\n') + 1);
+  return nlohmann::json::parse(last_line, nullptr, /*allow_exceptions=*/false);
+}
+
 std::string YoloFastestOnKitti() {
   const std::string data = std::getenv("RACKSCAN_SHARED_DATA_DIR") ? std::getenv("RACKSCAN_SHARED_DATA_DIR") : "";
   const std::string model = data + "/models/yolo-fastest-1.1-coco/yolo-fastest-1.1";
@@ -30,10 +37,8 @@ TEST(DetectEvalTest, PrintsPrecisionRecallAndTimingAsOneJsonObjectOnTheLastLine)
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
   const EvalProcessResult run = RunEval(YoloFastestOnKitti() + " --repeat 1 --json", /*with_stderr=*/false);
   ASSERT_EQ(run.exit_code, 0) << run.output;
-  std::string last_line = run.output.substr(0, run.output.find_last_not_of('\n') + 1);
-  last_line = last_line.substr(last_line.find_last_of('\n') + 1);
-  const nlohmann::json result = nlohmann::json::parse(last_line, nullptr, /*allow_exceptions=*/false);
-  ASSERT_TRUE(result.is_object()) << last_line;
+  const nlohmann::json result = LastJsonLine(run.output);
+  ASSERT_TRUE(result.is_object()) << run.output;
   EXPECT_EQ(result["labels"], 13);
   EXPECT_EQ(result["true_positives"], 4);  // the same figure as yolo_detector_kitti_test
   EXPECT_NEAR(result["recall"].get<double>(), 4.0 / 13.0, 1e-9);
@@ -49,10 +54,8 @@ TEST(DetectEvalTest, ScoresTheBuiltinDetectorOnFreshSimulatorFrames) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
   const EvalProcessResult run = RunEval("--detector builtin --seed 3 --frames 2 --json", /*with_stderr=*/false);
   ASSERT_EQ(run.exit_code, 0) << run.output;
-  std::string last_line = run.output.substr(0, run.output.find_last_not_of('\n') + 1);
-  last_line = last_line.substr(last_line.find_last_of('\n') + 1);
-  const nlohmann::json result = nlohmann::json::parse(last_line, nullptr, /*allow_exceptions=*/false);
-  ASSERT_TRUE(result.is_object()) << last_line;
+  const nlohmann::json result = LastJsonLine(run.output);
+  ASSERT_TRUE(result.is_object()) << run.output;
   EXPECT_EQ(result["seed"], 3);
   EXPECT_EQ(result["frames"], 2);
   EXPECT_GT(result["truth_boxes"].get<int>(), 0);
@@ -69,13 +72,34 @@ TEST(DetectEvalTest, TheBuiltinBackendNeedsASeedAndFrames) {
   EXPECT_THAT(run.output, HasSubstr("--seed"));
 }
 
-TEST(DetectEvalTest, BackendsThatAreNotBuiltYetFailLoudly) {
+// The oracle is scored on simulator frames from their truth: with no misses, no false positives and no jitter it
+// is perfect, and a miss rate of 0.5 halves its recall (about) without costing precision.
+TEST(DetectEvalTest, ScoresTheOracleAtTheQualityItIsConfiguredFor) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
-  for (const char* arguments : {"--detector oracle:miss=0.1"}) {
-    const EvalProcessResult run = RunEval(arguments, /*with_stderr=*/true);
-    EXPECT_EQ(run.exit_code, 2) << arguments;
-    EXPECT_THAT(run.output, HasSubstr("not built yet")) << arguments;
-  }
+  const EvalProcessResult perfect =
+      RunEval("--detector oracle:miss=0,fp=0,jitter=0 --seed 17 --frames 4 --json", /*with_stderr=*/false);
+  ASSERT_EQ(perfect.exit_code, 0) << perfect.output;
+  const nlohmann::json p = LastJsonLine(perfect.output);
+  ASSERT_TRUE(p.is_object()) << perfect.output;
+  ASSERT_GT(p["truth_boxes"].get<int>(), 20);
+  EXPECT_EQ(p["precision"].get<double>(), 1.0);
+  EXPECT_EQ(p["recall"].get<double>(), 1.0);
+  EXPECT_FALSE(p.contains("confidence_threshold"));
+  const EvalProcessResult half =
+      RunEval("--detector oracle:miss=0.5,fp=0,jitter=0,seed=3 --seed 17 --frames 4 --json", /*with_stderr=*/false);
+  ASSERT_EQ(half.exit_code, 0) << half.output;
+  const nlohmann::json h = LastJsonLine(half.output);
+  ASSERT_TRUE(h.is_object()) << half.output;
+  EXPECT_EQ(h["precision"].get<double>(), 1.0);
+  EXPECT_GT(h["recall"].get<double>(), 0.3);
+  EXPECT_LT(h["recall"].get<double>(), 0.7);
+  const EvalProcessResult thresholds =
+      RunEval("--detector oracle --seed 17 --frames 1 --conf 0.5", /*with_stderr=*/true);
+  EXPECT_EQ(thresholds.exit_code, 1);
+  EXPECT_THAT(thresholds.output, HasSubstr("the oracle has none"));
+  const EvalProcessResult bad_key = RunEval("--detector oracle:mis=0.1 --seed 17 --frames 1", /*with_stderr=*/true);
+  EXPECT_EQ(bad_key.exit_code, 1);
+  EXPECT_THAT(bad_key.output, HasSubstr("unknown oracle option 'mis'"));
 }
 
 TEST(DetectEvalTest, UnknownDetectorsAndFlagsFail) {

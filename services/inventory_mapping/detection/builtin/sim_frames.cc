@@ -50,8 +50,10 @@ absl::StatusOr<std::vector<LabelledFrame>> RenderLabelledFrames(const SimFrameOp
         const Detection box{visible.x_min, visible.y_min, visible.x_max, visible.y_max, 1.0f, 0};
         if (visible.visible_fraction >= options.min_visible_fraction) {
           labelled.truth.push_back(box);
+          labelled.truth_visible_fraction.push_back(visible.visible_fraction);
         } else {
           labelled.ignore.push_back(box);
+          labelled.ignore_visible_fraction.push_back(visible.visible_fraction);
         }
       }
       frames.push_back(std::move(labelled));

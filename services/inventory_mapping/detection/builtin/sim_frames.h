@@ -24,6 +24,8 @@ struct LabelledFrame {
   cv::Mat bgr;                      // CV_8UC3
   std::vector<Detection> truth;     // pixels; confidence 1, class 0
   std::vector<Detection> ignore;    // pixels
+  std::vector<double> truth_visible_fraction;   // per truth box, the renderer's visible fraction
+  std::vector<double> ignore_visible_fraction;  // per ignore box
   uint64_t seed = 0;
   double stamp_s = 0.0;
 };
