@@ -57,7 +57,7 @@ class RlPolicy : public ExplorationPolicy {
       int fallback = -1;
       double total = 0.0;
       for (int action = 0; action < kinematics::kNumDiscreteActions; ++action) {
-        // Where the shield and the monitor share no action, the monitor's allowed ones are ranked by margin.
+        // Where the shield and the monitor share no action, the choice is among the monitor's allowed ones.
         const bool allowed = safety_allowed[action] && (verdict.allowed[action] || !any_both);
         if (!allowed) weights[action] = 0.0;
         if (allowed && (fallback < 0 || verdict.margins_m[action] > verdict.margins_m[fallback])) fallback = action;
