@@ -35,6 +35,9 @@ constexpr int kVirtualSegments = 720;          // Azimuth segments of the occlus
 constexpr double kObstacleMinZM = 0.2;         // Returns below this (base_link z) count as floor.
 constexpr double kDegPerRad = 180.0 / M_PI;
 constexpr double kScanPeriodS = 0.1;           // The simulator's lidar rate is 10 Hz.
+// Observed moving vehicles whose centre is within this of agv-1's also count for recall_near: the ones its
+// safety check needs most (a forklift beside the AGV).
+constexpr double kNearRangeM = 3.0;
 constexpr int kDefaultScans = 150;
 constexpr char kAgvId[] = "agv-1";
 
@@ -209,6 +212,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
 
   int true_positives = 0, false_positives = 0, observed = 0, observed_found = 0;
   int occluded = 0, occluded_found = 0;
+  int near = 0, near_found = 0;
   double position_sq = 0, heading_sq = 0, velocity_sq = 0;
   double detector_ms = 0;
   int processed = 0;
@@ -282,6 +286,11 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
         if (it == visibility.end() || it->second.points < kMinObservedPoints) continue;
         ++observed;
         if (matched[j]) ++observed_found;
+        if (std::hypot(moving[j]->pose.x_m - frame.localization_pose.x_m,
+                       moving[j]->pose.y_m - frame.localization_pose.y_m) <= kNearRangeM) {
+          ++near;
+          if (matched[j]) ++near_found;
+        }
         if (it->second.fully_occluded) {
           ++occluded;
           if (matched[j]) ++occluded_found;
@@ -311,6 +320,8 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   summary["precision"] = ratio(true_positives, true_positives + false_positives);
   summary["recall"] = ratio(observed_found, observed);
   summary["recall_occluded"] = ratio(occluded_found, occluded);
+  summary["observed_near"] = near;
+  summary["recall_near"] = ratio(near_found, near);
   summary["position_rmse_m"] = rms(position_sq, true_positives);
   summary["heading_rmse_deg"] = rms(heading_sq, true_positives);
   summary["velocity_rmse_mps"] = rms(velocity_sq, true_positives);

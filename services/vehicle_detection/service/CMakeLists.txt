@@ -22,3 +22,9 @@ rackscan_add_test(vehicle_detection_service_test
   SOURCES vehicle_detection_service_test.cc
   DEPS rackscan_vehicle_detection_service rackscan_vehicle_detection_testing
   LABEL unit TIMEOUT 60)
+
+rackscan_add_test(vehicles_eval_test
+  SOURCES vehicles_eval_test.cc
+  DEPS rackscan_eval_process nlohmann_json::nlohmann_json
+  LABEL eval TIMEOUT 120)
+add_dependencies(vehicles_eval_test rackscan-eval)

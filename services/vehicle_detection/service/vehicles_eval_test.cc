@@ -1,0 +1,53 @@
+// `rackscan-eval vehicles` as a process: the JSON contract of ../shared/docs/EVAL.md and bad flags.
+
+#include <cstdlib>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/eval/eval_process.h"
+
+namespace rackscan::vehicle_detection {
+namespace {
+
+using ::testing::HasSubstr;
+
+TEST(VehiclesEvalTest, PrintsTheScoresAsOneJsonObjectOnTheLastLine) {
+  ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
+  const eval::EvalProcessResult run =
+      eval::RunEvalProcess("vehicles", "--seed 1 --scenario open --scans 30 --json", /*with_stderr=*/false);
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::string last_line = run.output.substr(0, run.output.find_last_not_of('\n') + 1);
+  last_line = last_line.substr(last_line.find_last_of('\n') + 1);
+  const nlohmann::json result = nlohmann::json::parse(last_line, nullptr, /*allow_exceptions=*/false);
+  ASSERT_TRUE(result.is_object()) << last_line;
+  EXPECT_EQ(result["seed"], 1);
+  EXPECT_EQ(result["scans"], 30);
+  for (const char* field : {"precision", "recall", "position_rmse_m", "heading_rmse_deg", "velocity_rmse_mps",
+                            "ms_per_scan"}) {
+    ASSERT_TRUE(result[field].is_number()) << field << " in " << last_line;
+  }
+  // Ratios are null when nothing was there to find; the near count is a part of the observed count.
+  for (const char* field : {"recall_occluded", "recall_near"}) {
+    ASSERT_TRUE(result.contains(field)) << field;
+    if (!result[field].is_null()) {
+      EXPECT_GE(result[field].get<double>(), 0.0) << field;
+      EXPECT_LE(result[field].get<double>(), 1.0) << field;
+    }
+  }
+  EXPECT_GT(result["observed_moving_vehicles"].get<int>(), 0);
+  EXPECT_LE(result["observed_near"].get<int>(), result["observed_moving_vehicles"].get<int>());
+}
+
+TEST(VehiclesEvalTest, AnUnknownScenarioFails) {
+  ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
+  const eval::EvalProcessResult run =
+      eval::RunEvalProcess("vehicles", "--seed 1 --scenario rush-hour --json", /*with_stderr=*/true);
+  EXPECT_NE(run.exit_code, 0);
+  EXPECT_THAT(run.output, HasSubstr("rush-hour"));
+}
+
+}  // namespace
+}  // namespace rackscan::vehicle_detection
