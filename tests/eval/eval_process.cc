@@ -4,6 +4,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <string>
 
 namespace rackscan::eval {
 
@@ -21,6 +22,14 @@ EvalProcessResult RunEvalProcess(const std::string& subcommand, const std::strin
   const int status = pclose(pipe);
   result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return result;
+}
+
+std::string LastLine(const std::string& output) {
+  const size_t end = output.find_last_not_of('\n');
+  if (end == std::string::npos) return "";
+  const size_t newline = output.rfind('\n', end);
+  const size_t begin = newline == std::string::npos ? 0 : newline + 1;
+  return output.substr(begin, end + 1 - begin);
 }
 
 }  // namespace rackscan::eval

@@ -16,6 +16,9 @@ struct EvalProcessResult {
 // `rackscan-eval SUBCOMMAND ARGUMENTS`; ARGUMENTS is passed to the shell as written.
 EvalProcessResult RunEvalProcess(const std::string& subcommand, const std::string& arguments, bool with_stderr);
 
+// The last non-empty line of `output` (where the subcommands print their JSON), or "" when there is none.
+std::string LastLine(const std::string& output);
+
 }  // namespace rackscan::eval
 
 #endif  // RACKSCAN_TESTS_EVAL_EVAL_PROCESS_H_

@@ -21,9 +21,7 @@ EvalProcessResult RunEval(const std::string& arguments, bool with_stderr) {
 
 // The JSON object on the last line of `output` (discarded, i.e. not an object, when it does not parse).
 nlohmann::json LastJsonLine(const std::string& output) {
-  std::string last_line = output.substr(0, output.find_last_not_of('\n') + 1);
-  last_line = last_line.substr(last_line.find_last_of('\n') + 1);
-  return nlohmann::json::parse(last_line, nullptr, /*allow_exceptions=*/false);
+  return nlohmann::json::parse(eval::LastLine(output), nullptr, /*allow_exceptions=*/false);
 }
 
 std::string YoloFastestOnKitti() {

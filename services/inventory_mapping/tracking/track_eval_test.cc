@@ -45,11 +45,6 @@ void WritePalaceAsMot(const std::filesystem::path& path) {
   }
 }
 
-std::string LastLine(const std::string& text) {
-  std::vector<std::string> lines = absl::StrSplit(text, '\n', absl::SkipEmpty());
-  return lines.empty() ? "" : lines.back();
-}
-
 TEST(TrackEvalTest, WritesMotChallengeResultsThatMatchTheReferenceTracks) {
   const std::filesystem::path dir = MakeTempDir();
   const std::filesystem::path det = dir / "det.txt";
@@ -63,7 +58,7 @@ TEST(TrackEvalTest, WritesMotChallengeResultsThatMatchTheReferenceTracks) {
           " --frame-rate 30 --json",
       /*with_stderr=*/false);
   ASSERT_EQ(run.exit_code, 0) << run.output;
-  const nlohmann::json summary = nlohmann::json::parse(LastLine(run.output), nullptr, false);
+  const nlohmann::json summary = nlohmann::json::parse(eval::LastLine(run.output), nullptr, false);
   ASSERT_TRUE(summary.is_object()) << run.output;
   EXPECT_EQ(summary.at("frames").get<int>(), 314);
   EXPECT_EQ(summary.at("tracks").get<int>(), 42);

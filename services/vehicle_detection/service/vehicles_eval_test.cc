@@ -19,8 +19,7 @@ TEST(VehiclesEvalTest, PrintsTheScoresAsOneJsonObjectOnTheLastLine) {
   const eval::EvalProcessResult run =
       eval::RunEvalProcess("vehicles", "--seed 1 --scenario open --scans 30 --json", /*with_stderr=*/false);
   ASSERT_EQ(run.exit_code, 0) << run.output;
-  std::string last_line = run.output.substr(0, run.output.find_last_not_of('\n') + 1);
-  last_line = last_line.substr(last_line.find_last_of('\n') + 1);
+  const std::string last_line = eval::LastLine(run.output);
   const nlohmann::json result = nlohmann::json::parse(last_line, nullptr, /*allow_exceptions=*/false);
   ASSERT_TRUE(result.is_object()) << last_line;
   EXPECT_EQ(result["seed"], 1);
