@@ -82,8 +82,11 @@ void AppendVehiclePrimitives(VehicleKind kind, int32_t id, const Pose2& pose, co
 }
 
 absl::StatusOr<Traffic> Traffic::Create(const Warehouse& warehouse, const TrafficOptions& options) {
-  if (!(options.yield_distance_m >= 0.0) || !(options.reverse_after_s > 0.0)) {
-    return absl::InvalidArgumentError("yield_distance_m must be >= 0 and reverse_after_s > 0");
+  if (!(options.yield_distance_m >= 0.0) || !(options.stop_distance_m >= 0.0) || !(options.reverse_after_s > 0.0)) {
+    return absl::InvalidArgumentError("yield_distance_m and stop_distance_m must be >= 0 and reverse_after_s > 0");
+  }
+  if (!(options.acceleration_mps2 > 0.0) || !(options.braking_mps2 > 0.0)) {
+    return absl::InvalidArgumentError("acceleration_mps2 and braking_mps2 must be > 0");
   }
   Traffic traffic;
   traffic.options_ = options;
@@ -95,6 +98,7 @@ absl::StatusOr<Traffic> Traffic::Create(const Warehouse& warehouse, const Traffi
     Vehicle v{script, *path, 0.0, 1.0, 0.0, 0.0, 0.0, Pose2{}};
     v.s_m = script.start_s_m;
     v.pose = PoseOnPath(v, v.s_m);
+    v.speed_mps = ProfileSpeed(script, 0.0);  // Under way when the simulation starts.
     traffic.vehicles_.push_back(std::move(v));
   }
   return traffic;
@@ -106,25 +110,43 @@ Pose2 Traffic::PoseOnPath(const Vehicle& v, double s_m) {
   return pose;
 }
 
+double Traffic::ProfileSpeed(const VehicleScript& s, double time_s) {
+  return std::max(0.0, s.base_speed_mps *
+                           (1.0 + s.speed_variation * std::sin(2.0 * M_PI * time_s / s.speed_period_s + s.phase_rad)));
+}
+
+bool Traffic::AgvAhead(const Pose2& pose, const Eigen::Vector3d& size_m, double distance_m,
+                       absl::Span<const Footprint> agvs) {
+  Footprint ahead;
+  ahead.length_m = size_m.x() + distance_m;
+  ahead.width_m = size_m.y();
+  ahead.yaw_rad = pose.yaw_rad;
+  ahead.center_m = pose.Apply(Eigen::Vector2d(0.5 * distance_m, 0.0));
+  for (const Footprint& agv : agvs) {
+    if (FootprintsOverlap(ahead, agv)) return true;
+  }
+  return false;
+}
+
 void Traffic::Step(double time_s, double dt_s, absl::Span<const Footprint> agvs) {
   for (Vehicle& v : vehicles_) {
     const VehicleScript& s = v.script;
-    const double speed = std::max(
-        0.0, s.base_speed_mps * (1.0 + s.speed_variation * std::sin(2.0 * M_PI * time_s / s.speed_period_s + s.phase_rad)));
+    const double braking_distance_m = v.speed_mps * v.speed_mps / (2.0 * options_.braking_mps2);
+    double speed = v.speed_mps;
+    if (AgvAhead(v.pose, s.size_m, options_.yield_distance_m + braking_distance_m, agvs)) {
+      speed = std::max(0.0, speed - options_.braking_mps2 * dt_s);
+    } else {
+      const double wanted = ProfileSpeed(s, time_s);
+      speed = speed < wanted ? std::min(wanted, speed + options_.acceleration_mps2 * dt_s)
+                             : std::max(wanted, speed - options_.braking_mps2 * dt_s);
+    }
     const double next_s = v.s_m + v.direction * speed * dt_s;
     const Pose2 next_pose = PoseOnPath(v, next_s);
-    // The space the vehicle is about to occupy, stretched forwards by the yield distance.
-    Footprint ahead;
-    ahead.length_m = s.size_m.x() + options_.yield_distance_m;
-    ahead.width_m = s.size_m.y();
-    ahead.yaw_rad = next_pose.yaw_rad;
-    ahead.center_m = next_pose.Apply(Eigen::Vector2d(0.5 * options_.yield_distance_m, 0.0));
-    bool blocked = false;
-    for (const Footprint& agv : agvs) blocked = blocked || FootprintsOverlap(ahead, agv);
+    if (speed > 0.0 && AgvAhead(next_pose, s.size_m, options_.stop_distance_m, agvs)) speed = 0.0;
     const double previous_yaw = v.pose.yaw_rad;
-    if (blocked) {
+    v.speed_mps = speed;
+    if (speed == 0.0) {
       v.held_s += dt_s;
-      v.speed_mps = 0.0;
       v.yaw_rate_radps = 0.0;
       if (v.held_s >= options_.reverse_after_s) {
         v.direction = -v.direction;
@@ -136,7 +158,6 @@ void Traffic::Step(double time_s, double dt_s, absl::Span<const Footprint> agvs)
     v.held_s = 0.0;
     v.s_m = next_s;
     v.pose = next_pose;
-    v.speed_mps = speed;
     v.yaw_rate_radps = dt_s > 0.0 ? WrapAngleRad(next_pose.yaw_rad - previous_yaw) / dt_s : 0.0;
   }
 }

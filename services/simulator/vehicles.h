@@ -2,9 +2,12 @@
 #define RACKSCAN_SERVICES_SIMULATOR_VEHICLES_H_
 
 // The other moving vehicles (forklifts, tuggers, carts) of the warehouse: each follows its scripted closed
-// route (world.h VehicleScript) with its speed profile, and yields to AGVs: it holds while an AGV is within
-// the yield distance ahead of it, and after holding `reverse_after_s` it turns round and drives its loop the
-// other way (so head-on meetings in an aisle resolve). Scripted vehicles do not avoid each other.
+// route (world.h VehicleScript) with its speed profile, and yields to AGVs. Speed changes are bounded by the
+// acceleration and braking limits, as on a real truck, so the ground-truth velocity is always the motion the
+// vehicle makes: while an AGV lies within the yield distance plus the braking distance ahead of it, the
+// vehicle brakes; an AGV within the stop distance ahead (one that stepped into its path) stops it at once.
+// After standing still for `reverse_after_s` it turns round and drives its loop the other way (so head-on
+// meetings in an aisle resolve). Scripted vehicles do not avoid each other.
 //
 // Also the shapes of vehicles as scene primitives, shared with the AGVs.
 
@@ -51,8 +54,11 @@ void AppendVehiclePrimitives(VehicleKind kind, int32_t id, const Pose2& pose, co
                              const Eigen::Vector3f& color, std::vector<ScenePrimitive>* out);
 
 struct TrafficOptions {
-  double yield_distance_m = 1.5;  // free space a vehicle keeps in front of it to an AGV
-  double reverse_after_s = 10.0;  // holding this long makes the vehicle turn round
+  double yield_distance_m = 1.5;  // free space a vehicle keeps in front of it to an AGV, beyond its braking distance
+  double stop_distance_m = 0.5;   // an AGV closer than this ahead stops the vehicle at once
+  double acceleration_mps2 = 1.0;
+  double braking_mps2 = 2.0;
+  double reverse_after_s = 10.0;  // standing this long makes the vehicle turn round
 };
 
 class Traffic {
@@ -79,6 +85,11 @@ class Traffic {
   };
   Traffic() = default;
   static Pose2 PoseOnPath(const Vehicle& v, double s_m);
+  // The script's speed at `time_s`, before yielding.
+  static double ProfileSpeed(const VehicleScript& script, double time_s);
+  // True when an AGV footprint overlaps the vehicle's footprint at `pose` stretched forwards by `distance_m`.
+  static bool AgvAhead(const Pose2& pose, const Eigen::Vector3d& size_m, double distance_m,
+                       absl::Span<const Footprint> agvs);
 
   TrafficOptions options_;
   std::vector<Vehicle> vehicles_;

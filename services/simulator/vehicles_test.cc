@@ -46,5 +46,47 @@ TEST(TrafficTest, VehiclesFollowTheirRoutesAndYieldToAgvs) {
   for (const ScenePrimitive& p : prims) EXPECT_EQ(p.kind, PrimitiveKind::kVehicle);
 }
 
+TEST(TrafficTest, AVehicleBrakesWithinItsLimitsForAnAgvInItsPathAndItsVelocityIsItsMotion) {
+  auto warehouse = GenerateWarehouse(6, WarehousePreset::kMedium);
+  ASSERT_TRUE(warehouse.ok());
+  const TrafficOptions options;
+  auto traffic = Traffic::Create(*warehouse, options);
+  ASSERT_TRUE(traffic.ok());
+  constexpr double kDtS = 0.02;
+  const VehicleState start = traffic->States()[0];
+  ASSERT_GT(start.velocity_mps.norm(), 0.5);
+  // An AGV standing 3 m ahead of the vehicle's front.
+  const Eigen::Vector2d heading(std::cos(start.pose.yaw_rad), std::sin(start.pose.yaw_rad));
+  const Footprint agv{Eigen::Vector2d(start.pose.x_m, start.pose.y_m) + (0.5 * start.size_m.x() + 3.5) * heading, 1.0,
+                      1.0, start.pose.yaw_rad};
+  const std::vector<Footprint> agvs = {agv};
+  VehicleState previous = start;
+  for (int i = 0; i < 150; ++i) {
+    traffic->Step(i * kDtS, kDtS, agvs);
+    const VehicleState now = traffic->States()[0];
+    const double speed_change = std::abs(now.velocity_mps.norm() - previous.velocity_mps.norm());
+    EXPECT_LE(speed_change, options.braking_mps2 * kDtS + 1e-9) << "step " << i;
+    const double moved = std::hypot(now.pose.x_m - previous.pose.x_m, now.pose.y_m - previous.pose.y_m);
+    EXPECT_NEAR(moved, now.velocity_mps.norm() * kDtS, 1e-3) << "step " << i;
+    previous = now;
+  }
+  EXPECT_EQ(previous.velocity_mps.norm(), 0.0);
+  const Footprint body{Eigen::Vector2d(previous.pose.x_m, previous.pose.y_m), previous.size_m.x(), previous.size_m.y(),
+                       previous.pose.yaw_rad};
+  EXPECT_FALSE(FootprintsOverlap(body, agv));
+  const double front_gap_m = (agv.center_m - Eigen::Vector2d(previous.pose.x_m, previous.pose.y_m)).norm() -
+                             0.5 * previous.size_m.x() - 0.5 * agv.length_m;
+  EXPECT_GE(front_gap_m, options.stop_distance_m);
+  EXPECT_LE(front_gap_m, options.yield_distance_m + 0.5);
+}
+
+TEST(TrafficTest, RefusesNonPositiveAccelerationLimits) {
+  auto warehouse = GenerateWarehouse(6, WarehousePreset::kMedium);
+  ASSERT_TRUE(warehouse.ok());
+  TrafficOptions options;
+  options.braking_mps2 = 0.0;
+  EXPECT_EQ(Traffic::Create(*warehouse, options).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
 }  // namespace
 }  // namespace rackscan::sim

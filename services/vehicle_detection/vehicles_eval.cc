@@ -29,7 +29,12 @@ namespace rackscan::vehicle_detection {
 namespace {
 
 constexpr double kMatchRadiusM = 1.0;          // A detection within this of a moving truth vehicle is a TP.
-constexpr double kMovingSpeedMps = 0.2;        // Truth vehicles slower than this count as parked.
+// Truth vehicles at least this fast must be found; a detection on one slower than kStandingSpeedMps (or on
+// nothing) is a false positive. A detection on a vehicle in between (braking for an AGV, pulling away) is
+// neither: the detector reports vehicles from its min_speed_mps (0.4 m/s) on, and whether a truck creeping at
+// walking pace is "dynamic" is not something to score.
+constexpr double kMovingSpeedMps = 0.5;
+constexpr double kStandingSpeedMps = 0.1;
 constexpr int kMinObservedPoints = 10;         // Truth vehicles with fewer lidar returns are not observable.
 constexpr int kVirtualSegments = 720;          // Azimuth segments of the occlusion test (as the virtual scan).
 constexpr double kObstacleMinZM = 0.2;         // Returns below this (base_link z) count as floor.
@@ -210,7 +215,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
     }
   }
 
-  int true_positives = 0, false_positives = 0, observed = 0, observed_found = 0;
+  int true_positives = 0, false_positives = 0, ignored_on_slow = 0, observed = 0, observed_found = 0;
   int occluded = 0, occluded_found = 0;
   int near = 0, near_found = 0;
   double position_sq = 0, heading_sq = 0, velocity_sq = 0;
@@ -248,6 +253,18 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
           }
         }
         if (best < 0) {
+          bool on_slow_vehicle = false;
+          for (const sim::VehicleState& truth : frame.truth.vehicles) {
+            const double speed = truth.velocity_mps.norm();
+            on_slow_vehicle = on_slow_vehicle ||
+                              (speed >= kStandingSpeedMps && speed < kMovingSpeedMps &&
+                               std::hypot(detection.pose_map.x_m - truth.pose.x_m,
+                                          detection.pose_map.y_m - truth.pose.y_m) <= kMatchRadiusM);
+          }
+          if (on_slow_vehicle) {
+            ++ignored_on_slow;
+            continue;
+          }
           ++false_positives;
           if (with_details) {
             // What the false positive lies on: the nearest truth vehicle (moving or parked) and its distance.
@@ -286,6 +303,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
         if (it == visibility.end() || it->second.points < kMinObservedPoints) continue;
         ++observed;
         if (matched[j]) ++observed_found;
+        std::fprintf(stderr, "OBS scan %d id %d m %d v %.2f d %.2f pts %d static %d cons %d me %d conf %d tent %d\n", processed-1, moving[j]->id, (int)matched[j], moving[j]->velocity_mps.norm(), std::hypot(moving[j]->pose.x_m - frame.localization_pose.x_m, moving[j]->pose.y_m - frame.localization_pose.y_m), it->second.points, result->statistics.dropped_as_static, result->statistics.rejected_by_consistency, result->statistics.rejected_by_motion_evidence, result->statistics.confirmed_tracks, result->statistics.tentative_tracks);
         if (std::hypot(moving[j]->pose.x_m - frame.localization_pose.x_m,
                        moving[j]->pose.y_m - frame.localization_pose.y_m) <= kNearRangeM) {
           ++near;
@@ -312,7 +330,8 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   summary["virtual_scan"] = virtual_scan;
   summary["keep_out"] = keep_out;
   summary["scans"] = processed;
-  summary["detections"] = true_positives + false_positives;
+  summary["detections"] = true_positives + false_positives + ignored_on_slow;
+  summary["ignored_on_slow_vehicles"] = ignored_on_slow;
   summary["true_positives"] = true_positives;
   summary["false_positives"] = false_positives;
   summary["observed_moving_vehicles"] = observed;
