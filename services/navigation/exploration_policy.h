@@ -23,6 +23,11 @@
 
 namespace rackscan::navigation {
 
+// How often the exploration policies choose an action, seconds: the 2D training environment holds each action
+// this long, so the rl policy was trained, and the frontier baseline tuned, at this period. Callers that run a
+// faster control loop (the navigation service at 10 Hz) hold the choice for this long between decisions.
+inline constexpr double kPolicyDecisionPeriodS = 0.5;
+
 struct ExplorationInput {
   const EgoImage* ego = nullptr;  // built at `pose`
   Pose2 pose;                     // world_from_vehicle

@@ -224,6 +224,32 @@ TEST(VehicleControllerExploreTest, PoliciesChooseAmongTheActionsTheSafetyMonitor
   }
 }
 
+// The policies were trained (rl) and tuned (frontier) choosing every 0.5 s; the controller ticks at 10 Hz and
+// holds each choice for the policy's decision period. A seeded random policy changes its action at nearly every
+// call, so without the hold 30 ticks would show about 28 changes.
+TEST(VehicleControllerExploreTest, HoldsThePolicysChoiceForItsDecisionPeriod) {
+  MovePlanner planner(MovePlannerOptions(), Model());
+  SafetyMonitor safety(SafetyOptions(), Model());
+  ExplorationPolicyOptions options;
+  options.backend = "random";
+  options.seed = 3;
+  VehicleControllerOptions controller_options;
+  ASSERT_DOUBLE_EQ(controller_options.policy_decision_period_s, 0.5);
+  VehicleController controller("agv-1", controller_options, &planner, &safety, *CreateExplorationPolicy(options));
+  controller.SetMode(Mode::kExplore);
+  int changes = 0;
+  int previous = -2;
+  constexpr int kTicks = 30;  // 3 s at 10 Hz: six decision periods
+  for (int i = 0; i < kTicks; ++i) {
+    controller.UpdateSensing(Pose2(), {}, 0.0, 0.1 * i);
+    const int action = controller.Tick(0.1 * i).action;
+    if (previous != -2 && action != previous) ++changes;
+    previous = action;
+  }
+  EXPECT_LE(changes, 6);
+  EXPECT_GE(changes, 2);  // it does choose again
+}
+
 TEST_F(VehicleControllerTest, EgoImageCarriesObstaclesExploreAreasAndTrajectory) {
   controller_->UpdateSensing(Pose2{0, 0, 0}, {Eigen::Vector3f(2.0f, 0.0f, 1.0f)}, 0.0, 0.0);
   controller_->UpdateSensing(Pose2{1, 0, 0}, {Eigen::Vector3f(2.0f, 0.0f, 1.0f)}, 0.0, 0.1);

@@ -39,6 +39,7 @@ void VehicleController::SetMode(Mode mode) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (mode != Mode::kManual) queued_actions_.clear();
   if (mode == Mode::kExplore && mode_ != Mode::kExplore && policy_) policy_->Reset();
+  explore_action_ = -1;
   if (mode != Mode::kStopped) stop_source_.clear();
   mode_ = mode;
 }
@@ -132,19 +133,28 @@ ControlOutput VehicleController::Tick(double now_s) {
       break;
     case Mode::kExplore:
       if (sensing_fresh && policy_) {
+        const std::array<bool, kinematics::kNumDiscreteActions> safety_allowed =
+            safety_->AllowedActions(pose_, obstacles_vehicle_, vehicles_);
+        const bool hold = explore_action_ >= 0 && safety_allowed[explore_action_] &&
+                          now_s - explore_action_stamp_s_ < options_.policy_decision_period_s;
+        if (hold) {
+          proposed = explore_action_;
+          break;
+        }
         const EgoImage ego = BuildEgoImageLocked();
         ExplorationInput input;
         input.ego = &ego;
         input.pose = pose_;
         input.speed_mps = speed_mps_;
         input.stamp_s = now_s;
-        const std::array<bool, kinematics::kNumDiscreteActions> safety_allowed =
-            safety_->AllowedActions(pose_, obstacles_vehicle_, vehicles_);
         input.safety_allowed = &safety_allowed;
         absl::StatusOr<int> action = policy_->ChooseAction(input);
         if (action.ok()) {
           proposed = *action;
+          explore_action_ = *action;
+          explore_action_stamp_s_ = now_s;
         } else {
+          explore_action_ = -1;
           spdlog::warn("{}: exploration policy failed: {}", vehicle_id_, action.status().ToString());
         }
       }

@@ -49,6 +49,10 @@ struct VehicleControllerOptions {
   bool remember_obstacles = true;
   // The memory's height band is the ego image's (ego.obstacle_min_height_m .. obstacle_max_height_m).
   ObstacleMemoryOptions obstacle_memory;
+  // In EXPLORE the policy's action is held this long before the policy chooses again (the period it was
+  // trained at), unless the safety monitor stops it first: then the policy chooses again at once. The safety
+  // check itself runs every Tick.
+  double policy_decision_period_s = kPolicyDecisionPeriodS;
 };
 
 // The obstacle options the controller works with: options.obstacle_memory in the ego image's height band. Also
@@ -99,6 +103,9 @@ class VehicleController {
   std::unique_ptr<ExplorationPolicy> policy_;
   Mode mode_ = Mode::kIdle;
   std::deque<int> queued_actions_;
+  // EXPLORE: the policy's last choice and when it was made (-1: none, choose at the next Tick).
+  int explore_action_ = -1;
+  double explore_action_stamp_s_ = 0.0;
   std::string stop_source_;
   Pose2 pose_;
   bool have_pose_ = false;

@@ -30,6 +30,7 @@
 #include "common/kinematics/bicycle_model.h"
 #include "services/navigation/explore/disc_footprint.h"
 #include "services/navigation/ego_image.h"
+#include "services/navigation/exploration_policy.h"
 
 namespace rackscan::navigation {
 
@@ -110,7 +111,7 @@ struct TrainingEnvOptions {
   WarehouseGenOptions warehouse;
   EgoImageOptions ego;
   kinematics::BicycleModelParams kinematics;
-  double control_step_s = 0.5;      // one action is held this long
+  double control_step_s = kPolicyDecisionPeriodS;  // one action is held this long
   int max_episode_steps = 400;      // then the episode is truncated (200 s at the default step)
   int trajectory_length = 240;      // positions kept for the trajectory channel (one per step)
   // Vehicle footprint: discs along the x axis of base_link (the reference point).
