@@ -187,6 +187,10 @@ absl::StatusOr<ExplorationRunResult> RunSimExploration(const ExplorationPolicyOp
   absl::StatusOr<sim::AgvState> final_state = world.agv_state(kAgvId);
   if (!final_state.ok()) return final_state.status();
   result.collisions = static_cast<int>(final_state->collisions);
+  for (const sim::CollisionEvent& event : world.collisions()) {
+    if (event.agv_id != kAgvId) continue;
+    result.contacts.push_back({event.stamp_s, sim::CollisionTargetName(event.target), event.object_id});
+  }
   result.final_coverage = coverage->coverage();
   result.steps = steps;
   result.policy_ms_per_step = control_ms / steps;

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -37,6 +38,14 @@ struct ExplorationRunResult {
   // Per step: the pose before the step and the action chosen (for looking at where a policy stalls).
   std::vector<Pose2> poses;
   std::vector<int> actions;
+  // The 3D runs' contacts, one per refused move (empty in 2D): when, what was hit (the simulator's
+  // CollisionTargetName: "static", "box", "vehicle", "agv", "out_of_bounds") and its id (-1: static structure).
+  struct Contact {
+    double stamp_s = 0.0;
+    std::string target;
+    int32_t object_id = -1;
+  };
+  std::vector<Contact> contacts;
 };
 
 // Fills a result's coverage_curve (one sample per period, from t = 0 to the budget) and its times to 90 % and

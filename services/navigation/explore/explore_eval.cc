@@ -16,7 +16,8 @@
 // Runs warehouses S, S+1, ..., S+K-1 (K = 1 by default). JSON (last stdout line): seed, policy, minutes,
 // coverage_curve (fraction of rack faces seen, one sample per period; with K > 1 the mean over the
 // warehouses), time_to_90_s and time_to_95_s (with K > 1 the mean over runs that reached it, null when none
-// did), collisions (total), uncertain_resolved (total), and per_seed[] with each run's figures.
+// did), collisions (total), uncertain_resolved (total), and per_seed[] with each run's figures; in 3D each
+// run's contacts[] say when (t_s), what was hit (target) and its id (object_id).
 
 #include <fstream>
 #include <iostream>
@@ -159,12 +160,17 @@ int RunExploreEval(const eval::EvalArgs& args) {
     resolved += result->uncertain_resolved;
     uncertain_total += result->uncertain_total;
     ms_per_step += result->policy_ms_per_step / static_cast<double>(*seeds);
+    nlohmann::json contacts = nlohmann::json::array();
+    for (const ExplorationRunResult::Contact& contact : result->contacts) {
+      contacts.push_back({{"t_s", contact.stamp_s}, {"target", contact.target}, {"object_id", contact.object_id}});
+    }
     per_seed.push_back({{"seed", warehouse_seed},
                         {"coverage_curve", result->coverage_curve},
                         {"final_coverage", result->final_coverage},
                         {"time_to_90_s", OptionalSeconds(result->time_to_90_s)},
                         {"time_to_95_s", OptionalSeconds(result->time_to_95_s)},
                         {"collisions", result->collisions},
+                        {"contacts", contacts},
                         {"uncertain_resolved", result->uncertain_resolved},
                         {"uncertain_total", result->uncertain_total},
                         {"face_segments", result->face_segments}});
