@@ -10,6 +10,8 @@ namespace {
 
 const Eigen::Vector3f kDarkGrey(0.04f, 0.04f, 0.045f);
 const Eigen::Vector3f kCargoColor(0.35f, 0.2f, 0.08f);
+// Spacing of the footprints checked along a vehicle's route when it looks out for AGVs, metres.
+constexpr double kLookAheadSampleM = 0.25;
 
 // A cuboid given in the vehicle frame (x forward from the footprint centre, z up from the floor).
 void AddPart(const Pose2& pose, double x, double y, double z_min, double lx, double ly, double lz,
@@ -115,15 +117,16 @@ double Traffic::ProfileSpeed(const VehicleScript& s, double time_s) {
                            (1.0 + s.speed_variation * std::sin(2.0 * M_PI * time_s / s.speed_period_s + s.phase_rad)));
 }
 
-bool Traffic::AgvAhead(const Pose2& pose, const Eigen::Vector3d& size_m, double distance_m,
-                       absl::Span<const Footprint> agvs) {
-  Footprint ahead;
-  ahead.length_m = size_m.x() + distance_m;
-  ahead.width_m = size_m.y();
-  ahead.yaw_rad = pose.yaw_rad;
-  ahead.center_m = pose.Apply(Eigen::Vector2d(0.5 * distance_m, 0.0));
-  for (const Footprint& agv : agvs) {
-    if (FootprintsOverlap(ahead, agv)) return true;
+bool Traffic::AgvAhead(const Vehicle& v, double s_m, double distance_m, absl::Span<const Footprint> agvs) {
+  // The footprints the vehicle will sweep along its route (turns included), one per sample.
+  const int samples = 1 + static_cast<int>(std::ceil(distance_m / kLookAheadSampleM));
+  for (int k = 0; k <= samples; ++k) {
+    const Pose2 pose = PoseOnPath(v, s_m + v.direction * distance_m * k / samples);
+    const Footprint footprint{Eigen::Vector2d(pose.x_m, pose.y_m), v.script.size_m.x(), v.script.size_m.y(),
+                              pose.yaw_rad};
+    for (const Footprint& agv : agvs) {
+      if (FootprintsOverlap(footprint, agv)) return true;
+    }
   }
   return false;
 }
@@ -133,7 +136,7 @@ void Traffic::Step(double time_s, double dt_s, absl::Span<const Footprint> agvs)
     const VehicleScript& s = v.script;
     const double braking_distance_m = v.speed_mps * v.speed_mps / (2.0 * options_.braking_mps2);
     double speed = v.speed_mps;
-    if (AgvAhead(v.pose, s.size_m, options_.yield_distance_m + braking_distance_m, agvs)) {
+    if (AgvAhead(v, v.s_m, options_.yield_distance_m + braking_distance_m, agvs)) {
       speed = std::max(0.0, speed - options_.braking_mps2 * dt_s);
     } else {
       const double wanted = ProfileSpeed(s, time_s);
@@ -142,7 +145,7 @@ void Traffic::Step(double time_s, double dt_s, absl::Span<const Footprint> agvs)
     }
     const double next_s = v.s_m + v.direction * speed * dt_s;
     const Pose2 next_pose = PoseOnPath(v, next_s);
-    if (speed > 0.0 && AgvAhead(next_pose, s.size_m, options_.stop_distance_m, agvs)) speed = 0.0;
+    if (speed > 0.0 && AgvAhead(v, next_s, options_.stop_distance_m, agvs)) speed = 0.0;
     const double previous_yaw = v.pose.yaw_rad;
     v.speed_mps = speed;
     if (speed == 0.0) {

@@ -4,8 +4,9 @@
 // The other moving vehicles (forklifts, tuggers, carts) of the warehouse: each follows its scripted closed
 // route (world.h VehicleScript) with its speed profile, and yields to AGVs. Speed changes are bounded by the
 // acceleration and braking limits, as on a real truck, so the ground-truth velocity is always the motion the
-// vehicle makes: while an AGV lies within the yield distance plus the braking distance ahead of it, the
-// vehicle brakes; an AGV within the stop distance ahead (one that stepped into its path) stops it at once.
+// vehicle makes: while an AGV lies within the yield distance plus the braking distance ahead of it along its
+// route (the footprints it will sweep, so also round a corner), the vehicle brakes; an AGV within the stop
+// distance ahead (one that stepped into its path) stops it at once.
 // After standing still for `reverse_after_s` it turns round and drives its loop the other way (so head-on
 // meetings in an aisle resolve). Scripted vehicles do not avoid each other.
 //
@@ -87,9 +88,9 @@ class Traffic {
   static Pose2 PoseOnPath(const Vehicle& v, double s_m);
   // The script's speed at `time_s`, before yielding.
   static double ProfileSpeed(const VehicleScript& script, double time_s);
-  // True when an AGV footprint overlaps the vehicle's footprint at `pose` stretched forwards by `distance_m`.
-  static bool AgvAhead(const Pose2& pose, const Eigen::Vector3d& size_m, double distance_m,
-                       absl::Span<const Footprint> agvs);
+  // True when an AGV footprint overlaps one of the vehicle's footprints along its route from arc length s_m
+  // to distance_m further on (in its direction of travel): the space it is about to sweep, turns included.
+  static bool AgvAhead(const Vehicle& v, double s_m, double distance_m, absl::Span<const Footprint> agvs);
 
   TrafficOptions options_;
   std::vector<Vehicle> vehicles_;

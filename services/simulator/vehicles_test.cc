@@ -80,6 +80,44 @@ TEST(TrafficTest, AVehicleBrakesWithinItsLimitsForAnAgvInItsPathAndItsVelocityIs
   EXPECT_LE(front_gap_m, options.yield_distance_m + 0.5);
 }
 
+// A truck about to turn a corner yields to an AGV standing round the corner, off its straight-ahead line: it
+// looks along its route, not only along its heading (a tugger used to cut a corner into the AGV's side).
+TEST(TrafficTest, AVehicleYieldsToAnAgvRoundTheCornerOfItsRoute) {
+  Warehouse warehouse;
+  warehouse.route_corner_radius_m = 2.0;
+  VehicleScript script;
+  script.id = 7;
+  script.kind = VehicleKind::kTugger;
+  script.size_m = Eigen::Vector3d(1.8, 0.95, 1.5);
+  script.route_waypoints = {{0.0, 0.0}, {12.0, 0.0}, {12.0, 12.0}, {0.0, 12.0}};
+  script.start_s_m = 6.0;  // at (6, 0), heading +x, the left turn at (12, 0) ahead
+  script.base_speed_mps = 1.5;
+  warehouse.vehicles = {script};
+  auto traffic = Traffic::Create(warehouse, TrafficOptions{});
+  ASSERT_TRUE(traffic.ok()) << traffic.status();
+  // An AGV on the next leg, 3 m up from the corner: 2.4 m left of the truck's straight-ahead line.
+  const Footprint agv{Eigen::Vector2d(12.0, 3.0), 2.0, 1.0, M_PI_2};
+  const std::vector<Footprint> agvs = {agv};
+  constexpr double kDtS = 0.02;
+  for (int i = 0; i < 500; ++i) {
+    traffic->Step(i * kDtS, kDtS, agvs);
+    const VehicleState now = traffic->States()[0];
+    const Footprint body{Eigen::Vector2d(now.pose.x_m, now.pose.y_m), now.size_m.x(), now.size_m.y(),
+                         now.pose.yaw_rad};
+    ASSERT_FALSE(FootprintsOverlap(body, agv)) << "step " << i;
+    // It keeps the stop distance to the AGV along its route: the footprint 0.5 m ahead stays clear too.
+    const Eigen::Vector2d ahead = Eigen::Vector2d(now.pose.x_m, now.pose.y_m) +
+                                  0.5 * Eigen::Vector2d(std::cos(now.pose.yaw_rad), std::sin(now.pose.yaw_rad));
+    EXPECT_FALSE(FootprintsOverlap(Footprint{ahead, now.size_m.x(), now.size_m.y(), now.pose.yaw_rad}, agv))
+        << "step " << i;
+  }
+  EXPECT_EQ(traffic->States()[0].velocity_mps.norm(), 0.0);
+  // It stopped at the start of the turn, about the yield distance short of the AGV along its route (3.2 m
+  // centre to centre); looking along its heading only, it went on into the turn and stopped 2.4 m away.
+  const VehicleState end = traffic->States()[0];
+  EXPECT_GE((agv.center_m - Eigen::Vector2d(end.pose.x_m, end.pose.y_m)).norm(), 3.0);
+}
+
 TEST(TrafficTest, RefusesNonPositiveAccelerationLimits) {
   auto warehouse = GenerateWarehouse(6, WarehousePreset::kMedium);
   ASSERT_TRUE(warehouse.ok());
