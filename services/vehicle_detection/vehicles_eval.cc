@@ -303,7 +303,6 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
         if (it == visibility.end() || it->second.points < kMinObservedPoints) continue;
         ++observed;
         if (matched[j]) ++observed_found;
-        std::fprintf(stderr, "OBS scan %d id %d m %d v %.2f d %.2f pts %d static %d cons %d me %d conf %d tent %d\n", processed-1, moving[j]->id, (int)matched[j], moving[j]->velocity_mps.norm(), std::hypot(moving[j]->pose.x_m - frame.localization_pose.x_m, moving[j]->pose.y_m - frame.localization_pose.y_m), it->second.points, result->statistics.dropped_as_static, result->statistics.rejected_by_consistency, result->statistics.rejected_by_motion_evidence, result->statistics.confirmed_tracks, result->statistics.tentative_tracks);
         if (std::hypot(moving[j]->pose.x_m - frame.localization_pose.x_m,
                        moving[j]->pose.y_m - frame.localization_pose.y_m) <= kNearRangeM) {
           ++near;
