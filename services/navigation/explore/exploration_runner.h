@@ -38,8 +38,9 @@ struct ExplorationRunResult {
   // Per step: the pose before the step and the action chosen (for looking at where a policy stalls).
   std::vector<Pose2> poses;
   std::vector<int> actions;
-  // The 3D runs' contacts, one per refused move (empty in 2D): when, what was hit (the simulator's
-  // CollisionTargetName: "static", "box", "vehicle", "agv", "out_of_bounds") and its id (-1: static structure).
+  // The 3D runs' contacts, as counted in `collisions` (the first refused move of each run of them; empty in
+  // 2D): when, what was hit (the simulator's CollisionTargetName: "static", "box", "vehicle", "agv",
+  // "out_of_bounds") and its id (-1: static structure).
   struct Contact {
     double stamp_s = 0.0;
     std::string target;
