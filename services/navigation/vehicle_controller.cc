@@ -133,14 +133,16 @@ ControlOutput VehicleController::Tick(double now_s) {
       break;
     case Mode::kExplore:
       if (sensing_fresh && policy_) {
-        const std::array<bool, kinematics::kNumDiscreteActions> safety_allowed =
-            safety_->AllowedActions(pose_, obstacles_vehicle_, vehicles_);
-        const bool hold = explore_action_ >= 0 && safety_allowed[explore_action_] &&
-                          now_s - explore_action_stamp_s_ < options_.policy_decision_period_s;
+        // Holding needs the monitor's verdict on the held action only; a new choice needs it on all 15.
+        const bool hold = explore_action_ >= 0 &&
+                          now_s - explore_action_stamp_s_ < options_.policy_decision_period_s &&
+                          safety_->Check(explore_action_, pose_, obstacles_vehicle_, vehicles_).action >= 0;
         if (hold) {
           proposed = explore_action_;
           break;
         }
+        const std::array<bool, kinematics::kNumDiscreteActions> safety_allowed =
+            safety_->AllowedActions(pose_, obstacles_vehicle_, vehicles_);
         const EgoImage ego = BuildEgoImageLocked();
         ExplorationInput input;
         input.ego = &ego;
