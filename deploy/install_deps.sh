@@ -18,6 +18,8 @@ PACKAGES=(
   libtorch-dev
   # speech
   libpocketsphinx-dev libsphinxbase-dev pocketsphinx pocketsphinx-en-us espeak-ng sox
+  # speech: acoustic adaptation tool only (services/speech_intent/adapt)
+  sphinxtrain sphinxbase-utils
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev python3 python3-onnx python3-numpy python3-yaml
 )

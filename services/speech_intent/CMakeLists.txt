@@ -18,6 +18,8 @@ rackscan_add_library(rackscan_speech
   SOURCES audio.cc command_listener.cc endpointer.cc intent.cc intent_grammar.cc manifest_evaluation.cc pocketsphinx_recognizer.cc
   DEPS absl::status absl::statusor absl::strings absl::span)
 target_link_libraries(rackscan_speech PRIVATE rackscan_speech_pocketsphinx)
+target_compile_definitions(rackscan_speech PRIVATE
+  RACKSCAN_SPEECH_ADAPTED_MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/model/espeak_map")
 
 rackscan_add_eval(rackscan_speech_eval
   SOURCES speech_eval.cc
@@ -28,4 +30,5 @@ rackscan_add_test(speech_endpointer_test SOURCES endpointer_test.cc DEPS racksca
 rackscan_add_test(speech_intent_grammar_test SOURCES intent_grammar_test.cc DEPS rackscan_speech LABEL unit)
 # Generates a small espeak-ng/sox test set in a temporary folder and decodes it with PocketSphinx.
 rackscan_add_test(speech_recognizer_test SOURCES speech_recognizer_test.cc DEPS rackscan_speech LABEL integration TIMEOUT 300)
+add_subdirectory(adapt)
 add_subdirectory(service)

@@ -1,19 +1,23 @@
 #!/usr/bin/env bash
 # Builds a synthetic speech-command test set with espeak-ng and sox.
 #
-#   make_testset.sh [--split tune|test|small] [--wake "hey forklift"] OUT_DIR
+#   make_testset.sh [--split tune|test|adapt|small] [--wake "hey forklift"] OUT_DIR
 #
 # Writes OUT_DIR/wav/*.wav (16 kHz mono s16le) and manifests, one line per utterance,
 # `wav_path<TAB>expected_intent<TAB>slots` (paths relative to OUT_DIR, NONE for speech that must be rejected,
 # slots `name=value;...`):
 #   OUT_DIR/manifest.tsv           every utterance
 #   OUT_DIR/manifest_snr20.tsv     ... and one per signal-to-noise ratio (20, 10 and 5 dB)
+#   OUT_DIR/transcripts.tsv        `wav_path<TAB>words said`, for acoustic adaptation (adapt/train_mllr.sh)
 #
 # Splits (voices never overlap between tune and test, nor do the distractors):
 #   tune   voices en-us, en-gb, en-us+f3, en-gb+m3; speeds 140 and 175 wpm; the tune distractors.
 #          Use it to choose thresholds.
 #   test   voices en-gb-scotland, en-029, en-us-nyc, en-gb-x-rp+f4, en-gb-x-gbclan+m7; speeds 130 and 185 wpm;
 #          the test distractors (bed, marvin, sheila, happy, ...). Use it to report figures.
+#   adapt  voices en-gb-x-gbcwmd (+f2, +m4), en-us+m1, en-us+m6, en-us+f2, en-us+klatt2, en-gb+f1, en-gb+f5,
+#          en-gb+m5 (no voice or variant of the tune or test splits); speeds 150 and 165 wpm; 20 and 10 dB; every command and the adapt sentences, which cover the
+#          English phones. Acoustic adaptation only (adapt/train_map.sh).
 #   small  a few dozen utterances for ctest: 14 commands and 8 distractors, voice en-gb-scotland at
 #          160 wpm, 20 dB only.
 # With --wake PHRASE every command is said after PHRASE (open microphone), and each command is also said
@@ -38,7 +42,7 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 if [[ -z "$out" ]]; then
-  echo "usage: make_testset.sh [--split tune|test|small] [--wake PHRASE] OUT_DIR" >&2
+  echo "usage: make_testset.sh [--split tune|test|adapt|small] [--wake PHRASE] OUT_DIR" >&2
   exit 2
 fi
 for tool in espeak-ng sox; do
@@ -132,6 +136,20 @@ we need more tape for these boxes
 could you call the office
 EOF
 )
+# Phonetically varied sentences for acoustic adaptation; none holds a tune or test distractor.
+sentences_adapt=$(cat <<'EOF'
+the quick brown fox jumps over the lazy dog
+she sells sea shells by the sea shore
+put the red pallet on the upper shelf
+a large truck is waiting at the loading dock
+check the labels on aisle four before lunch
+the forklift battery needs charging every night
+we shipped twelve cartons of juice to the north depot
+how much wood would a woodchuck chuck
+the yellow jacket hangs behind the office door
+measure the width of each rack with a laser
+EOF
+)
 distractors_small=$(cat <<'EOF'
 bed
 marvin
@@ -149,9 +167,12 @@ case "$split" in
         commands="$commands_all"; distractors="$distractors_tune" ;;
   test) voices=(en-gb-scotland en-029 en-us-nyc en-gb-x-rp+f4 en-gb-x-gbclan+m7); speeds=(130 185); snrs=(20 10 5)
         commands="$commands_all"; distractors="$distractors_test" ;;
+  adapt) voices=(en-gb-x-gbcwmd en-gb-x-gbcwmd+f2 en-us+m1 en-gb+f5 en-us+klatt2 en-us+m6 en-gb+f1 en-gb-x-gbcwmd+m4 en-us+f2 en-gb+m5)
+         speeds=(150 165); snrs=(20 10)
+         commands="$commands_all"; distractors="$sentences_adapt" ;;
   small) voices=(en-gb-scotland); speeds=(160); snrs=(20)
          commands="$commands_small"; distractors="$distractors_small" ;;
-  *) echo "make_testset.sh: --split must be tune, test or small" >&2; exit 2 ;;
+  *) echo "make_testset.sh: --split must be tune, test, adapt or small" >&2; exit 2 ;;
 esac
 
 mkdir -p "$out/wav"
@@ -167,6 +188,7 @@ pink_rms=$(rms_of "$tmp/pink.wav")
 brown_rms=$(rms_of "$tmp/brown.wav")
 
 : > "$out/manifest.tsv"
+: > "$out/transcripts.tsv"
 for snr in "${snrs[@]}"; do : > "$out/manifest_snr${snr}.tsv"; done
 
 # items: text<TAB>intent<TAB>slots
@@ -200,6 +222,7 @@ while IFS=$'\t' read -r text intent slots; do
           line="wav/$name	$expect	$slot"
           printf '%s\n' "$line" >> "$out/manifest.tsv"
           printf '%s\n' "$line" >> "$out/manifest_snr${snr}.tsv"
+          printf 'wav/%s\t%s\n' "$name" "$say" >> "$out/transcripts.tsv"
         done
       done
     done

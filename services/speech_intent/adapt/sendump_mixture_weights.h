@@ -1,0 +1,46 @@
+#ifndef RACKSCAN_SERVICES_SPEECH_INTENT_ADAPT_SENDUMP_MIXTURE_WEIGHTS_H_
+#define RACKSCAN_SERVICES_SPEECH_INTENT_ADAPT_SENDUMP_MIXTURE_WEIGHTS_H_
+
+// The mixture weights of a PocketSphinx acoustic model, between the two files that hold them:
+// - `sendump`, PocketSphinx's 8-bit quantised form (the only one Debian's pocketsphinx-en-us ships), and
+// - `mixture_weights`, sphinxtrain's float32 "s3" form, which its `bw` and `map_adapt` need to adapt a model.
+// sphinxtrain's own converter (python/cmusphinx/sendump.py) is Python 2 and does not run on Debian 12.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+
+namespace rackscan::speech {
+
+// Mixture weights, weight(senone, feature stream, density); each (senone, stream) row sums to 1.
+struct MixtureWeights {
+  int senones = 0;
+  int streams = 0;
+  int densities = 0;
+  // Row-major [senone][stream][density].
+  std::vector<float> weights;
+
+  float At(int senone, int stream, int density) const {
+    return weights[(static_cast<size_t>(senone) * streams + stream) * densities + density];
+  }
+};
+
+// Reads a PocketSphinx sendump file (the header-described form with `feature_count`, `mixw_shift` and
+// `cluster_count 0`). A stored byte q means weight 1.0001^-(q << mixw_shift), PocketSphinx's log base and
+// shift. Rows are renormalised to sum to 1 (quantisation leaves them a little off). INVALID_ARGUMENT naming
+// the file for anything that is not such a file (clustered sendumps are refused: PocketSphinx's en-us has none).
+absl::StatusOr<MixtureWeights> ReadSendump(const std::string& path);
+
+// Writes sphinxtrain's s3 `mixture_weights` file (header, byte-order magic, dimensions, float32 data,
+// checksum), the form `bw -hmmdir` and `map_adapt -mixwfn` read.
+absl::Status WriteS3MixtureWeights(const MixtureWeights& mixture_weights, const std::string& path);
+
+// Reads that s3 form back (for tests and checks); verifies the checksum when the header announces one.
+absl::StatusOr<MixtureWeights> ReadS3MixtureWeights(const std::string& path);
+
+}  // namespace rackscan::speech
+
+#endif  // RACKSCAN_SERVICES_SPEECH_INTENT_ADAPT_SENDUMP_MIXTURE_WEIGHTS_H_
