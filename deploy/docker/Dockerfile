@@ -111,6 +111,8 @@ RUN apt-get update -q \
       libspdlog1.10 libfmt9 libcpp-httplib0.11 libpocketsphinx3 libsphinxbase3 pocketsphinx-en-us \
  && rm -rf /var/lib/apt/lists/*
 COPY --from=build /src/build/bin/rackscan-speech-intent /usr/local/bin/rackscan-speech-intent
+# The shipped acoustic adaptation is found through a path compiled into the binary (the build stage's source tree).
+COPY --from=build /src/services/speech_intent/model /src/services/speech_intent/model
 COPY --from=build /src/deploy/config/speech_intent.pbtxt /etc/rackscan/speech_intent.pbtxt
 RUN ! ldd /usr/local/bin/rackscan-speech-intent | grep 'not found'
 USER 10001:10001

@@ -101,6 +101,13 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
     for (const std::string& f : {hmm + "/mdef", hmm + "/means", dict}) {
       if (!FileExists(f)) missing.push_back(f);
     }
+    const std::string means = options_.adapted_model_dir + "/means";
+    const std::string variances = options_.adapted_model_dir + "/variances";
+    if (!options_.adapted_model_dir.empty()) {
+      for (const std::string& f : {means, variances}) {
+        if (!FileExists(f)) missing.push_back(f);
+      }
+    }
     if (!missing.empty()) {
       return absl::FailedPreconditionError(absl::StrCat("PocketSphinx model files missing: ", absl::StrJoin(missing, ", "),
                                                         " (install pocketsphinx-en-us or set model_dir)"));
@@ -147,6 +154,10 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
     const std::string top_n = std::to_string(options_.top_n_gaussians);
     config_ = cmd_ln_init(nullptr, ps_args(), TRUE, "-hmm", hmm.c_str(), "-dict", dict_path, "-cmn", "batch",
                           "-remove_silence", "no", "-topn", top_n.c_str(), "-logfn", "/dev/null", nullptr);
+    if (config_ != nullptr && !options_.adapted_model_dir.empty()) {
+      cmd_ln_set_str_r(config_, "-mean", means.c_str());
+      cmd_ln_set_str_r(config_, "-var", variances.c_str());
+    }
     if (config_ == nullptr) {
       unlink(dict_path);
       return absl::InternalError("PocketSphinx rejected its configuration");
@@ -159,9 +170,13 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
     if (ps_set_jsgf_string(decoder_, kGrammarSearch, jsgf_.c_str()) != 0) {
       return absl::InternalError("PocketSphinx rejected the generated JSGF grammar");
     }
-    if (options_.rejection == RejectionMethod::kPhoneLoopRatio &&
-        ps_set_jsgf_string(decoder_, kPhoneSearch, PhoneLoopJsgf().c_str()) != 0) {
-      return absl::InternalError("PocketSphinx rejected the phone-loop grammar");
+    if (options_.rejection == RejectionMethod::kPhoneLoopRatio) {
+      // The phone loop's own language weight, read by PocketSphinx when the search is made.
+      const double grammar_lw = cmd_ln_float32_r(config_, "-lw");
+      cmd_ln_set_float32_r(config_, "-lw", options_.phone_loop_language_weight);
+      const int rc = ps_set_jsgf_string(decoder_, kPhoneSearch, PhoneLoopJsgf().c_str());
+      cmd_ln_set_float32_r(config_, "-lw", grammar_lw);
+      if (rc != 0) return absl::InternalError("PocketSphinx rejected the phone-loop grammar");
     }
     wake_words_ = IntentGrammar::NormalizeWords(options_.wake_phrase);
     return absl::OkStatus();
@@ -309,6 +324,8 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
 
 }  // namespace
 
+std::string DefaultAdaptedModelDir() { return RACKSCAN_SPEECH_ADAPTED_MODEL_DIR; }
+
 absl::Status ValidateRecognizerOptions(const RecognizerOptions& o) {
   auto bad = [](const char* field, const char* why) {
     return absl::InvalidArgumentError(absl::StrCat("RecognizerOptions.", field, " ", why));
@@ -317,6 +334,9 @@ absl::Status ValidateRecognizerOptions(const RecognizerOptions& o) {
   if (!(o.min_confidence >= 0.0 && o.min_confidence <= 1.0)) return bad("min_confidence", "must be within 0..1");
   if (!(o.stop_min_confidence >= 0.0 && o.stop_min_confidence <= 1.0)) return bad("stop_min_confidence", "must be within 0..1");
   if (o.top_n_gaussians < 1 || o.top_n_gaussians > 8) return bad("top_n_gaussians", "must be within 1..8");
+  if (!(o.phone_loop_language_weight > 0.0) || !std::isfinite(o.phone_loop_language_weight)) {
+    return bad("phone_loop_language_weight", "must be > 0");
+  }
   if (!(o.score_units_per_confidence_nat > 0.0) || !std::isfinite(o.score_units_per_confidence_nat)) {
     return bad("score_units_per_confidence_nat", "must be > 0");
   }

@@ -1,7 +1,9 @@
 // rackscan-eval speech --manifest FILE.tsv [--json] [--wake-phrase "hey forklift"] [--min-confidence 0.5]
-//     [--stop-min-confidence 0.35] [--model-dir DIR] [--no-baseline] [--scores FILE.tsv]
+//     [--stop-min-confidence 0.35] [--model-dir DIR] [--adapted-model DIR|none] [--phone-loop-lw 0.5]
+//     [--no-baseline] [--scores FILE.tsv]
 //
-// Scores the speech-command recognizer (phone-loop rejection) and the plain-grammar PocketSphinx baseline on a
+// Scores the speech-command recognizer (adapted model, phone-loop rejection) and the plain-grammar PocketSphinx
+// baseline (the model as installed, no rejection) on a
 // manifest written by services/speech_intent/testdata/make_testset.sh. Prints intent_accuracy,
 // slot_accuracy, false_accept_rate and real_time_factor for both; with --json the last stdout line is one JSON
 // object. --scores writes one line per utterance (path, expected, got, confidence, hypothesis) for tuning.
@@ -53,6 +55,9 @@ int RunSpeechEval(const eval::EvalArgs& args) {
   const std::string scores_path = args.GetString("scores", "");
   RecognizerOptions options;
   options.model_dir = args.GetString("model-dir", options.model_dir);
+  options.adapted_model_dir = args.GetString("adapted-model", options.adapted_model_dir);
+  if (options.adapted_model_dir == "none") options.adapted_model_dir.clear();
+  absl::StatusOr<double> loop_lw = args.GetDouble("phone-loop-lw", options.phone_loop_language_weight);
   options.wake_phrase = args.GetString("wake-phrase", "");
   absl::StatusOr<double> min_conf = args.GetDouble("min-confidence", options.min_confidence);
   const std::string rejection = "phone_loop_ratio";
@@ -65,7 +70,7 @@ int RunSpeechEval(const eval::EvalArgs& args) {
   }
   absl::StatusOr<double> stop_conf = args.GetDouble("stop-min-confidence", options.stop_min_confidence);
   for (const absl::Status& s :
-       {min_conf.status(), stop_conf.status(), args.Finish()}) {
+       {min_conf.status(), stop_conf.status(), loop_lw.status(), args.Finish()}) {
     if (!s.ok()) {
       std::cerr << "rackscan-eval speech: " << s.message() << "\n";
       return 2;
@@ -78,6 +83,7 @@ int RunSpeechEval(const eval::EvalArgs& args) {
   }
   options.min_confidence = *min_conf;
   options.stop_min_confidence = *stop_conf;
+  options.phone_loop_language_weight = *loop_lw;
 
   absl::StatusOr<std::vector<ManifestEntry>> entries = ReadManifest(manifest_path);
   if (!entries.ok()) {
@@ -122,9 +128,12 @@ int RunSpeechEval(const eval::EvalArgs& args) {
   report["min_confidence"] = options.min_confidence;
   report["stop_min_confidence"] = options.stop_min_confidence;
   report["wake_phrase"] = options.wake_phrase;
+  report["adapted_model_dir"] = options.adapted_model_dir.empty() ? "none" : options.adapted_model_dir;
+  report["phone_loop_language_weight"] = options.phone_loop_language_weight;
   if (!no_baseline) {
     RecognizerOptions baseline = options;
     baseline.rejection = RejectionMethod::kNone;
+    baseline.adapted_model_dir.clear();  // Plain PocketSphinx: the model as installed.
     std::vector<ManifestOutcome> baseline_outcomes;
     absl::StatusOr<ManifestScore> b = run(baseline, "plain-grammar baseline", &baseline_outcomes);
     if (!b.ok()) {
@@ -133,6 +142,7 @@ int RunSpeechEval(const eval::EvalArgs& args) {
     }
     report["baseline"] = ScoreJson(*b);
     report["baseline"]["rejection"] = "none";
+    report["baseline"]["adapted_model_dir"] = "none";
   }
   if (json) {
     std::cout << report.dump() << std::endl;

@@ -19,6 +19,10 @@ namespace rackscan::speech {
 // Where Debian's pocketsphinx-en-us puts the model.
 inline constexpr char kDefaultPocketSphinxModelDir[] = "/usr/share/pocketsphinx/model/en-us";
 
+// The shipped MAP adaptation of the en-us model (services/speech_intent/model/espeak_map, made by
+// adapt/train_map.sh from the espeak-ng voices of the `adapt` split).
+std::string DefaultAdaptedModelDir();
+
 // How out-of-grammar speech is rejected.
 enum class RejectionMethod {
   // Baseline: plain PocketSphinx with the JSGF grammar; any hypothesis the grammar search returns is
@@ -43,6 +47,9 @@ enum class ConfidenceMeasure {
 struct RecognizerOptions {
   // Folder with the acoustic model (`en-us/`), `cmudict-en-us.dict` and `en-us-phone.lm.bin`.
   std::string model_dir = kDefaultPocketSphinxModelDir;
+  // Folder with MAP-adapted `means` and `variances` of the en-us model (adapt/train_map.sh), used in place of
+  // the model's own by both passes; empty: the model as installed.
+  std::string adapted_model_dir = DefaultAdaptedModelDir();
   RejectionMethod rejection = RejectionMethod::kPhoneLoopRatio;
   ConfidenceMeasure confidence_measure = ConfidenceMeasure::kUtterance;
   // Open microphone: the words that must start every command ("hey forklift"); empty for push-to-talk.
@@ -58,6 +65,10 @@ struct RecognizerOptions {
   // difference of PocketSphinx acoustic scores (decoder log units) between the command grammar path and the
   // phone loop. Larger values give confidences closer to 1.
   double score_units_per_confidence_nat = 10.0;
+  // Language weight of the phone-loop search (the grammar search keeps PocketSphinx's 6.5). Low, so that the
+  // loop's path is the acoustically best phone string rather than the one with the fewest phones: that is the
+  // denominator the likelihood ratio needs. 0.5 was chosen on the tune split (services/speech_intent/README.md).
+  double phone_loop_language_weight = 0.5;
   // Shortest utterance the recognizer looks at, seconds; shorter audio is NONE without decoding.
   double min_utterance_s = 0.1;
   // Longest utterance accepted, seconds; longer audio is INVALID_ARGUMENT (endpoint it first).

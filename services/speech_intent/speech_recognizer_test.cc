@@ -52,6 +52,9 @@ class SpeechRecognizerTest : public ::testing::Test {
     RecognizerOptions o;
     o.rejection = rejection;
     o.wake_phrase = wake;
+    return MakeRecognizer(o);
+  }
+  static std::unique_ptr<SpeechRecognizer> MakeRecognizer(const RecognizerOptions& o) {
     absl::StatusOr<std::unique_ptr<SpeechRecognizer>> r = CreatePocketSphinxRecognizer(o, *grammar_);
     EXPECT_TRUE(r.ok()) << r.status();
     return r.ok() ? std::move(*r) : nullptr;
@@ -78,19 +81,39 @@ TEST_F(SpeechRecognizerTest, RecognisesCommandsAndRejectsDistractors) {
   ASSERT_TRUE(score.ok()) << score.status();
   EXPECT_EQ(score->commands, 14);
   EXPECT_EQ(score->rejections_expected, 8);
-  // Measured on this set (en-gb-scotland, 160 wpm, 20 dB): 9 of 14 intents right, 2 of 8 distractors
-  // accepted; the plain-grammar baseline accepts 6 of 8 (see README.md, Performance).
-  EXPECT_GE(score->intents_correct, 8);
-  EXPECT_GE(score->slots_correct, 8);
-  EXPECT_LE(score->false_accepts, 2);
+  // Measured on this set (en-gb-scotland, 160 wpm, 20 dB) with the shipped adaptation: 11 of 14 intents and
+  // slots right, no distractor accepted (8 of 14 and 1 of 8 with the model as installed); the plain-grammar
+  // baseline accepts 5 of 8 (see README.md, Performance).
+  EXPECT_GE(score->intents_correct, 10);
+  EXPECT_GE(score->slots_correct, 10);
+  EXPECT_LE(score->false_accepts, 1);
 }
 
 TEST_F(SpeechRecognizerTest, PlainGrammarBaselineAcceptsMostDistractors) {
-  std::unique_ptr<SpeechRecognizer> baseline = MakeRecognizer(RejectionMethod::kNone);
+  RecognizerOptions plain;
+  plain.rejection = RejectionMethod::kNone;
+  plain.adapted_model_dir.clear();
+  std::unique_ptr<SpeechRecognizer> baseline = MakeRecognizer(plain);
   ASSERT_NE(baseline, nullptr);
   absl::StatusOr<ManifestScore> score = ScoreManifest(Entries(*dir_ + "/manifest.tsv"), *baseline);
   ASSERT_TRUE(score.ok()) << score.status();
   EXPECT_GE(score->false_accepts, 5);  // What the phone-loop rejection is there to fix.
+}
+
+TEST_F(SpeechRecognizerTest, TheShippedAdaptationRecognisesMoreCommandsThanTheModelAsInstalled) {
+  RecognizerOptions installed;
+  installed.adapted_model_dir.clear();
+  std::unique_ptr<SpeechRecognizer> plain = MakeRecognizer(installed);
+  std::unique_ptr<SpeechRecognizer> adapted = MakeRecognizer(RecognizerOptions());
+  ASSERT_TRUE(plain != nullptr && adapted != nullptr);
+  const std::vector<ManifestEntry> entries = Entries(*dir_ + "/manifest.tsv");
+  absl::StatusOr<ManifestScore> before = ScoreManifest(entries, *plain);
+  absl::StatusOr<ManifestScore> after = ScoreManifest(entries, *adapted);
+  ASSERT_TRUE(before.ok() && after.ok());
+  // The small set's voice (en-gb-scotland) is not one the adaptation was made from.
+  EXPECT_GT(after->intents_correct, before->intents_correct)
+      << "installed " << before->intents_correct << ", adapted " << after->intents_correct << " of 14";
+  EXPECT_LE(after->false_accepts, before->false_accepts + 1);
 }
 
 TEST_F(SpeechRecognizerTest, RecognisesStopAndLeftWithSlots) {
@@ -167,6 +190,20 @@ TEST_F(SpeechRecognizerTest, RejectsEmptyAudioAndMissingModel) {
   absl::StatusOr<std::unique_ptr<SpeechRecognizer>> r = CreatePocketSphinxRecognizer(o, *grammar_);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
+
+  RecognizerOptions no_adaptation;
+  no_adaptation.adapted_model_dir = "/nonexistent/adaptation";
+  r = CreatePocketSphinxRecognizer(no_adaptation, *grammar_);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(r.status().message(), HasSubstr("/nonexistent/adaptation/means"));
+
+  RecognizerOptions bad_weight;
+  bad_weight.phone_loop_language_weight = 0.0;
+  r = CreatePocketSphinxRecognizer(bad_weight, *grammar_);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(r.status().message(), HasSubstr("phone_loop_language_weight"));
 }
 
 }  // namespace

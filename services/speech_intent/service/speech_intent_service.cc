@@ -22,6 +22,8 @@ constexpr double kDefaultMinConfidence = 0.5;
 constexpr double kDefaultStopMinConfidence = 0.3;
 constexpr char kRejectionPhoneLoop[] = "phone_loop";
 constexpr char kRejectionNone[] = "none";
+// adapted_model_dir value that turns the adaptation off.
+constexpr char kNoAdaptation[] = "none";
 constexpr double kDefaultMaxUtteranceS = 30.0;
 constexpr double kMaxMaxUtteranceS = 300.0;
 
@@ -51,6 +53,10 @@ absl::StatusOr<v1::SpeechIntentOptions> ResolveSpeechIntentOptions(v1::SpeechInt
   if (options.stop_min_confidence() == 0) options.set_stop_min_confidence(kDefaultStopMinConfidence);
   if (options.rejection().empty()) options.set_rejection(kRejectionPhoneLoop);
   if (options.max_utterance_s() == 0) options.set_max_utterance_s(kDefaultMaxUtteranceS);
+  if (options.adapted_model_dir().empty()) options.set_adapted_model_dir(DefaultAdaptedModelDir());
+  if (options.phone_loop_language_weight() == 0) {
+    options.set_phone_loop_language_weight(RecognizerOptions().phone_loop_language_weight);
+  }
 
   if (!(options.dispatch_deadline_s() > 0 && options.dispatch_deadline_s() <= kMaxDispatchDeadlineS)) {
     return absl::InvalidArgumentError(absl::StrCat("dispatch_deadline_s must be in (0, ", kMaxDispatchDeadlineS,
@@ -89,6 +95,8 @@ RecognizerOptions ToRecognizerOptions(const v1::SpeechIntentOptions& options, co
   r.min_confidence = options.min_confidence();
   r.stop_min_confidence = options.stop_min_confidence();
   r.max_utterance_s = options.max_utterance_s();
+  r.adapted_model_dir = options.adapted_model_dir() == kNoAdaptation ? "" : options.adapted_model_dir();
+  r.phone_loop_language_weight = options.phone_loop_language_weight();
   return r;
 }
 

@@ -22,6 +22,17 @@ TEST(ResolveSpeechIntentOptionsTest, FillsDocumentedDefaults) {
   EXPECT_EQ(options->rejection(), "phone_loop");
   EXPECT_EQ(options->min_confidence(), 0.5);
   EXPECT_EQ(options->stop_min_confidence(), 0.3);
+  EXPECT_EQ(options->adapted_model_dir(), DefaultAdaptedModelDir());
+  EXPECT_EQ(options->phone_loop_language_weight(), 0.5);
+  EXPECT_EQ(ToRecognizerOptions(*options, "").adapted_model_dir, DefaultAdaptedModelDir());
+}
+
+TEST(ResolveSpeechIntentOptionsTest, NoneTurnsTheAcousticAdaptationOff) {
+  v1::SpeechIntentOptions options;
+  options.set_adapted_model_dir("none");
+  absl::StatusOr<v1::SpeechIntentOptions> resolved = ResolveSpeechIntentOptions(options);
+  ASSERT_TRUE(resolved.ok()) << resolved.status();
+  EXPECT_EQ(ToRecognizerOptions(*resolved, "").adapted_model_dir, "");
 }
 
 TEST(ResolveSpeechIntentOptionsTest, RejectsOutOfRangeValuesNamingTheField) {
@@ -34,6 +45,9 @@ TEST(ResolveSpeechIntentOptionsTest, RejectsOutOfRangeValuesNamingTheField) {
   options = {};
   options.set_rejection("magic");
   EXPECT_THAT(ResolveSpeechIntentOptions(options).status().message(), HasSubstr("rejection"));
+  options = {};
+  options.set_phone_loop_language_weight(-1);
+  EXPECT_THAT(ResolveSpeechIntentOptions(options).status().message(), HasSubstr("phone_loop_language_weight"));
 }
 
 TEST(IntentDispatcherTest, ExplainsMissingAddressesInsteadOfFailing) {

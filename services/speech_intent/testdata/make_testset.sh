@@ -25,6 +25,7 @@
 #
 # Noise: pink noise (even lines) or brown noise (odd lines) cut from one 60 s recording made with `sox -R`
 # (repeatable random numbers) at an offset fixed by the line number, so the set is the same on every run.
+# Every sox call runs with -R (repeatable dither), so the set is byte-identical on every run.
 # SNR = RMS of the espeak-ng utterance / RMS of the added noise. 0.3 s of silence is padded on each side
 # before the noise is added.
 set -euo pipefail
@@ -183,7 +184,7 @@ noise_len_s=60
 sox -R -n -r 16000 -c 1 -b 16 "$tmp/pink.wav" synth "$noise_len_s" pinknoise
 sox -R -n -r 16000 -c 1 -b 16 "$tmp/brown.wav" synth "$noise_len_s" brownnoise
 
-rms_of() { sox "$1" -n stat 2>&1 | awk '/RMS +amplitude/ {print $3}'; }
+rms_of() { sox -R "$1" -n stat 2>&1 | awk '/RMS +amplitude/ {print $3}'; }
 pink_rms=$(rms_of "$tmp/pink.wav")
 brown_rms=$(rms_of "$tmp/brown.wav")
 
@@ -207,8 +208,8 @@ while IFS=$'\t' read -r text intent slots; do
         index=$((index + 1))
         espeak-ng -v "$voice" -s "$speed" -w "$tmp/raw.wav" "$say"
         # 16 kHz mono, peak at -3 dBFS so that adding noise does not clip, 0.3 s pads.
-        sox "$tmp/raw.wav" -r 16000 -c 1 -b 16 "$tmp/norm.wav" gain -n -3
-        sox "$tmp/norm.wav" "$tmp/speech.wav" pad 0.3 0.3
+        sox -R "$tmp/raw.wav" -r 16000 -c 1 -b 16 "$tmp/norm.wav" gain -n -3
+        sox -R "$tmp/norm.wav" "$tmp/speech.wav" pad 0.3 0.3
         speech_rms=$(rms_of "$tmp/norm.wav")
         duration=$(soxi -D "$tmp/speech.wav")
         for snr in "${snrs[@]}"; do
@@ -217,8 +218,8 @@ while IFS=$'\t' read -r text intent slots; do
             'BEGIN { o = ((i * 7.31 + s * 1.7) % (n - d - 1)); if (o < 0) o = 0; printf "%.3f", o }')
           gain=$(awk -v sr="$speech_rms" -v nr="$noise_rms" -v snr="$snr" 'BEGIN { printf "%.6f", sr / (nr * 10 ^ (snr / 20)) }')
           name=$(printf 'u%04d_snr%02d.wav' "$index" "$snr")
-          sox "$noise" "$tmp/noise.wav" trim "$offset" "$duration"
-          sox -m -v 1 "$tmp/speech.wav" -v "$gain" "$tmp/noise.wav" -b 16 "$out/wav/$name" 2>/dev/null
+          sox -R "$noise" "$tmp/noise.wav" trim "$offset" "$duration"
+          sox -R -m -v 1 "$tmp/speech.wav" -v "$gain" "$tmp/noise.wav" -b 16 "$out/wav/$name" 2>/dev/null
           line="wav/$name	$expect	$slot"
           printf '%s\n' "$line" >> "$out/manifest.tsv"
           printf '%s\n' "$line" >> "$out/manifest_snr${snr}.tsv"
