@@ -326,7 +326,8 @@ absl::StatusOr<std::unique_ptr<IntentGrammar>> IntentGrammar::Create(const Inten
   auto impl = std::make_unique<Impl>();
   std::map<std::string, int> rule_index;
   for (const RuleDefinition& r : definitions.rules) {
-    if (r.name.empty() || r.name == "command" || r.name == "wake" || absl::StartsWith(r.name, "intent_")) {
+    if (r.name.empty() || r.name == "command" || r.name == "wake" || r.name == "lone_word" ||
+        absl::StartsWith(r.name, "intent_")) {
       return absl::InvalidArgumentError(absl::StrCat("intent grammar: rule name '", r.name, "' is empty or reserved"));
     }
     if (!rule_index.emplace(r.name, static_cast<int>(rule_index.size())).second) {
@@ -464,7 +465,13 @@ Intent IntentGrammar::ParseText(absl::string_view text) const {
   return result;
 }
 
-std::string IntentGrammar::ToJsgf(absl::string_view wake_phrase, absl::string_view grammar_name) const {
+namespace {
+// The JSGF rule of the grammar words that are no command alone (reserved like "command" and "wake").
+constexpr char kLoneWordRule[] = "lone_word";
+}  // namespace
+
+std::string IntentGrammar::ToJsgf(absl::string_view wake_phrase, LoneWords lone_words_rule,
+                                  absl::string_view grammar_name) const {
   std::string out = absl::StrCat("#JSGF V1.0;\n\ngrammar ", grammar_name, ";\n\n");
   std::vector<std::string> intent_refs;
   for (const CompiledIntent& intent : impl_->intents) {
@@ -478,6 +485,16 @@ std::string IntentGrammar::ToJsgf(absl::string_view wake_phrase, absl::string_vi
     std::vector<std::string> alts;
     for (const CompiledAlternative& a : rule.alternatives) alts.push_back(impl_->ToJsgfText(a.node, true));
     absl::StrAppend(&out, "<", rule.name, "> = ", absl::StrJoin(alts, " | "), ";\n");
+  }
+  std::vector<std::string> lone_words;
+  if (lone_words_rule == LoneWords::kAsThemselves) {
+    for (const std::string& word : Vocabulary()) {
+      if (ParseText(word).type == IntentType::kNone) lone_words.push_back(word);
+    }
+  }
+  if (!lone_words.empty()) {
+    absl::StrAppend(&out, "<", kLoneWordRule, "> = ", absl::StrJoin(lone_words, " | "), ";\n");
+    intent_refs.push_back(absl::StrCat("<", kLoneWordRule, ">"));
   }
   const std::vector<std::string> wake = NormalizeWords(wake_phrase);
   if (wake.empty()) {

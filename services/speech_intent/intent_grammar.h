@@ -75,10 +75,19 @@ class IntentGrammar {
   // The lower-case words of ParseText's normalisation of `text`, for callers that strip a wake phrase.
   static std::vector<std::string> NormalizeWords(absl::string_view text);
 
-  // A JSGF grammar (V1.0) with one public rule <command> that accepts every phrase of every intent. When
-  // `wake_phrase` is not empty (open microphone) the public rule is `<wake> ( ... )`, so the wake phrase must
-  // come first. `grammar_name` must be a JSGF identifier.
-  std::string ToJsgf(absl::string_view wake_phrase = "", absl::string_view grammar_name = "rackscan_commands") const;
+  // Whether the recognition grammar also offers the grammar words that are no command alone ("three",
+  // "zone", "please") as one-word alternatives, each parsing to NONE.
+  enum class LoneWords {
+    kOmit,          // Only commands: plain PocketSphinx forces every utterance onto one (the baseline).
+    kAsThemselves,  // A lone "three" is heard as "three" and rejected, not forced onto "freeze".
+  };
+
+  // A JSGF grammar (V1.0) with one public rule <command> that accepts every phrase of every intent, and with
+  // LoneWords::kAsThemselves the rule <lone_word> beside them. When `wake_phrase` is not empty (open
+  // microphone) the public rule is `<wake> ( ... )`, so the wake phrase must come first. `grammar_name` must
+  // be a JSGF identifier.
+  std::string ToJsgf(absl::string_view wake_phrase = "", LoneWords lone_words = LoneWords::kOmit,
+                     absl::string_view grammar_name = "rackscan_commands") const;
 
 
   // Every word the grammar can produce, sorted, without duplicates (for dictionary checks).

@@ -3,12 +3,14 @@
 #include <memory>
 #include <string>
 
+#include "absl/strings/str_split.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 
 namespace rackscan::speech {
 namespace {
 
+using ::testing::Contains;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
@@ -120,6 +122,25 @@ TEST_F(IntentGrammarTest, JsgfHasOnePublicRuleAndEveryIntent) {
   EXPECT_THAT(jsgf, HasSubstr("<direction> = "));
   EXPECT_THAT(jsgf, HasSubstr("<intent_cancel> = "));
   EXPECT_THAT(jsgf, Not(HasSubstr("<wake>")));
+}
+
+TEST_F(IntentGrammarTest, JsgfOffersTheGrammarWordsThatAreNoCommandAloneAsThemselves) {
+  EXPECT_THAT(grammar_->ToJsgf(), Not(HasSubstr("<lone_word>")));
+  const std::string jsgf = grammar_->ToJsgf("", IntentGrammar::LoneWords::kAsThemselves);
+  const size_t start = jsgf.find("<lone_word> = ");
+  ASSERT_NE(start, std::string::npos);
+  const std::string rule = jsgf.substr(start, jsgf.find(';', start) - start);
+  std::vector<std::string> words = absl::StrSplit(rule.substr(std::string("<lone_word> = ").size()), " | ");
+  for (const char* w : {"three", "zone", "please", "metres", "the"}) {
+    EXPECT_THAT(words, Contains(w)) << w;
+  }
+  // Words that are a command on their own stay commands only.
+  for (const char* w : {"stop", "left", "halt", "freeze", "cancel", "explore", "forward"}) {
+    EXPECT_THAT(words, Not(Contains(w))) << w;
+  }
+  // Each lone word parses to NONE: the recogniser's hypothesis "three" is rejected, not forced onto a command.
+  for (const std::string& w : words) EXPECT_EQ(grammar_->ParseText(w).type, IntentType::kNone) << w;
+  EXPECT_THAT(jsgf, HasSubstr("| <lone_word>;"));
 }
 
 TEST_F(IntentGrammarTest, JsgfWithWakePhrasePutsItFirst) {

@@ -166,7 +166,10 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
     unlink(dict_path);
     if (decoder_ == nullptr) return absl::InternalError(absl::StrCat("PocketSphinx could not load the model in ", hmm));
 
-    jsgf_ = grammar_->ToJsgf(options_.wake_phrase);
+    // The plain baseline (kNone) gets the commands only; the rejection adds the lone grammar words.
+    jsgf_ = grammar_->ToJsgf(options_.wake_phrase, options_.rejection == RejectionMethod::kNone
+                                                       ? IntentGrammar::LoneWords::kOmit
+                                                       : IntentGrammar::LoneWords::kAsThemselves);
     if (ps_set_jsgf_string(decoder_, kGrammarSearch, jsgf_.c_str()) != 0) {
       return absl::InternalError("PocketSphinx rejected the generated JSGF grammar");
     }
