@@ -106,6 +106,9 @@ const IntentDefinitions& DefaultIntentDefinitions() {
 // ---------------------------------------------------------------------------------------------------------
 namespace {
 
+// The JSGF rule of the grammar words that are no command alone (reserved like "command" and "wake").
+constexpr char kLoneWordRule[] = "lone_word";
+
 struct Node {
   enum class Kind { kWord, kSequence, kAlternatives, kOptional, kRule };
   Kind kind = Kind::kSequence;
@@ -326,7 +329,7 @@ absl::StatusOr<std::unique_ptr<IntentGrammar>> IntentGrammar::Create(const Inten
   auto impl = std::make_unique<Impl>();
   std::map<std::string, int> rule_index;
   for (const RuleDefinition& r : definitions.rules) {
-    if (r.name.empty() || r.name == "command" || r.name == "wake" || r.name == "lone_word" ||
+    if (r.name.empty() || r.name == "command" || r.name == "wake" || r.name == kLoneWordRule ||
         absl::StartsWith(r.name, "intent_")) {
       return absl::InvalidArgumentError(absl::StrCat("intent grammar: rule name '", r.name, "' is empty or reserved"));
     }
@@ -464,11 +467,6 @@ Intent IntentGrammar::ParseText(absl::string_view text) const {
   }
   return result;
 }
-
-namespace {
-// The JSGF rule of the grammar words that are no command alone (reserved like "command" and "wake").
-constexpr char kLoneWordRule[] = "lone_word";
-}  // namespace
 
 std::string IntentGrammar::ToJsgf(absl::string_view wake_phrase, LoneWords lone_words_rule,
                                   absl::string_view grammar_name) const {

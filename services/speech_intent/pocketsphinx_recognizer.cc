@@ -101,6 +101,10 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
     for (const std::string& f : {hmm + "/mdef", hmm + "/means", dict}) {
       if (!FileExists(f)) missing.push_back(f);
     }
+    if (!missing.empty()) {
+      return absl::FailedPreconditionError(absl::StrCat("PocketSphinx model files missing: ", absl::StrJoin(missing, ", "),
+                                                        " (install pocketsphinx-en-us or set model_dir)"));
+    }
     const std::string means = options_.adapted_model_dir + "/means";
     const std::string variances = options_.adapted_model_dir + "/variances";
     if (!options_.adapted_model_dir.empty()) {
@@ -109,8 +113,10 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
       }
     }
     if (!missing.empty()) {
-      return absl::FailedPreconditionError(absl::StrCat("PocketSphinx model files missing: ", absl::StrJoin(missing, ", "),
-                                                        " (install pocketsphinx-en-us or set model_dir)"));
+      return absl::FailedPreconditionError(absl::StrCat(
+          "adapted model files missing: ", absl::StrJoin(missing, ", "),
+          " (make them with services/speech_intent/adapt/train_map.sh, or set adapted_model_dir to \"",
+          kNoAdaptedModel, "\" for the model as installed)"));
     }
     // A dictionary holding only the grammar's words keeps start-up fast and finds missing words.
     std::vector<std::string> vocabulary = grammar_->Vocabulary();

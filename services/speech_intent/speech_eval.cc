@@ -56,7 +56,7 @@ int RunSpeechEval(const eval::EvalArgs& args) {
   RecognizerOptions options;
   options.model_dir = args.GetString("model-dir", options.model_dir);
   options.adapted_model_dir = args.GetString("adapted-model", options.adapted_model_dir);
-  if (options.adapted_model_dir == "none") options.adapted_model_dir.clear();
+  if (options.adapted_model_dir == kNoAdaptedModel) options.adapted_model_dir.clear();
   absl::StatusOr<double> loop_lw = args.GetDouble("phone-loop-lw", options.phone_loop_language_weight);
   options.wake_phrase = args.GetString("wake-phrase", "");
   absl::StatusOr<double> min_conf = args.GetDouble("min-confidence", options.min_confidence);
@@ -128,7 +128,7 @@ int RunSpeechEval(const eval::EvalArgs& args) {
   report["min_confidence"] = options.min_confidence;
   report["stop_min_confidence"] = options.stop_min_confidence;
   report["wake_phrase"] = options.wake_phrase;
-  report["adapted_model_dir"] = options.adapted_model_dir.empty() ? "none" : options.adapted_model_dir;
+  report["adapted_model_dir"] = options.adapted_model_dir.empty() ? kNoAdaptedModel : options.adapted_model_dir;
   report["phone_loop_language_weight"] = options.phone_loop_language_weight;
   if (!no_baseline) {
     RecognizerOptions baseline = options;
@@ -142,7 +142,7 @@ int RunSpeechEval(const eval::EvalArgs& args) {
     }
     report["baseline"] = ScoreJson(*b);
     report["baseline"]["rejection"] = "none";
-    report["baseline"]["adapted_model_dir"] = "none";
+    report["baseline"]["adapted_model_dir"] = kNoAdaptedModel;
   }
   if (json) {
     std::cout << report.dump() << std::endl;

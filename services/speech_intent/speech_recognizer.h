@@ -22,6 +22,8 @@ inline constexpr char kDefaultPocketSphinxModelDir[] = "/usr/share/pocketsphinx/
 // The shipped MAP adaptation of the en-us model (services/speech_intent/model/espeak_map, made by
 // adapt/train_map.sh from the espeak-ng voices of the `adapt` split).
 std::string DefaultAdaptedModelDir();
+// What configuration files and flags write for "the model as installed" (RecognizerOptions: empty).
+inline constexpr char kNoAdaptedModel[] = "none";
 
 // How out-of-grammar speech is rejected.
 enum class RejectionMethod {

@@ -22,8 +22,6 @@ constexpr double kDefaultMinConfidence = 0.5;
 constexpr double kDefaultStopMinConfidence = 0.3;
 constexpr char kRejectionPhoneLoop[] = "phone_loop";
 constexpr char kRejectionNone[] = "none";
-// adapted_model_dir value that turns the adaptation off.
-constexpr char kNoAdaptation[] = "none";
 constexpr double kDefaultMaxUtteranceS = 30.0;
 constexpr double kMaxMaxUtteranceS = 300.0;
 
@@ -95,7 +93,7 @@ RecognizerOptions ToRecognizerOptions(const v1::SpeechIntentOptions& options, co
   r.min_confidence = options.min_confidence();
   r.stop_min_confidence = options.stop_min_confidence();
   r.max_utterance_s = options.max_utterance_s();
-  r.adapted_model_dir = options.adapted_model_dir() == kNoAdaptation ? "" : options.adapted_model_dir();
+  r.adapted_model_dir = options.adapted_model_dir() == kNoAdaptedModel ? "" : options.adapted_model_dir();
   r.phone_loop_language_weight = options.phone_loop_language_weight();
   return r;
 }
