@@ -40,8 +40,6 @@ class ByteReader {
   const unsigned char* Here() const { return reinterpret_cast<const unsigned char*>(bytes_.data()) + pos_; }
   size_t Left() const { return bytes_.size() - pos_; }
   void Skip(size_t n) { pos_ += n; }
-  size_t pos() const { return pos_; }
-  const std::string& bytes() const { return bytes_; }
 
  private:
   bool Copy(void* out, size_t n) {
