@@ -8,7 +8,7 @@
 # slots `name=value;...`):
 #   OUT_DIR/manifest.tsv           every utterance
 #   OUT_DIR/manifest_snr20.tsv     ... and one per signal-to-noise ratio (20, 10 and 5 dB)
-#   OUT_DIR/transcripts.tsv        `wav_path<TAB>words said`, for acoustic adaptation (adapt/train_mllr.sh)
+#   OUT_DIR/transcripts.tsv        `wav_path<TAB>words said`, for acoustic adaptation (adapt/train_map.sh)
 #
 # Splits (voices never overlap between tune and test, nor do the distractors):
 #   tune   voices en-us, en-gb, en-us+f3, en-gb+m3; speeds 140 and 175 wpm; the tune distractors.
