@@ -133,6 +133,25 @@ FrameExtent ExtentInFrame(const std::vector<Eigen::Vector3f>& points, double yaw
   return extent;
 }
 
+// The floor-plane axes of the frame of yaw_rad relative to a face whose outward normal has yaw face_yaw_rad:
+// `normal` is the axis (0 = x, 1 = y) nearest the normal, `across` the other, and `outward` the sign of the
+// normal along `normal`.
+struct FaceAxes {
+  int normal = 0;
+  int across = 1;
+  double outward = 1.0;
+};
+
+FaceAxes FaceAxesInFrame(double face_yaw_rad, double yaw_rad) {
+  const double along_x = std::cos(face_yaw_rad - yaw_rad);
+  const double along_y = std::sin(face_yaw_rad - yaw_rad);
+  FaceAxes axes;
+  axes.normal = std::abs(along_x) >= std::abs(along_y) ? 0 : 1;
+  axes.across = 1 - axes.normal;
+  axes.outward = (axes.normal == 0 ? along_x : along_y) >= 0.0 ? 1.0 : -1.0;
+  return axes;
+}
+
 // Extends [low, high] to at least min_size, away from the viewpoint coordinate `view`: the far side moves
 // when the viewpoint is outside the interval, both sides when it is inside.
 void ExtendAway(double view, double min_size, double* low, double* high) {
@@ -336,6 +355,8 @@ const char* RemovalReasonName(RemovalReason reason) {
       return "near_certain";
     case RemovalReason::kDiscardedClose:
       return "discarded_close";
+    case RemovalReason::kJoinedOppositeFace:
+      return "joined_opposite_face";
   }
   return "unknown";
 }
@@ -372,9 +393,16 @@ class MapCreator::Impl {
   // Lines 12-19: the overlap test, merge or add, and the deletion of uncertain areas.
   void Integrate(const FrameObservation& frame, Detection detection, TrackResult* result, CallChanges* changes);
   void DeleteUncertainNear(const MapObject& certain, const TrackKey& key, CallChanges* changes);
-  // The index of the certain object that is the other face of the detection's box (merge_opposite_faces),
-  // or -1.
-  int FindOppositeFace(const Detection& detection) const;
+  // The index of the certain object, other than the one at skip_index, that is the other face of the box
+  // whose face is `face_points` (outward normal at yaw face_yaw_rad, boxed by `cuboid`) by the
+  // merge_opposite_faces rule, or -1.
+  int FindOppositeFace(const std::vector<Eigen::Vector3f>& face_points, double face_yaw_rad, const Cuboid& cuboid,
+                       int skip_index) const;
+  // merge_opposite_faces between map objects: when the certain object `id`, just merged into or added from a
+  // detection of face yaw face_yaw_rad, is still one face and another certain object is the other face of
+  // its box, the younger of the two is folded into the older. Returns the id of the object that holds the
+  // detection afterwards.
+  int64_t JoinOppositeFace(int64_t id, double face_yaw_rad, const Eigen::Vector3d& viewpoint, CallChanges* changes);
   void DiscardCloseUncertain(const FrameObservation& frame, CallChanges* changes);
   void Remove(const std::vector<int64_t>& ids, RemovalReason reason, CallChanges* changes);
   // Refits the cuboid after a merge seen from `viewpoint` on a face of normal yaw face_yaw_rad.
@@ -619,7 +647,9 @@ void MapCreator::Impl::Integrate(const FrameObservation& frame, Detection detect
     }
   }
 
-  if (best_index < 0 && certain && options_.merge_opposite_faces) best_index = FindOppositeFace(detection);
+  if (best_index < 0 && certain && options_.merge_opposite_faces) {
+    best_index = FindOppositeFace(detection.points_world, detection.face_yaw_rad, detection.cuboid, -1);
+  }
 
   const Eigen::Vector3d viewpoint = frame.world_from_camera.translation();
   const double weight = static_cast<double>(detection.points_world.size());
@@ -658,46 +688,46 @@ void MapCreator::Impl::Integrate(const FrameObservation& frame, Detection detect
                  : target->confidence < options_.detection_threshold ? UncertaintyKind::kDetection
                                                                      : UncertaintyKind::kPosition;
   Refit(target, viewpoint, detection.face_yaw_rad);
-  result->object_id = target->id;
-  (certain ? certain_owner_ : uncertain_owner_)[detection.key] = target->id;
+  int64_t target_id = target->id;
+  (certain ? certain_owner_ : uncertain_owner_)[detection.key] = target_id;
+  if (certain && options_.merge_opposite_faces) {
+    target_id = JoinOppositeFace(target_id, detection.face_yaw_rad, viewpoint, changes);
+  }
+  result->object_id = target_id;
 
   if (certain) {
     // delete_uncertain_areas: the track's own uncertain past, and uncertain areas next to the counted box.
-    const MapObject counted = *target;  // Remove() may move objects_ around.
+    const MapObject counted = objects_[IndexOf(target_id)];  // Remove() may move objects_ around.
     DeleteUncertainNear(counted, detection.key, changes);
   }
 }
 
-int MapCreator::Impl::FindOppositeFace(const Detection& detection) const {
-  if (detection.points_world.empty()) return -1;
-  // The frame of the detection's cuboid; `normal_axis` is its floor-plane axis nearest the face's outward
-  // normal and `outward` the sign of the normal along it.
-  const double yaw_rad = detection.cuboid.yaw_rad;
-  const double along_x = std::cos(detection.face_yaw_rad - yaw_rad);
-  const double along_y = std::sin(detection.face_yaw_rad - yaw_rad);
-  const int normal_axis = std::abs(along_x) >= std::abs(along_y) ? 0 : 1;
-  const int across_axis = 1 - normal_axis;
-  const double outward = (normal_axis == 0 ? along_x : along_y) >= 0.0 ? 1.0 : -1.0;
-  const FrameExtent face = ExtentInFrame(detection.points_world, yaw_rad);
+int MapCreator::Impl::FindOppositeFace(const std::vector<Eigen::Vector3f>& face_points, double face_yaw_rad,
+                                       const Cuboid& cuboid, int skip_index) const {
+  if (face_points.empty()) return -1;
+  const FaceAxes axes = FaceAxesInFrame(face_yaw_rad, cuboid.yaw_rad);
+  const FrameExtent face = ExtentInFrame(face_points, cuboid.yaw_rad);
   // The face plane along the normal: its outermost point (the inliers spread by the plane tolerance).
-  const double face_plane = outward > 0.0 ? face.high[normal_axis] : face.low[normal_axis];
-  const double search_radius_m = options_.opposite_face_max_distance_m + detection.cuboid.size_m.head<2>().norm();
+  const double face_plane = axes.outward > 0.0 ? face.high[axes.normal] : face.low[axes.normal];
+  const double search_radius_m = options_.opposite_face_max_distance_m + cuboid.size_m.head<2>().norm();
   int best_index = -1;
   double best_iou = options_.opposite_face_min_iou;
   for (size_t i = 0; i < objects_.size(); ++i) {
     const MapObject& object = objects_[i];
-    if (!object.certain() || object.points_world.empty()) continue;
-    if ((object.cuboid.center_m.head<2>() - detection.cuboid.center_m.head<2>()).norm() > search_radius_m) continue;
-    const FrameExtent other = ExtentInFrame(object.points_world, yaw_rad);
-    if (other.high[normal_axis] - other.low[normal_axis] > options_.opposite_face_max_thickness_m) continue;
+    if (static_cast<int>(i) == skip_index || !object.certain() || object.points_world.empty()) continue;
+    if ((object.cuboid.center_m.head<2>() - cuboid.center_m.head<2>()).norm() > search_radius_m) continue;
+    const FrameExtent other = ExtentInFrame(object.points_world, cuboid.yaw_rad);
+    if (other.high[axes.normal] - other.low[axes.normal] > options_.opposite_face_max_thickness_m) continue;
     // Depth of the other face's points behind this face (positive: behind), nearest and farthest.
-    const double behind_near = outward > 0.0 ? face_plane - other.high[normal_axis] : other.low[normal_axis] - face_plane;
-    const double behind_far = outward > 0.0 ? face_plane - other.low[normal_axis] : other.high[normal_axis] - face_plane;
+    const double behind_near =
+        axes.outward > 0.0 ? face_plane - other.high[axes.normal] : other.low[axes.normal] - face_plane;
+    const double behind_far =
+        axes.outward > 0.0 ? face_plane - other.low[axes.normal] : other.high[axes.normal] - face_plane;
     if (behind_near < options_.opposite_face_max_thickness_m || behind_far > options_.opposite_face_max_distance_m) {
       continue;
     }
-    const double iou = IntervalIou(face.low[across_axis], face.high[across_axis], other.low[across_axis],
-                                   other.high[across_axis]) *
+    const double iou = IntervalIou(face.low[axes.across], face.high[axes.across], other.low[axes.across],
+                                   other.high[axes.across]) *
                        IntervalIou(face.low.z(), face.high.z(), other.low.z(), other.high.z());
     if (iou >= best_iou) {
       best_iou = iou;
@@ -705,6 +735,42 @@ int MapCreator::Impl::FindOppositeFace(const Detection& detection) const {
     }
   }
   return best_index;
+}
+
+int64_t MapCreator::Impl::JoinOppositeFace(int64_t id, double face_yaw_rad, const Eigen::Vector3d& viewpoint,
+                                           CallChanges* changes) {
+  const int index = IndexOf(id);
+  const MapObject& grown = objects_[index];
+  const FaceAxes axes = FaceAxesInFrame(face_yaw_rad, grown.cuboid.yaw_rad);
+  const FrameExtent extent = ExtentInFrame(grown.points_world, grown.cuboid.yaw_rad);
+  if (extent.high[axes.normal] - extent.low[axes.normal] > options_.opposite_face_max_thickness_m) return id;
+  const int partner = FindOppositeFace(grown.points_world, face_yaw_rad, grown.cuboid, index);
+  if (partner < 0) return id;
+
+  // The older object (the smaller id) keeps its id.
+  const bool grown_is_older = objects_[index].id < objects_[partner].id;
+  MapObject& kept = objects_[grown_is_older ? index : partner];
+  const MapObject& folded = objects_[grown_is_older ? partner : index];
+  kept.points_world.insert(kept.points_world.end(), folded.points_world.begin(), folded.points_world.end());
+  kept.points_world = Voxelize(kept.points_world, options_.voxel_size_m);
+  kept.confidence = std::max(kept.confidence, folded.confidence);
+  kept.observations += folded.observations;
+  kept.detection_uncertain_observations += folded.detection_uncertain_observations;
+  kept.position_uncertain_observations += folded.position_uncertain_observations;
+  kept.first_stamp_ns = std::min(kept.first_stamp_ns, folded.first_stamp_ns);
+  kept.last_stamp_ns = std::max(kept.last_stamp_ns, folded.last_stamp_ns);
+  for (const std::string& vehicle_id : folded.vehicle_ids) InsertSorted(vehicle_id, &kept.vehicle_ids);
+  for (const TrackKey& key : folded.tracks) InsertSorted(key, &kept.tracks);
+  kept.yaw_votes += folded.yaw_votes;
+  Refit(&kept, viewpoint, face_yaw_rad);
+  if (!changes->created.count(kept.id)) changes->merged.insert(kept.id);
+  const int64_t kept_id = kept.id;
+  const int64_t folded_id = folded.id;
+  for (auto& [key, owner] : certain_owner_) {
+    if (owner == folded_id) owner = kept_id;
+  }
+  Remove({folded_id}, RemovalReason::kJoinedOppositeFace, changes);
+  return kept_id;
 }
 
 void MapCreator::Impl::DiscardCloseUncertain(const FrameObservation& frame, CallChanges* changes) {

@@ -145,6 +145,9 @@ enum class RemovalReason {
   kBecameCertain = 0,   // its (vehicle, track) was detected certainly
   kNearCertain = 1,     // a certain detection was added or merged next to it
   kDiscardedClose = 2,  // the vehicle came close and it stayed uncertain
+  // A counted object that grew into the other face of another counted object's box (merge_opposite_faces);
+  // its points and observations went into that object, which keeps the older id.
+  kJoinedOppositeFace = 3,
 };
 
 const char* RemovalReasonName(RemovalReason reason);

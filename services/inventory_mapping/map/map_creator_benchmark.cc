@@ -72,10 +72,14 @@ FrameObservation FrameAt(const std::vector<Cuboid>& boxes, int row, double y_m, 
   return frame;
 }
 
+// Argument: merge_opposite_faces (1, the default, or 0), so that the rule's cost (the detection test and the
+// join of map objects) is measured against the same run without it.
 void BM_MapUpdatePerFrame(benchmark::State& state) {
   std::mt19937 rng(kSeed);
   const std::vector<Cuboid> boxes = RackScene();
-  MapCreator map(MapCreatorOptions{});
+  MapCreatorOptions options;
+  options.merge_opposite_faces = state.range(0) != 0;
+  MapCreator map(options);
   int64_t stamp_ns = 0;
   // Warm-up (not timed): drive along every row so the map holds its boxes.
   for (int row = 0; row < kRows; ++row) {
@@ -104,7 +108,7 @@ void BM_MapUpdatePerFrame(benchmark::State& state) {
   state.counters["map_objects"] = static_cast<double>(map.objects().size());
   state.counters["certain"] = static_cast<double>(map.certain_count());
 }
-BENCHMARK(BM_MapUpdatePerFrame)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MapUpdatePerFrame)->ArgName("opposite_faces")->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
 // The SOR step alone on one track of kPointsPerTrack points (k = the default sor_mean_k).
 void BM_StatisticalOutlierRemovalPerTrack(benchmark::State& state) {

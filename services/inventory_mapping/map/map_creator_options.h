@@ -101,7 +101,10 @@ struct MapCreatorOptions {
   // and at most opposite_face_max_distance_m from it, whose face covers nearly the same rectangle (the
   // intersection over union of the two faces' extents across the normal and in height at least
   // opposite_face_min_iou). A box seen from both ends of an aisle, or from both aisles when it is deeper than
-  // min_object_depth_m covers, then counts once.
+  // min_object_depth_m covers, then counts once. The same test also runs between map objects: a counted
+  // object still seen on one face only that grows (by a merge) into the other face of another counted
+  // object's box is joined to it, the older id kept (RemovalReason::kJoinedOppositeFace), since a face first
+  // seen in part can be too small for the test when the other face is first seen.
   bool merge_opposite_faces = true;
   double opposite_face_max_thickness_m = 0.25;  // > 0; covers the spread of localisation along the normal
   double opposite_face_max_distance_m = 1.0;    // > 0; the largest box dimension expected

@@ -192,6 +192,44 @@ TEST(MapCreatorTest, DeepBoxSeenFromBothSidesIsOneObjectByItsOppositeFaces) {
   }
 }
 
+// The deep box again, but a board hides most of its first face from the first camera: the two faces seen
+// first cover too different rectangles to be joined, so the far face becomes a second object. Seen again
+// from a pose the board does not block, the first face grows into the far face's rectangle, and the two
+// objects are joined into the older one.
+TEST(MapCreatorTest, FaceThatGrowsIntoTheOppositeFaceOfAnotherObjectIsJoinedToIt) {
+  for (const bool merge_opposite_faces : {true, false}) {
+    MapCreatorOptions options;
+    options.merge_opposite_faces = merge_opposite_faces;
+    MapCreator map(options);
+    const Cuboid board = Box(2.0, -0.1675, 0.5, 0.02, 0.365, 1.0);  // hides y < 0.03 of the near face from (1.5, 0)
+    Feeder feeder(&map, {Box(3.0, 0.0, 0.5, 0.95, 0.6, 0.4), board});
+    feeder.See("agv1", CameraAt(1.5, 0.0), {0}, {1}, 0.9f);
+    feeder.See("agv2", CameraAt(4.5, 0.0, M_PI), {0}, {1}, 0.9f);
+    ASSERT_EQ(map.certain_count(), 2) << "the faces seen first must be too different for the detection rule";
+    const MapUpdate update = feeder.See("agv1", CameraAt(0.5, 0.29), {0}, {1}, 0.9f);  // sees y > -0.08
+    if (!merge_opposite_faces) {
+      EXPECT_EQ(map.certain_count(), 2);
+      continue;
+    }
+    ASSERT_EQ(map.certain_count(), 1);
+    const MapObject& joined = map.objects()[0];
+    EXPECT_EQ(joined.id, 1);
+    EXPECT_EQ(joined.observations, 3);
+    EXPECT_THAT(joined.vehicle_ids, ElementsAre("agv1", "agv2"));
+    EXPECT_NEAR(joined.cuboid.size_m.x(), 0.95, kCuboidToleranceM);
+    EXPECT_NEAR(joined.cuboid.center_m.x(), 3.0, kCuboidToleranceM);
+    ASSERT_EQ(update.removed.size(), 1u);
+    EXPECT_EQ(update.removed[0].id, 2);
+    EXPECT_EQ(update.removed[0].reason, RemovalReason::kJoinedOppositeFace);
+    EXPECT_THAT(update.updated_ids, ElementsAre(1));
+    EXPECT_EQ(update.tracks[0].object_id, 1);
+    // The far face's track now belongs to the joined object: seeing it again merges there.
+    const MapUpdate again = feeder.See("agv2", CameraAt(4.5, 0.0, M_PI), {0}, {1}, 0.9f);
+    EXPECT_EQ(again.tracks[0].object_id, 1);
+    EXPECT_EQ(map.certain_count(), 1);
+  }
+}
+
 // Two boxes side by side, 5 cm apart, seen only from their outer ends: the faces seen are 0.85 m apart, but
 // one box is 0.5 m tall and the other 0.2 m, so they do not cover the same rectangle and stay two boxes.
 TEST(MapCreatorTest, OuterFacesOfTwoNeighbouringBoxesOfDifferentHeightsAreNotJoined) {
