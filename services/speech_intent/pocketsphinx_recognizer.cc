@@ -107,8 +107,9 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
     }
     const std::string means = options_.adapted_model_dir + "/means";
     const std::string variances = options_.adapted_model_dir + "/variances";
+    const std::string sendump = options_.adapted_model_dir + "/sendump";
     if (!options_.adapted_model_dir.empty()) {
-      for (const std::string& f : {means, variances}) {
+      for (const std::string& f : {means, variances, sendump}) {
         if (!FileExists(f)) missing.push_back(f);
       }
     }
@@ -163,6 +164,7 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
     if (config_ != nullptr && !options_.adapted_model_dir.empty()) {
       cmd_ln_set_str_r(config_, "-mean", means.c_str());
       cmd_ln_set_str_r(config_, "-var", variances.c_str());
+      cmd_ln_set_str_r(config_, "-sendump", sendump.c_str());
     }
     if (config_ == nullptr) {
       unlink(dict_path);

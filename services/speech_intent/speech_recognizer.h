@@ -49,8 +49,8 @@ enum class ConfidenceMeasure {
 struct RecognizerOptions {
   // Folder with the acoustic model (`en-us/`), `cmudict-en-us.dict` and `en-us-phone.lm.bin`.
   std::string model_dir = kDefaultPocketSphinxModelDir;
-  // Folder with MAP-adapted `means` and `variances` of the en-us model (adapt/train_map.sh), used in place of
-  // the model's own by both passes; empty: the model as installed.
+  // Folder with MAP-adapted `means`, `variances` and `sendump` (mixture weights) of the en-us model
+  // (adapt/train_map.sh), used in place of the model's own by both passes; empty: the model as installed.
   std::string adapted_model_dir = DefaultAdaptedModelDir();
   RejectionMethod rejection = RejectionMethod::kPhoneLoopRatio;
   ConfidenceMeasure confidence_measure = ConfidenceMeasure::kUtterance;

@@ -1,5 +1,6 @@
 #include "services/speech_intent/adapt/sendump_mixture_weights.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -124,6 +125,51 @@ absl::StatusOr<MixtureWeights> ReadSendump(const std::string& path) {
     for (int d = 0; d < densities; ++d) w[d] = static_cast<float>(w[d] / sum);
   }
   return out;
+}
+
+absl::Status WriteSendump(const MixtureWeights& m, const std::string& path) {
+  const size_t count = static_cast<size_t>(m.senones) * m.streams * m.densities;
+  if (m.senones < 1 || m.streams < 1 || m.densities < 1 || m.weights.size() != count) {
+    return absl::InvalidArgumentError("mixture weights: dimensions do not match the number of weights");
+  }
+  std::string bytes;
+  auto int32 = [&bytes](int32_t value) { bytes.append(reinterpret_cast<const char*>(&value), sizeof value); };
+  auto header_string = [&](const std::string& text) {
+    int32(static_cast<int32_t>(text.size() + 1));
+    bytes.append(text);
+    bytes.push_back('\0');
+  };
+  header_string("cluster_count 0");
+  header_string("codebook_count 1");
+  header_string(absl::StrCat("feature_count ", m.streams));
+  // Pad with a string of '!' so that the terminator and the two counts end on a 4-byte boundary.
+  const size_t after_padding_record = bytes.size() + 4 + 4 + 8;  // padding length, terminator, two counts
+  const size_t padding_bytes = (4 - after_padding_record % 4) % 4;
+  header_string(std::string(padding_bytes == 0 ? 3 : padding_bytes - 1, '!'));
+  int32(0);
+  int32(m.densities);
+  int32(m.senones);
+  const double log_base = std::log(kLogBase);
+  const double step = static_cast<double>(1 << kDefaultMixwShift);
+  for (int f = 0; f < m.streams; ++f) {
+    for (int d = 0; d < m.densities; ++d) {
+      for (int s = 0; s < m.senones; ++s) {
+        const double w = m.At(s, f, d);
+        if (!(w >= 0.0 && w <= 1.0)) {
+          return absl::InvalidArgumentError(
+              absl::StrCat("mixture weights: weight ", w, " of senone ", s, " is not in [0, 1]"));
+        }
+        const double level = w > 0.0 ? std::ceil(-std::log(w) / log_base / step) : 255.0;
+        bytes.push_back(static_cast<char>(static_cast<unsigned char>(std::clamp(level, 0.0, 255.0))));
+      }
+    }
+  }
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) return absl::PermissionDeniedError(absl::StrCat("cannot write ", path));
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.close();
+  if (!out) return absl::DataLossError(absl::StrCat("writing ", path, " failed"));
+  return absl::OkStatus();
 }
 
 absl::Status WriteS3MixtureWeights(const MixtureWeights& m, const std::string& path) {

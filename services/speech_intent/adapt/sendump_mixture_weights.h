@@ -1,7 +1,7 @@
 #ifndef RACKSCAN_SERVICES_SPEECH_INTENT_ADAPT_SENDUMP_MIXTURE_WEIGHTS_H_
 #define RACKSCAN_SERVICES_SPEECH_INTENT_ADAPT_SENDUMP_MIXTURE_WEIGHTS_H_
 
-// The mixture weights of a PocketSphinx acoustic model, between the two files that hold them:
+// The mixture weights of a PocketSphinx acoustic model, between the two files that hold them (both ways):
 // - `sendump`, PocketSphinx's 8-bit quantised form (the only one Debian's pocketsphinx-en-us ships), and
 // - `mixture_weights`, sphinxtrain's float32 "s3" form, which its `bw` and `map_adapt` need to adapt a model.
 // sphinxtrain's own converter (python/cmusphinx/sendump.py) is Python 2 and does not run on Debian 12.
@@ -33,6 +33,13 @@ struct MixtureWeights {
 // shift. Rows are renormalised to sum to 1 (quantisation leaves them a little off). INVALID_ARGUMENT naming
 // the file for anything that is not such a file (clustered sendumps are refused: PocketSphinx's en-us has none).
 absl::StatusOr<MixtureWeights> ReadSendump(const std::string& path);
+
+// Writes the weights as a PocketSphinx sendump (`-sendump`), the form ReadSendump reads: the weight w becomes
+// the byte ceil(-log_1.0001(w) / 2^10), clamped to 0..255 (so weights below about 1e-11 are 1e-11), stored
+// [stream][density][senone] after a header (`cluster_count 0`, `codebook_count 1`, `feature_count`) padded so
+// that the bytes start 4-byte aligned, as PocketSphinx memory-maps them. This is how an adapted model's
+// mixture weights (map_adapt's float output) go back to PocketSphinx.
+absl::Status WriteSendump(const MixtureWeights& mixture_weights, const std::string& path);
 
 // Writes sphinxtrain's s3 `mixture_weights` file (header, byte-order magic, dimensions, float32 data,
 // checksum), the form `bw -hmmdir` and `map_adapt -mixwfn` read.

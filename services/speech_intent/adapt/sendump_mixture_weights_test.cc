@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include "gmock/gmock.h"
@@ -103,6 +104,39 @@ TEST(SendumpMixtureWeightsTest, ConvertsDebiansEnUsModelAndTheS3FileReadsBackWit
   absl::StatusOr<MixtureWeights> damaged = ReadS3MixtureWeights(path);
   ASSERT_FALSE(damaged.ok());
   EXPECT_THAT(damaged.status().message(), HasSubstr("checksum"));
+  unlink(path.c_str());
+}
+
+// Debian's weights written back as a sendump: the weight bytes come out as Debian's own (the reader's row
+// renormalisation moves a weight by less than one quantisation step, and rounding up undoes it), the data
+// starts 4-byte aligned, and a weight outside [0, 1] is refused.
+TEST(SendumpMixtureWeightsTest, WritesASendumpWhoseWeightBytesAreDebiansOwn) {
+  absl::StatusOr<MixtureWeights> m = ReadSendump(kDebianSendump);
+  ASSERT_TRUE(m.ok()) << m.status();
+  const std::string path = TempPath("sendump");
+  ASSERT_TRUE(WriteSendump(*m, path).ok());
+  std::ifstream written_file(path, std::ios::binary);
+  const std::string written((std::istreambuf_iterator<char>(written_file)), std::istreambuf_iterator<char>());
+  std::ifstream debian_file(kDebianSendump, std::ios::binary);
+  const std::string debian((std::istreambuf_iterator<char>(debian_file)), std::istreambuf_iterator<char>());
+  const size_t weight_bytes = static_cast<size_t>(5126) * 3 * 128;
+  ASSERT_GT(written.size(), weight_bytes);
+  EXPECT_EQ((written.size() - weight_bytes) % 4, 0u) << "weights not 4-byte aligned";
+  size_t equal = 0;  // counted, not compared as strings, so that a failure does not print 2 MB
+  for (size_t i = 0; i < weight_bytes; ++i) {
+    equal += written[written.size() - weight_bytes + i] == debian[debian.size() - weight_bytes + i];
+  }
+  EXPECT_EQ(equal, weight_bytes);
+
+  absl::StatusOr<MixtureWeights> back = ReadSendump(path);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->weights, m->weights);
+
+  MixtureWeights bad = *m;
+  bad.weights[7] = 1.5F;
+  const absl::Status refused = WriteSendump(bad, path);
+  EXPECT_EQ(refused.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(refused.message(), HasSubstr("not in [0, 1]"));
   unlink(path.c_str());
 }
 

@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
 # Adapts the PocketSphinx en-us acoustic model to a set of recordings by MAP (maximum a posteriori)
-# re-estimation of its Gaussian means and variances with sphinxtrain's bw and map_adapt.
+# re-estimation of its Gaussian means, variances and mixture weights with sphinxtrain's bw and map_adapt.
 #
 #   train_map.sh [--data DIR] [--bin DIR] OUT_DIR
 #
 # --data DIR  recordings to adapt to: DIR/transcripts.tsv, one line `wav_path<TAB>words said` (paths relative to
 #             DIR, 16 kHz mono WAV). Default: the `adapt` split of testdata/make_testset.sh, generated into a
 #             temporary folder (espeak-ng voices that neither the tune nor the test split uses).
-# --bin DIR   where rackscan-sendump-to-mixw is (default build/bin next to this source tree).
-# OUT_DIR     gets `means` and `variances` (s3 files that replace the model's own, RecognizerOptions::
-#             adapted_model_dir) and `adaptation.txt` saying what they were made from.
+# --bin DIR   where rackscan-sendump-to-mixw and rackscan-mixw-to-sendump are (default build/bin next to this
+#             source tree).
+# OUT_DIR     gets `means`, `variances` (s3 files) and `sendump` (the mixture weights in PocketSphinx's 8-bit
+#             form), which replace the model's own (RecognizerOptions::adapted_model_dir), and `adaptation.txt`
+#             saying what they were made from. Transition matrices stay as installed.
 #
 # Deterministic: the same recordings give the same files. Needs sphinxtrain and sphinxbase-utils
 # (deploy/install_deps.sh). About a minute for the default split on one core.
@@ -35,7 +37,8 @@ model_root=/usr/share/pocketsphinx/model/en-us
 model="$model_root/en-us"
 dict="$model_root/cmudict-en-us.dict"
 sphinxtrain=/usr/lib/sphinxtrain
-for tool in sphinx_fe pocketsphinx_mdef_convert "$sphinxtrain/bw" "$sphinxtrain/map_adapt" "$bin_dir/rackscan-sendump-to-mixw"; do
+for tool in sphinx_fe pocketsphinx_mdef_convert "$sphinxtrain/bw" "$sphinxtrain/map_adapt" \
+    "$bin_dir/rackscan-sendump-to-mixw" "$bin_dir/rackscan-mixw-to-sendump"; do
   command -v "$tool" >/dev/null || { echo "train_map.sh: $tool is missing (deploy/install_deps.sh, then build)" >&2; exit 1; }
 done
 [[ -f "$model/sendump" && -f "$dict" ]] || { echo "train_map.sh: no en-us model in $model_root" >&2; exit 1; }
@@ -86,11 +89,13 @@ sphinx_fe -argfile "$model/feat.params" -samprate 16000 -c "$work/fileids" -di "
 
 mkdir -p "$out"
 cp "$work/adapted/means" "$work/adapted/variances" "$out/"
+"$bin_dir/rackscan-mixw-to-sendump" "$work/adapted/mixture_weights" "$out/sendump" 2> "$work/sendump.log" ||
+  { cat "$work/sendump.log" >&2; exit 1; }
 frames=$(awk '/^overall>/ {print $3}' "$work/bw.log")
 {
-  echo "MAP adaptation of $model (means and variances; mixture weights and transitions unchanged)"
+  echo "MAP adaptation of $model (means, variances and mixture weights; transitions unchanged)"
   if [[ "$data" == "$work/data" ]]; then echo "recordings: the adapt split of make_testset.sh"; else echo "recordings: $data"; fi
   echo "$index utterances, $frames frames of 10 ms"
   echo "made by services/speech_intent/adapt/train_map.sh"
 } > "$out/adaptation.txt"
-echo "train_map.sh: adapted means and variances from $index recordings ($frames frames) in $out" >&2
+echo "train_map.sh: adapted means, variances and mixture weights from $index recordings ($frames frames) in $out" >&2

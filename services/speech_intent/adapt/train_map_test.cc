@@ -1,5 +1,6 @@
-// Runs adapt/train_map.sh for real (sphinxtrain's bw and map_adapt, rackscan-sendump-to-mixw) on the small
-// espeak-ng set that testdata/make_testset.sh makes, and reads what it wrote.
+// Runs adapt/train_map.sh for real (sphinxtrain's bw and map_adapt, rackscan-sendump-to-mixw and
+// rackscan-mixw-to-sendump) on the small espeak-ng set that testdata/make_testset.sh makes, and reads what it
+// wrote.
 
 #include <unistd.h>
 
@@ -11,6 +12,7 @@
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "services/speech_intent/adapt/sendump_mixture_weights.h"
 
 namespace rackscan::speech {
 namespace {
@@ -18,6 +20,7 @@ namespace {
 using ::testing::HasSubstr;
 
 constexpr char kInstalledMeans[] = "/usr/share/pocketsphinx/model/en-us/en-us/means";
+constexpr char kInstalledSendump[] = "/usr/share/pocketsphinx/model/en-us/en-us/sendump";
 
 std::string EnvOr(const char* name, const std::string& fallback) {
   const char* value = std::getenv(name);
@@ -52,7 +55,7 @@ class TrainMapTest : public ::testing::Test {
   std::string dir_, source_, bin_;
 };
 
-TEST_F(TrainMapTest, AdaptsTheMeansAndVariancesToTheRecordingsAndIsReproducible) {
+TEST_F(TrainMapTest, AdaptsMeansVariancesAndMixtureWeightsToTheRecordingsAndIsReproducible) {
   ASSERT_EQ(Train(dir_ + "/a"), 0);
   const std::string means = ReadFile(dir_ + "/a/means");
   const std::string installed = ReadFile(kInstalledMeans);
@@ -63,9 +66,20 @@ TEST_F(TrainMapTest, AdaptsTheMeansAndVariancesToTheRecordingsAndIsReproducible)
   EXPECT_NE(means, installed);
   EXPECT_EQ(ReadFile(dir_ + "/a/variances").size(), ReadFile("/usr/share/pocketsphinx/model/en-us/en-us/variances").size());
   EXPECT_THAT(ReadFile(dir_ + "/a/adaptation.txt"), HasSubstr("22 utterances"));
+  // The adapted mixture weights, as PocketSphinx loads them: the model's dimensions, rows summing to 1, and
+  // not the installed weights.
+  absl::StatusOr<MixtureWeights> adapted = ReadSendump(dir_ + "/a/sendump");
+  ASSERT_TRUE(adapted.ok()) << adapted.status();
+  absl::StatusOr<MixtureWeights> installed_weights = ReadSendump(kInstalledSendump);
+  ASSERT_TRUE(installed_weights.ok()) << installed_weights.status();
+  EXPECT_EQ(adapted->senones, installed_weights->senones);
+  EXPECT_EQ(adapted->streams, installed_weights->streams);
+  EXPECT_EQ(adapted->densities, installed_weights->densities);
+  EXPECT_NE(adapted->weights, installed_weights->weights);
 
   ASSERT_EQ(Train(dir_ + "/b"), 0);
   EXPECT_EQ(ReadFile(dir_ + "/b/means"), means) << "the same recordings give the same files";
+  EXPECT_EQ(ReadFile(dir_ + "/b/sendump"), ReadFile(dir_ + "/a/sendump"));
 }
 
 TEST_F(TrainMapTest, RefusesTranscriptsWithWordsTheDictionaryDoesNotHave) {
