@@ -385,6 +385,7 @@ class MapCreator::Impl {
     std::set<int64_t> created;
     std::set<int64_t> merged;
     std::map<int64_t, RemovalReason> removed;
+    std::map<int64_t, int64_t> joined_into;  // kJoinedOppositeFace: folded id -> the id that holds it now
   };
 
   // Algorithm 1 lines 7-11: filters one track and lifts it into the world. Returns false and fills the
@@ -770,6 +771,7 @@ int64_t MapCreator::Impl::JoinOppositeFace(int64_t id, double face_yaw_rad, cons
     if (owner == folded_id) owner = kept_id;
   }
   Remove({folded_id}, RemovalReason::kJoinedOppositeFace, changes);
+  changes->joined_into[folded_id] = kept_id;
   return kept_id;
 }
 
@@ -816,6 +818,14 @@ absl::StatusOr<MapUpdate> MapCreator::Impl::Update(const FrameObservation& frame
     update.tracks.push_back(std::move(result));
   }
   DiscardCloseUncertain(frame, &changes);
+  // A track merged earlier in the frame into an object that a later track's join folded away now names the
+  // object that holds it.
+  for (TrackResult& result : update.tracks) {
+    for (auto it = changes.joined_into.find(result.object_id); it != changes.joined_into.end();
+         it = changes.joined_into.find(result.object_id)) {
+      result.object_id = it->second;
+    }
+  }
 
   for (const int64_t id : changes.created) {
     if (!changes.removed.count(id)) update.added_ids.push_back(id);

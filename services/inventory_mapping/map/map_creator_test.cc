@@ -230,6 +230,39 @@ TEST(MapCreatorTest, FaceThatGrowsIntoTheOppositeFaceOfAnotherObjectIsJoinedToIt
   }
 }
 
+// Two tracks of one frame on the same face: the first still sees it in part (behind the board) and merges into
+// the near-face object, the second sees it whole, and its merge joins that object to the far face's. Both
+// tracks' results then name the object that holds them.
+TEST(MapCreatorTest, TracksOfAFrameNameTheObjectTheirFaceWasJoinedInto) {
+  MapCreator map(MapCreatorOptions{});
+  const Cuboid box = Box(3.0, 0.0, 0.5, 0.95, 0.6, 0.4);
+  const Cuboid board = Box(2.0, -0.1675, 0.5, 0.02, 0.365, 1.0);
+  const SyntheticCamera camera;
+  std::mt19937 rng(kSeed);
+  const auto see = [&](const Rigid3& pose, int64_t stamp_ns, const std::vector<std::pair<int64_t, bool>>& tracks) {
+    FrameObservation frame = MakeFrame("agv1", stamp_ns, pose, camera);
+    for (const auto& [track_id, behind_board] : tracks) {
+      const std::vector<Cuboid> scene = behind_board ? std::vector<Cuboid>{box, board} : std::vector<Cuboid>{box};
+      auto track = ObserveBox(scene, 0, pose, camera, track_id, 0.9f, kPointsPerTrack, kNoiseM, &rng);
+      EXPECT_TRUE(track.has_value());
+      if (track) frame.tracks.push_back(std::move(*track));
+    }
+    absl::StatusOr<MapUpdate> update = map.Update(frame);
+    EXPECT_TRUE(update.ok()) << update.status();
+    return update.ok() ? *update : MapUpdate{};
+  };
+  see(CameraAt(4.5, 0.0, M_PI), 1, {{1, false}});  // the far face: object 1
+  see(CameraAt(1.5, 0.0), 2, {{2, true}});         // the near face in part: object 2
+  ASSERT_EQ(map.certain_count(), 2);
+  const MapUpdate update = see(CameraAt(1.5, 0.0), 3, {{2, true}, {3, false}});
+  ASSERT_EQ(map.certain_count(), 1);
+  ASSERT_EQ(update.tracks.size(), 2u);
+  EXPECT_EQ(update.tracks[0].object_id, 1) << "merged into object 2, which the second track's join folded into 1";
+  EXPECT_EQ(update.tracks[1].object_id, 1);
+  ASSERT_EQ(update.removed.size(), 1u);
+  EXPECT_EQ(update.removed[0].reason, RemovalReason::kJoinedOppositeFace);
+}
+
 // Two boxes side by side, 5 cm apart, seen only from their outer ends: the faces seen are 0.85 m apart, but
 // one box is 0.5 m tall and the other 0.2 m, so they do not cover the same rectangle and stay two boxes.
 TEST(MapCreatorTest, OuterFacesOfTwoNeighbouringBoxesOfDifferentHeightsAreNotJoined) {
