@@ -16,7 +16,7 @@ target_link_libraries(rackscan_speech_pocketsphinx INTERFACE
 
 rackscan_add_library(rackscan_speech
   SOURCES audio.cc command_listener.cc endpointer.cc intent.cc intent_grammar.cc manifest_evaluation.cc pocketsphinx_recognizer.cc
-  DEPS absl::status absl::statusor absl::strings absl::span)
+  DEPS absl::status absl::statusor absl::strings absl::span rackscan_speech_adapt)
 target_link_libraries(rackscan_speech PRIVATE rackscan_speech_pocketsphinx)
 target_compile_definitions(rackscan_speech PRIVATE
   RACKSCAN_SPEECH_ADAPTED_MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/model/espeak_map")

@@ -25,6 +25,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "services/speech_intent/adapt/sendump_mixture_weights.h"
 #include "services/speech_intent/speech_recognizer.h"
 
 namespace rackscan::speech {
@@ -113,11 +114,25 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
         if (!FileExists(f)) missing.push_back(f);
       }
     }
+    const std::string remedy = absl::StrCat(" (make them with services/speech_intent/adapt/train_map.sh, or set ",
+                                            "adapted_model_dir to \"", kNoAdaptedModel, "\" for the model as installed)");
     if (!missing.empty()) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "adapted model files missing: ", absl::StrJoin(missing, ", "),
-          " (make them with services/speech_intent/adapt/train_map.sh, or set adapted_model_dir to \"",
-          kNoAdaptedModel, "\" for the model as installed)"));
+      return absl::FailedPreconditionError(
+          absl::StrCat("adapted model files missing: ", absl::StrJoin(missing, ", "), remedy));
+    }
+    if (!options_.adapted_model_dir.empty()) {
+      // PocketSphinx does not check a sendump's size and crashes on a truncated one: check it here.
+      const absl::StatusOr<SendumpShape> adapted = ReadSendumpShape(sendump);
+      const absl::StatusOr<SendumpShape> installed = ReadSendumpShape(hmm + "/sendump");
+      if (!adapted.ok()) {
+        return absl::FailedPreconditionError(absl::StrCat("adapted model: ", adapted.status().message(), remedy));
+      }
+      if (installed.ok() && !(*adapted == *installed)) {
+        return absl::FailedPreconditionError(absl::StrCat(
+            "adapted model: ", sendump, " holds ", adapted->senones, " senones x ", adapted->streams, " streams x ",
+            adapted->densities, " densities, the model in ", hmm, " ", installed->senones, " x ", installed->streams,
+            " x ", installed->densities, remedy));
+      }
     }
     // A dictionary holding only the grammar's words keeps start-up fast and finds missing words.
     std::vector<std::string> vocabulary = grammar_->Vocabulary();
@@ -172,7 +187,13 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
     }
     decoder_ = ps_init(config_);
     unlink(dict_path);
-    if (decoder_ == nullptr) return absl::InternalError(absl::StrCat("PocketSphinx could not load the model in ", hmm));
+    if (decoder_ == nullptr) {
+      return absl::InternalError(absl::StrCat(
+          "PocketSphinx could not load the model in ", hmm,
+          options_.adapted_model_dir.empty() ? std::string()
+                                             : absl::StrCat(" with the adapted files in ", options_.adapted_model_dir,
+                                                            " (a damaged means or variances file?)")));
+    }
 
     // The plain baseline (kNone) gets the commands only; the rejection adds the lone grammar words.
     jsgf_ = grammar_->ToJsgf(options_.wake_phrase, options_.rejection == RejectionMethod::kNone

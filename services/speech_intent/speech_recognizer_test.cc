@@ -198,6 +198,30 @@ TEST_F(SpeechRecognizerTest, RejectsEmptyAudioAndMissingModel) {
   EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_THAT(r.status().message(), HasSubstr("/nonexistent/adaptation/means"));
 
+  // A damaged adaptation is refused with the file named, not handed to PocketSphinx (which crashes on a
+  // truncated sendump).
+  const std::string damaged = std::string(testing::TempDir()) + "/damaged_adaptation";
+  std::filesystem::create_directories(damaged);
+  for (const char* file : {"means", "variances", "sendump"}) {
+    std::filesystem::copy_file(DefaultAdaptedModelDir() + "/" + file, damaged + "/" + file,
+                               std::filesystem::copy_options::overwrite_existing);
+  }
+  std::filesystem::resize_file(damaged + "/sendump", 1000);
+  RecognizerOptions truncated;
+  truncated.adapted_model_dir = damaged;
+  r = CreatePocketSphinxRecognizer(truncated, *grammar_);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(r.status().message(), HasSubstr(damaged + "/sendump"));
+  EXPECT_THAT(r.status().message(), HasSubstr("train_map.sh"));
+  std::filesystem::copy_file(DefaultAdaptedModelDir() + "/sendump", damaged + "/sendump",
+                             std::filesystem::copy_options::overwrite_existing);
+  std::filesystem::resize_file(damaged + "/means", 5000);
+  r = CreatePocketSphinxRecognizer(truncated, *grammar_);
+  ASSERT_FALSE(r.ok());
+  EXPECT_THAT(r.status().message(), HasSubstr(damaged));
+  std::filesystem::remove_all(damaged);
+
   RecognizerOptions bad_weight;
   bad_weight.phone_loop_language_weight = 0.0;
   r = CreatePocketSphinxRecognizer(bad_weight, *grammar_);

@@ -62,21 +62,22 @@ absl::StatusOr<std::string> ReadWholeFile(const std::string& path) {
 // sphinxbase's running checksum over 32-bit words (bio.c).
 uint32_t AccumulateChecksum(uint32_t sum, uint32_t word) { return ((sum << 20) | (sum >> 12)) + word; }
 
-}  // namespace
-
-absl::StatusOr<MixtureWeights> ReadSendump(const std::string& path) {
-  absl::StatusOr<std::string> bytes = ReadWholeFile(path);
-  if (!bytes.ok()) return bytes.status();
-  ByteReader in(*std::move(bytes));
-  int feature_count = -1;
+// A sendump's header and dimensions, validated against the file's size; `in` is left at the weight bytes.
+struct SendumpHeader {
+  SendumpShape shape;
   int mixw_shift = kDefaultMixwShift;
+};
+
+absl::StatusOr<SendumpHeader> ParseSendumpHeader(const std::string& path, ByteReader* in) {
+  SendumpHeader header;
+  int feature_count = -1;
   int cluster_count = 0;
   for (bool first = true;; first = false) {
     int32_t length = 0;
-    if (!in.Int32(&length)) return Bad(path, "ends inside its header");
+    if (!in->Int32(&length)) return Bad(path, "ends inside its header");
     if (length == 0) break;
     std::string text;
-    if (length < 0 || length > kMaxHeaderStringBytes || !in.Bytes(length, &text)) {
+    if (length < 0 || length > kMaxHeaderStringBytes || !in->Bytes(length, &text)) {
       return Bad(path, first ? "is not a PocketSphinx sendump (no length-prefixed header; big-endian files are not read)"
                              : "has a corrupt header string");
     }
@@ -85,22 +86,48 @@ absl::StatusOr<MixtureWeights> ReadSendump(const std::string& path) {
     int value = 0;
     if (parts.size() != 2 || !absl::SimpleAtoi(parts[1], &value)) continue;
     if (parts[0] == "feature_count") feature_count = value;
-    if (parts[0] == "mixw_shift") mixw_shift = value;
+    if (parts[0] == "mixw_shift") header.mixw_shift = value;
     if (parts[0] == "cluster_count") cluster_count = value;
   }
   if (feature_count < 1) return Bad(path, "has no feature_count in its header");
   if (cluster_count != 0) return Bad(path, "is a clustered sendump, which this reader does not expand");
-  if (mixw_shift < 0 || mixw_shift > 16) return Bad(path, "has a mixw_shift outside 0..16");
+  if (header.mixw_shift < 0 || header.mixw_shift > 16) return Bad(path, "has a mixw_shift outside 0..16");
   int32_t densities = 0;
   int32_t senones = 0;
-  if (!in.Int32(&densities) || !in.Int32(&senones) || densities < 1 || senones < 1) {
+  if (!in->Int32(&densities) || !in->Int32(&senones) || densities < 1 || senones < 1) {
     return Bad(path, "has no valid density and senone counts after its header");
   }
   const size_t count = static_cast<size_t>(feature_count) * densities * senones;
-  if (in.Left() != count) {
-    return Bad(path, absl::StrCat("holds ", in.Left(), " weight bytes, expected ", feature_count, " streams x ",
+  if (in->Left() != count) {
+    return Bad(path, absl::StrCat("holds ", in->Left(), " weight bytes, expected ", feature_count, " streams x ",
                                   densities, " densities x ", senones, " senones = ", count));
   }
+  header.shape = SendumpShape{senones, feature_count, densities};
+  return header;
+}
+
+}  // namespace
+
+absl::StatusOr<SendumpShape> ReadSendumpShape(const std::string& path) {
+  absl::StatusOr<std::string> bytes = ReadWholeFile(path);
+  if (!bytes.ok()) return bytes.status();
+  ByteReader in(*std::move(bytes));
+  absl::StatusOr<SendumpHeader> header = ParseSendumpHeader(path, &in);
+  if (!header.ok()) return header.status();
+  return header->shape;
+}
+
+absl::StatusOr<MixtureWeights> ReadSendump(const std::string& path) {
+  absl::StatusOr<std::string> bytes = ReadWholeFile(path);
+  if (!bytes.ok()) return bytes.status();
+  ByteReader in(*std::move(bytes));
+  absl::StatusOr<SendumpHeader> header = ParseSendumpHeader(path, &in);
+  if (!header.ok()) return header.status();
+  const int feature_count = header->shape.streams;
+  const int densities = header->shape.densities;
+  const int senones = header->shape.senones;
+  const int mixw_shift = header->mixw_shift;
+  const size_t count = static_cast<size_t>(feature_count) * densities * senones;
   MixtureWeights out;
   out.senones = senones;
   out.streams = feature_count;

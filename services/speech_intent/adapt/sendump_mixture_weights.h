@@ -28,6 +28,21 @@ struct MixtureWeights {
   }
 };
 
+// The dimensions of a sendump's weights.
+struct SendumpShape {
+  int senones = 0;
+  int streams = 0;
+  int densities = 0;
+  bool operator==(const SendumpShape& other) const {
+    return senones == other.senones && streams == other.streams && densities == other.densities;
+  }
+};
+
+// Checks that a file is a well-formed sendump (the header and a size that matches its dimensions) without
+// decoding the weights; the errors are ReadSendump's. PocketSphinx itself does not check the size, and crashes
+// on a truncated sendump, so a recogniser checks an adapted one with this first.
+absl::StatusOr<SendumpShape> ReadSendumpShape(const std::string& path);
+
 // Reads a PocketSphinx sendump file (the header-described form with `feature_count`, `mixw_shift` and
 // `cluster_count 0`). A stored byte q means weight 1.0001^-(q << mixw_shift), PocketSphinx's log base and
 // shift. Rows are renormalised to sum to 1 (quantisation leaves them a little off). INVALID_ARGUMENT naming
