@@ -12,7 +12,9 @@ set -euo pipefail
 source_dir="$1"
 build_dir="$2"
 work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+# A failed run keeps its folder (the demo's output, map.png, counts.csv, inventory.db and the service logs),
+# because a double count can only be read there.
+trap 'status=$?; if [ "$status" -eq 0 ]; then rm -rf "$work"; else echo "demo_e2e_test: kept $work" >&2; fi' EXIT
 cd "$work"
 export DEMO_OUT="$work/out" DEMO_WAREHOUSE=small DEMO_SECONDS="${E2E_SECONDS:-40}" DEMO_INPUT=text DEMO_SEED=11
 bash "$source_dir/deploy/demo.sh" "$build_dir" > "$work/demo.txt" 2>&1 || { cat "$work/demo.txt"; exit 1; }
