@@ -9,7 +9,8 @@
 //                           [--overlap-threshold F]                     (the merge test's overlap fraction)
 //                           [--min-face-size M] [--max-face-size M] [--plane-fit-attempts N]   (face fitting)
 //                           [--min-object-depth M] [--opposite-faces 0|1]   (one box seen on two faces)
-//                           [--map-out FILE]   (the final map and the truth, matched, as JSON)
+//                           [--map-out FILE]   (the final map and the truth, matched, as JSON, with each
+//                                               truth box's track outcomes and uncertainty reasons)
 //
 // --nav route: every AGV follows the simulator's aisle sweep. --nav explore: every AGV is driven by the
 // navigation controller in EXPLORE mode (services/navigation/sim_exploration.h: the policy, default rl, on the
@@ -96,12 +97,38 @@ nlohmann::json CuboidJson(const Cuboid& cuboid) {
           {"yaw_rad", cuboid.yaw_rad}};
 }
 
+// Per ground-truth box id: (track outcome -> count, uncertainty reason -> count).
+using TracksByBox = std::map<int32_t, std::pair<std::map<std::string, int64_t>, std::map<std::string, int64_t>>>;
+
+// Counts one track's decision (or skip reason) in `outcomes` and its uncertainty reasons in `uncertainty`.
+void TallyTrack(const mapping::TrackResult& track, std::map<std::string, int64_t>* outcomes,
+                std::map<std::string, int64_t>* uncertainty) {
+  switch (track.decision) {
+    case mapping::TrackDecision::kAdded:
+      ++(*outcomes)[track.uncertain_in_detection || track.position_issues != 0 ? "added_uncertain" : "added_certain"];
+      break;
+    case mapping::TrackDecision::kMerged:
+      ++(*outcomes)["merged"];
+      break;
+    case mapping::TrackDecision::kSkipped:
+      ++(*outcomes)[absl::StrCat("skipped_", mapping::SkipReasonName(track.skip_reason))];
+      break;
+  }
+  if (track.uncertain_in_detection) ++(*uncertainty)["uncertain_in_detection"];
+  for (const auto& [bit, name] : {std::pair{mapping::kPlaneTooFar, "plane_too_far"},
+                                  std::pair{mapping::kTooFewInliers, "too_few_inliers"},
+                                  std::pair{mapping::kNotFrontal, "not_frontal"},
+                                  std::pair{mapping::kAtImageSide, "at_image_side"}}) {
+    if (track.position_issues & bit) ++(*uncertainty)[name];
+  }
+}
+
 // The map at the end of the run and the truth, with the scorer's matching: per counted object the truth box
 // it matched (index into "truth", -1 for none) or, for a double count, the truth box another object claimed.
 absl::Status WriteMapDump(const std::string& path, const std::vector<mapping::MapObject>& objects,
                           const std::vector<const mapping::MapObject*>& certain_objects,
                           const scoring::MapScore& score, const sim::Warehouse& warehouse,
-                          const std::set<int32_t>& seen_boxes) {
+                          const std::set<int32_t>& seen_boxes, const TracksByBox& tracks_by_box) {
   nlohmann::json dump = {{"objects", nlohmann::json::array()}, {"truth", nlohmann::json::array()}};
   for (const mapping::MapObject& object : objects) {
     nlohmann::json entry = CuboidJson(object.cuboid);
@@ -131,6 +158,10 @@ absl::Status WriteMapDump(const std::string& path, const std::vector<mapping::Ma
     entry["id"] = warehouse.boxes[i].id;
     entry["seen"] = seen_boxes.count(warehouse.boxes[i].id) > 0;
     entry["matched"] = static_cast<bool>(score.matched[i]);
+    if (const auto tracks = tracks_by_box.find(warehouse.boxes[i].id); tracks != tracks_by_box.end()) {
+      entry["track_outcomes"] = tracks->second.first;
+      entry["track_uncertainty"] = tracks->second.second;
+    }
     dump["truth"].push_back(entry);
   }
   std::ofstream out(path);
@@ -249,6 +280,9 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
   // Why tracks did or did not reach the map (decision or skip reason -> count), and why they were uncertain.
   std::map<std::string, int64_t> track_outcomes;
   std::map<std::string, int64_t> track_uncertainty;
+  // The same per ground-truth box id, over the tracks whose 2D box best matches it (IoU >= kDetectorIou), with
+  // the face's inlier count against min_inliers (for --map-out: why a seen box was not counted).
+  TracksByBox tracks_by_box;
   int64_t frames = 0;
   double map_ms_total = 0;
   double detector_ms_total = 0;
@@ -283,6 +317,7 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
                                                   frame.camera.width, frame.camera.height};
       input.vehicle_from_camera = frame.base_from_camera;
       std::vector<detection::Detection> truth_boxes;
+      std::vector<int32_t> truth_box_ids;  // parallel to truth_boxes
       std::vector<detection::TruthBox> oracle_input;
       for (const sim::VisibleBox& visible : frame.truth.visible_boxes) {
         const detection::Detection box{visible.x_min, visible.y_min, visible.x_max, visible.y_max, 1.0f, 0};
@@ -290,6 +325,7 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
         if (visible.visible_fraction >= kVisibleForRecall) {
           seen_boxes.insert(visible.box_id);
           truth_boxes.push_back(box);
+          truth_box_ids.push_back(visible.box_id);
         }
       }
       const auto detect_start = std::chrono::steady_clock::now();
@@ -305,25 +341,25 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - detect_start).count() -
           result->map_ms;
       map_ms_total += result->map_ms;
-      for (const mapping::TrackResult& track : result->update.tracks) {
-        switch (track.decision) {
-          case mapping::TrackDecision::kAdded:
-            ++track_outcomes[track.uncertain_in_detection || track.position_issues != 0 ? "added_uncertain"
-                                                                                          : "added_certain"];
-            break;
-          case mapping::TrackDecision::kMerged:
-            ++track_outcomes["merged"];
-            break;
-          case mapping::TrackDecision::kSkipped:
-            ++track_outcomes[absl::StrCat("skipped_", mapping::SkipReasonName(track.skip_reason))];
-            break;
+      for (size_t t = 0; t < result->update.tracks.size(); ++t) {
+        const mapping::TrackResult& track = result->update.tracks[t];
+        TallyTrack(track, &track_outcomes, &track_uncertainty);
+        if (config.map_out_path.empty() || t >= result->tracks.size()) continue;
+        const tracking::Track& box = result->tracks[t];
+        const detection::Detection track_box{box.x_min, box.y_min, box.x_max, box.y_max, box.score, 0};
+        double best_iou = kDetectorIou;
+        int best = -1;
+        for (size_t b = 0; b < truth_boxes.size(); ++b) {
+          const double iou = detection::BoxIou(track_box, truth_boxes[b]);
+          if (iou >= best_iou) {
+            best_iou = iou;
+            best = static_cast<int>(b);
+          }
         }
-        if (track.uncertain_in_detection) ++track_uncertainty["uncertain_in_detection"];
-        for (const auto& [bit, name] : {std::pair{mapping::kPlaneTooFar, "plane_too_far"},
-                                        std::pair{mapping::kTooFewInliers, "too_few_inliers"},
-                                        std::pair{mapping::kNotFrontal, "not_frontal"},
-                                        std::pair{mapping::kAtImageSide, "at_image_side"}}) {
-          if (track.position_issues & bit) ++track_uncertainty[name];
+        if (best >= 0) {
+          auto& [outcomes, uncertainty] = tracks_by_box[truth_box_ids[best]];
+          TallyTrack(track, &outcomes, &uncertainty);
+          ++uncertainty[track.inliers < options.map.position.min_inliers ? "below_min_inliers" : "min_inliers_or_more"];
         }
       }
       const detection::MatchResult match = detection::MatchDetections(result->detections, truth_boxes, {}, kDetectorIou);
@@ -382,7 +418,7 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
   }
   if (!config.map_out_path.empty()) {
     if (absl::Status written = WriteMapDump(config.map_out_path, (*pipeline)->map().objects(), certain_objects, score,
-                                            warehouse, seen_boxes);
+                                            warehouse, seen_boxes, tracks_by_box);
         !written.ok()) {
       figures.error = std::string(written.message());
       return figures;
@@ -405,7 +441,6 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
         {"max_view_angle_deg", position.max_view_angle_deg},
         {"image_side_margin_px", position.image_side_margin_px}}},
       {"overlap_threshold", options.map.overlap_threshold},
-      {"nav", "route"},
       {"frames", frames},
       {"simulated_seconds", (*simulator)->time_s()},
       {"ground_truth_boxes", warehouse.boxes.size()},

@@ -3,6 +3,7 @@
 // the failure modes of bad flags.
 
 #include <cstdlib>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -32,7 +33,8 @@ nlohmann::json RunJson(const std::string& arguments) {
 // size test and refitting P 0.938 / R 0.643 / 7.
 TEST(InventoryEvalTest, FaceSizeTestRaisesPrecisionWithoutLosingRecall) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "ctest sets RACKSCAN_BIN_DIR";
-  const nlohmann::json with_test = RunJson(kShortRun);
+  const std::string map_dump = ::testing::TempDir() + "/inventory_eval_test_map.json";
+  const nlohmann::json with_test = RunJson(std::string(kShortRun) + " --map-out " + map_dump);
   const nlohmann::json single_fit = RunJson(std::string(kShortRun) + " --min-face-size 0.001 --plane-fit-attempts 1");
   ASSERT_TRUE(with_test.is_object() && single_fit.is_object());
   for (const char* field : {"ground_truth_boxes", "counted", "precision", "recall", "double_counts", "uncertain_true",
@@ -46,6 +48,23 @@ TEST(InventoryEvalTest, FaceSizeTestRaisesPrecisionWithoutLosingRecall) {
   EXPECT_GE(with_test["recall"].get<double>(), single_fit["recall"].get<double>());
   EXPECT_LE(with_test["uncertain_false"].get<int>(), single_fit["uncertain_false"].get<int>());
   EXPECT_GT(with_test["track_outcomes"].value("skipped_face_too_small", 0), 0);
+
+  // The dump says, per truth box, what became of the tracks on it: a counted box had a certain track.
+  std::ifstream dump_file(map_dump);
+  const nlohmann::json dump = nlohmann::json::parse(dump_file, nullptr, false);
+  ASSERT_TRUE(dump.is_object());
+  int matched_with_a_certain_track = 0;
+  int matched = 0;
+  for (const nlohmann::json& truth : dump["truth"]) {
+    if (!truth["matched"].get<bool>()) continue;
+    ++matched;
+    if (truth.contains("track_outcomes") && truth["track_outcomes"].value("added_certain", 0) +
+                                                    truth["track_outcomes"].value("merged", 0) > 0) {
+      ++matched_with_a_certain_track;
+    }
+  }
+  EXPECT_GT(matched, 0);
+  EXPECT_EQ(matched_with_a_certain_track, matched);
 }
 
 TEST(InventoryEvalTest, BadFlagsExitWithTwoAndSayWhy) {
