@@ -49,22 +49,23 @@ TEST(InventoryEvalTest, FaceSizeTestRaisesPrecisionWithoutLosingRecall) {
   EXPECT_LE(with_test["uncertain_false"].get<int>(), single_fit["uncertain_false"].get<int>());
   EXPECT_GT(with_test["track_outcomes"].value("skipped_face_too_small", 0), 0);
 
-  // The dump says, per truth box, what became of the tracks on it: a counted box had a certain track.
+  // The dump says, per truth box, what became of the tracks on it: every counted box had tracks that reached
+  // the map (added or merged), none was counted without any.
   std::ifstream dump_file(map_dump);
   const nlohmann::json dump = nlohmann::json::parse(dump_file, nullptr, false);
   ASSERT_TRUE(dump.is_object());
-  int matched_with_a_certain_track = 0;
+  int matched_with_tracks_in_the_map = 0;
   int matched = 0;
   for (const nlohmann::json& truth : dump["truth"]) {
     if (!truth["matched"].get<bool>()) continue;
     ++matched;
     if (truth.contains("track_outcomes") && truth["track_outcomes"].value("added_certain", 0) +
                                                     truth["track_outcomes"].value("merged", 0) > 0) {
-      ++matched_with_a_certain_track;
+      ++matched_with_tracks_in_the_map;
     }
   }
   EXPECT_GT(matched, 0);
-  EXPECT_EQ(matched_with_a_certain_track, matched);
+  EXPECT_EQ(matched_with_tracks_in_the_map, matched);
 }
 
 TEST(InventoryEvalTest, BadFlagsExitWithTwoAndSayWhy) {
