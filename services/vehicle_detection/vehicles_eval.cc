@@ -5,11 +5,13 @@
 // lidar frame of agv-1, and scores the detections against the simulator's ground truth of every other moving
 // vehicle (README.md, "Service", "The vehicles evaluation").
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <iterator>
 #include <map>
 #include <set>
 #include <string>
@@ -43,6 +45,8 @@ constexpr double kScanPeriodS = 0.1;           // The simulator's lidar rate is 
 // Observed moving vehicles whose centre is within this of agv-1's also count for recall_near: the ones its
 // safety check needs most (a forklift beside the AGV).
 constexpr double kNearRangeM = 3.0;
+// Lower edges of the truth-speed bands of recall_by_speed, m/s (the first is kMovingSpeedMps).
+constexpr double kSpeedBandLowMps[] = {kMovingSpeedMps, 1.0, 2.0};
 constexpr int kDefaultScans = 150;
 constexpr char kAgvId[] = "agv-1";
 
@@ -218,6 +222,10 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   int true_positives = 0, false_positives = 0, ignored_on_slow = 0, observed = 0, observed_found = 0;
   int occluded = 0, occluded_found = 0;
   int near = 0, near_found = 0;
+  // Per speed band of kSpeedBandLowMps: observed moving vehicles and those found.
+  constexpr size_t kSpeedBands = std::size(kSpeedBandLowMps);
+  std::array<int, kSpeedBands> observed_in_band{};
+  std::array<int, kSpeedBands> found_in_band{};
   double position_sq = 0, heading_sq = 0, velocity_sq = 0;
   double detector_ms = 0;
   int processed = 0;
@@ -303,6 +311,11 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
         if (it == visibility.end() || it->second.points < kMinObservedPoints) continue;
         ++observed;
         if (matched[j]) ++observed_found;
+        const double speed = moving[j]->velocity_mps.norm();
+        size_t band = 0;
+        while (band + 1 < kSpeedBands && speed >= kSpeedBandLowMps[band + 1]) ++band;
+        ++observed_in_band[band];
+        if (matched[j]) ++found_in_band[band];
         if (std::hypot(moving[j]->pose.x_m - frame.localization_pose.x_m,
                        moving[j]->pose.y_m - frame.localization_pose.y_m) <= kNearRangeM) {
           ++near;
@@ -340,6 +353,14 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   summary["recall_occluded"] = ratio(occluded_found, occluded);
   summary["observed_near"] = near;
   summary["recall_near"] = ratio(near_found, near);
+  nlohmann::json by_speed = nlohmann::json::array();
+  for (size_t band = 0; band < kSpeedBands; ++band) {
+    by_speed.push_back({{"from_mps", kSpeedBandLowMps[band]},
+                        {"to_mps", band + 1 < kSpeedBands ? nlohmann::json(kSpeedBandLowMps[band + 1]) : nullptr},
+                        {"observed", observed_in_band[band]},
+                        {"recall", ratio(found_in_band[band], observed_in_band[band])}});
+  }
+  summary["recall_by_speed"] = by_speed;
   summary["position_rmse_m"] = rms(position_sq, true_positives);
   summary["heading_rmse_deg"] = rms(heading_sq, true_positives);
   summary["velocity_rmse_mps"] = rms(velocity_sq, true_positives);

@@ -38,6 +38,14 @@ TEST(VehiclesEvalTest, PrintsTheScoresAsOneJsonObjectOnTheLastLine) {
   }
   EXPECT_GT(result["observed_moving_vehicles"].get<int>(), 0);
   EXPECT_LE(result["observed_near"].get<int>(), result["observed_moving_vehicles"].get<int>());
+  // The speed bands split the observed vehicles: their counts add up to it, lowest band first.
+  ASSERT_TRUE(result["recall_by_speed"].is_array());
+  ASSERT_EQ(result["recall_by_speed"].size(), 3u);
+  EXPECT_EQ(result["recall_by_speed"][0]["from_mps"], 0.5);
+  EXPECT_TRUE(result["recall_by_speed"][2]["to_mps"].is_null());
+  int in_bands = 0;
+  for (const nlohmann::json& band : result["recall_by_speed"]) in_bands += band["observed"].get<int>();
+  EXPECT_EQ(in_bands, result["observed_moving_vehicles"].get<int>());
 }
 
 TEST(VehiclesEvalTest, AnUnknownScenarioFails) {
