@@ -1,5 +1,6 @@
 // rackscan-eval vehicles --seed S --scenario open|occluded|crowded [--virtual-scan improved|original]
 //   [--scans N] [--keep-out none|racks] [--details] [--trace-dir DIR] --json
+// (--details: false_positive_details and miss_details, what lay near each false positive and each miss)
 //
 // Runs the simulator library in process (services/simulator/simulator.h) and the vehicle detector on every
 // lidar frame of agv-1, and scores the detections against the simulator's ground truth of every other moving
@@ -230,6 +231,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   double detector_ms = 0;
   int processed = 0;
   nlohmann::json false_positive_details = nlohmann::json::array();
+  nlohmann::json miss_details = nlohmann::json::array();
   while (processed < *scans) {
     absl::StatusOr<std::vector<sim::SensorFrame>> frames = (*simulator)->Step(kScanPeriodS);
     if (!frames.ok()) return Fail(frames.status());
@@ -311,6 +313,27 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
         if (it == visibility.end() || it->second.points < kMinObservedPoints) continue;
         ++observed;
         if (matched[j]) ++observed_found;
+        if (with_details && !matched[j]) {
+          // What the miss was: its speed, range and points, and the nearest detection (any, matched or not).
+          double nearest_detection_m = -1;
+          for (const DynamicVehicle& detection : result->vehicles) {
+            const double distance = std::hypot(detection.pose_map.x_m - moving[j]->pose.x_m,
+                                               detection.pose_map.y_m - moving[j]->pose.y_m);
+            if (nearest_detection_m < 0 || distance < nearest_detection_m) nearest_detection_m = distance;
+          }
+          double nearest_other_vehicle_m = -1;
+          for (const sim::VehicleState& other : frame.truth.vehicles) {
+            if (other.id == moving[j]->id) continue;
+            const double distance = std::hypot(other.pose.x_m - moving[j]->pose.x_m, other.pose.y_m - moving[j]->pose.y_m);
+            if (nearest_other_vehicle_m < 0 || distance < nearest_other_vehicle_m) nearest_other_vehicle_m = distance;
+          }
+          miss_details.push_back(
+              {{"scan", processed - 1}, {"vehicle_id", moving[j]->id}, {"speed_mps", moving[j]->velocity_mps.norm()},
+               {"range_m", std::hypot(moving[j]->pose.x_m - frame.localization_pose.x_m,
+                                      moving[j]->pose.y_m - frame.localization_pose.y_m)},
+               {"points", it->second.points}, {"fully_occluded", it->second.fully_occluded},
+               {"nearest_detection_m", nearest_detection_m}, {"nearest_other_vehicle_m", nearest_other_vehicle_m}});
+        }
         const double speed = moving[j]->velocity_mps.norm();
         size_t band = 0;
         while (band + 1 < kSpeedBands && speed >= kSpeedBandLowMps[band + 1]) ++band;
@@ -366,7 +389,10 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   summary["velocity_rmse_mps"] = rms(velocity_sq, true_positives);
   summary["ms_per_scan"] = detector_ms / processed;
   summary["seed"] = *seed;
-  if (with_details) summary["false_positive_details"] = false_positive_details;
+  if (with_details) {
+    summary["false_positive_details"] = false_positive_details;
+    summary["miss_details"] = miss_details;
+  }
   if (json) {
     std::cout << summary.dump() << "\n";
   } else {

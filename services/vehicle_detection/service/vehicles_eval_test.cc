@@ -1,5 +1,6 @@
 // `rackscan-eval vehicles` as a process: the JSON contract of ../shared/docs/EVAL.md and bad flags.
 
+#include <cmath>
 #include <cstdlib>
 #include <string>
 
@@ -46,6 +47,29 @@ TEST(VehiclesEvalTest, PrintsTheScoresAsOneJsonObjectOnTheLastLine) {
   int in_bands = 0;
   for (const nlohmann::json& band : result["recall_by_speed"]) in_bands += band["observed"].get<int>();
   EXPECT_EQ(in_bands, result["observed_moving_vehicles"].get<int>());
+}
+
+// --details lists every false positive and every miss; the misses are the observed vehicles not found.
+TEST(VehiclesEvalTest, DetailsListEveryMissWithWhatLayNearIt) {
+  ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
+  const eval::EvalProcessResult run =
+      eval::RunEvalProcess("vehicles", "--seed 1 --scenario crowded --scans 30 --details --json", /*with_stderr=*/false);
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const nlohmann::json result = nlohmann::json::parse(eval::LastLine(run.output), nullptr, false);
+  ASSERT_TRUE(result.is_object());
+  ASSERT_TRUE(result["miss_details"].is_array());
+  ASSERT_TRUE(result["false_positive_details"].is_array());
+  const int found = static_cast<int>(std::lround(result["recall"].get<double>() *
+                                                 result["observed_moving_vehicles"].get<int>()));
+  EXPECT_EQ(static_cast<int>(result["miss_details"].size()), result["observed_moving_vehicles"].get<int>() - found);
+  EXPECT_EQ(static_cast<int>(result["false_positive_details"].size()), result["false_positives"].get<int>());
+  for (const nlohmann::json& miss : result["miss_details"]) {
+    EXPECT_GE(miss["speed_mps"].get<double>(), 0.5);
+    for (const char* field : {"scan", "vehicle_id", "range_m", "points", "fully_occluded", "nearest_detection_m",
+                              "nearest_other_vehicle_m"}) {
+      EXPECT_TRUE(miss.contains(field)) << field;
+    }
+  }
 }
 
 TEST(VehiclesEvalTest, AnUnknownScenarioFails) {
