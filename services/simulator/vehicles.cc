@@ -117,26 +117,40 @@ double Traffic::ProfileSpeed(const VehicleScript& s, double time_s) {
                            (1.0 + s.speed_variation * std::sin(2.0 * M_PI * time_s / s.speed_period_s + s.phase_rad)));
 }
 
-bool Traffic::AgvAhead(const Vehicle& v, double s_m, double distance_m, absl::Span<const Footprint> agvs) {
+Footprint Traffic::FootprintOf(const Vehicle& v) {
+  return Footprint{Eigen::Vector2d(v.pose.x_m, v.pose.y_m), v.script.size_m.x(), v.script.size_m.y(), v.pose.yaw_rad};
+}
+
+bool Traffic::ObstacleAhead(const Vehicle& v, double s_m, double distance_m, absl::Span<const Footprint> obstacles) {
   // The footprints the vehicle will sweep along its route (turns included), one per sample.
   const int samples = 1 + static_cast<int>(std::ceil(distance_m / kLookAheadSampleM));
   for (int k = 0; k <= samples; ++k) {
     const Pose2 pose = PoseOnPath(v, s_m + v.direction * distance_m * k / samples);
     const Footprint footprint{Eigen::Vector2d(pose.x_m, pose.y_m), v.script.size_m.x(), v.script.size_m.y(),
                               pose.yaw_rad};
-    for (const Footprint& agv : agvs) {
-      if (FootprintsOverlap(footprint, agv)) return true;
+    for (const Footprint& obstacle : obstacles) {
+      if (FootprintsOverlap(footprint, obstacle)) return true;
     }
   }
   return false;
 }
 
 void Traffic::Step(double time_s, double dt_s, absl::Span<const Footprint> agvs) {
+  std::vector<Footprint> obstacles;
   for (Vehicle& v : vehicles_) {
     const VehicleScript& s = v.script;
+    // The AGVs and the other vehicles at their poses now (those moved earlier in this step at their new ones).
+    // Of two that overlap already, only the one with the higher id yields, so that the other drives out.
+    obstacles.assign(agvs.begin(), agvs.end());
+    const Footprint own = FootprintOf(v);
+    for (const Vehicle& other : vehicles_) {
+      if (&other == &v) continue;
+      const Footprint footprint = FootprintOf(other);
+      if (!FootprintsOverlap(own, footprint) || other.script.id < v.script.id) obstacles.push_back(footprint);
+    }
     const double braking_distance_m = v.speed_mps * v.speed_mps / (2.0 * options_.braking_mps2);
     double speed = v.speed_mps;
-    if (AgvAhead(v, v.s_m, options_.yield_distance_m + braking_distance_m, agvs)) {
+    if (ObstacleAhead(v, v.s_m, options_.yield_distance_m + braking_distance_m, obstacles)) {
       speed = std::max(0.0, speed - options_.braking_mps2 * dt_s);
     } else {
       const double wanted = ProfileSpeed(s, time_s);
@@ -145,7 +159,7 @@ void Traffic::Step(double time_s, double dt_s, absl::Span<const Footprint> agvs)
     }
     const double next_s = v.s_m + v.direction * speed * dt_s;
     const Pose2 next_pose = PoseOnPath(v, next_s);
-    if (speed > 0.0 && AgvAhead(v, next_s, options_.stop_distance_m, agvs)) speed = 0.0;
+    if (speed > 0.0 && ObstacleAhead(v, next_s, options_.stop_distance_m, obstacles)) speed = 0.0;
     const double previous_yaw = v.pose.yaw_rad;
     v.speed_mps = speed;
     if (speed == 0.0) {
@@ -188,10 +202,7 @@ void Traffic::AppendPrimitives(std::vector<ScenePrimitive>* out) const {
 
 std::vector<Footprint> Traffic::Footprints() const {
   std::vector<Footprint> out;
-  for (const Vehicle& v : vehicles_) {
-    out.push_back(Footprint{Eigen::Vector2d(v.pose.x_m, v.pose.y_m), v.script.size_m.x(), v.script.size_m.y(),
-                            v.pose.yaw_rad});
-  }
+  for (const Vehicle& v : vehicles_) out.push_back(FootprintOf(v));
   return out;
 }
 

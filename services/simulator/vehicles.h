@@ -2,13 +2,14 @@
 #define RACKSCAN_SERVICES_SIMULATOR_VEHICLES_H_
 
 // The other moving vehicles (forklifts, tuggers, carts) of the warehouse: each follows its scripted closed
-// route (world.h VehicleScript) with its speed profile, and yields to AGVs. Speed changes are bounded by the
+// route (world.h VehicleScript) with its speed profile, and yields to AGVs and to each other. Speed changes are bounded by the
 // acceleration and braking limits, as on a real truck, so the ground-truth velocity is always the motion the
 // vehicle makes: while an AGV lies within the yield distance plus the braking distance ahead of it along its
 // route (the footprints it will sweep, so also round a corner), the vehicle brakes; an AGV within the stop
 // distance ahead (one that stepped into its path) stops it at once.
 // After standing still for `reverse_after_s` it turns round and drives its loop the other way (so head-on
-// meetings in an aisle resolve). Scripted vehicles do not avoid each other.
+// meetings in an aisle resolve). The other vehicles are obstacles in the same way as the AGVs (until
+// 2026-12-21 they were not, and crossing routes drove trucks through each other).
 //
 // Also the shapes of vehicles as scene primitives, shared with the AGVs.
 
@@ -55,7 +56,7 @@ void AppendVehiclePrimitives(VehicleKind kind, int32_t id, const Pose2& pose, co
                              const Eigen::Vector3f& color, std::vector<ScenePrimitive>* out);
 
 struct TrafficOptions {
-  double yield_distance_m = 1.5;  // free space a vehicle keeps in front of it to an AGV, beyond its braking distance
+  double yield_distance_m = 1.5;  // free space a vehicle keeps in front of it to an AGV or vehicle, beyond its braking distance
   double stop_distance_m = 0.5;   // an AGV closer than this ahead stops the vehicle at once
   double acceleration_mps2 = 1.0;
   double braking_mps2 = 2.0;
@@ -66,7 +67,10 @@ class Traffic {
  public:
   static absl::StatusOr<Traffic> Create(const Warehouse& warehouse, const TrafficOptions& options);
 
-  // Advances every vehicle by dt_s, yielding to the AGV footprints given (at their current poses).
+  // Advances every vehicle by dt_s, yielding to the AGV footprints given (at their current poses) and to the
+  // other vehicles in the same way, so that two never drive into each other. Two that block each other (head
+  // on) both stand until reverse_after_s turns them round. Of two whose footprints already overlap (placed so at
+  // the start), the one with the higher id waits and the other drives out.
   void Step(double time_s, double dt_s, absl::Span<const Footprint> agvs);
 
   std::vector<VehicleState> States() const;
@@ -88,9 +92,10 @@ class Traffic {
   static Pose2 PoseOnPath(const Vehicle& v, double s_m);
   // The script's speed at `time_s`, before yielding.
   static double ProfileSpeed(const VehicleScript& script, double time_s);
-  // True when an AGV footprint overlaps one of the vehicle's footprints along its route from arc length s_m
+  // True when one of `obstacles` overlaps one of the vehicle's footprints along its route from arc length s_m
   // to distance_m further on (in its direction of travel): the space it is about to sweep, turns included.
-  static bool AgvAhead(const Vehicle& v, double s_m, double distance_m, absl::Span<const Footprint> agvs);
+  static bool ObstacleAhead(const Vehicle& v, double s_m, double distance_m, absl::Span<const Footprint> obstacles);
+  static Footprint FootprintOf(const Vehicle& v);
 
   TrafficOptions options_;
   std::vector<Vehicle> vehicles_;

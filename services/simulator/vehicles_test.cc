@@ -24,9 +24,16 @@ TEST(TrafficTest, VehiclesFollowTheirRoutesAndYieldToAgvs) {
   ASSERT_TRUE(traffic.ok());
   const std::vector<VehicleState> before = traffic->States();
   ASSERT_EQ(before.size(), warehouse->vehicles.size());
+  // A vehicle placed overlapping one with a lower id waits for it to drive out (TrafficTest below).
+  const std::vector<Footprint> start = traffic->Footprints();
+  std::vector<bool> waits(start.size(), false);
+  for (size_t i = 0; i < start.size(); ++i) {
+    for (size_t j = 0; j < i; ++j) waits[i] = waits[i] || FootprintsOverlap(start[i], start[j]);
+  }
   for (int i = 0; i < 50; ++i) traffic->Step(i * 0.02, 0.02, {});
   const std::vector<VehicleState> after = traffic->States();
   for (size_t i = 0; i < after.size(); ++i) {
+    if (waits[i]) continue;
     const double moved = std::hypot(after[i].pose.x_m - before[i].pose.x_m, after[i].pose.y_m - before[i].pose.y_m);
     EXPECT_GT(moved, 0.2) << after[i].id;
     EXPECT_GT(after[i].velocity_mps.norm(), 0.0);
@@ -116,6 +123,44 @@ TEST(TrafficTest, AVehicleYieldsToAnAgvRoundTheCornerOfItsRoute) {
   // centre to centre); looking along its heading only, it went on into the turn and stopped 2.4 m away.
   const VehicleState end = traffic->States()[0];
   EXPECT_GE((agv.center_m - Eigen::Vector2d(end.pose.x_m, end.pose.y_m)).norm(), 3.0);
+}
+
+// Crossing routes in a crowded warehouse: two vehicles that are apart never come to overlap (the generator may
+// place two overlapping at the start; those part), and every vehicle still gets round.
+TEST(TrafficTest, VehiclesYieldToEachOtherAndNeverDriveIntoOneAnother) {
+  auto warehouse = GenerateWarehouse(6, WarehousePreset::kMedium);
+  ASSERT_TRUE(warehouse.ok());
+  ASSERT_GE(warehouse->vehicles.size(), 2u);
+  auto traffic = Traffic::Create(*warehouse, TrafficOptions{});
+  ASSERT_TRUE(traffic.ok());
+  constexpr double kDtS = 0.02;
+  std::vector<double> travelled_m(warehouse->vehicles.size(), 0.0);
+  std::vector<VehicleState> previous = traffic->States();
+  std::vector<Footprint> before = traffic->Footprints();
+  for (int step = 0; step < 6000; ++step) {  // two simulated minutes
+    traffic->Step(step * kDtS, kDtS, {});
+    const std::vector<Footprint> footprints = traffic->Footprints();
+    for (size_t i = 0; i < footprints.size(); ++i) {
+      for (size_t j = i + 1; j < footprints.size(); ++j) {
+        if (FootprintsOverlap(before[i], before[j])) continue;
+        ASSERT_FALSE(FootprintsOverlap(footprints[i], footprints[j]))
+            << "vehicles " << i << " and " << j << " drove into each other at t = " << step * kDtS;
+      }
+    }
+    before = footprints;
+    const std::vector<VehicleState> now = traffic->States();
+    for (size_t i = 0; i < now.size(); ++i) {
+      travelled_m[i] += std::hypot(now[i].pose.x_m - previous[i].pose.x_m, now[i].pose.y_m - previous[i].pose.y_m);
+    }
+    previous = now;
+  }
+  for (size_t i = 0; i < travelled_m.size(); ++i) EXPECT_GT(travelled_m[i], 20.0) << "vehicle " << i;
+  // Those placed overlapping have parted.
+  for (size_t i = 0; i < before.size(); ++i) {
+    for (size_t j = i + 1; j < before.size(); ++j) {
+      EXPECT_FALSE(FootprintsOverlap(before[i], before[j])) << "vehicles " << i << " and " << j << " still overlap";
+    }
+  }
 }
 
 TEST(TrafficTest, RefusesNonPositiveAccelerationLimits) {
