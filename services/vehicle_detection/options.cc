@@ -13,6 +13,7 @@ namespace {
 constexpr double kMinVehicleSizeM = 0.3;
 constexpr double kMaxVehicleSizeM = 30.0;
 constexpr double kMaxSpeedLimitMps = 100.0;
+constexpr double kMaxLidarHeightM = 10.0;  // Above any vehicle roof or mast.
 
 absl::Status CheckRange(const std::string& name, double value, double low, double high) {
   if (!std::isfinite(value) || value < low || value > high) {
@@ -56,6 +57,9 @@ DetectorOptions WarehouseForkliftOptions() {
   options.motion.min_difference_interval_s = 0.25;
   options.motion.track_evidence_interval_s = 1.0;
   options.differencing.min_new_bins = 2;
+  // The AGV's roof lidars (services/simulator/lidar.h).
+  constexpr double kAgvLidarHeightM = 2.05;
+  options.differencing.lidar_height_m = kAgvLidarHeightM;
   options.max_object_extent_m = 5.0;
   options.ground.max_range_m = kWarehouseRangeM;
   options.clustering.max_range_m = kWarehouseRangeM;
@@ -117,6 +121,7 @@ absl::Status ValidateOptions(const DetectorOptions& options) {
   RACKSCAN_RETURN_IF_ERROR_OPT(CheckPositiveInt("differencing.min_new_bins", d.min_new_bins, 100000));
   RACKSCAN_RETURN_IF_ERROR_OPT(CheckPositiveInt("differencing.min_object_points", d.min_object_points, 100000));
   RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange("differencing.min_new_fraction", d.min_new_fraction, 0.0, 1.0));
+  RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange("differencing.lidar_height_m", d.lidar_height_m, 0.0, kMaxLidarHeightM));
 
   const auto& m = options.model;
   RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange("model.length_m", m.length_m, kMinVehicleSizeM, kMaxVehicleSizeM));

@@ -64,6 +64,9 @@ struct DifferencingOptions {
   int min_new_bins = 3;            // An object with fewer new bins is not a dynamic candidate.
   int min_object_points = 10;      // ... nor one with fewer points (fragments seen through gaps).
   double min_new_fraction = 0.05;  // ... nor one whose new bins are a smaller share of its occupied bins.
+  // Height of the lidar above the floor, metres; > 0 turns on the near blind-zone test of the new bins
+  // (scan_differencing.h), 0 leaves it off (the paper).
+  double lidar_height_m = 0.0;
 };
 
 // The vehicle model: fixed rectangle and the weights of both measurement models.

@@ -1,6 +1,7 @@
 #include "services/vehicle_detection/scan_differencing.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "absl/strings/str_cat.h"
 
@@ -29,6 +30,24 @@ bool ObservedFreeBin(const VirtualScan& scan, int segment, int bin, const Differ
   return !OccupiedNearby(scan, segment, bin, options);
 }
 
+// The near blind-zone test asks the object's top to clear the beam by this much, metres: the linear beam
+// model, the segment's floor range and the bin grid are each a few centimetres off at the zone's edge.
+constexpr double kBlindZoneHeightMarginM = 0.1;
+
+// Near blind zone: true when the lowest beam of `scan` passed below `top_height_m` at the bin, so an
+// object that tall standing there would have been seen. The beam descends linearly from the lidar's height
+// at the vehicle origin to the floor at the segment's floor range.
+bool SeenAtHeight(const VirtualScan& scan, int segment, int bin, float top_height_m,
+                  const DifferencingOptions& options) {
+  if (!(options.lidar_height_m > 0.0)) return true;
+  const double floor_range_m = scan.floor_range_m(segment);
+  if (!std::isfinite(floor_range_m)) return true;
+  // The nearest range the tolerance allows: the bin is "seen" only if the beam was low enough there too.
+  const double range_m = std::max(0, bin - options.tolerance_bins) * scan.bin_size_m();
+  if (range_m >= floor_range_m) return true;
+  return top_height_m >= options.lidar_height_m * (1.0 - range_m / floor_range_m) + kBlindZoneHeightMarginM;
+}
+
 // Compares the marked bins of `from` against `to`. `forward` is true for current-against-previous.
 void CompareMarked(const VirtualScan& from, const Pose2& map_from_from, const VirtualScan& to,
                    const Pose2& to_from_map, bool forward, const DifferencingOptions& options,
@@ -52,7 +71,7 @@ void CompareMarked(const VirtualScan& from, const Pose2& map_from_from, const Vi
     if (forward) {
       if (here == BinState::kOccupied) {
         if (object >= 0) ++difference->occupied_bins_per_object[object];
-        if (observed_free_there) {
+        if (observed_free_there && SeenAtHeight(to, segment, bin, marked.top_height_m, options)) {
           change.type = ChangeType::kNew;
           if (object >= 0) ++difference->new_bins_per_object[object];
           difference->changes.push_back(change);

@@ -20,6 +20,14 @@
 // scan too, as before, so the comparison of the two scans differs in the scan alone). A free bin beyond the
 // observed range was never seen: a surface that only comes into view there (a far rack through a gap in the
 // near one, the rest of a face as the AGV passes a rack's end) is not new.
+// The near blind zone (with options.lidar_height_m > 0, an addition to the paper): a roof lidar's lowest beam
+// reaches the floor only some metres out (4.9 m for the AGV's at 2.05 m and -22.5 degrees), and nearer it
+// sees only what stands higher than the beam there. A bin is new only when the previous scan's beam passed
+// below the top of the object now occupying it; otherwise the top of a low pallet, whose visible part
+// grows at the AGV's speed as the AGV drives away from it, would look like a vehicle following the AGV.
+// The beam is taken to descend linearly from lidar_height_m at the vehicle origin to the floor at the
+// segment's nearest ground return (VirtualScan::floor_range_m), which errs towards "seen" for a lidar ahead
+// of the origin.
 // A current object is a dynamic candidate when at least `min_new_bins` of its occupied bins are new and they
 // are at least `min_new_fraction` of them.
 

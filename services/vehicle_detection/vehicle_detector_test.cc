@@ -240,6 +240,11 @@ TEST(VehicleDetectorTest, RejectsAbsurdVehicleSizesAtCreation) {
   options = RoadCarOptions();
   options.virtual_scan.num_bins = 0;
   EXPECT_EQ(VehicleDetector::Create(options).status().code(), absl::StatusCode::kInvalidArgument);
+  options = WarehouseForkliftOptions();
+  options.differencing.lidar_height_m = -2.05;
+  const absl::Status below_the_floor = VehicleDetector::Create(options).status();
+  EXPECT_EQ(below_the_floor.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(below_the_floor.message().find("differencing.lidar_height_m"), std::string::npos) << below_the_floor;
 }
 
 }  // namespace

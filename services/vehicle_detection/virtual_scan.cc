@@ -20,6 +20,7 @@ VirtualScan::VirtualScan(const VirtualScanOptions& options, BinState initial_sta
     object_of_bin_ = std::move(recycled->object_of_bin_);
     nearest_range_m_ = std::move(recycled->nearest_range_m_);
     observed_bins_ = std::move(recycled->observed_bins_);
+    floor_range_m_ = std::move(recycled->floor_range_m_);
     marked_bins_ = std::move(recycled->marked_bins_);
     segment_directions_ = std::move(recycled->segment_directions_);
     marked_bins_.clear();
@@ -30,6 +31,7 @@ VirtualScan::VirtualScan(const VirtualScanOptions& options, BinState initial_sta
   object_of_bin_.assign(num_cells, -1);
   nearest_range_m_.assign(options.num_segments, std::numeric_limits<float>::infinity());
   observed_bins_.assign(options.num_segments, 0);
+  floor_range_m_.assign(options.num_segments, std::numeric_limits<float>::infinity());
   segment_directions_.reserve(options.num_segments);
   for (int segment = 0; segment < options.num_segments; ++segment) {
     const double azimuth = SegmentAzimuthRad(segment);
@@ -106,16 +108,30 @@ absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const Gr
     const int segment = scan.SegmentOf(ground.azimuth_rad[point]);
     int& observed = scan.observed_bins_[segment];
     observed = std::max(observed, bin + 1);
+    if (ground.labels[point] == PointLabel::kGround) {
+      float& floor = scan.floor_range_m_[segment];
+      floor = std::min(floor, ground.range_m[point]);
+    }
+  }
+  const float nearest_floor_m = *std::min_element(scan.floor_range_m_.begin(), scan.floor_range_m_.end());
+  for (float& floor : scan.floor_range_m_) {
+    if (!std::isfinite(floor)) floor = nearest_floor_m;
   }
 
   // Per object: b_min, b_max and the nearest occupied bin of each covered segment.
+  struct SegmentNearest {
+    int segment;
+    int nearest_bin;  // b_j
+    float top_height_m;
+  };
   struct Span {
     int bmin = kNoBin;
     int bmax = -1;
-    std::vector<std::pair<int, int>> segment_nearest;  // (segment, b_j)
+    std::vector<SegmentNearest> segment_nearest;
   };
   std::vector<Span> spans(objects.size());
   std::vector<int> nearest_of_segment(num_segments, kNoBin);
+  std::vector<float> top_of_segment(num_segments, 0.0f);
   std::vector<int> nearest_object_of_segment(num_segments, -1);
   std::vector<int> touched;
   for (size_t o = 0; o < objects.size(); ++o) {
@@ -129,6 +145,7 @@ absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const Gr
       span.bmax = std::max(span.bmax, bin);
       if (nearest_of_segment[segment] == kNoBin) touched.push_back(segment);
       nearest_of_segment[segment] = std::min(nearest_of_segment[segment], bin);
+      top_of_segment[segment] = std::max(top_of_segment[segment], ground.height_above_ground_m[point]);
       if (ground.range_m[point] < scan.nearest_range_m_[segment]) {
         scan.nearest_range_m_[segment] = ground.range_m[point];
         nearest_object_of_segment[segment] = static_cast<int>(o);
@@ -136,8 +153,10 @@ absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const Gr
     }
     std::sort(touched.begin(), touched.end());
     for (int segment : touched) {
-      span.segment_nearest.emplace_back(segment, nearest_of_segment[segment]);
+      span.segment_nearest.push_back(
+          SegmentNearest{segment, nearest_of_segment[segment], top_of_segment[segment]});
       nearest_of_segment[segment] = kNoBin;
+      top_of_segment[segment] = 0.0f;
     }
   }
 
@@ -152,8 +171,12 @@ absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const Gr
       if (hit < num_bins) {
         const int object = nearest_object_of_segment[segment];
         scan.object_of_bin_[scan.Index(segment, hit)] = object;
+        const std::vector<SegmentNearest>& covered = spans[object].segment_nearest;  // Sorted by segment.
+        const auto entry = std::lower_bound(covered.begin(), covered.end(), segment,
+                                            [](const SegmentNearest& e, int s) { return e.segment < s; });
+        const float top_height_m = entry != covered.end() && entry->segment == segment ? entry->top_height_m : 0.0f;
         for (int bin = spans[object].bmin; bin <= spans[object].bmax; ++bin) {
-          scan.marked_bins_.push_back(MarkedBin{segment, bin});
+          scan.marked_bins_.push_back(MarkedBin{segment, bin, top_height_m});
         }
       }
     }
@@ -164,12 +187,12 @@ absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const Gr
   // Per object: free before b_j, occupied at b_j, occluded up to b_max.
   for (size_t o = 0; o < objects.size(); ++o) {
     const Span& span = spans[o];
-    for (const auto& [segment, nearest_bin] : span.segment_nearest) {
+    for (const auto& [segment, nearest_bin, top_height_m] : span.segment_nearest) {
       for (int bin = span.bmin; bin <= span.bmax; ++bin) {
         const BinState state =
             bin < nearest_bin ? BinState::kFree : (bin == nearest_bin ? BinState::kOccupied : BinState::kOccluded);
         scan.Mark(segment, bin, state, static_cast<int32_t>(o));
-        scan.marked_bins_.push_back(MarkedBin{segment, bin});
+        scan.marked_bins_.push_back(MarkedBin{segment, bin, top_height_m});
       }
     }
   }

@@ -45,6 +45,8 @@ enum class BinState : uint8_t {
 struct MarkedBin {
   int32_t segment;
   int32_t bin;
+  // Height above the ground of the marking object's highest return in this segment, metres.
+  float top_height_m = 0.0f;
 };
 
 class VirtualScan {
@@ -69,6 +71,10 @@ class VirtualScan {
   float nearest_range_m(int segment) const { return nearest_range_m_[segment]; }
   // One past the farthest bin of the segment that a return at vehicle height lies in (0: none observed).
   int observed_bins(int segment) const { return observed_bins_[segment]; }
+  // Range of the segment's nearest ground return, where the lidar's lowest beam first reaches the floor;
+  // segments without one (blocked near by) take the smallest over all segments, +infinity when no segment
+  // has one. Nearer than it the lidar sees only what stands high enough (see scan_differencing.h).
+  float floor_range_m(int segment) const { return floor_range_m_[segment]; }
   // The bins that objects' spans marked (improved) or the nearest object's span (original).
   const std::vector<MarkedBin>& marked_bins() const { return marked_bins_; }
 
@@ -97,6 +103,7 @@ class VirtualScan {
   std::vector<int32_t> object_of_bin_;
   std::vector<float> nearest_range_m_;
   std::vector<int> observed_bins_;
+  std::vector<float> floor_range_m_;
   std::vector<MarkedBin> marked_bins_;
   double segments_per_rad_ = 0.0;
   // Unit vector of each segment's centre azimuth (the cos and sin of SegmentAzimuthRad).

@@ -247,6 +247,80 @@ TEST(ScanDifferencingTest, ASurfaceComingIntoViewBehindATallObjectIsNotNew) {
   EXPECT_GT(appeared.new_bins_per_object[box], 5);
 }
 
+// The floor range of a segment is its nearest ground return; segments that have none take the smallest.
+// Marked bins carry the top of the object in their segment.
+TEST(VirtualScanTest, RecordsEachSegmentsFloorRangeAndTheObjectTopOfEachMarkedBin) {
+  Products p = HandMade({{10.05, 0.0025}, {10.9, 0.0025}});
+  p.ground.height_above_ground_m[1] = 1.7f;  // The far point is the object's top in segment 360.
+  auto add_ground = [&p](double range, double azimuth) {
+    p.cloud.points.push_back(CloudPoint{static_cast<float>(range * std::cos(azimuth)),
+                                        static_cast<float>(range * std::sin(azimuth)), 0.0f, 0.0f});
+    p.ground.labels.push_back(PointLabel::kGround);
+    p.ground.range_m.push_back(static_cast<float>(range));
+    p.ground.azimuth_rad.push_back(static_cast<float>(azimuth));
+    p.ground.height_above_ground_m.push_back(0.0f);
+  };
+  add_ground(4.9, 1.0);
+  add_ground(6.0, 1.0);
+  add_ground(5.2, -1.0);
+  const VirtualScan scan = *VirtualScan::Build(p.cloud, p.ground, p.objects, VirtualScanOptions());
+  EXPECT_NEAR(scan.floor_range_m(scan.SegmentOf(1.0)), 4.9, 1e-5);
+  EXPECT_NEAR(scan.floor_range_m(scan.SegmentOf(-1.0)), 5.2, 1e-5);
+  EXPECT_NEAR(scan.floor_range_m(scan.SegmentOf(2.5)), 4.9, 1e-5) << "no ground return: the smallest";
+  ASSERT_FALSE(scan.marked_bins().empty());
+  for (const MarkedBin& marked : scan.marked_bins()) {
+    EXPECT_EQ(marked.segment, 360);
+    EXPECT_FLOAT_EQ(marked.top_height_m, 1.7f);
+  }
+  VirtualScanOptions original;
+  original.type = VirtualScanType::kOriginal;
+  const VirtualScan original_scan = *VirtualScan::Build(p.cloud, p.ground, p.objects, original);
+  ASSERT_FALSE(original_scan.marked_bins().empty());
+  for (const MarkedBin& marked : original_scan.marked_bins()) EXPECT_FLOAT_EQ(marked.top_height_m, 1.7f);
+}
+
+// The near blind zone of a roof lidar: the lowest beam comes down to the top of a 1 m high pallet only
+// 1.8 m out, so the pallet beside the vehicle shows only the part of its top beyond that, and as the
+// vehicle drives on, more of the top comes into view behind it, where the earlier scan's rays passed over it
+// to the floor ("free"). Without the blind-zone test those bins are new, as if the pallet moved; with it
+// they are not, while a 2 m high box that really arrived on free floor is still new.
+TEST(ScanDifferencingTest, TheTopOfALowObjectComingOutOfTheBlindZoneIsNotNew) {
+  const testing::LidarSpec lidar;  // 1.8 m high, lowest beam -0.42 rad: the floor from 4.0 m on.
+  testing::SyntheticScene scene;
+  scene.boxes.push_back(testing::SyntheticBox{Pose2{-0.8, 1.5, 0.0}, 1.2, 1.2, 1.0, 0.0});  // Low pallet.
+  const Pose2 ego_before{-0.8, 0.0, 0.0};
+  const Pose2 ego_after{0.4, 0.0, 0.0};
+  const Products before = Process(scene, ego_before, 31);
+  const Products after = Process(scene, ego_after, 32);
+  const int pallet = ObjectOfBox(after, 0);
+  ASSERT_GE(pallet, 0);
+  const VirtualScan scan_before =
+      *VirtualScan::Build(before.cloud, before.ground, before.objects, VirtualScanOptions());
+  const VirtualScan scan_after = *VirtualScan::Build(after.cloud, after.ground, after.objects, VirtualScanOptions());
+  const int num_objects = static_cast<int>(after.objects.size());
+  DifferencingOptions without_test;
+  const ScanDifference phantom =
+      *DifferenceScans(scan_before, ego_before, scan_after, ego_after, num_objects, without_test);
+  EXPECT_GE(phantom.new_bins_per_object[pallet], without_test.min_new_bins)
+      << "the effect the test removes must be there without it";
+  DifferencingOptions with_test;
+  with_test.lidar_height_m = lidar.mount_in_vehicle_m.z();
+  const ScanDifference difference =
+      *DifferenceScans(scan_before, ego_before, scan_after, ego_after, num_objects, with_test);
+  EXPECT_EQ(difference.new_bins_per_object[pallet], 0);
+
+  testing::SyntheticScene arrived = scene;
+  arrived.boxes.push_back(testing::SyntheticBox{Pose2{-2.0, -2.5, 0.0}, 2.4, 1.1, 2.0, 0.0});  // Tall box.
+  const Products with_box = Process(arrived, ego_after, 33);
+  const int box = ObjectOfBox(with_box, 1);
+  ASSERT_GE(box, 0);
+  const VirtualScan scan_with_box =
+      *VirtualScan::Build(with_box.cloud, with_box.ground, with_box.objects, VirtualScanOptions());
+  const ScanDifference appeared = *DifferenceScans(scan_before, ego_before, scan_with_box, ego_after,
+                                                   static_cast<int>(with_box.objects.size()), with_test);
+  EXPECT_GE(appeared.new_bins_per_object[box], 5);
+}
+
 TEST(ScanDifferencingTest, RejectsScansOfDifferentGeometry) {
   Products p = HandMade({{5.0, 0.0}});
   VirtualScanOptions coarse;
