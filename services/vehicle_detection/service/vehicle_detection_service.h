@@ -34,7 +34,8 @@ inline constexpr int kMaxDetectOnceScans = 64;
 
 // Fills defaults into unset fields and checks them; INVALID_ARGUMENT names the field.
 absl::StatusOr<v1::VehicleDetectionOptions> ResolveServiceOptions(v1::VehicleDetectionOptions options);
-// The detector options a resolved service configuration stands for (preset, virtual scan, sizes, seed, and
+// The detector options a resolved service configuration stands for (preset, virtual scan, sizes, seed, lidar
+// height, and
 // the keep-out zones of layout_path: NOT_FOUND when the file cannot be read, INVALID_ARGUMENT when it does
 // not parse).
 absl::StatusOr<DetectorOptions> ToDetectorOptions(const v1::VehicleDetectionOptions& options);

@@ -89,6 +89,24 @@ TEST(VehicleDetectionServiceTest, RejectsUnknownPresetsAndAbsurdVehicleSizesNami
   options.set_virtual_scan("original");
   options.set_vehicle_length_m(500.0);
   EXPECT_EQ(ResolveServiceOptions(options).status().code(), absl::StatusCode::kInvalidArgument);
+  options.clear_vehicle_length_m();
+  options.set_lidar_height_m(-1.0);
+  const absl::Status below_the_floor = ResolveServiceOptions(options).status();
+  EXPECT_EQ(below_the_floor.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(below_the_floor.message(), HasSubstr("lidar_height_m"));
+}
+
+TEST(VehicleDetectionServiceTest, TheLidarHeightOverridesThePresetsAndZeroTurnsTheBlindZoneTestOff) {
+  v1::VehicleDetectionOptions options;
+  EXPECT_DOUBLE_EQ(ToDetectorOptions(options)->differencing.lidar_height_m,
+                   WarehouseForkliftOptions().differencing.lidar_height_m);
+  options.set_lidar_height_m(1.73);
+  EXPECT_DOUBLE_EQ(ToDetectorOptions(options)->differencing.lidar_height_m, 1.73);
+  options.set_lidar_height_m(0.0);
+  EXPECT_DOUBLE_EQ(ToDetectorOptions(options)->differencing.lidar_height_m, 0.0);
+  options.clear_lidar_height_m();
+  options.set_preset("road");
+  EXPECT_DOUBLE_EQ(ToDetectorOptions(options)->differencing.lidar_height_m, 0.0);
 }
 
 TEST(VehicleDetectionServiceTest, DetectOnceReturnsOneResponsePerScanAndFindsTheMovingForklift) {
