@@ -33,17 +33,22 @@ int ObjectOfBox(const Products& p, int box) {
 }
 
 // A hand-made object: points at the given (range, azimuth) pairs.
+// Appends one point at (range, azimuth) with its ground-segmentation label and height; returns its index.
+int AddPoint(Products* p, double range, double azimuth, PointLabel label, float height_m) {
+  p->cloud.points.push_back(CloudPoint{static_cast<float>(range * std::cos(azimuth)),
+                                       static_cast<float>(range * std::sin(azimuth)), height_m, 0.0f});
+  p->ground.labels.push_back(label);
+  p->ground.range_m.push_back(static_cast<float>(range));
+  p->ground.azimuth_rad.push_back(static_cast<float>(azimuth));
+  p->ground.height_above_ground_m.push_back(height_m);
+  return static_cast<int>(p->cloud.points.size()) - 1;
+}
+
 Products HandMade(const std::vector<std::pair<double, double>>& range_azimuth) {
   Products p;
   ClusteredObject object;
   for (const auto& [range, azimuth] : range_azimuth) {
-    object.point_indices.push_back(static_cast<int>(p.cloud.points.size()));
-    p.cloud.points.push_back(CloudPoint{static_cast<float>(range * std::cos(azimuth)),
-                                        static_cast<float>(range * std::sin(azimuth)), 1.0f, 0.0f});
-    p.ground.labels.push_back(PointLabel::kObstacle);
-    p.ground.range_m.push_back(static_cast<float>(range));
-    p.ground.azimuth_rad.push_back(static_cast<float>(azimuth));
-    p.ground.height_above_ground_m.push_back(1.0f);
+    object.point_indices.push_back(AddPoint(&p, range, azimuth, PointLabel::kObstacle, 1.0f));
   }
   p.objects.push_back(object);
   return p;
@@ -252,17 +257,9 @@ TEST(ScanDifferencingTest, ASurfaceComingIntoViewBehindATallObjectIsNotNew) {
 TEST(VirtualScanTest, RecordsEachSegmentsFloorRangeAndTheObjectTopOfEachMarkedBin) {
   Products p = HandMade({{10.05, 0.0025}, {10.9, 0.0025}});
   p.ground.height_above_ground_m[1] = 1.7f;  // The far point is the object's top in segment 360.
-  auto add_ground = [&p](double range, double azimuth) {
-    p.cloud.points.push_back(CloudPoint{static_cast<float>(range * std::cos(azimuth)),
-                                        static_cast<float>(range * std::sin(azimuth)), 0.0f, 0.0f});
-    p.ground.labels.push_back(PointLabel::kGround);
-    p.ground.range_m.push_back(static_cast<float>(range));
-    p.ground.azimuth_rad.push_back(static_cast<float>(azimuth));
-    p.ground.height_above_ground_m.push_back(0.0f);
-  };
-  add_ground(4.9, 1.0);
-  add_ground(6.0, 1.0);
-  add_ground(5.2, -1.0);
+  AddPoint(&p, 4.9, 1.0, PointLabel::kGround, 0.0f);
+  AddPoint(&p, 6.0, 1.0, PointLabel::kGround, 0.0f);
+  AddPoint(&p, 5.2, -1.0, PointLabel::kGround, 0.0f);
   const VirtualScan scan = *VirtualScan::Build(p.cloud, p.ground, p.objects, VirtualScanOptions());
   EXPECT_NEAR(scan.floor_range_m(scan.SegmentOf(1.0)), 4.9, 1e-5);
   EXPECT_NEAR(scan.floor_range_m(scan.SegmentOf(-1.0)), 5.2, 1e-5);
