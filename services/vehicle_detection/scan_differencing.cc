@@ -104,6 +104,15 @@ bool IsObservedFree(const VirtualScan& scan, const Eigen::Vector2d& point_vehicl
   return ObservedFreeBin(scan, segment, bin, options);
 }
 
+bool IsObservedFreeAtHeight(const VirtualScan& scan, const Eigen::Vector2d& point_vehicle_m, double height_m,
+                            const DifferencingOptions& options) {
+  int segment = 0;
+  int bin = 0;
+  if (!scan.Locate(point_vehicle_m, &segment, &bin)) return false;
+  return ObservedFreeBin(scan, segment, bin, options) &&
+         SeenAtHeight(scan, segment, bin, static_cast<float>(height_m), options);
+}
+
 int ScanDifference::CountOf(ChangeType type) const {
   return static_cast<int>(
       std::count_if(changes.begin(), changes.end(), [type](const ChangedBin& c) { return c.type == type; }));

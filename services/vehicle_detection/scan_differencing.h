@@ -70,6 +70,12 @@ struct ScanDifference {
 bool IsObservedFree(const VirtualScan& scan, const Eigen::Vector2d& point_vehicle_m,
                     const DifferencingOptions& options);
 
+// True when the vehicle-frame point is observed free (IsObservedFree) and, with options.lidar_height_m > 0, the
+// lowest beam there passed below `height_m` (see "The near blind zone" above): an object that tall standing at
+// the point would have been seen.
+bool IsObservedFreeAtHeight(const VirtualScan& scan, const Eigen::Vector2d& point_vehicle_m, double height_m,
+                            const DifferencingOptions& options);
+
 // Compares `current` (taken at map_from_current) against `previous` (taken at map_from_previous).
 // `num_current_objects` sizes the per-object counters. INVALID_ARGUMENT when the two scans differ in
 // geometry. Thread-compatible.

@@ -248,6 +248,11 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
     vehicle.pose_map = track.pose_map;
     vehicle.pose_map.yaw_rad = AlignHeading(track.pose_map.yaw_rad, std::atan2(track.velocity_mps.y(),
                                                                                track.velocity_mps.x()));
+    // Reported only: the track keeps the fitted centre, which its next search starts from.
+    const ScanEvidence around = Gather(*frame, Eigen::Vector2d(track.pose_map.x_m, track.pose_map.y_m),
+                                       0.5 * Diagonal(m) + m.surface_thickness_m);
+    vehicle.pose_map = CentreOfFeasibleSlide(vehicle.pose_map, around.points_map_m, *frame->virtual_scan,
+                                             frame->map_from_vehicle, m, options_.differencing);
     vehicle.velocity_map_mps = track.velocity_mps;
     vehicle.length_m = m.length_m;
     vehicle.width_m = m.width_m;

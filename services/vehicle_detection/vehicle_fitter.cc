@@ -2,12 +2,25 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Eigenvalues>
 
+#include "services/vehicle_detection/scan_differencing.h"
 #include "services/vehicle_detection/scaling_series.h"
 
 namespace rackscan::vehicle_detection {
+namespace {
+
+// CentreOfFeasibleSlide: floor seen free up to this height rules a slide out, metres. The simulated trucks'
+// bodies stand 0.77 m (tugger), 0.9 m (cart) and 1 m (forklift chassis) high.
+constexpr double kSlideBodyHeightM = 0.5;
+// The slide is searched in steps of this, metres.
+constexpr double kSlideStepM = 0.1;
+// The leading edge is tested at this many points across the rectangle's width.
+constexpr int kSlideEdgeSamples = 5;
+
+}  // namespace
 
 VehicleFitter::VehicleFitter(VirtualScanType type, const MeasurementModelOptions& model_options,
                              const ScalingSeriesOptions& series_options)
@@ -64,6 +77,54 @@ void ThinPoints(int max_points, std::vector<Eigen::Vector2d>* points) {
     kept.push_back((*points)[static_cast<size_t>(static_cast<int64_t>(k) * n / max_points)]);
   }
   points->swap(kept);
+}
+
+Pose2 CentreOfFeasibleSlide(const Pose2& fitted_map, const std::vector<Eigen::Vector2d>& points_map,
+                            const VirtualScan& scan, const Pose2& map_from_vehicle,
+                            const MeasurementModelOptions& model, const DifferencingOptions& differencing) {
+  const double half_length = 0.5 * model.length_m;
+  const double half_width = 0.5 * model.width_m;
+  const Eigen::Vector2d centre(fitted_map.x_m, fitted_map.y_m);
+  const Eigen::Vector2d along(std::cos(fitted_map.yaw_rad), std::sin(fitted_map.yaw_rad));
+  const Eigen::Vector2d across(-along.y(), along.x());
+  // The points on the rectangle, as offsets along its length axis.
+  double lowest = std::numeric_limits<double>::infinity();
+  double highest = -std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector2d& p : points_map) {
+    const Eigen::Vector2d d = p - centre;
+    if (std::abs(d.dot(along)) > half_length + model.surface_thickness_m ||
+        std::abs(d.dot(across)) > half_width + model.surface_thickness_m) {
+      continue;
+    }
+    lowest = std::min(lowest, d.dot(along));
+    highest = std::max(highest, d.dot(along));
+  }
+  if (!(highest >= lowest)) return fitted_map;
+  const Pose2 vehicle_from_map = map_from_vehicle.Inverse();
+  auto edge_on_free_floor = [&](double offset_m) {
+    for (int k = 0; k < kSlideEdgeSamples; ++k) {
+      const double w = -half_width + 2.0 * half_width * k / (kSlideEdgeSamples - 1);
+      const Eigen::Vector2d sample = centre + offset_m * along + w * across;
+      if (IsObservedFreeAtHeight(scan, vehicle_from_map.Apply(sample), kSlideBodyHeightM, differencing)) {
+        return true;
+      }
+    }
+    return false;
+  };
+  // Backward (towards -along) the rectangle must keep its far end beyond the highest point; forward, its near
+  // end before the lowest.
+  double backward_m = 0.0;
+  while (backward_m + kSlideStepM <= half_length - highest &&
+         !edge_on_free_floor(-(backward_m + kSlideStepM) - half_length)) {
+    backward_m += kSlideStepM;
+  }
+  double forward_m = 0.0;
+  while (forward_m + kSlideStepM <= half_length + lowest &&
+         !edge_on_free_floor(forward_m + kSlideStepM + half_length)) {
+    forward_m += kSlideStepM;
+  }
+  const Eigen::Vector2d moved = centre + 0.5 * (forward_m - backward_m) * along;
+  return Pose2{moved.x(), moved.y(), fitted_map.yaw_rad};
 }
 
 }  // namespace rackscan::vehicle_detection

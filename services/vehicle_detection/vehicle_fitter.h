@@ -13,6 +13,7 @@
 #include "common/geometry.h"
 #include "services/vehicle_detection/measurement_model.h"
 #include "services/vehicle_detection/options.h"
+#include "services/vehicle_detection/virtual_scan.h"
 
 namespace rackscan::vehicle_detection {
 
@@ -50,6 +51,19 @@ class VehicleFitter {
   std::unique_ptr<VehicleMeasurementModel> model_;
   ScalingSeriesOptions series_options_;
 };
+
+// The fitted rectangle moved along its length axis to the middle of the positions that explain the scan as
+// well (an addition to the paper). The fixed-size rectangle can slide along its axis as long as it still holds
+// every point within surface_thickness_m of it and its leading edge does not cross floor the lidar saw free
+// at body height (IsObservedFreeAtHeight, kSlideBodyHeightM). Seen whole, a vehicle's near faces and the free
+// floor before them pin the rectangle and it stays put; seen as one block at one end (a tugger 3 m from the AGV
+// shows only its 1.4 m cab, its 0.77 m body is under the lowest beam), the fit puts the block at the
+// rectangle's near face, 1.5 m off the truth, and the middle of the slide is the estimate with the least worst
+// error. `points_map` are the evidence points around the rectangle; `scan` the virtual scan taken at
+// `map_from_vehicle`.
+Pose2 CentreOfFeasibleSlide(const Pose2& fitted_map, const std::vector<Eigen::Vector2d>& points_map,
+                            const VirtualScan& scan, const Pose2& map_from_vehicle,
+                            const MeasurementModelOptions& model, const DifferencingOptions& differencing);
 
 // Centroid and principal-axis yaw (modulo pi) of the points; identity for an empty set.
 Pose2 CentroidAndPrincipalAxis(const std::vector<Eigen::Vector2d>& points_map);

@@ -1,9 +1,14 @@
 #include "services/vehicle_detection/vehicle_fitter.h"
 
 #include <cmath>
+#include <optional>
+#include <vector>
 
 #include "gtest/gtest.h"
+#include "services/vehicle_detection/ground_segmentation.h"
+#include "services/vehicle_detection/object_clustering.h"
 #include "services/vehicle_detection/synthetic_scan.h"
+#include "services/vehicle_detection/virtual_scan.h"
 
 namespace rackscan::vehicle_detection {
 namespace {
@@ -56,6 +61,61 @@ TEST(VehicleFitterTest, RecoversAForkliftWithTheWarehousePreset) {
   // 8 cm measured: the short body shows fewer side points than the earlier 3.0 m preset's (6 cm bound).
   EXPECT_LT(std::hypot(fit.pose_map.x_m - 5.0, fit.pose_map.y_m - 3.0), 0.1);
   EXPECT_LT(YawErrorDeg(fit.pose_map.yaw_rad, kYawRad), 2.0);
+}
+
+struct SlideScene {
+  std::vector<Eigen::Vector2d> points_map;  // Every obstacle point; the ego vehicle at the origin.
+  std::optional<VirtualScan> scan;
+};
+
+SlideScene SceneWith(const testing::SyntheticBox& box, uint64_t seed) {
+  testing::SyntheticScene scene;
+  scene.boxes.push_back(box);
+  const PointCloud cloud = testing::SimulateScan(scene, Pose2{}, {testing::LidarSpec()}, seed);
+  const GroundSegmentation ground = *SegmentGround(cloud, GroundSegmentationOptions());
+  ObjectClusterer clusterer(ClusteringOptions{});
+  const std::vector<ClusteredObject> objects = clusterer.Cluster(cloud, ground);
+  SlideScene result;
+  for (const ClusteredObject& object : objects) {
+    for (int i : object.point_indices) result.points_map.emplace_back(cloud.points[i].x, cloud.points[i].y);
+  }
+  result.scan.emplace(*VirtualScan::Build(cloud, ground, objects, VirtualScanOptions()));
+  return result;
+}
+
+// A 0.5 m deep, 1.6 m high block 2.5 m ahead (a tugger's cab, its low body hidden under the lowest beam) fitted
+// with the 2.4 m rectangle behind it: the floor before the block was never seen at body height, so the
+// rectangle may slide towards the ego vehicle until its far end reaches the block's back, and the middle of
+// that slide is reported. Without the blind-zone test the floor before the block counts as seen free and
+// the fit stays where it is.
+TEST(VehicleFitterTest, CentreOfFeasibleSlideMovesARectangleSeenAsOneEndBlockToTheMiddleOfItsSlide) {
+  const DetectorOptions options = WarehouseForkliftOptions();
+  const SlideScene cab = SceneWith(testing::SyntheticBox{Pose2{2.75, 0.0, 0.0}, 0.5, 1.0, 1.6, 0.0}, 51);
+  const Pose2 behind_the_block{2.5 + 0.5 * options.model.length_m, 0.0, 0.0};
+  DifferencingOptions differencing = options.differencing;
+  differencing.lidar_height_m = testing::LidarSpec().mount_in_vehicle_m.z();
+  const Pose2 slid =
+      CentreOfFeasibleSlide(behind_the_block, cab.points_map, *cab.scan, Pose2{}, options.model, differencing);
+  EXPECT_NEAR(slid.x_m, 2.75, 0.2) << "the middle of 3.7 m (block at the near face) and 1.8 m (at the far face)";
+  EXPECT_NEAR(slid.y_m, 0.0, 1e-9);
+  EXPECT_DOUBLE_EQ(slid.yaw_rad, 0.0);
+
+  differencing.lidar_height_m = 0.0;
+  const Pose2 kept =
+      CentreOfFeasibleSlide(behind_the_block, cab.points_map, *cab.scan, Pose2{}, options.model, differencing);
+  EXPECT_NEAR(kept.x_m, behind_the_block.x_m, 1e-9);
+}
+
+// A forklift-sized box seen whole from 8 m: its near face and the free floor before it pin the rectangle.
+TEST(VehicleFitterTest, CentreOfFeasibleSlideKeepsAWholeVehicleWhereItWasFitted) {
+  const DetectorOptions options = WarehouseForkliftOptions();
+  const Pose2 truth{8.0, 0.0, 0.0};
+  const SlideScene forklift = SceneWith(testing::SyntheticBox{truth, 2.4, 1.1, 2.0, 0.0}, 52);
+  DifferencingOptions differencing = options.differencing;
+  differencing.lidar_height_m = testing::LidarSpec().mount_in_vehicle_m.z();
+  const Pose2 slid =
+      CentreOfFeasibleSlide(truth, forklift.points_map, *forklift.scan, Pose2{}, options.model, differencing);
+  EXPECT_NEAR(slid.x_m, truth.x_m, 0.1);
 }
 
 TEST(VehicleFitterTest, CentroidAndPrincipalAxisFollowAnElongatedCloud) {
