@@ -29,7 +29,8 @@
 //     min_newly_occupied_fraction of its current points lie where the reference scan had nothing occupied (within the
 //     differencing tolerance). Survivors
 //     become tentative tracks.
-//  6. Output: confirmed tracks supported in this scan and moving at least min_speed_mps.
+//  6. Output: confirmed tracks supported in this scan and moving at least min_speed_mps, each reported at the
+//     middle of its rectangle's feasible slide along its axis (vehicle_fitter.h CentreOfFeasibleSlide).
 // With keep_out_zones (the static map, e.g. rack footprints) no candidate or track may have its centre in one.
 // A rectangle's heading is ambiguous by pi; the output heading is the one closer to the velocity.
 
