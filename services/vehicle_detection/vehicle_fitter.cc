@@ -111,18 +111,18 @@ Pose2 CentreOfFeasibleSlide(const Pose2& fitted_map, const std::vector<Eigen::Ve
     }
     return false;
   };
-  // Backward (towards -along) the rectangle must keep its far end beyond the highest point; forward, its near
-  // end before the lowest.
-  double backward_m = 0.0;
-  while (backward_m + kSlideStepM <= half_length - highest &&
-         !edge_on_free_floor(-(backward_m + kSlideStepM) - half_length)) {
-    backward_m += kSlideStepM;
-  }
-  double forward_m = 0.0;
-  while (forward_m + kSlideStepM <= half_length + lowest &&
-         !edge_on_free_floor(forward_m + kSlideStepM + half_length)) {
-    forward_m += kSlideStepM;
-  }
+  // How far the rectangle slides in `direction` (+1 along, -1 against) before its leading edge reaches free
+  // floor or its trailing end would pass `limit_m` (the far end must stay beyond the highest point backward,
+  // the near end before the lowest forward).
+  auto slide = [&](double direction, double limit_m) {
+    double slid_m = 0.0;
+    while (slid_m + kSlideStepM <= limit_m && !edge_on_free_floor(direction * (slid_m + kSlideStepM + half_length))) {
+      slid_m += kSlideStepM;
+    }
+    return slid_m;
+  };
+  const double backward_m = slide(-1.0, half_length - highest);
+  const double forward_m = slide(1.0, half_length + lowest);
   const Eigen::Vector2d moved = centre + 0.5 * (forward_m - backward_m) * along;
   return Pose2{moved.x(), moved.y(), fitted_map.yaw_rad};
 }

@@ -55,7 +55,7 @@ class VehicleFitter {
 // The fitted rectangle moved along its length axis to the middle of the positions that explain the scan as
 // well (an addition to the paper). The fixed-size rectangle can slide along its axis as long as it still holds
 // every point within surface_thickness_m of it and its leading edge does not cross floor the lidar saw free
-// at body height (IsObservedFreeAtHeight, kSlideBodyHeightM). Seen whole, a vehicle's near faces and the free
+// at body height (0.5 m, IsObservedFreeAtHeight). Seen whole, a vehicle's near faces and the free
 // floor before them pin the rectangle and it stays put; seen as one block at one end (a tugger 3 m from the AGV
 // shows only its 1.4 m cab, its 0.77 m body is under the lowest beam), the fit puts the block at the
 // rectangle's near face, 1.5 m off the truth, and the middle of the slide is the estimate with the least worst
