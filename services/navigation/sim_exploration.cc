@@ -189,7 +189,8 @@ absl::StatusOr<ExplorationRunResult> RunSimExploration(const ExplorationPolicyOp
   result.collisions = static_cast<int>(final_state->collisions);
   for (const sim::CollisionEvent& event : world.collisions()) {
     if (event.agv_id != kAgvId) continue;
-    result.contacts.push_back({event.stamp_s, sim::CollisionTargetName(event.target), event.object_id});
+    result.contacts.push_back(
+        {event.stamp_s, sim::CollisionTargetName(event.target), event.object_id, event.target_speed_mps});
   }
   result.final_coverage = coverage->coverage();
   result.steps = steps;

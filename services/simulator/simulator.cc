@@ -245,6 +245,7 @@ std::optional<CollisionEvent> Simulator::FindCollision(const Agv& agv, const Pos
     if (FootprintsOverlap(body, vehicles[i])) {
       event.target = CollisionTarget::kVehicle;
       event.object_id = states[i].id;
+      event.target_speed_mps = states[i].velocity_mps.norm();
       return event;
     }
   }
@@ -253,6 +254,7 @@ std::optional<CollisionEvent> Simulator::FindCollision(const Agv& agv, const Pos
     if (FootprintsOverlap(body, BodyFootprint(other.state.pose))) {
       event.target = CollisionTarget::kAgv;
       event.object_id = other.state.object_id;
+      event.target_speed_mps = std::abs(other.state.command.speed_mps);
       return event;
     }
   }

@@ -99,6 +99,7 @@ struct CollisionEvent {
   int32_t object_id = -1;         // box / vehicle id, -1 for static structure
   int32_t primitive_index = -1;   // index into the static scene, -1 otherwise
   Pose2 pose;                     // where the AGV stopped
+  double target_speed_mps = 0.0;  // the vehicle's or other AGV's speed then; 0 for boxes and structure
 };
 
 struct FrameGroundTruth {

@@ -104,6 +104,8 @@ TEST(SimulatorTest, CollidingAgvsStopEachOther) {
   EXPECT_LT(gap, 0.05);
   ASSERT_GE((*sim)->collisions().size(), 1u);
   EXPECT_EQ((*sim)->collisions()[0].target, CollisionTarget::kAgv);
+  // The first to touch drove into the other while it still drove at 0.5 m/s.
+  EXPECT_DOUBLE_EQ((*sim)->collisions()[0].target_speed_mps, 0.5);
 }
 
 TEST(SimulatorTest, ProjectedBoxCuboidsMatchTheRenderedBoxes) {

@@ -40,11 +40,13 @@ struct ExplorationRunResult {
   std::vector<int> actions;
   // The 3D runs' contacts, as counted in `collisions` (the first refused move of each run of them; empty in
   // 2D): when, what was hit (the simulator's CollisionTargetName: "static", "box", "vehicle", "agv",
-  // "out_of_bounds") and its id (-1: static structure).
+  // "out_of_bounds"), its id (-1: static structure) and its speed then (0: it stood still, so the AGV drove
+  // into it).
   struct Contact {
     double stamp_s = 0.0;
     std::string target;
     int32_t object_id = -1;
+    double target_speed_mps = 0.0;
   };
   std::vector<Contact> contacts;
 };

@@ -17,7 +17,8 @@
 // coverage_curve (fraction of rack faces seen, one sample per period; with K > 1 the mean over the
 // warehouses), time_to_90_s and time_to_95_s (with K > 1 the mean over runs that reached it, null when none
 // did), collisions (total), uncertain_resolved (total), and per_seed[] with each run's figures; in 3D each
-// run's contacts[] say when (t_s), what was hit (target) and its id (object_id).
+// run's contacts[] say when (t_s), what was hit (target), its id (object_id) and its speed (target_speed_mps;
+// 0: it stood still).
 
 #include <fstream>
 #include <iostream>
@@ -162,7 +163,10 @@ int RunExploreEval(const eval::EvalArgs& args) {
     ms_per_step += result->policy_ms_per_step / static_cast<double>(*seeds);
     nlohmann::json contacts = nlohmann::json::array();
     for (const ExplorationRunResult::Contact& contact : result->contacts) {
-      contacts.push_back({{"t_s", contact.stamp_s}, {"target", contact.target}, {"object_id", contact.object_id}});
+      contacts.push_back({{"t_s", contact.stamp_s},
+                          {"target", contact.target},
+                          {"object_id", contact.object_id},
+                          {"target_speed_mps", contact.target_speed_mps}});
     }
     per_seed.push_back({{"seed", warehouse_seed},
                         {"coverage_curve", result->coverage_curve},
