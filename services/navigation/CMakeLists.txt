@@ -1,6 +1,6 @@
 # services/navigation: per-vehicle modes, manual moves, exploration, safety, the gRPC adapter.
 rackscan_add_library(rackscan_navigation_core
-  SOURCES ego_image.cc move_planner.cc obstacle_memory.cc safety_monitor.cc
+  SOURCES ego_image.cc move_planner.cc obstacle_memory.cc safety_monitor.cc stopped_vehicle_memory.cc
   DEPS rackscan_kinematics Eigen3::Eigen absl::status absl::statusor absl::strings absl::str_format)
 
 add_subdirectory(explore)
@@ -21,7 +21,7 @@ rackscan_add_library(rackscan_navigation_service
 
 rackscan_add_executable(rackscan-navigation SOURCES navigation_main.cc DEPS rackscan_navigation_service)
 
-rackscan_add_test(navigation_test SOURCES navigation_test.cc obstacle_memory_test.cc DEPS rackscan_navigation_controller)
+rackscan_add_test(navigation_test SOURCES navigation_test.cc obstacle_memory_test.cc stopped_vehicle_memory_test.cc DEPS rackscan_navigation_controller)
 
 rackscan_add_test(sim_exploration_test SOURCES sim_exploration_test.cc DEPS rackscan_sim_exploration LABEL eval)
 

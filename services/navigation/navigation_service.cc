@@ -84,9 +84,7 @@ absl::StatusOr<v1::NavigationOptions> ResolveNavigationOptions(v1::NavigationOpt
 absl::StatusOr<std::unique_ptr<NavigationService>> NavigationService::Create(const v1::NavigationOptions& options) {
   absl::StatusOr<kinematics::BicycleModel> model = kinematics::BicycleModel::Create(kinematics::BicycleModelParams());
   if (!model.ok()) return model.status();
-  if (absl::Status valid = ValidateObstacleMemoryOptions(ObstacleOptionsFor(VehicleControllerOptions())); !valid.ok()) {
-    return valid;
-  }
+  if (absl::Status valid = ValidateVehicleControllerOptions(VehicleControllerOptions()); !valid.ok()) return valid;
   // Fails early (bad policy file) rather than at the first vehicle.
   ExplorationPolicyOptions policy_options;
   policy_options.backend = options.policy();
@@ -217,7 +215,7 @@ void NavigationService::Start() {
               vehicles.push_back(estimate);
             }
             absl::StatusOr<VehicleController*> controller = Controller(id, false);
-            if (controller.ok()) (*controller)->UpdateDynamicVehicles(std::move(vehicles));
+            if (controller.ok()) (*controller)->UpdateDynamicVehicles(vehicles, NowS());
           }
           (void)reader->Finish();
         }

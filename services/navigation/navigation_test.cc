@@ -192,7 +192,7 @@ TEST_F(VehicleControllerTest, ACrossingVehicleStopsAManualMove) {
   DynamicVehicleEstimate crossing;
   crossing.position_world = Eigen::Vector2d(3.0, -3.0);
   crossing.velocity_world = Eigen::Vector2d(0.0, 2.0);
-  controller_->UpdateDynamicVehicles({crossing});
+  controller_->UpdateDynamicVehicles({crossing}, 0.2);
   const ControlOutput output = controller_->Tick(0.2);
   EXPECT_EQ(output.action, -1);
   EXPECT_THAT(output.safety_reason, HasSubstr("moving vehicle"));
@@ -215,7 +215,7 @@ TEST(VehicleControllerExploreTest, PoliciesChooseAmongTheActionsTheSafetyMonitor
     VehicleController controller("agv-1", VehicleControllerOptions(), &planner, &safety,
                                  *CreateExplorationPolicy(options));
     controller.SetMode(Mode::kExplore);
-    controller.UpdateDynamicVehicles({crossing});
+    controller.UpdateDynamicVehicles({crossing}, 0.0);
     for (int i = 0; i < 30; ++i) {
       controller.UpdateSensing(Pose2(), {}, 0.0, 0.1 * i);
       const ControlOutput output = controller.Tick(0.1 * i);

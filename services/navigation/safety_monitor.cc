@@ -75,7 +75,8 @@ double SafetyMonitor::ClearanceM(const kinematics::DriveCommand& command, double
     const double radius = 0.5 * std::hypot(vehicle.length_m, vehicle.width_m);
     for (int j = 0; j <= kPredictionSteps; ++j) {
       const double t = options_.prediction_horizon_s * j / kPredictionSteps;
-      sweep(vehicle_from_world.Apply(vehicle.position_world + vehicle.velocity_world * t), radius, "a moving vehicle");
+      sweep(vehicle_from_world.Apply(vehicle.position_world + vehicle.velocity_world * t), radius,
+            vehicle.held ? "a stopped vehicle" : "a moving vehicle");
     }
   }
   return nearest;

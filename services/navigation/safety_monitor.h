@@ -43,6 +43,8 @@ struct DynamicVehicleEstimate {
   Eigen::Vector2d velocity_world = Eigen::Vector2d::Zero();
   double length_m = 2.0;
   double width_m = 1.0;
+  // No longer reported, kept where it stopped (stopped_vehicle_memory.h).
+  bool held = false;
 };
 
 enum class SafetyVerdict { kClear, kSlow, kStop };

@@ -37,10 +37,7 @@ absl::StatusOr<std::unique_ptr<SimAgvNavigator>> SimAgvNavigator::Create(const s
   if (!(options.control_period_s > 0.0)) {
     return absl::InvalidArgumentError(absl::StrCat("control_period_s must be > 0, got ", options.control_period_s));
   }
-  if (absl::Status valid = ValidateObstacleMemoryOptions(ObstacleOptionsFor(ControllerOptionsFor(options)));
-      !valid.ok()) {
-    return valid;
-  }
+  if (absl::Status valid = ValidateVehicleControllerOptions(ControllerOptionsFor(options)); !valid.ok()) return valid;
   absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateExplorationPolicy(policy_options);
   if (!policy.ok()) return policy.status();
   absl::StatusOr<kinematics::BicycleModel> model = kinematics::BicycleModel::Create(kinematics::BicycleModelParams());
@@ -103,7 +100,7 @@ absl::Status SimAgvNavigator::Feed(const sim::SensorFrame& frame) {
   } else {
     return absl::OkStatus();
   }
-  controller_.UpdateDynamicVehicles(std::move(vehicles));
+  controller_.UpdateDynamicVehicles(vehicles, frame.stamp_s);
   return absl::OkStatus();
 }
 

@@ -15,6 +15,11 @@ ObstacleMemoryOptions ObstacleOptionsFor(const VehicleControllerOptions& options
   return memory;
 }
 
+absl::Status ValidateVehicleControllerOptions(const VehicleControllerOptions& options) {
+  if (absl::Status valid = ValidateObstacleMemoryOptions(ObstacleOptionsFor(options)); !valid.ok()) return valid;
+  return ValidateStoppedVehicleMemoryOptions(options.stopped_vehicles);
+}
+
 const char* ModeName(Mode mode) {
   switch (mode) {
     case Mode::kIdle: return "IDLE";
@@ -33,7 +38,8 @@ VehicleController::VehicleController(std::string vehicle_id, VehicleControllerOp
       planner_(planner),
       safety_(safety),
       policy_(std::move(policy)),
-      obstacle_memory_(ObstacleOptionsFor(options_)) {}
+      obstacle_memory_(ObstacleOptionsFor(options_)),
+      stopped_vehicles_(options_.stopped_vehicles) {}
 
 void VehicleController::SetMode(Mode mode) {
   std::lock_guard<std::mutex> lock(mutex_);
@@ -82,9 +88,9 @@ void VehicleController::UpdateSensing(const Pose2& world_from_vehicle, std::vect
   }
 }
 
-void VehicleController::UpdateDynamicVehicles(std::vector<DynamicVehicleEstimate> vehicles) {
+void VehicleController::UpdateDynamicVehicles(const std::vector<DynamicVehicleEstimate>& vehicles, double now_s) {
   std::lock_guard<std::mutex> lock(mutex_);
-  vehicles_ = std::move(vehicles);
+  vehicles_ = stopped_vehicles_.Update(vehicles, now_s);
 }
 
 void VehicleController::UpdateExploreAreas(std::vector<Cuboid> areas) {

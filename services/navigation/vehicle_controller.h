@@ -23,6 +23,7 @@
 #include "services/navigation/move_planner.h"
 #include "services/navigation/obstacle_memory.h"
 #include "services/navigation/safety_monitor.h"
+#include "services/navigation/stopped_vehicle_memory.h"
 
 namespace rackscan::navigation {
 
@@ -53,11 +54,16 @@ struct VehicleControllerOptions {
   // trained at), unless the safety monitor stops it first: then the policy chooses again at once. The safety
   // check itself runs every Tick.
   double policy_decision_period_s = kPolicyDecisionPeriodS;
+  // Vehicles that vehicle detection stopped reporting are kept where they stopped, for the safety check.
+  StoppedVehicleMemoryOptions stopped_vehicles;
 };
 
 // The obstacle options the controller works with: options.obstacle_memory in the ego image's height band. Also
 // what the obstacle points given to UpdateSensing should be thinned with.
 ObstacleMemoryOptions ObstacleOptionsFor(const VehicleControllerOptions& options);
+
+// INVALID_ARGUMENT naming the field for invalid obstacle memory or stopped vehicle options.
+absl::Status ValidateVehicleControllerOptions(const VehicleControllerOptions& options);
 
 class VehicleController {
  public:
@@ -77,7 +83,9 @@ class VehicleController {
   // clock. With remember_obstacles they are folded into the obstacle memory.
   void UpdateSensing(const Pose2& world_from_vehicle, std::vector<Eigen::Vector3f> obstacles_vehicle, double speed_mps,
                      double now_s);
-  void UpdateDynamicVehicles(std::vector<DynamicVehicleEstimate> vehicles);
+  // The moving vehicles that vehicle detection reports now, at `now_s` on the Tick clock. The safety check
+  // sees them and, for a while, those it reported before and no longer does (stopped_vehicle_memory.h).
+  void UpdateDynamicVehicles(const std::vector<DynamicVehicleEstimate>& vehicles, double now_s);
   // Uncertain areas from inventory mapping (world frame), drawn into the explore channel.
   void UpdateExploreAreas(std::vector<Cuboid> areas);
 
@@ -114,6 +122,8 @@ class VehicleController {
   ObstacleMemory obstacle_memory_;
   // What the ego image and the safety check see: the memory's cells or the latest scan, in base_link.
   std::vector<Eigen::Vector3f> obstacles_vehicle_;
+  StoppedVehicleMemory stopped_vehicles_;
+  // Reported and held vehicles, what the safety check sees.
   std::vector<DynamicVehicleEstimate> vehicles_;
   std::vector<Cuboid> explore_areas_;
   std::deque<Eigen::Vector2d> trajectory_;
