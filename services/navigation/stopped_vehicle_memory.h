@@ -6,8 +6,9 @@
 // points stand for it. Near the AGV they do not show where it is: the lidars (2.05 m high, beams down to
 // -22.5 degrees) miss a tugger's 0.8 m high body within about 3 m, and no lidar sees a forklift's forks, which
 // lie 0.05-0.1 m above the floor, under the obstacle height band. In the 3D evaluation with the detector in
-// the loop (2026-12-22) most contacts with traffic were the AGV driving into such a vehicle standing still,
-// which the detector had last reported 4.5-11 s before, within 0.9 m of where it stood.
+// the loop (2026-12-22) every run of contacts with traffic began with the AGV driving into such a vehicle
+// standing still, which the detector had in most cases last reported 4.5-11 s before, within 0.9 m of where
+// it stood (explore/README.md, "Vehicles that stopped").
 //
 // Rule, per update with the vehicles reported now:
 // - a vehicle of the previous update that none reported now lies within rematch_distance_m of, and whose
