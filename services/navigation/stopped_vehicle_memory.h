@@ -13,7 +13,7 @@
 // Rule, per update with the vehicles reported now:
 // - a vehicle of the previous update that none reported now lies within rematch_distance_m of, and whose
 //   speed was at most max_stopping_speed_mps, is held: kept where it was last reported, with zero velocity;
-//   a vehicle held before within rematch_distance_m of it is replaced by it;
+//   of two such lost within rematch_distance_m of each other (two tracks of one vehicle) the later is held;
 // - a held vehicle is released when a reported vehicle lies within rematch_distance_m of it (it is tracked
 //   again) or hold_s after it was last reported.
 // Vehicles lost at a higher speed drove on out of sight and are not held.

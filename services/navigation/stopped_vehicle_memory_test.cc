@@ -52,19 +52,22 @@ TEST(StoppedVehicleMemoryTest, AHeldVehicleTrackedAgainIsReleased) {
   EXPECT_EQ(memory.held(), 0u);
 }
 
-TEST(StoppedVehicleMemoryTest, AVehicleStillReportedNearbyIsNotHeldTwice) {
+TEST(StoppedVehicleMemoryTest, AVehicleStillReportedNearbyIsNotHeld) {
   StoppedVehicleMemory memory{StoppedVehicleMemoryOptions()};
   memory.Update({VehicleAt(5.0, 2.0, 0.4, 0.0)}, 0.0);
   // The track jumps 1 m (a refit), another vehicle 6 m away is reported too: nothing was lost.
   EXPECT_THAT(memory.Update({VehicleAt(6.0, 2.0, 0.4, 0.0), VehicleAt(11.0, 2.0, 0.4, 0.0)}, 0.1), SizeIs(2));
   EXPECT_EQ(memory.held(), 0u);
-  // Lost again a little further on: the fresher loss replaces the held one, not added beside it.
-  memory.Update({}, 0.2);
-  memory.Update({VehicleAt(6.3, 2.0, 0.3, 0.0)}, 5.0);
-  const std::vector<DynamicVehicleEstimate> out = memory.Update({}, 5.1);
+}
+
+// The detector sometimes reports one tugger as two tracks 0.9 m apart; lost together, they are one vehicle.
+TEST(StoppedVehicleMemoryTest, TwoTracksOfOneVehicleLostTogetherAreHeldOnce) {
+  StoppedVehicleMemory memory{StoppedVehicleMemoryOptions()};
+  memory.Update({VehicleAt(5.0, 2.0, 0.4, 0.0), VehicleAt(5.9, 2.0, 0.4, 0.0), VehicleAt(11.0, 2.0, 0.4, 0.0)}, 0.0);
+  const std::vector<DynamicVehicleEstimate> out = memory.Update({}, 0.1);
   ASSERT_THAT(out, SizeIs(2));
-  EXPECT_EQ(out[0].position_world, Eigen::Vector2d(11.0, 2.0));
-  EXPECT_EQ(out[1].position_world, Eigen::Vector2d(6.3, 2.0));
+  EXPECT_EQ(out[0].position_world, Eigen::Vector2d(5.9, 2.0));
+  EXPECT_EQ(out[1].position_world, Eigen::Vector2d(11.0, 2.0));
 }
 
 TEST(StoppedVehicleMemoryTest, RejectsNonPositiveOptionsNamingTheField) {
