@@ -277,22 +277,25 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
           }
           ++false_positives;
           if (with_details) {
-            // What the false positive lies on: the nearest truth vehicle (moving or parked) and its distance.
+            // What the false positive lies on: the nearest truth vehicle (moving or parked), its distance and its
+            // speed (at least kMovingSpeedMps: that vehicle was matched by another detection).
             double nearest_vehicle_m = -1;
             int32_t nearest_vehicle_id = -1;
+            double nearest_vehicle_speed_mps = 0.0;
             for (const sim::VehicleState& truth : frame.truth.vehicles) {
               const double distance = std::hypot(detection.pose_map.x_m - truth.pose.x_m,
                                                  detection.pose_map.y_m - truth.pose.y_m);
               if (nearest_vehicle_m < 0 || distance < nearest_vehicle_m) {
                 nearest_vehicle_m = distance;
                 nearest_vehicle_id = truth.id;
+                nearest_vehicle_speed_mps = truth.velocity_mps.norm();
               }
             }
             false_positive_details.push_back(
                 {{"scan", processed - 1}, {"track", detection.id}, {"x_m", detection.pose_map.x_m},
                  {"y_m", detection.pose_map.y_m}, {"speed_mps", detection.velocity_map_mps.norm()},
                  {"age_scans", detection.age_scans}, {"nearest_vehicle_id", nearest_vehicle_id},
-                 {"nearest_vehicle_m", nearest_vehicle_m}});
+                 {"nearest_vehicle_m", nearest_vehicle_m}, {"nearest_vehicle_speed_mps", nearest_vehicle_speed_mps}});
           }
           continue;
         }
