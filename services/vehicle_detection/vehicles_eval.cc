@@ -278,7 +278,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
           ++false_positives;
           if (with_details) {
             // What the false positive lies on: the nearest truth vehicle (moving or parked), its distance and its
-            // speed (at least kMovingSpeedMps: that vehicle was matched by another detection).
+            // speed (within kMatchRadiusM and at least kMovingSpeedMps: another detection had matched it).
             double nearest_vehicle_m = -1;
             int32_t nearest_vehicle_id = -1;
             double nearest_vehicle_speed_mps = 0.0;
