@@ -30,6 +30,11 @@ inline constexpr double kPolicyDecisionPeriodS = 0.5;
 
 struct ExplorationInput {
   const EgoImage* ego = nullptr;  // built at `pose`
+  // An image at `pose` whose obstacle channel marks every obstacle near the vehicle in a pixel it overlaps, for
+  // safety checks (the rl backend's action shield); null when `ego` already does. The navigation service's ego
+  // image marks every pixel a lidar point falls in, so it is its own bound; the 2D training environment's
+  // point-sampled image is not (training_env.h) and comes with one.
+  const EgoImage* obstacle_bounds = nullptr;
   Pose2 pose;                     // world_from_vehicle
   double speed_mps = 0.0;         // current signed speed
   double stamp_s = 0.0;           // monotonic seconds, for policies that keep time

@@ -22,12 +22,12 @@ absl::StatusOr<ActionShield> ActionShield::Create(const ActionShieldOptions& opt
   absl::StatusOr<kinematics::BicycleModel> model = kinematics::BicycleModel::Create(options.kinematics);
   if (!model.ok()) return model.status();
   if (!IsValidFootprint(options.footprint) || !(options.step_duration_s > 0.0) || options.substeps < 1 ||
-      !(options.safety_margin_m >= 0.0)) {
+      !(options.safety_margin_m >= 0.0) || !(options.roomiest_tolerance_m >= 0.0)) {
     return absl::InvalidArgumentError(absl::StrCat(
         "action shield: needs a footprint with radius > 0 and front_x_m >= rear_x_m, step_duration_s > 0, "
-        "substeps >= 1 and safety_margin_m >= 0; got radius ",
+        "substeps >= 1, safety_margin_m >= 0 and roomiest_tolerance_m >= 0; got radius ",
         options.footprint.radius_m, ", step ", options.step_duration_s, " s, ", options.substeps, " substeps, margin ",
-        options.safety_margin_m, " m"));
+        options.safety_margin_m, " m, tolerance ", options.roomiest_tolerance_m, " m"));
   }
   return ActionShield(options, *model);
 }
@@ -88,7 +88,11 @@ ShieldVerdict ActionShield::Check(const EgoImage& ego) const {
     any_allowed = any_allowed || verdict.allowed[action];
     if (verdict.margins_m[action] > verdict.margins_m[best]) best = action;
   }
-  if (!any_allowed) verdict.allowed[best] = true;
+  if (!any_allowed) {
+    for (int action = 0; action < kinematics::kNumDiscreteActions; ++action) {
+      verdict.allowed[action] = verdict.margins_m[action] >= verdict.margins_m[best] - options_.roomiest_tolerance_m;
+    }
+  }
   return verdict;
 }
 

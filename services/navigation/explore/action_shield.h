@@ -32,6 +32,10 @@ struct ActionShieldOptions {
   // Clearance the footprint must keep, metres. It covers the quantisation of obstacles to ego pixels (half a
   // pixel diagonal is 0.18 m at 0.25 m per pixel).
   double safety_margin_m = 0.15;
+  // When no action qualifies, the actions with at most this much less room than the roomiest are allowed, so
+  // that the policy still has a choice (with the roomiest alone, two poses whose roomiest actions lead to
+  // each other hold the vehicle between them for good).
+  double roomiest_tolerance_m = 0.02;
 };
 
 // What the shield says about one ego image.
@@ -41,13 +45,14 @@ struct ShieldVerdict {
   std::array<double, kinematics::kNumDiscreteActions> margins_m{};
   double current_margin_m = 0.0;  // the footprint's margin at the image's vehicle pose
   // The actions that keep safety_margin_m, or, when the vehicle is already closer than that, those that gain
-  // room. When none qualifies, only the action with the largest margin.
+  // room. When none qualifies, those within roomiest_tolerance_m of the largest margin.
   std::array<bool, kinematics::kNumDiscreteActions> allowed{};
 };
 
 class ActionShield {
  public:
-  // INVALID_ARGUMENT for bad options (kinematics, footprint, non-positive times or counts, negative margin).
+  // INVALID_ARGUMENT for bad options (kinematics, footprint, non-positive times or counts, negative margin or
+  // tolerance).
   static absl::StatusOr<ActionShield> Create(const ActionShieldOptions& options);
 
   ShieldVerdict Check(const EgoImage& ego) const;

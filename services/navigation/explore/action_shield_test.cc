@@ -1,11 +1,14 @@
 #include "services/navigation/explore/action_shield.h"
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 
 #include <gtest/gtest.h>
 
 #include "common/kinematics/bicycle_model.h"
 #include "services/navigation/ego_image.h"
+#include "services/navigation/explore/training_env.h"
 
 namespace rackscan::navigation {
 namespace {
@@ -62,8 +65,9 @@ TEST(ActionShieldTest, AWallFarAheadAllowsEveryAction) {
   }
 }
 
-TEST(ActionShieldTest, WhenEveryActionGetsCloserOnlyTheRoomiestIsAllowed) {
-  absl::StatusOr<ActionShield> shield = ActionShield::Create(ActionShieldOptions());
+TEST(ActionShieldTest, WhenEveryActionGetsCloserThoseNearlyAsRoomyAsTheRoomiestAreAllowed) {
+  const ActionShieldOptions options;
+  absl::StatusOr<ActionShield> shield = ActionShield::Create(options);
   ASSERT_TRUE(shield.ok()) << shield.status();
   EgoImage ego(EgoImageOptions(), Pose2{0.0, 0.0, 0.0});
   // Walls as close ahead as behind: driving either way comes closer to one of them.
@@ -73,14 +77,83 @@ TEST(ActionShieldTest, WhenEveryActionGetsCloserOnlyTheRoomiestIsAllowed) {
   for (int action = 0; action < kNumDiscreteActions; ++action) {
     EXPECT_LT(verdict.margins_m[action], verdict.current_margin_m) << kinematics::ActionName(action);
   }
-  int allowed = 0;
   int roomiest = 0;
   for (int action = 0; action < kNumDiscreteActions; ++action) {
-    allowed += verdict.allowed[action] ? 1 : 0;
     if (verdict.margins_m[action] > verdict.margins_m[roomiest]) roomiest = action;
   }
-  EXPECT_EQ(allowed, 1);
+  int allowed = 0;
+  for (int action = 0; action < kNumDiscreteActions; ++action) {
+    const bool nearly_as_roomy =
+        verdict.margins_m[action] >= verdict.margins_m[roomiest] - options.roomiest_tolerance_m;
+    EXPECT_EQ(verdict.allowed[action], nearly_as_roomy) << kinematics::ActionName(action);
+    allowed += verdict.allowed[action] ? 1 : 0;
+  }
   EXPECT_TRUE(verdict.allowed[roomiest]);
+  EXPECT_GT(allowed, 1) << "here several actions lie within the tolerance of the roomiest";
+  EXPECT_LT(allowed, kNumDiscreteActions);
+  // With no tolerance, the roomiest alone.
+  ActionShieldOptions strict = options;
+  strict.roomiest_tolerance_m = 0.0;
+  const ShieldVerdict strict_verdict = ActionShield::Create(strict)->Check(ego);
+  int strict_allowed = 0;
+  for (int action = 0; action < kNumDiscreteActions; ++action) strict_allowed += strict_verdict.allowed[action] ? 1 : 0;
+  EXPECT_EQ(strict_allowed, 1);
+}
+
+// The shield's promise in the 2D environment: an action it allows (margin >= safety_margin_m on its image) does
+// not collide by the environment's own test. That holds when the image never overstates the room by more than
+// the safety margin. Checked at the poses of seeded random walks through generated warehouses.
+TEST(ActionShieldTest, OnTheObstacleBoundsImageTheRoomIsNeverOverstatedByMoreThanTheMargin) {
+  const ActionShieldOptions options;
+  absl::StatusOr<ActionShield> shield = ActionShield::Create(options);
+  ASSERT_TRUE(shield.ok()) << shield.status();
+  absl::StatusOr<TrainingEnv> env = TrainingEnv::Create(TrainingEnvOptions());
+  ASSERT_TRUE(env.ok()) << env.status();
+  std::mt19937_64 rng(7);
+  std::uniform_int_distribution<int> random_action(0, kNumDiscreteActions - 1);
+  double worst_bounds_overstatement_m = -1e9;
+  double worst_point_sampled_overstatement_m = -1e9;
+  int poses = 0;
+  for (uint64_t warehouse = 2000; poses < 4000; ++warehouse) {
+    ASSERT_TRUE(env->Reset(warehouse).ok());
+    for (int step = 0; step < 300 && env->running(); ++step) {
+      const double truth_m = env->FootprintMargin(env->pose());
+      const EgoImage bounds = env->ObserveObstacleBounds();
+      const EgoImage point_sampled = env->Observe();
+      // Near every obstacle pixel of the policy's image the bounds image has one: the occupied cell under its
+      // centre holds a sample point of the finer image, at most a cell's diagonal away (3 fine pixels).
+      constexpr int kUp = kObstacleBoundsUpsampling;
+      constexpr int kReachPx = 3;
+      const int fine_size = bounds.options().size_px;
+      for (int row = 0; row < point_sampled.options().size_px; ++row) {
+        for (int column = 0; column < point_sampled.options().size_px; ++column) {
+          if (point_sampled.at(EgoImage::kObstacles, row, column) < 0.5F) continue;
+          float marked = 0.0F;
+          for (int r = std::max(0, kUp * row - kReachPx); r < std::min(fine_size, kUp * (row + 1) + kReachPx); ++r) {
+            for (int c = std::max(0, kUp * column - kReachPx); c < std::min(fine_size, kUp * (column + 1) + kReachPx);
+                 ++c) {
+              marked += bounds.at(EgoImage::kObstacles, r, c);
+            }
+          }
+          ASSERT_GT(marked, 0.0F) << "warehouse " << warehouse << " pixel " << row << ", " << column;
+        }
+      }
+      const double on_bounds_m = shield->Check(bounds).current_margin_m;
+      const double on_point_sampled_m = shield->Check(point_sampled).current_margin_m;
+      if (std::isfinite(on_bounds_m)) {
+        worst_bounds_overstatement_m = std::max(worst_bounds_overstatement_m, on_bounds_m - truth_m);
+      }
+      if (std::isfinite(on_point_sampled_m)) {
+        worst_point_sampled_overstatement_m =
+            std::max(worst_point_sampled_overstatement_m, on_point_sampled_m - truth_m);
+      }
+      ++poses;
+      ASSERT_TRUE(env->Step(random_action(rng)).ok());
+    }
+  }
+  EXPECT_LT(worst_bounds_overstatement_m, options.safety_margin_m) << poses << " poses";
+  // The point-sampled image can miss a cell altogether, which is why the shield does not check against it.
+  EXPECT_GT(worst_point_sampled_overstatement_m, options.safety_margin_m) << poses << " poses";
 }
 
 TEST(ActionShieldTest, BadOptionsAreInvalidArgument) {
@@ -92,6 +165,9 @@ TEST(ActionShieldTest, BadOptionsAreInvalidArgument) {
   EXPECT_TRUE(absl::IsInvalidArgument(ActionShield::Create(options).status()));
   options = ActionShieldOptions();
   options.safety_margin_m = -0.1;
+  EXPECT_TRUE(absl::IsInvalidArgument(ActionShield::Create(options).status()));
+  options = ActionShieldOptions();
+  options.roomiest_tolerance_m = std::nan("");
   EXPECT_TRUE(absl::IsInvalidArgument(ActionShield::Create(options).status()));
   options = ActionShieldOptions();
   options.kinematics.wheelbase_m = 0.0;

@@ -46,8 +46,10 @@ absl::StatusOr<ExplorationRunResult> RunExploration(ExplorationPolicy& policy, u
   double policy_ms = 0.0;
   while (env->running()) {
     const EgoImage ego = env->Observe();
+    const EgoImage obstacle_bounds = env->ObserveObstacleBounds();
     ExplorationInput input;
     input.ego = &ego;
+    input.obstacle_bounds = &obstacle_bounds;
     input.pose = env->pose();
     input.speed_mps = env->speed_mps();
     input.stamp_s = env->elapsed_s();

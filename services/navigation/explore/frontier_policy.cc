@@ -448,6 +448,19 @@ absl::Status ValidateExplorationInput(const ExplorationInput& input, const EgoIm
     return absl::InvalidArgumentError(absl::StrCat("ego image holds ", input.ego->data().size(), " floats, expected ",
                                                    expected_floats));
   }
+  if (input.obstacle_bounds != nullptr) {
+    const EgoImageOptions& bounds = input.obstacle_bounds->options();
+    const double bounds_width_m = bounds.size_px * bounds.metres_per_pixel;
+    const double ego_width_m = got.size_px * got.metres_per_pixel;
+    const size_t bounds_floats = static_cast<size_t>(EgoImage::kChannels) * bounds.size_px * bounds.size_px;
+    if (bounds.size_px < 2 || std::abs(bounds_width_m - ego_width_m) > 1e-6 ||
+        input.obstacle_bounds->data().size() != bounds_floats) {
+      return absl::InvalidArgumentError(absl::StrCat("obstacle bounds image is ", bounds.size_px, " px of ",
+                                                     bounds.metres_per_pixel, " m, the ego image ", got.size_px,
+                                                     " px of ", got.metres_per_pixel,
+                                                     " m: they must cover the same area"));
+    }
+  }
   if (!std::isfinite(input.pose.x_m) || !std::isfinite(input.pose.y_m) || !std::isfinite(input.pose.yaw_rad) ||
       !std::isfinite(input.speed_mps)) {
     return absl::InvalidArgumentError("ExplorationInput pose or speed is not finite");

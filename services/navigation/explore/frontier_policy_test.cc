@@ -1,5 +1,7 @@
 #include "services/navigation/explore/frontier_policy.h"
 
+#include <string>
+
 #include <gtest/gtest.h>
 
 #include "services/navigation/explore/exploration_runner.h"
@@ -60,6 +62,12 @@ TEST(FrontierPolicyTest, MalformedInputIsInvalidArgument) {
   nan_pose.ego = &ego;
   nan_pose.pose.x_m = std::nan("");
   EXPECT_EQ((*policy)->ChooseAction(nan_pose).status().code(), absl::StatusCode::kInvalidArgument);
+  ExplorationInput mismatched_bounds;
+  mismatched_bounds.ego = &ego;
+  mismatched_bounds.obstacle_bounds = &wrong_size;
+  const absl::StatusOr<int> refused = (*policy)->ChooseAction(mismatched_bounds);
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(refused.status().message().find("obstacle bounds"), std::string::npos) << refused.status();
   FrontierPolicyOptions bad;
   bad.lookahead_m = -1.0;
   EXPECT_EQ(CreateFrontierPolicy(bad).status().code(), absl::StatusCode::kInvalidArgument);

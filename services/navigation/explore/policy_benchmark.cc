@@ -14,23 +14,28 @@
 namespace rackscan::navigation {
 namespace {
 
-void RunPolicy(benchmark::State& state, ExplorationPolicy& policy) {
+// With `with_obstacle_bounds`, the input carries the 2D environment's obstacle bounds image, as in the 2D
+// evaluation (the shield then checks that image); without, the shield checks the ego image, as in the service.
+void RunPolicy(benchmark::State& state, ExplorationPolicy& policy, bool with_obstacle_bounds = false) {
   absl::StatusOr<TrainingEnv> env = TrainingEnv::Create(TrainingEnvOptions());
   if (!env.ok() || !env->Reset(1).ok()) {
     state.SkipWithError("environment");
     return;
   }
   const EgoImage ego = env->Observe();
+  const EgoImage obstacle_bounds = env->ObserveObstacleBounds();
   ExplorationInput input;
   input.ego = &ego;
   input.pose = env->pose();
+  if (with_obstacle_bounds) input.obstacle_bounds = &obstacle_bounds;
   for (auto _ : state) {
     absl::StatusOr<int> action = policy.ChooseAction(input);
     benchmark::DoNotOptimize(action);
   }
 }
 
-// state.range(0): 1 with the action shield (the default backend), 0 the bare network.
+// state.range(0): 1 with the action shield (the default backend), 0 the bare network, 2 the shield on the 2D
+// environment's obstacle bounds image (the 2D evaluation).
 void BM_RlPolicyChooseAction(benchmark::State& state) {
   torch::set_num_threads(1);
   const std::optional<ActionShieldOptions> shield =
@@ -41,9 +46,9 @@ void BM_RlPolicyChooseAction(benchmark::State& state) {
     state.SkipWithError(std::string(policy.status().message()).c_str());
     return;
   }
-  RunPolicy(state, **policy);
+  RunPolicy(state, **policy, state.range(0) == 2);
 }
-BENCHMARK(BM_RlPolicyChooseAction)->ArgName("shield")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RlPolicyChooseAction)->ArgName("shield")->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 void BM_FrontierPolicyChooseAction(benchmark::State& state) {
   absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateFrontierPolicy(FrontierPolicyOptions());
@@ -66,6 +71,16 @@ void BM_TrainingEnvStepAndObserve(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_TrainingEnvStepAndObserve)->Unit(benchmark::kMicrosecond);
+
+void BM_TrainingEnvObserveObstacleBounds(benchmark::State& state) {
+  absl::StatusOr<TrainingEnv> env = TrainingEnv::Create(TrainingEnvOptions());
+  (void)env->Reset(1);
+  for (auto _ : state) {
+    const EgoImage bounds = env->ObserveObstacleBounds();
+    benchmark::DoNotOptimize(bounds.data().data());
+  }
+}
+BENCHMARK(BM_TrainingEnvObserveObstacleBounds)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace rackscan::navigation

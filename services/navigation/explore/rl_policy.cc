@@ -49,7 +49,8 @@ class RlPolicy : public ExplorationPolicy {
     }
     if (!any_safety_allowed) safety_allowed.fill(true);
     if (shield_.has_value()) {
-      const ShieldVerdict verdict = shield_->Check(*input.ego);
+      const ShieldVerdict verdict =
+          shield_->Check(input.obstacle_bounds != nullptr ? *input.obstacle_bounds : *input.ego);
       bool any_both = false;
       for (int action = 0; action < kinematics::kNumDiscreteActions; ++action) {
         any_both = any_both || (verdict.allowed[action] && safety_allowed[action]);

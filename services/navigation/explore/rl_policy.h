@@ -6,7 +6,8 @@
 // an action from the policy's distribution with a generator seeded by `seed` (a stochastic policy, as trained;
 // the same seed and inputs give the same actions). Inference runs on the CPU with libtorch's current thread
 // setting. With a shield (action_shield.h), actions the shield does not allow get probability zero and the
-// rest are renormalised before sampling.
+// rest are renormalised before sampling; the shield checks ExplorationInput::obstacle_bounds when given, else
+// the ego image.
 
 #include <cstdint>
 #include <memory>

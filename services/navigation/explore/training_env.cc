@@ -208,6 +208,14 @@ absl::StatusOr<TrainingEnv> TrainingEnv::Create(const TrainingEnvOptions& option
   if (options.ego.size_px < 2 || !(options.ego.metres_per_pixel > 0.0)) {
     return absl::InvalidArgumentError("ego image needs size_px >= 2 and metres_per_pixel > 0");
   }
+  // ObserveObstacleBounds samples half a pixel apart; at 45 degrees that lattice leaves gaps sqrt(2) x as wide.
+  const double bounds_metres_per_pixel = ObstacleBoundsImageOptions(options.ego).metres_per_pixel;
+  if (!(options.warehouse.cell_size_m > std::sqrt(0.5) * bounds_metres_per_pixel)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "warehouse cell_size_m (", options.warehouse.cell_size_m, ") must exceed 0.71 x the obstacle bounds image's ",
+        bounds_metres_per_pixel, " m per pixel (the ego image's ", options.ego.metres_per_pixel, " / ",
+        kObstacleBoundsUpsampling, "), or the image the shield checks can miss obstacle cells"));
+  }
   return TrainingEnv(options, *model);
 }
 
@@ -364,6 +372,40 @@ EgoImage TrainingEnv::Observe() const {
     }
   }
   image.DrawWorldPolyline(EgoImage::kTrajectory, std::vector<Eigen::Vector2d>(trajectory_.begin(), trajectory_.end()));
+  return image;
+}
+
+EgoImageOptions ObstacleBoundsImageOptions(const EgoImageOptions& ego) {
+  EgoImageOptions bounds = ego;
+  bounds.size_px = ego.size_px * kObstacleBoundsUpsampling;
+  bounds.metres_per_pixel = ego.metres_per_pixel / kObstacleBoundsUpsampling;
+  return bounds;
+}
+
+EgoImage TrainingEnv::ObserveObstacleBounds() const {
+  const EgoImageOptions options = ObstacleBoundsImageOptions(options_.ego);
+  EgoImage image(options, pose_);
+  const int size = options.size_px;
+  const double mpp = options.metres_per_pixel;
+  const double half = size / 2.0;
+  const double c = std::cos(pose_.yaw_rad);
+  const double s = std::sin(pose_.yaw_rad);
+  const double sample_spacing_m = 0.5 * mpp;
+  for (int row = 0; row < size; ++row) {
+    const double vx = (half - (row + 0.5)) * mpp;
+    for (int column = 0; column < size; ++column) {
+      const double vy = (half - (column + 0.5)) * mpp;
+      bool touched = false;
+      for (int i = -1; i <= 1 && !touched; ++i) {
+        for (int j = -1; j <= 1 && !touched; ++j) {
+          const double px = vx + i * sample_spacing_m;
+          const double py = vy + j * sample_spacing_m;
+          touched = warehouse_.IsOccupied(Eigen::Vector2d(pose_.x_m + c * px - s * py, pose_.y_m + s * px + c * py));
+        }
+      }
+      if (touched) image.Set(EgoImage::kObstacles, row, column);
+    }
+  }
   return image;
 }
 

@@ -141,6 +141,11 @@ struct StepResult {
   int resolved = 0;        // uncertain areas resolved in this step
 };
 
+// How many times finer the obstacle bounds image (TrainingEnv::ObserveObstacleBounds) is than the ego image.
+inline constexpr int kObstacleBoundsUpsampling = 2;
+// The obstacle bounds image's geometry: the ego image's area at kObstacleBoundsUpsampling x its resolution.
+EgoImageOptions ObstacleBoundsImageOptions(const EgoImageOptions& ego);
+
 class TrainingEnv {
  public:
   // INVALID_ARGUMENT for bad options (bad kinematics, non-positive step, steps or radii).
@@ -153,8 +158,18 @@ class TrainingEnv {
   // no episode is running (before Reset, or after done).
   absl::StatusOr<StepResult> Step(int action_index);
 
-  // The ego image at the current pose.
+  // The ego image at the current pose, as the policy was trained on it: a pixel is an obstacle when the cell
+  // under its centre is occupied. At angles between the grid's and the image's axes this can miss an occupied
+  // cell altogether (the pixel centres step over it), so it is no bound on where obstacles are.
   EgoImage Observe() const;
+  // An image at the current pose whose obstacle channel is a bound for a safety check, at
+  // kObstacleBoundsUpsampling x the ego image's resolution: a pixel is an obstacle when any of its centre, edge
+  // midpoints and corners lies in an occupied cell. Those points lie half a pixel apart, closer than a cell's
+  // side divided by sqrt(2) (Create refuses smaller cells), so at no angle can they all miss a cell: every
+  // occupied cell in the image's area is marked in a pixel it overlaps (the marks reach up to a pixel past it).
+  // The other channels are empty. The action shield checks against it; action_shield_test measures how much
+  // more room it can show than InCollision allows.
+  EgoImage ObserveObstacleBounds() const;
   // Writes the ego image (C, H, W floats) into `out`, which must hold 3 * size * size floats.
   void ObserveInto(float* out) const;
 

@@ -139,6 +139,10 @@ TEST(TrainingEnvTest, BadInputsAreInvalidArgument) {
   WarehouseGenOptions bad_aisle;
   bad_aisle.min_aisle_width_m = std::nan("");
   EXPECT_EQ(GenerateWarehouse2d(1, bad_aisle).status().code(), absl::StatusCode::kInvalidArgument);
+  TrainingEnvOptions cells_finer_than_the_bounds_lattice;
+  cells_finer_than_the_bounds_lattice.warehouse.cell_size_m = 0.05;  // bounds pixels stay 0.125 m
+  EXPECT_EQ(TrainingEnv::Create(cells_finer_than_the_bounds_lattice).status().code(),
+            absl::StatusCode::kInvalidArgument);
   TrainingEnv env = MakeEnv();
   EXPECT_EQ(env.Step(0).status().code(), absl::StatusCode::kFailedPrecondition);
   ASSERT_TRUE(env.Reset(kSeed).ok());
