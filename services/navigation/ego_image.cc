@@ -74,11 +74,44 @@ void EgoImage::DrawWorldRectangle(int channel, const Eigen::Vector2d& center, do
   }
 }
 
+namespace {
+
+// Clips the segment [*a, *b] to the disc; false when no part of it lies inside (or an end is not finite).
+// A segment wholly inside is left exactly as it was.
+bool ClipSegmentToDisc(const Eigen::Vector2d& centre, double radius, Eigen::Vector2d* a, Eigen::Vector2d* b) {
+  if (!a->allFinite() || !b->allFinite()) return false;
+  const Eigen::Vector2d d = *b - *a;
+  const Eigen::Vector2d f = *a - centre;
+  const double r2 = radius * radius;
+  if (f.squaredNorm() <= r2 && (*b - centre).squaredNorm() <= r2) return true;
+  const double qa = d.squaredNorm();
+  if (qa == 0.0) return false;  // a single point, outside
+  const double qb = 2.0 * f.dot(d);
+  const double qc = f.squaredNorm() - r2;
+  const double discriminant = qb * qb - 4.0 * qa * qc;
+  if (discriminant < 0.0) return false;
+  const double root = std::sqrt(discriminant);
+  const double t0 = std::max(0.0, (-qb - root) / (2.0 * qa));
+  const double t1 = std::min(1.0, (-qb + root) / (2.0 * qa));
+  if (t0 > t1) return false;
+  const Eigen::Vector2d start = *a;
+  *a = start + t0 * d;
+  *b = start + t1 * d;
+  return true;
+}
+
+}  // namespace
+
 void EgoImage::DrawWorldPolyline(int channel, const std::vector<Eigen::Vector2d>& points_world) {
   const double step_m = options_.metres_per_pixel / 2;
+  // Only what lies within the circle through the image's corners can mark a pixel; clipping to it keeps the
+  // work bounded by the image, however long a segment is (a pose that jumps by kilometres, say).
+  const Eigen::Vector2d centre(vehicle_pose_.x_m, vehicle_pose_.y_m);
+  const double image_radius_m = std::sqrt(2.0) * (options_.size_px / 2.0 + 1.0) * options_.metres_per_pixel;
   for (size_t i = 0; i + 1 < points_world.size(); ++i) {
-    const Eigen::Vector2d a = points_world[i];
-    const Eigen::Vector2d b = points_world[i + 1];
+    Eigen::Vector2d a = points_world[i];
+    Eigen::Vector2d b = points_world[i + 1];
+    if (!ClipSegmentToDisc(centre, image_radius_m, &a, &b)) continue;
     const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / step_m)));
     for (int k = 0; k <= steps; ++k) {
       int row = 0;

@@ -179,49 +179,57 @@ void NavigationService::Start() {
     });
   }
   if (!options_.vehicle_detection_address().empty()) {
+    // One stream per vehicle, each followed by its own thread for as long as the service runs, so every
+    // vehicle's list of moving vehicles stays as fresh as vehicle detection makes it. This thread starts a
+    // follower for each vehicle navigation learns of.
     input_threads_.emplace_back([this, address = options_.vehicle_detection_address()] {
-      auto stub = v1::VehicleDetectionService::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
-      Backoff backoff{ReconnectOptions()};
-      // One thread serves every vehicle in turn: each stream is followed for a few seconds, which keeps the
-      // estimates of a small fleet fresh without a thread per vehicle.
+      const std::shared_ptr<grpc::Channel> channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
       while (!stopping_) {
         std::vector<std::string> ids;
         {
           std::lock_guard<std::mutex> lock(mutex_);
           for (const auto& [id, controller] : controllers_) ids.push_back(id);
         }
-        if (ids.empty()) {
-          std::this_thread::sleep_for(std::chrono::milliseconds(200));
-          continue;
-        }
-        for (const std::string& id : ids) {
-          grpc::ClientContext context;
-          const ContextRegistration registration(this, &context);
-          context.set_deadline(std::chrono::system_clock::now() +
-                               (ids.size() == 1 ? std::chrono::seconds(3600) : std::chrono::seconds(2)));
-          v1::StreamDynamicVehiclesRequest request;
-          request.set_vehicle_id(id);
-          auto reader = stub->StreamDynamicVehicles(&context, request);
-          v1::StreamDynamicVehiclesResponse response;
-          while (!stopping_ && reader->Read(&response)) {
-            backoff.Reset();
-            std::vector<DynamicVehicleEstimate> vehicles;
-            for (const v1::DynamicVehicle& vehicle : response.vehicles()) {
-              DynamicVehicleEstimate estimate;
-              estimate.position_world = Eigen::Vector2d(vehicle.pose().x_m(), vehicle.pose().y_m());
-              estimate.velocity_world = Eigen::Vector2d(vehicle.velocity_mps().x(), vehicle.velocity_mps().y());
-              estimate.length_m = vehicle.length_m();
-              estimate.width_m = vehicle.width_m();
-              vehicles.push_back(estimate);
-            }
-            absl::StatusOr<VehicleController*> controller = Controller(id, false);
-            if (controller.ok()) (*controller)->UpdateDynamicVehicles(vehicles, NowS());
+        {
+          std::lock_guard<std::mutex> lock(followers_mutex_);
+          for (const std::string& id : ids) {
+            if (stopping_ || vehicle_followers_.count(id)) continue;
+            vehicle_followers_.emplace(id, std::thread([this, id, channel] { FollowDynamicVehicles(id, channel); }));
           }
-          (void)reader->Finish();
         }
-        if (!stopping_) std::this_thread::sleep_for(backoff.Next());
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));
       }
     });
+  }
+}
+
+void NavigationService::FollowDynamicVehicles(const std::string& vehicle_id,
+                                              const std::shared_ptr<grpc::Channel>& channel) {
+  auto stub = v1::VehicleDetectionService::NewStub(channel);
+  Backoff backoff{ReconnectOptions()};
+  while (!stopping_) {
+    grpc::ClientContext context;
+    const ContextRegistration registration(this, &context);
+    v1::StreamDynamicVehiclesRequest request;
+    request.set_vehicle_id(vehicle_id);
+    auto reader = stub->StreamDynamicVehicles(&context, request);
+    v1::StreamDynamicVehiclesResponse response;
+    while (!stopping_ && reader->Read(&response)) {
+      backoff.Reset();
+      std::vector<DynamicVehicleEstimate> vehicles;
+      for (const v1::DynamicVehicle& vehicle : response.vehicles()) {
+        DynamicVehicleEstimate estimate;
+        estimate.position_world = Eigen::Vector2d(vehicle.pose().x_m(), vehicle.pose().y_m());
+        estimate.velocity_world = Eigen::Vector2d(vehicle.velocity_mps().x(), vehicle.velocity_mps().y());
+        estimate.length_m = vehicle.length_m();
+        estimate.width_m = vehicle.width_m();
+        vehicles.push_back(estimate);
+      }
+      absl::StatusOr<VehicleController*> controller = Controller(vehicle_id, false);
+      if (controller.ok()) (*controller)->UpdateDynamicVehicles(vehicles, NowS());
+    }
+    (void)reader->Finish();
+    if (!stopping_) std::this_thread::sleep_for(backoff.Next());
   }
 }
 
@@ -278,8 +286,9 @@ grpc::Status NavigationService::StreamCommands(grpc::ServerContext* context, con
 
 grpc::Status NavigationService::SetMode(grpc::ServerContext*, const v1::SetModeRequest* request,
                                         v1::SetModeResponse* response) {
-  if (request->mode() == v1::NAVIGATION_MODE_UNSPECIFIED) {
-    return grpc::Status(grpc::INVALID_ARGUMENT, "mode must be IDLE, MANUAL, EXPLORE or STOPPED");
+  if (request->mode() == v1::NAVIGATION_MODE_UNSPECIFIED || !v1::NavigationMode_IsValid(request->mode())) {
+    return grpc::Status(grpc::INVALID_ARGUMENT, absl::StrCat("mode must be IDLE, MANUAL, EXPLORE or STOPPED; got ",
+                                                             static_cast<int>(request->mode())));
   }
   absl::StatusOr<VehicleController*> controller = Controller(request->vehicle_id(), true);
   if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
@@ -386,6 +395,10 @@ void NavigationService::Shutdown() {
   if (sensing_) sensing_->Stop();
   for (auto& thread : input_threads_) thread.join();
   input_threads_.clear();
+  // The thread that starts followers has ended, so no follower is added after this.
+  std::lock_guard<std::mutex> lock(followers_mutex_);
+  for (auto& [id, thread] : vehicle_followers_) thread.join();
+  vehicle_followers_.clear();
 }
 
 }  // namespace rackscan::navigation

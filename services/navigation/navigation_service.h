@@ -12,7 +12,10 @@
 #include <memory>
 #include <mutex>
 #include <set>
+#include <string>
 #include <thread>
+
+#include <grpcpp/channel.h>
 
 #include "absl/status/statusor.h"
 #include "common/sensing_client.h"
@@ -49,6 +52,9 @@ class NavigationService final : public v1::NavigationService::Service {
   absl::StatusOr<VehicleController*> Controller(const std::string& vehicle_id, bool create);
   void ControlLoop();
   void OnSensingFrame(const v1::Frame& frame);
+  // Follows vehicle detection's StreamDynamicVehicles for one vehicle until Shutdown, reconnecting with backoff,
+  // and hands every report to that vehicle's controller.
+  void FollowDynamicVehicles(const std::string& vehicle_id, const std::shared_ptr<grpc::Channel>& channel);
   double NowS() const;
   // The options of every vehicle's controller, from options_.
   VehicleControllerOptions ControllerOptions() const;
@@ -66,6 +72,9 @@ class NavigationService final : public v1::NavigationService::Service {
   std::thread control_thread_;
   std::unique_ptr<FrameSubscriber> sensing_;
   std::vector<std::thread> input_threads_;
+  // Per vehicle id, the thread that follows its StreamDynamicVehicles (FollowDynamicVehicles).
+  std::mutex followers_mutex_;
+  std::map<std::string, std::thread> vehicle_followers_;
   // Client calls of the input threads, cancelled at Shutdown so the threads can be joined.
   class ContextRegistration {
    public:

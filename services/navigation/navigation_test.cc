@@ -174,6 +174,36 @@ TEST_F(VehicleControllerTest, StopPreemptsExploreWithinOneCycle) {
   EXPECT_EQ(controller_->Tick(0.3).action, -1);
 }
 
+TEST_F(VehicleControllerTest, AStopWinsOverAMoveThatArrivesBeforeTheNextCycle) {
+  controller_->UpdateSensing(Pose2(), {}, 0.0, 0.0);
+  MoveRequestSpec request;
+  request.metres = 0.3;
+  ASSERT_TRUE(controller_->Move(request).ok());
+  EXPECT_GE(controller_->Tick(0.1).action, 0);
+  controller_->Stop("operator");
+  ASSERT_TRUE(controller_->Move(request).ok());  // lands in the same control cycle as the stop
+  const ControlOutput stopped = controller_->Tick(0.2);
+  EXPECT_EQ(stopped.action, -1);
+  EXPECT_EQ(stopped.speed_mps, 0.0);
+  EXPECT_EQ(stopped.safety_reason, "stopped by operator");
+  // The move that came after the stop runs from the cycle after.
+  EXPECT_EQ(controller_->mode(), Mode::kManual);
+  EXPECT_GE(controller_->Tick(0.3).action, 0);
+}
+
+TEST(EgoImageTest, ATrajectoryThatJumpsFarAwayIsDrawnOnlyWhereItCrossesTheImage) {
+  EgoImage ego(EgoImageOptions(), Pose2{0.0, 0.0, 0.0});
+  // A wild pose 1e8 m away between two points at the vehicle: the segments pass through the image.
+  ego.DrawWorldPolyline(EgoImage::kTrajectory, {Eigen::Vector2d(-1.0, 0.0), Eigen::Vector2d(1e8, 0.0),
+                                                Eigen::Vector2d(1.0, 0.0), Eigen::Vector2d(std::nan(""), 0.0)});
+  int row = 0;
+  int column = 0;
+  ASSERT_TRUE(ego.WorldToPixel(Eigen::Vector2d(5.0, 0.0), &row, &column));
+  EXPECT_EQ(ego.at(EgoImage::kTrajectory, row, column), 1.0f);
+  ASSERT_TRUE(ego.WorldToPixel(Eigen::Vector2d(0.0, 3.0), &row, &column));
+  EXPECT_EQ(ego.at(EgoImage::kTrajectory, row, column), 0.0f);
+}
+
 TEST_F(VehicleControllerTest, NoFreshSensingMeansNoMotion) {
   controller_->UpdateSensing(Pose2(), {}, 0.0, 0.0);
   MoveRequestSpec request;

@@ -66,6 +66,7 @@ void VehicleController::Stop(const std::string& source) {
   mode_ = Mode::kStopped;
   queued_actions_.clear();
   stop_source_ = source;
+  pending_stop_source_ = source;
 }
 
 void VehicleController::UpdateSensing(const Pose2& world_from_vehicle, std::vector<Eigen::Vector3f> obstacles_vehicle,
@@ -127,6 +128,13 @@ ControlOutput VehicleController::Tick(double now_s) {
   output.mode = mode_;
   int proposed = -1;
   const bool sensing_fresh = have_pose_ && now_s - sensing_stamp_s_ <= options_.sensing_timeout_s;
+  if (pending_stop_source_.has_value()) {
+    // The stop goes out once before anything that came after it; a later move starts at the next Tick.
+    output.safety_reason = "stopped by " + *pending_stop_source_;
+    pending_stop_source_.reset();
+    last_output_ = output;
+    return output;
+  }
   switch (mode_) {
     case Mode::kIdle:
     case Mode::kStopped:

@@ -7,12 +7,13 @@
 //   EXPLORE  the exploration policy chooses an action every control cycle from the ego image, among the actions
 //            the safety monitor lets through when there are any;
 //   STOPPED  it holds still until a new mode or move is given.
-// Stop() wins: the very next Tick() returns a stop whatever the mode, and the safety monitor has the last word
-// on every other action. Thread-safe: updates, commands and Tick() may come from different threads.
+// Stop() wins: the very next Tick() returns a stop whatever the mode, even when a move or mode arrives between
+// the Stop() and that Tick(), and the safety monitor has the last word on every other action. Thread-safe: updates, commands and Tick() may come from different threads.
 
 #include <deque>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -76,7 +77,7 @@ class VehicleController {
   void SetMode(Mode mode);
   // Queues a move and enters MANUAL; returns the planned actions. INVALID_ARGUMENT for a bad distance.
   absl::StatusOr<std::vector<int>> Move(const MoveRequestSpec& request);
-  // Enters STOPPED and drops queued moves; the next Tick() stops.
+  // Enters STOPPED and drops queued moves; the next Tick() stops, whatever comes before it.
   void Stop(const std::string& source);
 
   // Latest localization and lidar obstacle points (base_link, e.g. ThinObstaclePoints), at `now_s` on the Tick
@@ -115,6 +116,9 @@ class VehicleController {
   int explore_action_ = -1;
   double explore_action_stamp_s_ = 0.0;
   std::string stop_source_;
+  // The source of a Stop() that no Tick() has answered yet: that Tick() stops, even if a move or mode came in
+  // between.
+  std::optional<std::string> pending_stop_source_;
   Pose2 pose_;
   bool have_pose_ = false;
   double speed_mps_ = 0.0;

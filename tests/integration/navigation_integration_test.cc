@@ -1,5 +1,6 @@
 // rackscan-navigation as a real binary driving rackscan-sim through rackscan-sensing on loopback: a manual move
-// is planned, EXPLORE moves the vehicle, and Stop wins within a control cycle.
+// is planned, EXPLORE moves the vehicle, and Stop wins within a control cycle. And navigation follows vehicle
+// detection's stream of every vehicle at once.
 
 #include <signal.h>
 
@@ -7,6 +8,9 @@
 #include <cmath>
 #include <fstream>
 #include <iterator>
+#include <mutex>
+#include <set>
+#include <string>
 #include <thread>
 
 #include <gmock/gmock.h>
@@ -14,6 +18,7 @@
 #include <gtest/gtest.h>
 
 #include "rackscan/v1/navigation.grpc.pb.h"
+#include "rackscan/v1/vehicle_detection.grpc.pb.h"
 #include "tests/integration/test_process.h"
 
 namespace rackscan::testing {
@@ -125,6 +130,21 @@ TEST(NavigationIntegrationTest, MovesExploresAndStops) {
   EXPECT_EQ(stopped.last_command().action(), -1);
   EXPECT_EQ(stopped.last_command().speed_mps(), 0.0);
   EXPECT_THAT(stopped.safety_reason(), ::testing::HasSubstr("test"));
+  {
+    // A mode outside the enum is refused, and the vehicle stays stopped.
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::SetModeRequest request;
+    request.set_vehicle_id("agv-1");
+    request.set_mode(static_cast<v1::NavigationMode>(42));
+    v1::SetModeResponse response;
+    const grpc::Status refused = stub->SetMode(&context, request, &response);
+    EXPECT_EQ(refused.error_code(), grpc::INVALID_ARGUMENT);
+    EXPECT_THAT(refused.error_message(), ::testing::HasSubstr("got 42"));
+    v1::GetStatusResponse after;
+    ASSERT_TRUE(status(&after).ok());
+    EXPECT_EQ(after.mode(), v1::NAVIGATION_MODE_STOPPED);
+  }
 
   sim->Signal(SIGTERM);
   EXPECT_EQ(sim->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
@@ -132,6 +152,82 @@ TEST(NavigationIntegrationTest, MovesExploresAndStops) {
   EXPECT_EQ(navigation->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
   sensing->Signal(SIGTERM);
   EXPECT_EQ(sensing->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+}
+
+// A vehicle detection server that records which vehicles' streams are open at the same time. It stands in for
+// rackscan-vehicle-detection because what is checked is how navigation subscribes, which the real service does
+// not report; it sends an empty report every 100 ms, as the real one does between detections.
+class StreamRecordingDetection final : public v1::VehicleDetectionService::Service {
+ public:
+  grpc::Status StreamDynamicVehicles(grpc::ServerContext* context, const v1::StreamDynamicVehiclesRequest* request,
+                                     grpc::ServerWriter<v1::StreamDynamicVehiclesResponse>* writer) override {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      open_.insert(request->vehicle_id());
+      if (open_.size() > most_open_at_once_.size()) most_open_at_once_ = open_;
+    }
+    while (!context->IsCancelled() && writer->Write(v1::StreamDynamicVehiclesResponse())) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    open_.erase(request->vehicle_id());
+    return grpc::Status::OK;
+  }
+  std::set<std::string> most_open_at_once() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return most_open_at_once_;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::set<std::string> open_;
+  std::set<std::string> most_open_at_once_;
+};
+
+// Every vehicle navigation knows gets its own stream of moving vehicles, open for as long as navigation runs: a
+// vehicle added later is not left waiting for another's stream to end.
+TEST(NavigationIntegrationTest, FollowsTheMovingVehiclesOfEveryVehicleAtOnce) {
+  StreamRecordingDetection detection;
+  int port = 0;
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+  builder.RegisterService(&detection);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  ASSERT_NE(server, nullptr);
+  ASSERT_GT(port, 0);
+  const std::string dir = MakeTempDir("navigation_fleet");
+  const std::string config = dir + "/navigation.pbtxt";
+  std::ofstream(config) << "server { listen_address: \"127.0.0.1:0\" ports_file: \"" << dir
+                        << "/navigation.ports\" shutdown_grace_s: 2 }\n"
+                        << "vehicle_detection_address: \"127.0.0.1:" << port << "\"\npolicy: \"frontier\"\n";
+  auto navigation = ChildProcess::Start(BinaryPath("rackscan-navigation"), {"--config", config}, dir + "/navigation.log");
+  ASSERT_TRUE(navigation.ok());
+  auto navigation_ports = WaitForPortsFile(dir + "/navigation.ports", std::chrono::seconds(30));
+  ASSERT_TRUE(navigation_ports.ok());
+  auto stub = v1::NavigationService::NewStub(
+      grpc::CreateChannel(navigation_ports->grpc_address, grpc::InsecureChannelCredentials()));
+  auto add_vehicle = [&](const std::string& id) {
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::SetModeRequest request;
+    request.set_vehicle_id(id);
+    request.set_mode(v1::NAVIGATION_MODE_IDLE);
+    v1::SetModeResponse response;
+    return stub->SetMode(&context, request, &response).ok();
+  };
+  ASSERT_TRUE(add_vehicle("agv-1"));
+  std::this_thread::sleep_for(std::chrono::seconds(1));  // agv-1's stream is open before agv-2 exists
+  ASSERT_TRUE(add_vehicle("agv-2"));
+  ASSERT_TRUE(add_vehicle("agv-3"));
+  const std::set<std::string> all = {"agv-1", "agv-2", "agv-3"};
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (detection.most_open_at_once() != all && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_EQ(detection.most_open_at_once(), all);
+  navigation->Signal(SIGTERM);
+  EXPECT_EQ(navigation->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
 }
 
 }  // namespace
