@@ -89,7 +89,7 @@ std::vector<float> ResampleWindowedSinc(const std::vector<float>& in, int in_rat
   return out;
 }
 
-absl::StatusOr<Audio16k> ParseWav(absl::Span<const uint8_t> bytes, WavFormat* format_out) {
+absl::StatusOr<Audio16k> ParseWav(absl::Span<const uint8_t> bytes, WavFormat* format_out, double max_duration_s) {
   if (bytes.empty()) return absl::InvalidArgumentError("WAV audio is empty (0 bytes)");
   if (bytes.size() < kRiffHeaderBytes || std::memcmp(bytes.data(), "RIFF", 4) != 0 ||
       std::memcmp(bytes.data() + 8, "WAVE", 4) != 0) {
@@ -166,6 +166,11 @@ absl::StatusOr<Audio16k> ParseWav(absl::Span<const uint8_t> bytes, WavFormat* fo
   }
   const size_t n_frames = data_bytes / static_cast<size_t>(frame_bytes);
   if (n_frames == 0) return absl::InvalidArgumentError("WAV audio is empty: the 'data' chunk holds no samples");
+  const double duration_s = static_cast<double>(n_frames) / fmt.sample_rate_hz;
+  if (duration_s > max_duration_s) {
+    return absl::InvalidArgumentError(absl::StrCat("WAV audio lasts ", duration_s, " s, more than the ", max_duration_s,
+                                                   " s an utterance may last; send one command at a time"));
+  }
 
   std::vector<float> mono(n_frames);
   for (size_t i = 0; i < n_frames; ++i) {
@@ -199,11 +204,16 @@ absl::StatusOr<Audio16k> LoadWavFile(const std::string& path, WavFormat* format_
   return audio;
 }
 
-absl::StatusOr<Audio16k> ParseRawS16le(absl::Span<const uint8_t> bytes) {
+absl::StatusOr<Audio16k> ParseRawS16le(absl::Span<const uint8_t> bytes, double max_duration_s) {
   if (bytes.empty()) return absl::InvalidArgumentError("raw audio is empty (0 bytes)");
   if (bytes.size() % 2 != 0) {
     return absl::InvalidArgumentError(absl::StrCat("raw s16le audio must have an even number of bytes, got ",
                                                    bytes.size(), " (truncated sample or wrong format?)"));
+  }
+  const double duration_s = static_cast<double>(bytes.size() / 2) / kRecognizerSampleRateHz;
+  if (duration_s > max_duration_s) {
+    return absl::InvalidArgumentError(absl::StrCat("raw audio lasts ", duration_s, " s, more than the ", max_duration_s,
+                                                   " s an utterance may last; send one command at a time"));
   }
   Audio16k out;
   out.samples.resize(bytes.size() / 2);

@@ -7,6 +7,7 @@
 // 16 kHz mono s16le bytes) into that format.
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -40,15 +41,18 @@ struct WavFormat {
 // chunk, a missing `data` chunk, float or compressed formats, 24/32-bit samples, more than 2 channels, a
 // rate out of range, a data chunk that is not a whole number of frames, and a file with no samples at all.
 // A data chunk whose declared size runs past the end of the file is accepted up to the last whole frame
-// (streaming writers leave the size unset) as long as some samples remain.
-absl::StatusOr<Audio16k> ParseWav(absl::Span<const uint8_t> bytes, WavFormat* format_out = nullptr);
+// (streaming writers leave the size unset) as long as some samples remain. Audio longer than
+// `max_duration_s` is INVALID_ARGUMENT too, refused from the header before anything is decoded or resampled.
+absl::StatusOr<Audio16k> ParseWav(absl::Span<const uint8_t> bytes, WavFormat* format_out = nullptr,
+                                  double max_duration_s = std::numeric_limits<double>::infinity());
 
 // Reads `path` and parses it with ParseWav. NOT_FOUND when the file cannot be opened.
 absl::StatusOr<Audio16k> LoadWavFile(const std::string& path, WavFormat* format_out = nullptr);
 
 // Interprets `bytes` as raw 16 kHz mono signed 16-bit little-endian PCM. INVALID_ARGUMENT for an empty
-// buffer or an odd number of bytes.
-absl::StatusOr<Audio16k> ParseRawS16le(absl::Span<const uint8_t> bytes);
+// buffer, an odd number of bytes, or more than `max_duration_s` of audio (checked before copying).
+absl::StatusOr<Audio16k> ParseRawS16le(absl::Span<const uint8_t> bytes,
+                                       double max_duration_s = std::numeric_limits<double>::infinity());
 
 // Resamples mono float samples from `in_rate_hz` to `out_rate_hz` with a Hann-windowed sinc interpolator
 // (kResamplerHalfTaps zero crossings on each side) whose cut-off is 0.95 x the lower of the two Nyquist

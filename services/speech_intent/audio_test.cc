@@ -223,6 +223,16 @@ TEST(ParseWavTest, AcceptsDataSizeThatOverrunsTheFileUpToTheLastWholeFrame) {
   EXPECT_EQ(audio->samples, (std::vector<int16_t>{10, 20}));
 }
 
+// 12 s of 8-bit audio at 4 kHz: refused by its duration, from the header.
+TEST(ParseWavTest, RejectsAudioLongerThanTheLimitByItsHeader) {
+  WavSpec spec;
+  spec.rate_hz = 4000;
+  spec.bits = 8;
+  const std::vector<uint8_t> wav = MakeWav(spec, std::vector<uint8_t>(4000 * 12, 128));
+  ExpectInvalid(ParseWav(wav, nullptr, 10.0), "lasts 12 s, more than the 10 s");
+  EXPECT_TRUE(ParseWav(wav, nullptr, 12.0).ok());
+}
+
 TEST(LoadWavFileTest, ReportsMissingFileAsNotFound) {
   absl::StatusOr<Audio16k> audio = LoadWavFile("/nonexistent/dir/x.wav");
   ASSERT_FALSE(audio.ok());
@@ -238,6 +248,8 @@ TEST(ParseRawS16leTest, ReadsLittleEndianSamples) {
 TEST(ParseRawS16leTest, RejectsEmptyAndOddLengthInput) {
   ExpectInvalid(ParseRawS16le({}), "empty");
   ExpectInvalid(ParseRawS16le(std::vector<uint8_t>{1, 2, 3}), "even number of bytes");
+  // 3 s at 16 kHz against a 2 s limit.
+  ExpectInvalid(ParseRawS16le(std::vector<uint8_t>(2 * 16000 * 3, 0), 2.0), "lasts 3 s, more than the 2 s");
 }
 
 }  // namespace

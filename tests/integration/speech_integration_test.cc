@@ -165,6 +165,13 @@ TEST_F(SpeechIntegrationTest, CorruptAudioIsInvalidArgumentAndTheServiceKeepsAns
   status = Recognize(request, &response);
   EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
 
+  // Ten minutes of raw audio, far over the utterance limit: refused by its length, before it is decoded.
+  v1::RecognizeRequest long_request;
+  long_request.set_pcm_s16le_16k(std::string(2 * 16000 * 600, '\0'));
+  status = Recognize(long_request, &response);
+  EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("lasts 600 s"));
+
   const v1::RecognizeResponse explore = Text("explore");
   EXPECT_EQ(explore.intent().kind(), v1::INTENT_KIND_EXPLORE);
   EXPECT_FALSE(explore.dispatched());

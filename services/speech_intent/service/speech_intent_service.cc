@@ -236,10 +236,10 @@ grpc::Status SpeechIntentService::Recognize(grpc::ServerContext* /*context*/, co
   absl::StatusOr<Audio16k> audio;
   switch (request->input_case()) {
     case v1::RecognizeRequest::kWav:
-      audio = ParseWav(Bytes(request->wav()));
+      audio = ParseWav(Bytes(request->wav()), nullptr, options_.max_utterance_s());
       break;
     case v1::RecognizeRequest::kPcmS16Le16K:
-      audio = ParseRawS16le(Bytes(request->pcm_s16le_16k()));
+      audio = ParseRawS16le(Bytes(request->pcm_s16le_16k()), options_.max_utterance_s());
       break;
     default:
       return ToGrpcStatus(absl::InvalidArgumentError("RecognizeRequest: set one of wav, pcm_s16le_16k or text"));
