@@ -1,7 +1,17 @@
 # services/inventory_mapping/service: the gRPC adapter and rackscan-inventory-mapping.
+# Reading a stored session back into map objects (no gRPC).
+rackscan_add_library(rackscan_inventory_session_map
+  SOURCES session_map.cc
+  DEPS rackscan_map_creator rackscan_inventory_store)
+
+rackscan_add_test(inventory_session_map_test
+  SOURCES session_map_test.cc
+  DEPS rackscan_inventory_session_map
+  LABEL unit)
+
 rackscan_add_library(rackscan_inventory_service
   SOURCES inventory_service.cc map_renderer.cc
-  DEPS rackscan_inventory_pipeline rackscan_rack_face_coverage rackscan_inventory_store rackscan_server rackscan_sensing_client rackscan_common
+  DEPS rackscan_inventory_session_map rackscan_inventory_pipeline rackscan_rack_face_coverage rackscan_inventory_store rackscan_server rackscan_sensing_client rackscan_common
        ${OpenCV_LIBS})
 
 rackscan_add_executable(rackscan-inventory-mapping SOURCES inventory_main.cc DEPS rackscan_inventory_service)

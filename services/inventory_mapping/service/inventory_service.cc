@@ -13,6 +13,7 @@
 #include "common/server_bootstrap.h"
 #include "common/status_conversion.h"
 #include "services/inventory_mapping/service/map_renderer.h"
+#include "services/inventory_mapping/service/session_map.h"
 
 namespace rackscan::inventory {
 namespace {
@@ -158,29 +159,10 @@ absl::Status InventoryMappingService::Activate(const SessionRecord& record) {
       InventoryPipeline::Create(pipeline_options, std::move(*detector));
   if (!pipeline.ok()) return pipeline.status();
   // Restore the map of a resumed session so revisits merge instead of counting again.
-  std::vector<mapping::MapObject> objects;
-  std::string token;
-  do {
-    absl::StatusOr<Page<ItemRecord>> page = store_->ListItems(record.name, "", 1000, token);
-    if (!page.ok()) return page.status();
-    for (const ItemRecord& item : page->entries) {
-      mapping::MapObject object;
-      object.id = item.object_id;
-      object.kind = mapping::UncertaintyKind::kCertain;
-      object.confidence = item.confidence;
-      object.cuboid = item.cuboid;
-      object.observations = item.observations;
-      object.first_stamp_ns = absl::ToUnixNanos(item.first_seen);
-      object.last_stamp_ns = absl::ToUnixNanos(item.last_seen);
-      object.vehicle_ids = {item.vehicle_id};
-      absl::StatusOr<ObjectPoints> points = store_->GetObjectPoints(record.name, item.object_id);
-      if (points.ok()) object.points_world = points->points_m;
-      objects.push_back(std::move(object));
-    }
-    token = page->next_page_token;
-  } while (!token.empty());
-  if (!objects.empty()) {
-    if (absl::Status status = (*pipeline)->mutable_map()->Restore(std::move(objects)); !status.ok()) return status;
+  absl::StatusOr<std::vector<mapping::MapObject>> objects = LoadSessionMap(*store_, record.name);
+  if (!objects.ok()) return objects.status();
+  if (!objects->empty()) {
+    if (absl::Status status = (*pipeline)->mutable_map()->Restore(*std::move(objects)); !status.ok()) return status;
   }
   std::optional<mapping::RackFaceCoverage> coverage;
   absl::StatusOr<WarehouseLayout> layout = store_->GetLayout(ParentOf(record.name));
