@@ -139,6 +139,7 @@ absl::StatusOr<VehicleController*> NavigationService::Controller(const std::stri
   auto controller = std::make_unique<VehicleController>(vehicle_id, ControllerOptions(), &planner_, &safety_,
                                                         std::move(*policy));
   VehicleController* raw = controller.get();
+  raw->UpdateExploreAreas(explore_areas_);  // inventory mapping sends areas only when they change
   controllers_[vehicle_id] = std::move(controller);
   return raw;
 }
@@ -172,6 +173,7 @@ void NavigationService::Start() {
           }
           std::lock_guard<std::mutex> lock(mutex_);
           for (auto& [id, controller] : controllers_) controller->UpdateExploreAreas(areas);
+          explore_areas_ = std::move(areas);
         }
         (void)reader->Finish();
         if (!stopping_) std::this_thread::sleep_for(backoff.Next());
@@ -366,6 +368,7 @@ grpc::Status NavigationService::GetStatus(grpc::ServerContext*, const v1::GetSta
   response->set_mode(ModeToProto((*controller)->mode()));
   *response->mutable_pose() = rackscan::ToProto((*controller)->pose(), "map");
   *response->mutable_last_command() = CommandToProto(output, WallNowNs());
+  response->set_explore_areas(static_cast<uint32_t>((*controller)->explore_area_count()));
   response->set_safety_reason(output.safety_reason.empty() && (*controller)->mode() == Mode::kStopped
                                   ? "stopped by " + (*controller)->stop_source()
                                   : output.safety_reason);

@@ -14,6 +14,7 @@
 #include <set>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <grpcpp/channel.h>
 
@@ -68,6 +69,9 @@ class NavigationService final : public v1::NavigationService::Service {
   std::condition_variable ticked_;
   uint64_t tick_ = 0;
   std::map<std::string, std::unique_ptr<VehicleController>> controllers_;
+  // The latest uncertain areas from inventory mapping, for vehicles that join after they came (guarded by
+  // mutex_).
+  std::vector<Cuboid> explore_areas_;
   std::atomic<bool> stopping_{false};
   std::thread control_thread_;
   std::unique_ptr<FrameSubscriber> sensing_;

@@ -95,6 +95,8 @@ class VehicleController {
 
   Mode mode() const;
   Pose2 pose() const;
+  // How many uncertain areas UpdateExploreAreas last gave.
+  size_t explore_area_count() const;
   ControlOutput last_output() const;
   std::string stop_source() const;
 

@@ -17,6 +17,7 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include "rackscan/v1/inventory_mapping.grpc.pb.h"
 #include "rackscan/v1/navigation.grpc.pb.h"
 #include "rackscan/v1/vehicle_detection.grpc.pb.h"
 #include "tests/integration/test_process.h"
@@ -225,6 +226,71 @@ TEST(NavigationIntegrationTest, FollowsTheMovingVehiclesOfEveryVehicleAtOnce) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   EXPECT_EQ(detection.most_open_at_once(), all);
+  navigation->Signal(SIGTERM);
+  EXPECT_EQ(navigation->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+}
+
+// An inventory mapping server that sends two uncertain areas once and then nothing, as the real one does
+// while the map does not change. It stands in for rackscan-inventory-mapping, which needs a session, frames
+// and a detector to have any uncertain areas at all.
+class OneShotUncertainAreas final : public v1::InventoryMappingService::Service {
+ public:
+  grpc::Status StreamUncertainAreas(grpc::ServerContext* context, const v1::StreamUncertainAreasRequest*,
+                                    grpc::ServerWriter<v1::StreamUncertainAreasResponse>* writer) override {
+    v1::StreamUncertainAreasResponse response;
+    for (double x : {2.0, 4.0}) {
+      v1::Cuboid* cuboid = response.add_areas()->mutable_cuboid();
+      cuboid->set_frame("map");
+      cuboid->mutable_center()->set_x(x);
+      cuboid->mutable_center()->set_z(1.0);
+      cuboid->mutable_size()->set_x(0.5);
+      cuboid->mutable_size()->set_y(0.5);
+      cuboid->mutable_size()->set_z(0.5);
+    }
+    if (!writer->Write(response)) return grpc::Status::OK;
+    while (!context->IsCancelled()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return grpc::Status::OK;
+  }
+};
+
+// A vehicle that joins after inventory mapping sent its uncertain areas is drawn to them too.
+TEST(NavigationIntegrationTest, AVehicleThatJoinsLaterGetsTheUncertainAreasAlreadySent) {
+  OneShotUncertainAreas inventory;
+  int port = 0;
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+  builder.RegisterService(&inventory);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  ASSERT_NE(server, nullptr);
+  const std::string dir = MakeTempDir("navigation_areas");
+  const std::string config = dir + "/navigation.pbtxt";
+  std::ofstream(config) << "server { listen_address: \"127.0.0.1:0\" ports_file: \"" << dir
+                        << "/navigation.ports\" shutdown_grace_s: 2 }\n"
+                        << "inventory_mapping_address: \"127.0.0.1:" << port << "\"\npolicy: \"frontier\"\n";
+  auto navigation = ChildProcess::Start(BinaryPath("rackscan-navigation"), {"--config", config}, dir + "/navigation.log");
+  ASSERT_TRUE(navigation.ok());
+  auto navigation_ports = WaitForPortsFile(dir + "/navigation.ports", std::chrono::seconds(30));
+  ASSERT_TRUE(navigation_ports.ok());
+  auto stub = v1::NavigationService::NewStub(
+      grpc::CreateChannel(navigation_ports->grpc_address, grpc::InsecureChannelCredentials()));
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // the areas have come before the vehicle
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::SetModeRequest request;
+    request.set_vehicle_id("agv-7");
+    request.set_mode(v1::NAVIGATION_MODE_IDLE);
+    v1::SetModeResponse response;
+    ASSERT_TRUE(stub->SetMode(&context, request, &response).ok());
+  }
+  grpc::ClientContext context;
+  context.set_deadline(In(5));
+  v1::GetStatusRequest request;
+  request.set_vehicle_id("agv-7");
+  v1::GetStatusResponse status;
+  ASSERT_TRUE(stub->GetStatus(&context, request, &status).ok());
+  EXPECT_EQ(status.explore_areas(), 2u);
   navigation->Signal(SIGTERM);
   EXPECT_EQ(navigation->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
   server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
