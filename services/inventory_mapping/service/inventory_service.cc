@@ -300,9 +300,14 @@ void InventoryMappingService::Publish(const std::string& session, std::vector<v1
 grpc::Status InventoryMappingService::StartSession(grpc::ServerContext*, const v1::StartSessionRequest* request,
                                                    v1::StartSessionResponse* response) {
   const std::vector<std::string> vehicles(request->vehicle_ids().begin(), request->vehicle_ids().end());
+  std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
   absl::StatusOr<SessionRecord> record = store_->StartSession(request->parent(), request->zone(), vehicles);
   if (!record.ok()) return ToGrpcStatus(record.status());
-  if (absl::Status status = Activate(*record); !status.ok()) return ToGrpcStatus(status);
+  if (absl::Status status = Activate(*record); !status.ok()) {
+    // Nothing would map the session: end it rather than leave an open session that blocks the next start.
+    (void)store_->EndSession(record->name);
+    return ToGrpcStatus(status);
+  }
   spdlog::info("started session {} for {} vehicle(s)", record->name, vehicles.size());
   *response->mutable_session() = SessionWithProgress(*record);
   return grpc::Status::OK;
@@ -328,6 +333,7 @@ grpc::Status InventoryMappingService::ListSessions(grpc::ServerContext*, const v
 
 grpc::Status InventoryMappingService::EndSession(grpc::ServerContext*, const v1::EndSessionRequest* request,
                                                  v1::EndSessionResponse* response) {
+  std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
   absl::StatusOr<SessionRecord> record = store_->EndSession(request->name());
   if (!record.ok()) return ToGrpcStatus(record.status());
   {

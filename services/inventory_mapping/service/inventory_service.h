@@ -88,6 +88,9 @@ class InventoryMappingService final : public v1::InventoryMappingService::Servic
   std::atomic<bool> stopping_{false};
   std::atomic<uint64_t> frames_mapped_{0};
 
+  // Serializes StartSession and EndSession, so that a session that ended is never activated afterwards (the
+  // start activates it after committing it, outside session_mutex_).
+  std::mutex lifecycle_mutex_;
   std::mutex session_mutex_;  // guards active_ and serializes the pipeline
   std::unique_ptr<ActiveSession> active_;
   mutable std::mutex progress_mutex_;  // guards progress_
