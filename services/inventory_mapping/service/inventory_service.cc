@@ -24,7 +24,6 @@ constexpr double kDefaultTrackingThreshold = 0.3;
 constexpr double kDefaultDetectionThreshold = 0.5;
 constexpr double kDefaultPixelsPerMetre = 20.0;
 constexpr size_t kWatcherQueueLimit = 1024;
-constexpr int32_t kUncertainSnapshotPageSize = 1000;
 
 google::protobuf::Timestamp ToTimestamp(absl::Time time) {
   return google::protobuf::util::TimeUtil::NanosecondsToTimestamp(absl::ToUnixNanos(time));
@@ -474,9 +473,8 @@ grpc::Status InventoryMappingService::RenderMap(grpc::ServerContext*, const v1::
     input.items.insert(input.items.end(), page->entries.begin(), page->entries.end());
     token = page->next_page_token;
   } while (!token.empty());
-  absl::StatusOr<Page<UncertainAreaRecord>> areas =
-      store_->ListUncertainAreas(record->name, kUncertainSnapshotPageSize, "");
-  if (areas.ok()) input.uncertain = std::move(areas->entries);
+  absl::StatusOr<std::vector<UncertainAreaRecord>> areas = ListAllUncertainAreas(*store_, record->name);
+  if (areas.ok()) input.uncertain = std::move(*areas);
   absl::StatusOr<std::vector<PoseSample>> poses = store_->GetTrajectories(record->name);
   if (poses.ok()) input.poses = std::move(*poses);
   absl::StatusOr<std::string> png =
@@ -488,9 +486,9 @@ grpc::Status InventoryMappingService::RenderMap(grpc::ServerContext*, const v1::
 
 std::vector<v1::UncertainArea> InventoryMappingService::UncertainSnapshot(const std::string& session_name) {
   std::vector<v1::UncertainArea> areas;
-  absl::StatusOr<Page<UncertainAreaRecord>> page = store_->ListUncertainAreas(session_name, kUncertainSnapshotPageSize, "");
-  if (!page.ok()) return areas;
-  for (const UncertainAreaRecord& area : page->entries) areas.push_back(ToProto(area));
+  absl::StatusOr<std::vector<UncertainAreaRecord>> records = ListAllUncertainAreas(*store_, session_name);
+  if (!records.ok()) return areas;
+  for (const UncertainAreaRecord& area : *records) areas.push_back(ToProto(area));
   return areas;
 }
 

@@ -32,25 +32,35 @@ absl::StatusOr<std::vector<mapping::MapObject>> LoadSessionMap(InventoryStore& s
     }
     token = page->next_page_token;
   } while (!token.empty());
+  absl::StatusOr<std::vector<UncertainAreaRecord>> areas = ListAllUncertainAreas(store, session);
+  if (!areas.ok()) return areas.status();
+  for (const UncertainAreaRecord& area : *areas) {
+    mapping::MapObject object;
+    object.id = area.area_id;
+    object.kind = area.kind == UncertaintyKind::kDetection ? mapping::UncertaintyKind::kDetection
+                                                           : mapping::UncertaintyKind::kPosition;
+    object.confidence = area.confidence;
+    object.cuboid = area.cuboid;
+    object.observations = 1;  // not stored
+    object.first_stamp_ns = absl::ToUnixNanos(area.last_seen);
+    object.last_stamp_ns = absl::ToUnixNanos(area.last_seen);
+    if (!area.vehicle_id.empty()) object.vehicle_ids = {area.vehicle_id};
+    objects.push_back(std::move(object));
+  }
+  return objects;
+}
+
+absl::StatusOr<std::vector<UncertainAreaRecord>> ListAllUncertainAreas(InventoryStore& store,
+                                                                      const std::string& session) {
+  std::vector<UncertainAreaRecord> areas;
+  std::string token;
   do {
     absl::StatusOr<Page<UncertainAreaRecord>> page = store.ListUncertainAreas(session, kRestorePageSize, token);
     if (!page.ok()) return page.status();
-    for (const UncertainAreaRecord& area : page->entries) {
-      mapping::MapObject object;
-      object.id = area.area_id;
-      object.kind = area.kind == UncertaintyKind::kDetection ? mapping::UncertaintyKind::kDetection
-                                                             : mapping::UncertaintyKind::kPosition;
-      object.confidence = area.confidence;
-      object.cuboid = area.cuboid;
-      object.observations = 1;
-      object.first_stamp_ns = absl::ToUnixNanos(area.last_seen);
-      object.last_stamp_ns = absl::ToUnixNanos(area.last_seen);
-      if (!area.vehicle_id.empty()) object.vehicle_ids = {area.vehicle_id};
-      objects.push_back(std::move(object));
-    }
+    for (UncertainAreaRecord& area : page->entries) areas.push_back(std::move(area));
     token = page->next_page_token;
   } while (!token.empty());
-  return objects;
+  return areas;
 }
 
 }  // namespace rackscan::inventory

@@ -1,7 +1,7 @@
 #ifndef RACKSCAN_SERVICES_INVENTORY_MAPPING_SERVICE_SESSION_MAP_H_
 #define RACKSCAN_SERVICES_INVENTORY_MAPPING_SERVICE_SESSION_MAP_H_
 
-// The map objects of a stored session, for MapCreator::Restore when a session resumes after a restart: every
+// Reading a stored session back whole. The map objects of a stored session, for MapCreator::Restore when a session resumes after a restart: every
 // counted item (with its stored points) and every uncertain area, under their stored ids. Restoring the
 // uncertain areas too keeps the map creator's uncertain ids going on from the stored ones, so a new area never
 // reuses, and overwrites, the row of an old one; and the areas navigation steers by survive the restart.
@@ -19,6 +19,10 @@ namespace rackscan::inventory {
 
 // The store's errors (NOT_FOUND for an unknown session, ...) pass through.
 absl::StatusOr<std::vector<mapping::MapObject>> LoadSessionMap(InventoryStore& store, const std::string& session);
+
+// Every uncertain area of the session, through as many pages as it takes. Errors as LoadSessionMap.
+absl::StatusOr<std::vector<UncertainAreaRecord>> ListAllUncertainAreas(InventoryStore& store,
+                                                                      const std::string& session);
 
 }  // namespace rackscan::inventory
 

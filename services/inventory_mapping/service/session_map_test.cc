@@ -74,6 +74,19 @@ TEST(SessionMapTest, LoadsItemsWithPointsAndUncertainAreasUnderTheirIds) {
     EXPECT_EQ((*map)->uncertain_count(), 3);
 
     EXPECT_EQ(LoadSessionMap(**store, "warehouses/w/sessions/nope").status().code(), absl::StatusCode::kNotFound);
+
+    // More areas than one page holds (1000) all come back.
+    FrameBatch many;
+    for (int64_t id = 4; id <= 1205; ++id) {
+      UncertainAreaRecord area;
+      area.area_id = -id;
+      area.cuboid = BoxAt(0.0, static_cast<double>(id));
+      many.upsert_uncertain_areas.push_back(area);
+    }
+    ASSERT_TRUE((*store)->ApplyFrameBatch(session->name, many).ok());
+    absl::StatusOr<std::vector<UncertainAreaRecord>> all = ListAllUncertainAreas(**store, session->name);
+    ASSERT_TRUE(all.ok()) << all.status();
+    EXPECT_EQ(all->size(), 1205u);
   }
   std::filesystem::remove_all(dir);
 }
