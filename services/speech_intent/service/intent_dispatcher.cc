@@ -13,9 +13,11 @@
 namespace rackscan::speech {
 namespace {
 
-// ListSessions pages read while looking for the open session, and their size.
-constexpr int kMaxSessionPages = 50;
-constexpr int kSessionPageSize = 100;
+// ListSessions pages read while looking for the open session, and their size (the API's largest): a warehouse
+// with up to a million sessions is searched to its end (sessions come oldest first, the open one is mostly the
+// newest). The cap only stops a server whose page tokens never end.
+constexpr int kMaxSessionPages = 1000;
+constexpr int kSessionPageSize = 1000;
 
 
 // "navigation at HOST:PORT is unreachable: ..." / "... did not answer within 2 s" / "... refused Move: ...".
