@@ -9,9 +9,19 @@ rackscan_add_test(inventory_session_map_test
   DEPS rackscan_inventory_session_map
   LABEL unit)
 
+# Writing a session's frame batches in order, keeping the ones the store refuses for a while (no gRPC).
+rackscan_add_library(rackscan_frame_batch_writer
+  SOURCES frame_batch_writer.cc
+  DEPS rackscan_inventory_store)
+
+rackscan_add_test(frame_batch_writer_test
+  SOURCES frame_batch_writer_test.cc
+  DEPS rackscan_frame_batch_writer SQLite::SQLite3
+  LABEL unit)
+
 rackscan_add_library(rackscan_inventory_service
   SOURCES inventory_service.cc map_renderer.cc
-  DEPS rackscan_inventory_session_map rackscan_inventory_pipeline rackscan_rack_face_coverage rackscan_inventory_store rackscan_server rackscan_sensing_client rackscan_common
+  DEPS rackscan_inventory_session_map rackscan_frame_batch_writer rackscan_inventory_pipeline rackscan_rack_face_coverage rackscan_inventory_store rackscan_server rackscan_sensing_client rackscan_common
        ${OpenCV_LIBS})
 
 rackscan_add_executable(rackscan-inventory-mapping SOURCES inventory_main.cc DEPS rackscan_inventory_service)

@@ -18,6 +18,9 @@
 namespace rackscan::inventory {
 namespace {
 
+// Frame batches kept while the store refuses writes: 5 minutes of one vehicle's frames at 10 Hz.
+constexpr size_t kMaxPendingFrameBatches = 3000;
+
 constexpr char kDefaultDatabase[] = "inventory.db";
 constexpr char kDefaultDetector[] = "builtin";
 constexpr double kDefaultTrackingThreshold = 0.3;
@@ -174,7 +177,9 @@ absl::Status InventoryMappingService::Activate(const SessionRecord& record) {
     coverage = std::move(*created);
   }
   std::lock_guard<std::mutex> lock(session_mutex_);
-  active_ = std::make_unique<ActiveSession>(ActiveSession{record, std::move(*pipeline), std::move(coverage)});
+  active_ = std::make_unique<ActiveSession>(ActiveSession{record, std::move(*pipeline), std::move(coverage),
+                                                          FrameBatchWriter(store_.get(), record.name,
+                                                                           kMaxPendingFrameBatches)});
   std::lock_guard<std::mutex> progress_lock(progress_mutex_);
   progress_ = Progress{record.name, 0, 0.0};
   return absl::OkStatus();
@@ -236,9 +241,10 @@ void InventoryMappingService::OnFrame(const v1::Frame& frame) {
     return;
   }
   const FrameBatch batch = active_->pipeline->ToBatch(result->update, input);
-  if (absl::Status status = store_->ApplyFrameBatch(active_->record.name, batch); !status.ok()) {
-    spdlog::error("cannot store frame {} of {}: {}", frame.sequence(), frame.vehicle_id(), status.ToString());
-    return;
+  if (absl::Status status = active_->writer.Write(batch); !status.ok()) {
+    // The map has the frame's changes either way; a kept batch reaches the store with a later frame.
+    spdlog::error("cannot store frame {} of {} yet ({} batch(es) kept, {} dropped): {}", frame.sequence(),
+                  frame.vehicle_id(), active_->writer.pending(), active_->writer.dropped(), status.ToString());
   }
   ++frames_mapped_;
   if (active_->coverage.has_value()) {

@@ -21,6 +21,7 @@
 #include "rackscan/v1/inventory_mapping_options.pb.h"
 #include "services/inventory_mapping/map/rack_face_coverage.h"
 #include "services/inventory_mapping/pipeline/inventory_pipeline.h"
+#include "services/inventory_mapping/service/frame_batch_writer.h"
 #include "services/inventory_mapping/store/inventory_store.h"
 
 namespace rackscan::inventory {
@@ -62,6 +63,7 @@ class InventoryMappingService final : public v1::InventoryMappingService::Servic
     SessionRecord record;
     std::unique_ptr<InventoryPipeline> pipeline;
     std::optional<mapping::RackFaceCoverage> coverage;  // empty without a layout for the warehouse
+    FrameBatchWriter writer;                            // the session's batches, in order
   };
   // What GetSession and ListSessions report of the active session, kept apart from active_ so that they
   // do not wait for a frame being mapped.
