@@ -172,6 +172,23 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
     ASSERT_TRUE(GetSession(session.name(), &response).ok());
     EXPECT_EQ(response.session().state(), v1::SESSION_STATE_OPEN);
   }
+  // A watcher of the session sees it end, and its stream finishes.
+  bool watcher_saw_the_end = false;
+  grpc::Status watch_status;
+  grpc::ClientContext watch_context;
+  watch_context.set_deadline(In(30));
+  v1::WatchInventoryRequest watch_request;
+  watch_request.set_session(session.name());
+  std::unique_ptr<grpc::ClientReader<v1::WatchInventoryResponse>> watch =
+      stub_->WatchInventory(&watch_context, watch_request);
+  watch->WaitForInitialMetadata();  // the watcher is registered once the server has sent its metadata
+  std::thread watcher([&] {
+    v1::WatchInventoryResponse change;
+    while (watch->Read(&change)) {
+      if (change.change() == v1::INVENTORY_CHANGE_SESSION_ENDED) watcher_saw_the_end = true;
+    }
+    watch_status = watch->Finish();
+  });
   {
     grpc::ClientContext context;
     context.set_deadline(In(10));
@@ -180,6 +197,18 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
     v1::EndSessionResponse response;
     ASSERT_TRUE(stub_->EndSession(&context, request, &response).ok());
     EXPECT_EQ(response.session().state(), v1::SESSION_STATE_ENDED);
+  }
+  watcher.join();
+  EXPECT_TRUE(watcher_saw_the_end);
+  EXPECT_TRUE(watch_status.ok()) << watch_status.error_message();
+  {
+    // Watching an ended session is refused.
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    std::unique_ptr<grpc::ClientReader<v1::WatchInventoryResponse>> late = stub_->WatchInventory(&context, watch_request);
+    v1::WatchInventoryResponse change;
+    EXPECT_FALSE(late->Read(&change));
+    EXPECT_EQ(late->Finish().error_code(), grpc::FAILED_PRECONDITION);
   }
   {
     grpc::ClientContext context;

@@ -418,15 +418,25 @@ grpc::Status InventoryMappingService::GetDiscrepancies(grpc::ServerContext*, con
 grpc::Status InventoryMappingService::WatchInventory(grpc::ServerContext* context,
                                                      const v1::WatchInventoryRequest* request,
                                                      grpc::ServerWriter<v1::WatchInventoryResponse>* writer) {
-  absl::StatusOr<SessionRecord> record = store_->GetSession(request->session());
-  if (!record.ok()) return ToGrpcStatus(record.status());
-  if (record->state != SessionState::kOpen) {
-    return grpc::Status(grpc::FAILED_PRECONDITION, absl::StrCat("session ", record->name, " has ended; nothing to watch"));
-  }
+  // The watcher is registered before the session's state is read, so an end that comes in between is either
+  // seen here or queued for the watcher, never lost.
   std::list<Watcher>::iterator watcher;
   {
     std::lock_guard<std::mutex> lock(watch_mutex_);
     watcher = watchers_.insert(watchers_.end(), Watcher{request->session(), {}, 0});
+  }
+  auto unregister = [&] {
+    std::lock_guard<std::mutex> lock(watch_mutex_);
+    watchers_.erase(watcher);
+  };
+  absl::StatusOr<SessionRecord> record = store_->GetSession(request->session());
+  if (!record.ok()) {
+    unregister();
+    return ToGrpcStatus(record.status());
+  }
+  if (record->state != SessionState::kOpen) {
+    unregister();
+    return grpc::Status(grpc::FAILED_PRECONDITION, absl::StrCat("session ", record->name, " has ended; nothing to watch"));
   }
   writer->SendInitialMetadata();
   bool ended = false;
@@ -445,8 +455,7 @@ grpc::Status InventoryMappingService::WatchInventory(grpc::ServerContext* contex
       if (change.change() == v1::INVENTORY_CHANGE_SESSION_ENDED) ended = true;
     }
   }
-  std::lock_guard<std::mutex> lock(watch_mutex_);
-  watchers_.erase(watcher);
+  unregister();
   return grpc::Status::OK;
 }
 
