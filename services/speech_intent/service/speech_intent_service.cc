@@ -71,9 +71,15 @@ absl::StatusOr<v1::SpeechIntentOptions> ResolveSpeechIntentOptions(v1::SpeechInt
     return absl::InvalidArgumentError(absl::StrCat("rejection must be \"", kRejectionPhoneLoop, "\" or \"",
                                                    kRejectionNone, "\", got \"", options.rejection(), "\""));
   }
-  if (!(options.max_utterance_s() > 0 && options.max_utterance_s() <= kMaxMaxUtteranceS)) {
-    return absl::InvalidArgumentError(absl::StrCat("max_utterance_s must be in (0, ", kMaxMaxUtteranceS,
-                                                   "] seconds, got ", options.max_utterance_s()));
+  // A stream's utterance can be as long as the endpointer's forced cut plus its pre- and post-roll; a lower
+  // limit would refuse the streams' own long utterances with an error the client cannot act on.
+  const EndpointerOptions endpointer;
+  const double longest_stream_utterance_s =
+      (endpointer.max_utterance_ms + endpointer.pre_roll_ms + endpointer.post_roll_ms) / 1000.0;
+  if (!(options.max_utterance_s() >= longest_stream_utterance_s && options.max_utterance_s() <= kMaxMaxUtteranceS)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "max_utterance_s must be in [", longest_stream_utterance_s, ", ", kMaxMaxUtteranceS, "] seconds (the lower end is ",
+        "the longest utterance the stream endpointer cuts), got ", options.max_utterance_s()));
   }
   if (IntentGrammar::NormalizeWords(options.wake_phrase()).empty()) {
     return absl::InvalidArgumentError("wake_phrase has no words");

@@ -48,6 +48,12 @@ TEST(ResolveSpeechIntentOptionsTest, RejectsOutOfRangeValuesNamingTheField) {
   options = {};
   options.set_phone_loop_language_weight(-1);
   EXPECT_THAT(ResolveSpeechIntentOptions(options).status().message(), HasSubstr("phone_loop_language_weight"));
+  // Shorter than the 8.4 s a stream's endpointer can cut: such a stream would fail on its own utterance.
+  options = {};
+  options.set_max_utterance_s(5);
+  EXPECT_THAT(ResolveSpeechIntentOptions(options).status().message(), HasSubstr("max_utterance_s must be in [8.4"));
+  options.set_max_utterance_s(8.4);
+  EXPECT_TRUE(ResolveSpeechIntentOptions(options).ok());
 }
 
 TEST(IntentDispatcherTest, ExplainsMissingAddressesInsteadOfFailing) {
