@@ -25,3 +25,8 @@ rackscan_add_library(rackscan_inventory_service
        ${OpenCV_LIBS})
 
 rackscan_add_executable(rackscan-inventory-mapping SOURCES inventory_main.cc DEPS rackscan_inventory_service)
+
+rackscan_add_test(map_renderer_test
+  SOURCES map_renderer_test.cc
+  DEPS rackscan_inventory_service
+  LABEL unit)

@@ -60,12 +60,17 @@ absl::StatusOr<std::string> RenderMapPng(const MapRenderInput& input, double pix
   min_y -= kMarginM;
   max_x += kMarginM;
   max_y += kMarginM;
-  const int width = static_cast<int>(std::ceil((max_x - min_x) * pixels_per_metre));
-  const int height = static_cast<int>(std::ceil((max_y - min_y) * pixels_per_metre));
-  if (width > kMaxSidePx || height > kMaxSidePx) {
-    return absl::InvalidArgumentError(absl::StrCat("the map would be ", width, "x", height,
-                                                   " px; lower pixels_per_metre"));
+  // Sizes are compared as doubles before any cast: a pose far away (1e9 m) must not overflow an int.
+  const double width_px = std::ceil((max_x - min_x) * pixels_per_metre);
+  const double height_px = std::ceil((max_y - min_y) * pixels_per_metre);
+  if (!(width_px <= kMaxSidePx && height_px <= kMaxSidePx)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the map would be ", width_px, " x ", height_px, " px (", max_x - min_x, " x ", max_y - min_y,
+        " m) for at most ", kMaxSidePx, " px a side; lower pixels_per_metre, or look for a stored pose or box far "
+        "outside the warehouse"));
   }
+  const int width = static_cast<int>(width_px);
+  const int height = static_cast<int>(height_px);
   cv::Mat image(height, width, CV_8UC3, kBackground);
   auto to_pixel = [&](double x, double y) {
     return cv::Point(static_cast<int>((x - min_x) * pixels_per_metre), static_cast<int>((max_y - y) * pixels_per_metre));

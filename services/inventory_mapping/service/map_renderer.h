@@ -20,7 +20,8 @@ struct MapRenderInput {
   std::vector<PoseSample> poses;
 };
 
-// PNG bytes. INVALID_ARGUMENT for pixels_per_metre outside [1, 200] or a map larger than 8000 px a side.
+// PNG bytes. INVALID_ARGUMENT for pixels_per_metre outside [1, 200] or a map larger than 8000 px a side (also
+// when a stored pose or box lies absurdly far away).
 absl::StatusOr<std::string> RenderMapPng(const MapRenderInput& input, double pixels_per_metre);
 
 }  // namespace rackscan::inventory
