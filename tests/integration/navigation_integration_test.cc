@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iterator>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <thread>
@@ -155,6 +156,58 @@ TEST(NavigationIntegrationTest, MovesExploresAndStops) {
   EXPECT_EQ(sensing->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
 }
 
+// rackscan-navigation started against an in-process stand-in service on loopback: the stand-in's server, the
+// navigation binary (frontier policy) with `input_field` pointing at the stand-in, and a stub for it.
+struct NavigationWithStandIn {
+  std::unique_ptr<grpc::Server> stand_in;
+  std::optional<ChildProcess> navigation;
+  std::unique_ptr<v1::NavigationService::Stub> stub;
+
+  // Empty `stub` when anything failed to start (the test then fails on it).
+  static NavigationWithStandIn Start(grpc::Service* service, const std::string& input_field,
+                                     const std::string& name) {
+    NavigationWithStandIn started;
+    int port = 0;
+    grpc::ServerBuilder builder;
+    builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+    builder.RegisterService(service);
+    started.stand_in = builder.BuildAndStart();
+    if (started.stand_in == nullptr || port <= 0) return started;
+    const std::string dir = MakeTempDir(name);
+    const std::string config = dir + "/navigation.pbtxt";
+    std::ofstream(config) << "server { listen_address: \"127.0.0.1:0\" ports_file: \"" << dir
+                          << "/navigation.ports\" shutdown_grace_s: 2 }\n"
+                          << input_field << ": \"127.0.0.1:" << port << "\"\npolicy: \"frontier\"\n";
+    auto navigation =
+        ChildProcess::Start(BinaryPath("rackscan-navigation"), {"--config", config}, dir + "/navigation.log");
+    if (!navigation.ok()) return started;
+    started.navigation.emplace(std::move(*navigation));
+    auto ports = WaitForPortsFile(dir + "/navigation.ports", std::chrono::seconds(30));
+    if (!ports.ok()) return started;
+    started.stub =
+        v1::NavigationService::NewStub(grpc::CreateChannel(ports->grpc_address, grpc::InsecureChannelCredentials()));
+    return started;
+  }
+
+  // SetMode IDLE for `vehicle_id`, which makes navigation know the vehicle.
+  bool AddVehicle(const std::string& vehicle_id) {
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::SetModeRequest request;
+    request.set_vehicle_id(vehicle_id);
+    request.set_mode(v1::NAVIGATION_MODE_IDLE);
+    v1::SetModeResponse response;
+    return stub->SetMode(&context, request, &response).ok();
+  }
+
+  // SIGTERM to navigation (expects a clean exit), then the stand-in's shutdown.
+  void Stop() {
+    navigation->Signal(SIGTERM);
+    EXPECT_EQ(navigation->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+    stand_in->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  }
+};
+
 // A vehicle detection server that records which vehicles' streams are open at the same time. It stands in for
 // rackscan-vehicle-detection because what is checked is how navigation subscribes, which the real service does
 // not report; it sends an empty report every 100 ms, as the real one does between detections.
@@ -189,46 +242,20 @@ class StreamRecordingDetection final : public v1::VehicleDetectionService::Servi
 // vehicle added later is not left waiting for another's stream to end.
 TEST(NavigationIntegrationTest, FollowsTheMovingVehiclesOfEveryVehicleAtOnce) {
   StreamRecordingDetection detection;
-  int port = 0;
-  grpc::ServerBuilder builder;
-  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
-  builder.RegisterService(&detection);
-  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
-  ASSERT_NE(server, nullptr);
-  ASSERT_GT(port, 0);
-  const std::string dir = MakeTempDir("navigation_fleet");
-  const std::string config = dir + "/navigation.pbtxt";
-  std::ofstream(config) << "server { listen_address: \"127.0.0.1:0\" ports_file: \"" << dir
-                        << "/navigation.ports\" shutdown_grace_s: 2 }\n"
-                        << "vehicle_detection_address: \"127.0.0.1:" << port << "\"\npolicy: \"frontier\"\n";
-  auto navigation = ChildProcess::Start(BinaryPath("rackscan-navigation"), {"--config", config}, dir + "/navigation.log");
-  ASSERT_TRUE(navigation.ok());
-  auto navigation_ports = WaitForPortsFile(dir + "/navigation.ports", std::chrono::seconds(30));
-  ASSERT_TRUE(navigation_ports.ok());
-  auto stub = v1::NavigationService::NewStub(
-      grpc::CreateChannel(navigation_ports->grpc_address, grpc::InsecureChannelCredentials()));
-  auto add_vehicle = [&](const std::string& id) {
-    grpc::ClientContext context;
-    context.set_deadline(In(5));
-    v1::SetModeRequest request;
-    request.set_vehicle_id(id);
-    request.set_mode(v1::NAVIGATION_MODE_IDLE);
-    v1::SetModeResponse response;
-    return stub->SetMode(&context, request, &response).ok();
-  };
-  ASSERT_TRUE(add_vehicle("agv-1"));
+  NavigationWithStandIn started =
+      NavigationWithStandIn::Start(&detection, "vehicle_detection_address", "navigation_fleet");
+  ASSERT_NE(started.stub, nullptr);
+  ASSERT_TRUE(started.AddVehicle("agv-1"));
   std::this_thread::sleep_for(std::chrono::seconds(1));  // agv-1's stream is open before agv-2 exists
-  ASSERT_TRUE(add_vehicle("agv-2"));
-  ASSERT_TRUE(add_vehicle("agv-3"));
+  ASSERT_TRUE(started.AddVehicle("agv-2"));
+  ASSERT_TRUE(started.AddVehicle("agv-3"));
   const std::set<std::string> all = {"agv-1", "agv-2", "agv-3"};
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   while (detection.most_open_at_once() != all && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   EXPECT_EQ(detection.most_open_at_once(), all);
-  navigation->Signal(SIGTERM);
-  EXPECT_EQ(navigation->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
-  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  started.Stop();
 }
 
 // An inventory mapping server that sends two uncertain areas once and then nothing, as the real one does
@@ -257,43 +284,19 @@ class OneShotUncertainAreas final : public v1::InventoryMappingService::Service 
 // A vehicle that joins after inventory mapping sent its uncertain areas is drawn to them too.
 TEST(NavigationIntegrationTest, AVehicleThatJoinsLaterGetsTheUncertainAreasAlreadySent) {
   OneShotUncertainAreas inventory;
-  int port = 0;
-  grpc::ServerBuilder builder;
-  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
-  builder.RegisterService(&inventory);
-  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
-  ASSERT_NE(server, nullptr);
-  const std::string dir = MakeTempDir("navigation_areas");
-  const std::string config = dir + "/navigation.pbtxt";
-  std::ofstream(config) << "server { listen_address: \"127.0.0.1:0\" ports_file: \"" << dir
-                        << "/navigation.ports\" shutdown_grace_s: 2 }\n"
-                        << "inventory_mapping_address: \"127.0.0.1:" << port << "\"\npolicy: \"frontier\"\n";
-  auto navigation = ChildProcess::Start(BinaryPath("rackscan-navigation"), {"--config", config}, dir + "/navigation.log");
-  ASSERT_TRUE(navigation.ok());
-  auto navigation_ports = WaitForPortsFile(dir + "/navigation.ports", std::chrono::seconds(30));
-  ASSERT_TRUE(navigation_ports.ok());
-  auto stub = v1::NavigationService::NewStub(
-      grpc::CreateChannel(navigation_ports->grpc_address, grpc::InsecureChannelCredentials()));
+  NavigationWithStandIn started =
+      NavigationWithStandIn::Start(&inventory, "inventory_mapping_address", "navigation_areas");
+  ASSERT_NE(started.stub, nullptr);
   std::this_thread::sleep_for(std::chrono::seconds(2));  // the areas have come before the vehicle
-  {
-    grpc::ClientContext context;
-    context.set_deadline(In(5));
-    v1::SetModeRequest request;
-    request.set_vehicle_id("agv-7");
-    request.set_mode(v1::NAVIGATION_MODE_IDLE);
-    v1::SetModeResponse response;
-    ASSERT_TRUE(stub->SetMode(&context, request, &response).ok());
-  }
+  ASSERT_TRUE(started.AddVehicle("agv-7"));
   grpc::ClientContext context;
   context.set_deadline(In(5));
   v1::GetStatusRequest request;
   request.set_vehicle_id("agv-7");
   v1::GetStatusResponse status;
-  ASSERT_TRUE(stub->GetStatus(&context, request, &status).ok());
+  ASSERT_TRUE(started.stub->GetStatus(&context, request, &status).ok());
   EXPECT_EQ(status.explore_areas(), 2u);
-  navigation->Signal(SIGTERM);
-  EXPECT_EQ(navigation->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
-  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  started.Stop();
 }
 
 }  // namespace
