@@ -204,6 +204,25 @@ TEST(EgoImageTest, ATrajectoryThatJumpsFarAwayIsDrawnOnlyWhereItCrossesTheImage)
   EXPECT_EQ(ego.at(EgoImage::kTrajectory, row, column), 0.0f);
 }
 
+TEST_F(VehicleControllerTest, AMoveHeldUpByACrossingVehicleGoesItsWholeDistanceAfterwards) {
+  controller_->UpdateSensing(Pose2(), {}, 0.0, 0.0);
+  MoveRequestSpec request;
+  request.metres = 0.3;  // 10 cycles of forward straight
+  ASSERT_TRUE(controller_->Move(request).ok());
+  int sent = 0;
+  double now_s = 0.0;
+  for (int i = 0; i < 3; ++i) sent += controller_->Tick(now_s += 0.1).action >= 0 ? 1 : 0;
+  DynamicVehicleEstimate crossing;
+  crossing.position_world = Eigen::Vector2d(3.0, -3.0);
+  crossing.velocity_world = Eigen::Vector2d(0.0, 2.0);
+  controller_->UpdateDynamicVehicles({crossing}, now_s);
+  for (int i = 0; i < 2; ++i) EXPECT_EQ(controller_->Tick(now_s += 0.1).action, -1);
+  controller_->UpdateDynamicVehicles({}, now_s);  // it has passed (and was moving: not held as stopped)
+  controller_->UpdateSensing(Pose2(), {}, 0.0, now_s);
+  for (int i = 0; i < 20; ++i) sent += controller_->Tick(now_s += 0.1).action >= 0 ? 1 : 0;
+  EXPECT_EQ(sent, 10);
+}
+
 TEST_F(VehicleControllerTest, NoFreshSensingMeansNoMotion) {
   controller_->UpdateSensing(Pose2(), {}, 0.0, 0.0);
   MoveRequestSpec request;

@@ -140,10 +140,9 @@ ControlOutput VehicleController::Tick(double now_s) {
     case Mode::kStopped:
       break;
     case Mode::kManual:
-      if (!queued_actions_.empty()) {
-        proposed = queued_actions_.front();
-        queued_actions_.pop_front();
-      }
+      // Taken off the queue below, once it is sent: a move held up by stale sensing or the safety monitor
+      // waits and then goes its whole distance.
+      if (!queued_actions_.empty()) proposed = queued_actions_.front();
       break;
     case Mode::kExplore:
       if (sensing_fresh && policy_) {
@@ -185,6 +184,7 @@ ControlOutput VehicleController::Tick(double now_s) {
     proposed = decision.action;
     output.safety_reason = decision.reason;
   }
+  if (mode_ == Mode::kManual && proposed >= 0 && !queued_actions_.empty()) queued_actions_.pop_front();
   output.action = proposed;
   if (proposed >= 0) {
     const absl::StatusOr<kinematics::DriveCommand> command = kinematics::CommandForAction(proposed);

@@ -3,7 +3,9 @@
 
 // One vehicle's navigation state machine, without gRPC. Modes:
 //   IDLE     the vehicle holds still;
-//   MANUAL   it runs the queued actions of operator moves, then holds still;
+//   MANUAL   it runs the queued actions of operator moves, then holds still; an action the safety monitor or
+//            stale sensing holds up stays queued, so a move that waited for a crossing vehicle then goes its
+//            whole distance;
 //   EXPLORE  the exploration policy chooses an action every control cycle from the ego image, among the actions
 //            the safety monitor lets through when there are any;
 //   STOPPED  it holds still until a new mode or move is given.
