@@ -126,16 +126,22 @@ absl::StatusOr<VehicleController*> NavigationService::Controller(const std::stri
     return absl::InvalidArgumentError(
         absl::StrCat("vehicle_id '", vehicle_id, "' must be 1..63 lowercase letters, digits or '-'"));
   }
-  std::lock_guard<std::mutex> lock(mutex_);
-  auto it = controllers_.find(vehicle_id);
-  if (it != controllers_.end()) return it->second.get();
-  if (!create) return absl::NotFoundError(absl::StrCat("navigation knows no vehicle '", vehicle_id, "'"));
   ExplorationPolicyOptions policy_options;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = controllers_.find(vehicle_id);
+    if (it != controllers_.end()) return it->second.get();
+    if (!create) return absl::NotFoundError(absl::StrCat("navigation knows no vehicle '", vehicle_id, "'"));
+    policy_options.seed = options_.seed() + controllers_.size();
+  }
+  // The policy is loaded (a weights file read) without the lock, so the other vehicles' control cycles go on.
   policy_options.backend = options_.policy();
   policy_options.policy_path = options_.policy_path();
-  policy_options.seed = options_.seed() + controllers_.size();
   absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateExplorationPolicy(policy_options);
   if (!policy.ok()) return policy.status();
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = controllers_.find(vehicle_id);
+  if (it != controllers_.end()) return it->second.get();  // another call created it meanwhile
   auto controller = std::make_unique<VehicleController>(vehicle_id, ControllerOptions(), &planner_, &safety_,
                                                         std::move(*policy));
   VehicleController* raw = controller.get();
