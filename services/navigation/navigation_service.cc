@@ -236,8 +236,15 @@ void NavigationService::FollowDynamicVehicles(const std::string& vehicle_id,
       absl::StatusOr<VehicleController*> controller = Controller(vehicle_id, false);
       if (controller.ok()) (*controller)->UpdateDynamicVehicles(vehicles, NowS());
     }
-    (void)reader->Finish();
-    if (!stopping_) std::this_thread::sleep_for(backoff.Next());
+    const grpc::Status finished = reader->Finish();
+    if (stopping_) break;
+    // Without reports the last list would stand for vehicles long gone. The vehicles it had are forgotten
+    // but for those the stopped-vehicle memory holds; the lidar obstacle check still stops for what is there.
+    spdlog::warn("{}: vehicle detection stream ended ({}); moving vehicles are unknown until it is back",
+                 vehicle_id, finished.error_message());
+    absl::StatusOr<VehicleController*> controller = Controller(vehicle_id, false);
+    if (controller.ok()) (*controller)->UpdateDynamicVehicles({}, NowS());
+    std::this_thread::sleep_for(backoff.Next());
   }
 }
 
@@ -375,6 +382,7 @@ grpc::Status NavigationService::GetStatus(grpc::ServerContext*, const v1::GetSta
   *response->mutable_pose() = rackscan::ToProto((*controller)->pose(), "map");
   *response->mutable_last_command() = CommandToProto(output, WallNowNs());
   response->set_explore_areas(static_cast<uint32_t>((*controller)->explore_area_count()));
+  response->set_dynamic_vehicles(static_cast<uint32_t>((*controller)->dynamic_vehicle_count()));
   response->set_safety_reason(output.safety_reason.empty() && (*controller)->mode() == Mode::kStopped
                                   ? "stopped by " + (*controller)->stop_source()
                                   : output.safety_reason);

@@ -202,6 +202,11 @@ Mode VehicleController::mode() const {
   return mode_;
 }
 
+size_t VehicleController::dynamic_vehicle_count() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return vehicles_.size();
+}
+
 size_t VehicleController::explore_area_count() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return explore_areas_.size();

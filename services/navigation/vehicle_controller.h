@@ -99,6 +99,8 @@ class VehicleController {
   Pose2 pose() const;
   // How many uncertain areas UpdateExploreAreas last gave.
   size_t explore_area_count() const;
+  // How many dynamic vehicles the safety check now uses (reported and held).
+  size_t dynamic_vehicle_count() const;
   ControlOutput last_output() const;
   std::string stop_source() const;
 

@@ -4,6 +4,7 @@
 
 #include <signal.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -255,6 +256,60 @@ TEST(NavigationIntegrationTest, FollowsTheMovingVehiclesOfEveryVehicleAtOnce) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   EXPECT_EQ(detection.most_open_at_once(), all);
+  started.Stop();
+}
+
+// A vehicle detection server whose first stream reports one forklift crossing at 2 m/s and then fails; later
+// streams stay open and report nothing (the service is back but sees no vehicle).
+class DetectionThatFails final : public v1::VehicleDetectionService::Service {
+ public:
+  grpc::Status StreamDynamicVehicles(grpc::ServerContext* context, const v1::StreamDynamicVehiclesRequest*,
+                                     grpc::ServerWriter<v1::StreamDynamicVehiclesResponse>* writer) override {
+    if (calls_++ == 0) {
+      v1::StreamDynamicVehiclesResponse response;
+      v1::DynamicVehicle* vehicle = response.add_vehicles();
+      vehicle->mutable_pose()->set_x_m(5.0);
+      vehicle->mutable_velocity_mps()->set_y(2.0);
+      vehicle->set_length_m(2.4);
+      vehicle->set_width_m(1.1);
+      writer->Write(response);
+      std::this_thread::sleep_for(std::chrono::seconds(2));
+      return grpc::Status(grpc::UNAVAILABLE, "vehicle detection restarting");
+    }
+    while (!context->IsCancelled()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return grpc::Status::OK;
+  }
+
+ private:
+  std::atomic<int> calls_{0};
+};
+
+// When a vehicle's detection stream fails, the vehicles it reported moving are no longer kept clear of as if
+// they were still there.
+TEST(NavigationIntegrationTest, MovingVehiclesAreForgottenWhenTheDetectionStreamFails) {
+  DetectionThatFails detection;
+  NavigationWithStandIn started =
+      NavigationWithStandIn::Start(&detection, "vehicle_detection_address", "navigation_detection_fails");
+  ASSERT_NE(started.stub, nullptr);
+  ASSERT_TRUE(started.AddVehicle("agv-1"));
+  auto dynamic_vehicles = [&] {
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::GetStatusRequest request;
+    request.set_vehicle_id("agv-1");
+    v1::GetStatusResponse status;
+    return started.stub->GetStatus(&context, request, &status).ok() ? static_cast<int>(status.dynamic_vehicles())
+                                                                      : -1;
+  };
+  auto wait_for = [&](int count) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (dynamic_vehicles() != count && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return dynamic_vehicles();
+  };
+  EXPECT_EQ(wait_for(1), 1);  // reported
+  EXPECT_EQ(wait_for(0), 0);  // the stream failed: forgotten
   started.Stop();
 }
 
