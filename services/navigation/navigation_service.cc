@@ -132,7 +132,7 @@ absl::StatusOr<VehicleController*> NavigationService::Controller(const std::stri
     auto it = controllers_.find(vehicle_id);
     if (it != controllers_.end()) return it->second.get();
     if (!create) return absl::NotFoundError(absl::StrCat("navigation knows no vehicle '", vehicle_id, "'"));
-    policy_options.seed = options_.seed() + controllers_.size();
+    policy_options.seed = options_.seed() + policies_created_++;
   }
   // The policy is loaded (a weights file read) without the lock, so the other vehicles' control cycles go on.
   policy_options.backend = options_.policy();
@@ -238,12 +238,9 @@ void NavigationService::FollowDynamicVehicles(const std::string& vehicle_id,
     }
     const grpc::Status finished = reader->Finish();
     if (stopping_) break;
-    // Without reports the last list would stand for vehicles long gone. The vehicles it had are forgotten
-    // but for those the stopped-vehicle memory holds; the lidar obstacle check still stops for what is there.
+    // The controller drops a list that gets no fresh report (VehicleControllerOptions::vehicle_report_timeout_s).
     spdlog::warn("{}: vehicle detection stream ended ({}); moving vehicles are unknown until it is back",
                  vehicle_id, finished.error_message());
-    absl::StatusOr<VehicleController*> controller = Controller(vehicle_id, false);
-    if (controller.ok()) (*controller)->UpdateDynamicVehicles({}, NowS());
     std::this_thread::sleep_for(backoff.Next());
   }
 }

@@ -69,6 +69,7 @@ class NavigationService final : public v1::NavigationService::Service {
   std::condition_variable ticked_;
   uint64_t tick_ = 0;
   std::map<std::string, std::unique_ptr<VehicleController>> controllers_;
+  uint64_t policies_created_ = 0;  // each new vehicle's policy gets the next seed (guarded by mutex_)
   // The latest uncertain areas from inventory mapping, for vehicles that join after they came (guarded by
   // mutex_).
   std::vector<Cuboid> explore_areas_;

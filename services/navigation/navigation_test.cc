@@ -223,6 +223,52 @@ TEST_F(VehicleControllerTest, AMoveHeldUpByACrossingVehicleGoesItsWholeDistanceA
   EXPECT_EQ(sent, 10);
 }
 
+// A move held up in front of an obstacle does not block the next one: the latest move replaces it, so the
+// vehicle can be backed out. A move held up for longer than max_move_hold_s is given up.
+TEST_F(VehicleControllerTest, ANewMoveReplacesAHeldUpOneAndAHeldUpMoveIsGivenUp) {
+  // 0.3 m ahead of the bumper (front at 1.4 m), as in SafetyMonitorTest.StopsForAnObstacleAhead...
+  const std::vector<Eigen::Vector3f> wall_ahead = {Eigen::Vector3f(1.7F, 0.0F, 1.0F), Eigen::Vector3f(1.7F, 0.3F, 1.0F),
+                                                   Eigen::Vector3f(1.7F, -0.3F, 1.0F)};
+  double now_s = 0.0;
+  controller_->UpdateSensing(Pose2(), wall_ahead, 0.0, now_s);
+  MoveRequestSpec forward;
+  forward.metres = 1.0;
+  ASSERT_TRUE(controller_->Move(forward).ok());
+  EXPECT_EQ(controller_->Tick(now_s += 0.1).action, -1);  // the wall stops it
+  MoveRequestSpec back;
+  back.direction = MoveDirection::kBackward;
+  back.metres = 0.3;
+  ASSERT_TRUE(controller_->Move(back).ok());
+  controller_->UpdateSensing(Pose2(), wall_ahead, 0.0, now_s);
+  const ControlOutput backing = controller_->Tick(now_s += 0.1);
+  EXPECT_EQ(backing.action, static_cast<int>(DiscreteAction::kBackwardStraight));
+
+  ASSERT_TRUE(controller_->Move(forward).ok());
+  ControlOutput last;
+  for (int i = 0; i < 120; ++i) {  // 12 s in front of the wall
+    controller_->UpdateSensing(Pose2(), wall_ahead, 0.0, now_s);
+    last = controller_->Tick(now_s += 0.1);
+    EXPECT_EQ(last.action, -1);
+  }
+  // Given up: with the wall gone, nothing moves.
+  controller_->UpdateSensing(Pose2(), {}, 0.0, now_s);
+  EXPECT_EQ(controller_->Tick(now_s += 0.1).action, -1);
+}
+
+// A list of vehicles that no fresh report follows (the detection stream failed or hangs) is dropped after
+// vehicle_report_timeout_s; only the stopped-vehicle memory's slow vehicles would stay.
+TEST_F(VehicleControllerTest, AVehicleListWithoutFreshReportsIsDropped) {
+  controller_->UpdateSensing(Pose2(), {}, 0.0, 0.0);
+  DynamicVehicleEstimate crossing;
+  crossing.position_world = Eigen::Vector2d(3.0, -3.0);
+  crossing.velocity_world = Eigen::Vector2d(0.0, 2.0);
+  controller_->UpdateDynamicVehicles({crossing}, 0.0);
+  controller_->Tick(0.5);
+  EXPECT_EQ(controller_->dynamic_vehicle_count(), 1u);
+  controller_->Tick(1.2);  // 1.2 s without a report
+  EXPECT_EQ(controller_->dynamic_vehicle_count(), 0u);
+}
+
 TEST_F(VehicleControllerTest, NoFreshSensingMeansNoMotion) {
   controller_->UpdateSensing(Pose2(), {}, 0.0, 0.0);
   MoveRequestSpec request;

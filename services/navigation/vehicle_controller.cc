@@ -4,6 +4,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "absl/strings/str_cat.h"
 #include "common/kinematics/bicycle_model.h"
 
 namespace rackscan::navigation {
@@ -17,6 +18,10 @@ ObstacleMemoryOptions ObstacleOptionsFor(const VehicleControllerOptions& options
 
 absl::Status ValidateVehicleControllerOptions(const VehicleControllerOptions& options) {
   if (absl::Status valid = ValidateObstacleMemoryOptions(ObstacleOptionsFor(options)); !valid.ok()) return valid;
+  if (!(options.vehicle_report_timeout_s > 0.0) || !(options.max_move_hold_s > 0.0)) {
+    return absl::InvalidArgumentError(absl::StrCat("vehicle_report_timeout_s and max_move_hold_s must be > 0 s; got ",
+                                                   options.vehicle_report_timeout_s, " and ", options.max_move_hold_s));
+  }
   return ValidateStoppedVehicleMemoryOptions(options.stopped_vehicles);
 }
 
@@ -54,10 +59,11 @@ absl::StatusOr<std::vector<int>> VehicleController::Move(const MoveRequestSpec& 
   absl::StatusOr<std::vector<int>> actions = planner_->Plan(request);
   if (!actions.ok()) return actions.status();
   std::lock_guard<std::mutex> lock(mutex_);
-  if (mode_ != Mode::kManual) queued_actions_.clear();
+  // The latest move wins: one queued behind a held-up move could not back the vehicle out.
+  queued_actions_.assign(actions->begin(), actions->end());
+  move_held_since_s_ = -1.0;
   mode_ = Mode::kManual;
   stop_source_.clear();
-  queued_actions_.insert(queued_actions_.end(), actions->begin(), actions->end());
   return actions;
 }
 
@@ -92,6 +98,7 @@ void VehicleController::UpdateSensing(const Pose2& world_from_vehicle, std::vect
 void VehicleController::UpdateDynamicVehicles(const std::vector<DynamicVehicleEstimate>& vehicles, double now_s) {
   std::lock_guard<std::mutex> lock(mutex_);
   vehicles_ = stopped_vehicles_.Update(vehicles, now_s);
+  vehicles_stamp_s_ = now_s;
 }
 
 void VehicleController::UpdateExploreAreas(std::vector<Cuboid> areas) {
@@ -128,6 +135,10 @@ ControlOutput VehicleController::Tick(double now_s) {
   output.mode = mode_;
   int proposed = -1;
   const bool sensing_fresh = have_pose_ && now_s - sensing_stamp_s_ <= options_.sensing_timeout_s;
+  if (!vehicles_.empty() && now_s - vehicles_stamp_s_ > options_.vehicle_report_timeout_s) {
+    vehicles_ = stopped_vehicles_.Update({}, now_s);
+    vehicles_stamp_s_ = now_s;
+  }
   if (pending_stop_source_.has_value()) {
     // The stop goes out once before anything that came after it; a later move starts at the next Tick.
     output.safety_reason = "stopped by " + *pending_stop_source_;
@@ -184,7 +195,19 @@ ControlOutput VehicleController::Tick(double now_s) {
     proposed = decision.action;
     output.safety_reason = decision.reason;
   }
-  if (mode_ == Mode::kManual && proposed >= 0 && !queued_actions_.empty()) queued_actions_.pop_front();
+  if (mode_ == Mode::kManual && !queued_actions_.empty()) {
+    if (proposed >= 0) {
+      queued_actions_.pop_front();
+      move_held_since_s_ = -1.0;
+    } else if (move_held_since_s_ < 0.0) {
+      move_held_since_s_ = now_s;
+    } else if (now_s - move_held_since_s_ > options_.max_move_hold_s) {
+      queued_actions_.clear();
+      move_held_since_s_ = -1.0;
+      output.safety_reason = absl::StrCat("move given up after ", options_.max_move_hold_s, " s held up: ",
+                                          output.safety_reason);
+    }
+  }
   output.action = proposed;
   if (proposed >= 0) {
     const absl::StatusOr<kinematics::DriveCommand> command = kinematics::CommandForAction(proposed);

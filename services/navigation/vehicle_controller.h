@@ -3,9 +3,9 @@
 
 // One vehicle's navigation state machine, without gRPC. Modes:
 //   IDLE     the vehicle holds still;
-//   MANUAL   it runs the queued actions of operator moves, then holds still; an action the safety monitor or
-//            stale sensing holds up stays queued, so a move that waited for a crossing vehicle then goes its
-//            whole distance;
+//   MANUAL   it runs the actions of the latest operator move, then holds still; an action the safety monitor
+//            stops or stale sensing holds up stays queued, for up to max_move_hold_s, so a move that waited for
+//            a crossing vehicle then goes on (a step the monitor only slows counts as done);
 //   EXPLORE  the exploration policy chooses an action every control cycle from the ego image, among the actions
 //            the safety monitor lets through when there are any;
 //   STOPPED  it holds still until a new mode or move is given.
@@ -59,6 +59,13 @@ struct VehicleControllerOptions {
   double policy_decision_period_s = kPolicyDecisionPeriodS;
   // Vehicles that vehicle detection stopped reporting are kept where they stopped, for the safety check.
   StoppedVehicleMemoryOptions stopped_vehicles;
+  // Vehicle detection reports every scan (10 Hz), with or without vehicles. A list older than this (seconds of
+  // the Tick clock: the stream failed or hangs) no longer stands for where vehicles are; it is dropped as if
+  // an empty report had come, so the stopped-vehicle memory keeps only the slow ones.
+  double vehicle_report_timeout_s = 1.0;
+  // A manual move held up (stopped, not slowed) for longer than this is given up, so that it does not start
+  // by surprise when the way clears much later.
+  double max_move_hold_s = 10.0;
 };
 
 // The obstacle options the controller works with: options.obstacle_memory in the ego image's height band. Also
@@ -77,7 +84,8 @@ class VehicleController {
 
   // IDLE, MANUAL, EXPLORE or STOPPED. Entering EXPLORE resets the policy; leaving MANUAL drops queued moves.
   void SetMode(Mode mode);
-  // Queues a move and enters MANUAL; returns the planned actions. INVALID_ARGUMENT for a bad distance.
+  // Replaces any queued move with this one and enters MANUAL; returns the planned actions. INVALID_ARGUMENT for
+  // a bad distance.
   absl::StatusOr<std::vector<int>> Move(const MoveRequestSpec& request);
   // Enters STOPPED and drops queued moves; the next Tick() stops, whatever comes before it.
   void Stop(const std::string& source);
@@ -135,6 +143,8 @@ class VehicleController {
   StoppedVehicleMemory stopped_vehicles_;
   // Reported and held vehicles, what the safety check sees.
   std::vector<DynamicVehicleEstimate> vehicles_;
+  double vehicles_stamp_s_ = 0.0;    // when vehicles_ was last updated, Tick clock
+  double move_held_since_s_ = -1.0;  // MANUAL: since when the queue's first action has been held up (-1: not)
   std::vector<Cuboid> explore_areas_;
   std::deque<Eigen::Vector2d> trajectory_;
   ControlOutput last_output_;

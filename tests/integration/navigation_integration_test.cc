@@ -342,15 +342,23 @@ TEST(NavigationIntegrationTest, AVehicleThatJoinsLaterGetsTheUncertainAreasAlrea
   NavigationWithStandIn started =
       NavigationWithStandIn::Start(&inventory, "inventory_mapping_address", "navigation_areas");
   ASSERT_NE(started.stub, nullptr);
-  std::this_thread::sleep_for(std::chrono::seconds(2));  // the areas have come before the vehicle
+  // A first vehicle shows when the areas have come; only then does agv-7 join.
+  ASSERT_TRUE(started.AddVehicle("agv-1"));
+  auto explore_areas = [&](const std::string& vehicle_id) {
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::GetStatusRequest request;
+    request.set_vehicle_id(vehicle_id);
+    v1::GetStatusResponse status;
+    return started.stub->GetStatus(&context, request, &status).ok() ? static_cast<int>(status.explore_areas()) : -1;
+  };
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (explore_areas("agv-1") != 2 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_EQ(explore_areas("agv-1"), 2);
   ASSERT_TRUE(started.AddVehicle("agv-7"));
-  grpc::ClientContext context;
-  context.set_deadline(In(5));
-  v1::GetStatusRequest request;
-  request.set_vehicle_id("agv-7");
-  v1::GetStatusResponse status;
-  ASSERT_TRUE(started.stub->GetStatus(&context, request, &status).ok());
-  EXPECT_EQ(status.explore_areas(), 2u);
+  EXPECT_EQ(explore_areas("agv-7"), 2);
   started.Stop();
 }
 

@@ -18,6 +18,10 @@ FrameBatchWriter::FrameBatchWriter(InventoryStore* store, std::string session, s
 
 absl::Status FrameBatchWriter::Write(FrameBatch batch) {
   pending_.push_back(std::move(batch));
+  return Flush();
+}
+
+absl::Status FrameBatchWriter::Flush() {
   while (!pending_.empty()) {
     if (absl::Status status = store_->ApplyFrameBatch(session_, pending_.front()); !status.ok()) {
       if (!MayPass(status)) {

@@ -28,6 +28,9 @@ class FrameBatchWriter {
   // it keeps that batch and the ones after it (or drops the refused one, as above), and returns the error.
   absl::Status Write(FrameBatch batch);
 
+  // Writes the kept batches, oldest first, as Write does without a new one (before a session ends, say).
+  absl::Status Flush();
+
   size_t pending() const { return pending_.size(); }
   uint64_t dropped() const { return dropped_; }
 

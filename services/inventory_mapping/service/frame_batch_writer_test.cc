@@ -101,7 +101,8 @@ TEST(FrameBatchWriterTest, KeepsAtMostMaxPendingBatches) {
     EXPECT_EQ(writer.dropped(), 2u);
     ASSERT_EQ(sqlite3_exec(other, "ROLLBACK", nullptr, nullptr, nullptr), SQLITE_OK);
     sqlite3_close(other);
-    ASSERT_TRUE(writer.Write(FrameBatch()).ok());
+    ASSERT_TRUE(writer.Flush().ok());
+    EXPECT_EQ(writer.pending(), 0u);
     absl::StatusOr<Page<ItemRecord>> items = (*store)->ListItems(session->name, "", 10, "");
     ASSERT_TRUE(items.ok());
     ASSERT_EQ(items->entries.size(), 3u);

@@ -339,6 +339,18 @@ grpc::Status InventoryMappingService::ListSessions(grpc::ServerContext*, const v
 grpc::Status InventoryMappingService::EndSession(grpc::ServerContext*, const v1::EndSessionRequest* request,
                                                  v1::EndSessionResponse* response) {
   std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
+  {
+    // What the store refused for a while goes in before the session ends; afterwards it would be refused.
+    std::lock_guard<std::mutex> lock(session_mutex_);
+    if (active_ != nullptr && active_->record.name == request->name() && active_->writer.pending() > 0) {
+      if (absl::Status flushed = active_->writer.Flush(); !flushed.ok()) {
+        return grpc::Status(grpc::UNAVAILABLE,
+                            absl::StrCat("session ", request->name(), " still has ", active_->writer.pending(),
+                                         " frame batch(es) the store refuses (", flushed.message(),
+                                         "); it stays open so that they are not lost; retry EndSession"));
+      }
+    }
+  }
   absl::StatusOr<SessionRecord> record = store_->EndSession(request->name());
   if (!record.ok()) return ToGrpcStatus(record.status());
   {
