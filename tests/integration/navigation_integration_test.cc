@@ -201,6 +201,17 @@ struct NavigationWithStandIn {
     return stub->SetMode(&context, request, &response).ok();
   }
 
+  // GetStatus of `vehicle_id`; empty when the call fails.
+  std::optional<v1::GetStatusResponse> Status(const std::string& vehicle_id) {
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::GetStatusRequest request;
+    request.set_vehicle_id(vehicle_id);
+    v1::GetStatusResponse status;
+    if (!stub->GetStatus(&context, request, &status).ok()) return std::nullopt;
+    return status;
+  }
+
   // SIGTERM to navigation (expects a clean exit), then the stand-in's shutdown.
   void Stop() {
     navigation->Signal(SIGTERM);
@@ -293,13 +304,8 @@ TEST(NavigationIntegrationTest, MovingVehiclesAreForgottenWhenTheDetectionStream
   ASSERT_NE(started.stub, nullptr);
   ASSERT_TRUE(started.AddVehicle("agv-1"));
   auto dynamic_vehicles = [&] {
-    grpc::ClientContext context;
-    context.set_deadline(In(5));
-    v1::GetStatusRequest request;
-    request.set_vehicle_id("agv-1");
-    v1::GetStatusResponse status;
-    return started.stub->GetStatus(&context, request, &status).ok() ? static_cast<int>(status.dynamic_vehicles())
-                                                                      : -1;
+    const std::optional<v1::GetStatusResponse> status = started.Status("agv-1");
+    return status.has_value() ? static_cast<int>(status->dynamic_vehicles()) : -1;
   };
   auto wait_for = [&](int count) {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
@@ -345,12 +351,8 @@ TEST(NavigationIntegrationTest, AVehicleThatJoinsLaterGetsTheUncertainAreasAlrea
   // A first vehicle shows when the areas have come; only then does agv-7 join.
   ASSERT_TRUE(started.AddVehicle("agv-1"));
   auto explore_areas = [&](const std::string& vehicle_id) {
-    grpc::ClientContext context;
-    context.set_deadline(In(5));
-    v1::GetStatusRequest request;
-    request.set_vehicle_id(vehicle_id);
-    v1::GetStatusResponse status;
-    return started.stub->GetStatus(&context, request, &status).ok() ? static_cast<int>(status.explore_areas()) : -1;
+    const std::optional<v1::GetStatusResponse> status = started.Status(vehicle_id);
+    return status.has_value() ? static_cast<int>(status->explore_areas()) : -1;
   };
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
   while (explore_areas("agv-1") != 2 && std::chrono::steady_clock::now() < deadline) {
