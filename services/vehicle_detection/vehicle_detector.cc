@@ -38,6 +38,24 @@ double AlignHeading(double yaw_rad, double direction_rad) {
                                                                       : WrapAngleRad(yaw_rad + M_PI);
 }
 
+// The reported rectangle of a fit at `pose` with sides (length_m, width_m), its heading the direction of travel:
+// of the rectangle's two axes the one closer to `velocity_direction_rad` becomes the heading (pointed along
+// the velocity), and when that is the width axis the sides swap, so the rectangle itself stays the fitted one.
+// Vehicles drive along their body axis; a fit lying across its velocity is a vehicle shorter than the model.
+struct HeadedRectangle {
+  double yaw_rad = 0.0;
+  double length_m = 0.0;
+  double width_m = 0.0;
+};
+HeadedRectangle HeadAlongVelocity(double fitted_yaw_rad, double length_m, double width_m,
+                                  double velocity_direction_rad) {
+  const double off_axis_rad = std::abs(WrapAngleRad(2.0 * (fitted_yaw_rad - velocity_direction_rad))) / 2.0;
+  if (off_axis_rad <= 0.25 * M_PI) {
+    return {AlignHeading(fitted_yaw_rad, velocity_direction_rad), length_m, width_m};
+  }
+  return {AlignHeading(fitted_yaw_rad + 0.5 * M_PI, velocity_direction_rad), width_m, length_m};
+}
+
 // True when `point` lies in the rectangle of half sizes (hx, hy) at `pose`.
 bool InsideRectangle(const Pose2& pose, double hx, double hy, const Eigen::Vector2d& point) {
   const Eigen::Vector2d local = pose.Inverse().Apply(point);
@@ -246,16 +264,19 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
     DynamicVehicle vehicle;
     vehicle.id = track.id;
     vehicle.pose_map = track.pose_map;
-    vehicle.pose_map.yaw_rad = AlignHeading(track.pose_map.yaw_rad, std::atan2(track.velocity_mps.y(),
-                                                                               track.velocity_mps.x()));
+    const double velocity_direction_rad = std::atan2(track.velocity_mps.y(), track.velocity_mps.x());
+    vehicle.pose_map.yaw_rad = AlignHeading(track.pose_map.yaw_rad, velocity_direction_rad);
     // Reported only: the track keeps the fitted centre, which its next search starts from.
     const ScanEvidence around = Gather(*frame, Eigen::Vector2d(track.pose_map.x_m, track.pose_map.y_m),
                                        0.5 * Diagonal(m) + m.surface_thickness_m);
     vehicle.pose_map = CentreOfFeasibleSlide(vehicle.pose_map, around.points_map_m, *frame->virtual_scan,
                                              frame->map_from_vehicle, m, options_.differencing);
+    const HeadedRectangle headed =
+        HeadAlongVelocity(vehicle.pose_map.yaw_rad, m.length_m, m.width_m, velocity_direction_rad);
+    vehicle.pose_map.yaw_rad = headed.yaw_rad;
     vehicle.velocity_map_mps = track.velocity_mps;
-    vehicle.length_m = m.length_m;
-    vehicle.width_m = m.width_m;
+    vehicle.length_m = headed.length_m;
+    vehicle.width_m = headed.width_m;
     // ConfidenceOf: more support points and a smaller velocity innovation give more confidence.
     vehicle.confidence = (1.0 - std::exp(-track.support_points / kConfidenceSupportScale)) *
                          std::exp(-track.last_innovation_mps / options_.motion.max_velocity_change_mps);

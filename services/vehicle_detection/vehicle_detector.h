@@ -32,7 +32,9 @@
 //  6. Output: confirmed tracks supported in this scan and moving at least min_speed_mps, each reported at the
 //     middle of its rectangle's feasible slide along its axis (vehicle_fitter.h CentreOfFeasibleSlide).
 // With keep_out_zones (the static map, e.g. rack footprints) no candidate or track may have its centre in one.
-// A rectangle's heading is ambiguous by pi; the output heading is the one closer to the velocity.
+// The output heading is the rectangle's axis closer to the velocity (a rectangle is ambiguous by pi, and by
+// pi/2 when the vehicle is shorter than the model and fitted across its travel), pointed along the velocity;
+// length_m runs along it, so with the width axis chosen the sides are swapped and the rectangle stays the fit.
 
 #include <cstdint>
 #include <deque>
@@ -56,7 +58,7 @@ namespace rackscan::vehicle_detection {
 
 struct DynamicVehicle {
   int64_t id = 0;                    // Stable from scan to scan while the track lives; never reused.
-  Pose2 pose_map;                    // Rectangle centre, map frame; yaw is the heading (closer to velocity).
+  Pose2 pose_map;                    // Rectangle centre, map frame; yaw: the axis closer to the velocity.
   Eigen::Vector2d velocity_map_mps = Eigen::Vector2d::Zero();
   double length_m = 0.0;
   double width_m = 0.0;

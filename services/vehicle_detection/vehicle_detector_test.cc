@@ -98,6 +98,29 @@ TEST(VehicleDetectorTest, DetectsAForkliftDrivingAtWalkingPaceWhileTheEgoVehicle
   EXPECT_LT(std::abs(WrapAngleRad(vehicle.pose_map.yaw_rad - M_PI / 2)) * kDegPerRad, 5.0);
 }
 
+// A cart much shorter than the model's 2.4 x 1.1 m, driving away and seen from behind: its 0.8 m rear face is
+// fitted by the model's long side, across the cart. It drives along its body, so once the track's velocity
+// has settled the reported heading is the rectangle axis along the travel, with the sides swapped to match.
+TEST(VehicleDetectorTest, AVehicleShorterThanTheModelIsHeadedAlongItsTravel) {
+  auto detector = MakeDetector(WarehouseForkliftOptions());
+  constexpr double kSpeedMps = 1.0;
+  MovingBox cart;
+  cart.box = SyntheticBox{Pose2{4.0, 0.0, 0.0}, 1.2, 0.8, 0.9, 0.0};
+  cart.velocity_mps = Eigen::Vector2d(kSpeedMps, 0.0);
+  const auto results = RunScans(detector.get(), {cart}, 20, Pose2{}, Eigen::Vector2d::Zero(), 41);
+  int settled = 0;
+  for (size_t k = 14; k < results.size(); ++k) {
+    for (const DynamicVehicle& vehicle : results[k].vehicles) {
+      ++settled;
+      EXPECT_LT(std::abs(WrapAngleRad(vehicle.pose_map.yaw_rad)) * kDegPerRad, 15.0)
+          << "scan " << k << ", velocity " << vehicle.velocity_map_mps.transpose();
+      EXPECT_DOUBLE_EQ(vehicle.length_m, 1.1) << "the fitted rectangle lies across the cart";
+      EXPECT_DOUBLE_EQ(vehicle.width_m, 2.4);
+    }
+  }
+  EXPECT_GE(settled, 5);
+}
+
 TEST(VehicleDetectorTest, ReportsNothingForStaticBoxesWhileTheEgoVehicleDrives) {
   auto detector = MakeDetector(RoadCarOptions());
   std::vector<MovingBox> parked(3);

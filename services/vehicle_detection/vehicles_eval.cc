@@ -1,6 +1,7 @@
 // rackscan-eval vehicles --seed S --scenario open|occluded|crowded [--virtual-scan improved|original]
 //   [--scans N] [--keep-out none|racks] [--details] [--trace-dir DIR] --json
-// (--details: false_positive_details and miss_details, what lay near each false positive and each miss)
+// (--details: false_positive_details and miss_details, what lay near each false positive and each miss, and
+// true_positive_details, each match's errors and the kind of vehicle it matched)
 //
 // Runs the simulator library in process (services/simulator/simulator.h) and the vehicle detector on every
 // lidar frame of agv-1, and scores the detections against the simulator's ground truth of every other moving
@@ -232,6 +233,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   int processed = 0;
   nlohmann::json false_positive_details = nlohmann::json::array();
   nlohmann::json miss_details = nlohmann::json::array();
+  nlohmann::json true_positive_details = nlohmann::json::array();
   while (processed < *scans) {
     absl::StatusOr<std::vector<sim::SensorFrame>> frames = (*simulator)->Step(kScanPeriodS);
     if (!frames.ok()) return Fail(frames.status());
@@ -308,7 +310,16 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
         double heading = std::abs(WrapAngleRad(detection.pose_map.yaw_rad - truth.pose.yaw_rad));
         heading = std::min(heading, M_PI - heading) * kDegPerRad;
         heading_sq += heading * heading;
-        velocity_sq += (detection.velocity_map_mps - truth.velocity_mps).squaredNorm();
+        const double velocity_error_mps = (detection.velocity_map_mps - truth.velocity_mps).norm();
+        velocity_sq += velocity_error_mps * velocity_error_mps;
+        if (with_details) {
+          true_positive_details.push_back(
+              {{"scan", processed - 1}, {"track", detection.id}, {"vehicle_id", truth.id}, {"kind", truth.kind},
+               {"position_error_m", best_distance}, {"heading_error_deg", heading},
+               {"velocity_error_mps", velocity_error_mps}, {"yaw_deg", detection.pose_map.yaw_rad * kDegPerRad},
+               {"truth_yaw_deg", truth.pose.yaw_rad * kDegPerRad}, {"speed_mps", detection.velocity_map_mps.norm()},
+               {"truth_speed_mps", truth.velocity_mps.norm()}, {"age_scans", detection.age_scans}});
+        }
       }
       const std::map<int32_t, Visibility> visibility = VisibilityOf(frame.lidar);
       for (size_t j = 0; j < moving.size(); ++j) {
@@ -395,6 +406,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   if (with_details) {
     summary["false_positive_details"] = false_positive_details;
     summary["miss_details"] = miss_details;
+    summary["true_positive_details"] = true_positive_details;
   }
   if (json) {
     std::cout << summary.dump() << "\n";
