@@ -274,7 +274,9 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
     const HeadedRectangle headed =
         HeadAlongVelocity(vehicle.pose_map.yaw_rad, m.length_m, m.width_m, velocity_direction_rad);
     vehicle.pose_map.yaw_rad = headed.yaw_rad;
-    vehicle.velocity_map_mps = track.velocity_mps;
+    // Vehicles do not drive sideways: the track's velocity across the heading is the fit sliding along a face.
+    const Eigen::Vector2d heading(std::cos(headed.yaw_rad), std::sin(headed.yaw_rad));
+    vehicle.velocity_map_mps = track.velocity_mps.dot(heading) * heading;
     vehicle.length_m = headed.length_m;
     vehicle.width_m = headed.width_m;
     // ConfidenceOf: more support points and a smaller velocity innovation give more confidence.

@@ -35,6 +35,7 @@
 // The output heading is the rectangle's axis closer to the velocity (a rectangle is ambiguous by pi, and by
 // pi/2 when the vehicle is shorter than the model and fitted across its travel), pointed along the velocity;
 // length_m runs along it, so with the width axis chosen the sides are swapped and the rectangle stays the fit.
+// The output velocity is the track's filtered velocity projected onto that heading (no sideways driving).
 
 #include <cstdint>
 #include <deque>
@@ -59,7 +60,7 @@ namespace rackscan::vehicle_detection {
 struct DynamicVehicle {
   int64_t id = 0;                    // Stable from scan to scan while the track lives; never reused.
   Pose2 pose_map;                    // Rectangle centre, map frame; yaw: the axis closer to the velocity.
-  Eigen::Vector2d velocity_map_mps = Eigen::Vector2d::Zero();
+  Eigen::Vector2d velocity_map_mps = Eigen::Vector2d::Zero();  // Along the heading (no sideways driving).
   double length_m = 0.0;
   double width_m = 0.0;
   double confidence = 0.0;           // In [0, 1]; see vehicle_detector.cc ConfidenceOf.

@@ -100,7 +100,8 @@ TEST(VehicleDetectorTest, DetectsAForkliftDrivingAtWalkingPaceWhileTheEgoVehicle
 
 // A cart much shorter than the model's 2.4 x 1.1 m, driving away and seen from behind: its 0.8 m rear face is
 // fitted by the model's long side, across the cart. It drives along its body, so once the track's velocity
-// has settled the reported heading is the rectangle axis along the travel, with the sides swapped to match.
+// has settled the reported heading is the rectangle axis along the travel, with the sides swapped to match,
+// and the velocity runs along that heading (the rectangle's sideways slides are not motion).
 TEST(VehicleDetectorTest, AVehicleShorterThanTheModelIsHeadedAlongItsTravel) {
   auto detector = MakeDetector(WarehouseForkliftOptions());
   constexpr double kSpeedMps = 1.0;
@@ -116,6 +117,9 @@ TEST(VehicleDetectorTest, AVehicleShorterThanTheModelIsHeadedAlongItsTravel) {
           << "scan " << k << ", velocity " << vehicle.velocity_map_mps.transpose();
       EXPECT_DOUBLE_EQ(vehicle.length_m, 1.1) << "the fitted rectangle lies across the cart";
       EXPECT_DOUBLE_EQ(vehicle.width_m, 2.4);
+      const Eigen::Vector2d heading(std::cos(vehicle.pose_map.yaw_rad), std::sin(vehicle.pose_map.yaw_rad));
+      EXPECT_NEAR(heading.x() * vehicle.velocity_map_mps.y() - heading.y() * vehicle.velocity_map_mps.x(), 0.0, 1e-9);
+      EXPECT_LT((vehicle.velocity_map_mps - cart.velocity_mps).norm(), 0.3) << "scan " << k;
     }
   }
   EXPECT_GE(settled, 5);
