@@ -315,6 +315,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
         if (with_details) {
           true_positive_details.push_back(
               {{"scan", processed - 1}, {"track", detection.id}, {"vehicle_id", truth.id}, {"kind", truth.kind},
+               {"x_m", detection.pose_map.x_m}, {"y_m", detection.pose_map.y_m},
                {"position_error_m", best_distance}, {"heading_error_deg", heading},
                {"velocity_error_mps", velocity_error_mps}, {"yaw_deg", detection.pose_map.yaw_rad * kDegPerRad},
                {"truth_yaw_deg", truth.pose.yaw_rad * kDegPerRad}, {"velocity_mps", {detection.velocity_map_mps.x(), detection.velocity_map_mps.y()}},
