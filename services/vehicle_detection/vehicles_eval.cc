@@ -297,7 +297,9 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
                 {{"scan", processed - 1}, {"track", detection.id}, {"x_m", detection.pose_map.x_m},
                  {"y_m", detection.pose_map.y_m}, {"speed_mps", detection.velocity_map_mps.norm()},
                  {"age_scans", detection.age_scans}, {"nearest_vehicle_id", nearest_vehicle_id},
-                 {"nearest_vehicle_m", nearest_vehicle_m}, {"nearest_vehicle_speed_mps", nearest_vehicle_speed_mps}});
+                 {"nearest_vehicle_m", nearest_vehicle_m}, {"nearest_vehicle_speed_mps", nearest_vehicle_speed_mps},
+                 {"from_ego_m", std::hypot(detection.pose_map.x_m - frame.localization_pose.x_m,
+                                           detection.pose_map.y_m - frame.localization_pose.y_m)}});
           }
           continue;
         }
