@@ -357,6 +357,8 @@ const char* RemovalReasonName(RemovalReason reason) {
       return "discarded_close";
     case RemovalReason::kJoinedOppositeFace:
       return "joined_opposite_face";
+    case RemovalReason::kJoinedOverlapping:
+      return "joined_overlapping";
   }
   return "unknown";
 }
@@ -404,6 +406,14 @@ class MapCreator::Impl {
   // its box, the younger of the two is folded into the older. Returns the id of the object that holds the
   // detection afterwards.
   int64_t JoinOppositeFace(int64_t id, double face_yaw_rad, const Eigen::Vector3d& viewpoint, CallChanges* changes);
+  // join_overlapping_objects: when the certain object `id`, just merged into or added and refitted, overlaps
+  // another certain object by join_overlap_threshold, the younger of the two is folded into the older (repeated
+  // while one overlaps). Returns the id of the object that holds the detection afterwards.
+  int64_t JoinOverlapping(int64_t id, double face_yaw_rad, const Eigen::Vector3d& viewpoint, CallChanges* changes);
+  // Folds the object at `index` and the one at `partner` into the older of the two (the smaller id), which is
+  // refitted; the younger is removed for `reason`. Returns the kept id.
+  int64_t Fold(int index, int partner, double face_yaw_rad, const Eigen::Vector3d& viewpoint, RemovalReason reason,
+               CallChanges* changes);
   void DiscardCloseUncertain(const FrameObservation& frame, CallChanges* changes);
   void Remove(const std::vector<int64_t>& ids, RemovalReason reason, CallChanges* changes);
   // Refits the cuboid after a merge seen from `viewpoint` on a face of normal yaw face_yaw_rad.
@@ -694,6 +704,9 @@ void MapCreator::Impl::Integrate(const FrameObservation& frame, Detection detect
   if (certain && options_.merge_opposite_faces) {
     target_id = JoinOppositeFace(target_id, detection.face_yaw_rad, viewpoint, changes);
   }
+  if (certain && options_.join_overlapping_objects) {
+    target_id = JoinOverlapping(target_id, detection.face_yaw_rad, viewpoint, changes);
+  }
   result->object_id = target_id;
 
   if (certain) {
@@ -747,7 +760,30 @@ int64_t MapCreator::Impl::JoinOppositeFace(int64_t id, double face_yaw_rad, cons
   if (extent.high[axes.normal] - extent.low[axes.normal] > options_.opposite_face_max_thickness_m) return id;
   const int partner = FindOppositeFace(grown.points_world, face_yaw_rad, grown.cuboid, index);
   if (partner < 0) return id;
+  return Fold(index, partner, face_yaw_rad, viewpoint, RemovalReason::kJoinedOppositeFace, changes);
+}
 
+int64_t MapCreator::Impl::JoinOverlapping(int64_t id, double face_yaw_rad, const Eigen::Vector3d& viewpoint,
+                                          CallChanges* changes) {
+  while (true) {
+    const int index = IndexOf(id);
+    int partner = -1;
+    double best_fraction = -1.0;
+    for (size_t i = 0; i < objects_.size(); ++i) {
+      if (static_cast<int>(i) == index || !objects_[i].certain()) continue;
+      const double fraction = OverlapFraction(objects_[index].cuboid, objects_[i].cuboid);
+      if (fraction >= options_.join_overlap_threshold && fraction > best_fraction) {
+        best_fraction = fraction;
+        partner = static_cast<int>(i);
+      }
+    }
+    if (partner < 0) return id;
+    id = Fold(index, partner, face_yaw_rad, viewpoint, RemovalReason::kJoinedOverlapping, changes);
+  }
+}
+
+int64_t MapCreator::Impl::Fold(int index, int partner, double face_yaw_rad, const Eigen::Vector3d& viewpoint,
+                               RemovalReason reason, CallChanges* changes) {
   // The older object (the smaller id) keeps its id.
   const bool grown_is_older = objects_[index].id < objects_[partner].id;
   MapObject& kept = objects_[grown_is_older ? index : partner];
@@ -770,7 +806,7 @@ int64_t MapCreator::Impl::JoinOppositeFace(int64_t id, double face_yaw_rad, cons
   for (auto& [key, owner] : certain_owner_) {
     if (owner == folded_id) owner = kept_id;
   }
-  Remove({folded_id}, RemovalReason::kJoinedOppositeFace, changes);
+  Remove({folded_id}, reason, changes);
   changes->joined_into[folded_id] = kept_id;
   return kept_id;
 }

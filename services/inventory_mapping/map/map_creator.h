@@ -148,6 +148,9 @@ enum class RemovalReason {
   // A counted object that grew into the other face of another counted object's box (merge_opposite_faces);
   // its points and observations went into that object, which keeps the older id.
   kJoinedOppositeFace = 3,
+  // A counted object whose refitted cuboid came to overlap another counted object by the overlap test
+  // (join_overlapping_objects); folded the same way.
+  kJoinedOverlapping = 4,
 };
 
 const char* RemovalReasonName(RemovalReason reason);

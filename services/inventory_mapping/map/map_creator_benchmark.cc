@@ -72,13 +72,15 @@ FrameObservation FrameAt(const std::vector<Cuboid>& boxes, int row, double y_m, 
   return frame;
 }
 
-// Argument: merge_opposite_faces (1, the default, or 0), so that the rule's cost (the detection test and the
-// join of map objects) is measured against the same run without it.
+// Arguments: merge_opposite_faces and join_overlapping_objects (1, the defaults, or 0), so that each rule's
+// cost (the opposite-face detection test and join, the overlap join of map objects) is measured against the
+// same run without it.
 void BM_MapUpdatePerFrame(benchmark::State& state) {
   std::mt19937 rng(kSeed);
   const std::vector<Cuboid> boxes = RackScene();
   MapCreatorOptions options;
   options.merge_opposite_faces = state.range(0) != 0;
+  options.join_overlapping_objects = state.range(1) != 0;
   MapCreator map(options);
   int64_t stamp_ns = 0;
   // Warm-up (not timed): drive along every row so the map holds its boxes.
@@ -108,7 +110,12 @@ void BM_MapUpdatePerFrame(benchmark::State& state) {
   state.counters["map_objects"] = static_cast<double>(map.objects().size());
   state.counters["certain"] = static_cast<double>(map.certain_count());
 }
-BENCHMARK(BM_MapUpdatePerFrame)->ArgName("opposite_faces")->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MapUpdatePerFrame)
+    ->ArgNames({"opposite_faces", "join_overlapping"})
+    ->Args({1, 1})
+    ->Args({1, 0})
+    ->Args({0, 0})
+    ->Unit(benchmark::kMillisecond);
 
 // The SOR step alone on one track of kPointsPerTrack points (k = the default sor_mean_k).
 void BM_StatisticalOutlierRemovalPerTrack(benchmark::State& state) {

@@ -127,6 +127,10 @@ absl::Status ValidateMapCreatorOptions(const MapCreatorOptions& options) {
       options.overlap_threshold > 1.0) {
     return OutOfRange("overlap_threshold", options.overlap_threshold, "in (0, 1]");
   }
+  if (!std::isfinite(options.join_overlap_threshold) || options.join_overlap_threshold <= 0.0 ||
+      options.join_overlap_threshold > 1.0) {
+    return OutOfRange("join_overlap_threshold", options.join_overlap_threshold, "in (0, 1]");
+  }
   if (!InClosed(options.same_track_overlap_threshold, 0.0, options.overlap_threshold)) {
     return OutOfRange("same_track_overlap_threshold", options.same_track_overlap_threshold,
                       "in [0, overlap_threshold]");

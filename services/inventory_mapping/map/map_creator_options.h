@@ -113,6 +113,15 @@ struct MapCreatorOptions {
   // Overlap test: a detection is merged into the map object it overlaps most when the overlap volume is at
   // least this fraction of the smaller of the two cuboid volumes (0..1].
   double overlap_threshold = 0.3;
+  // The overlap test between counted objects too: a certain object that, refitted after a merge or an add,
+  // overlaps another certain object by at least join_overlap_threshold of the smaller volume is folded with
+  // it into the older id (RemovalReason::kJoinedOverlapping). An object's cuboid grows with its points and its
+  // extension follows the latest viewpoint, so two objects of one box, each started by a detection that
+  // overlapped neither, can come to overlap later; the detection test alone never compares them again. The
+  // bar is higher than overlap_threshold's: two established objects that overlap a little are more often two
+  // neighbouring boxes, each extended by min_object_depth_m, than one.
+  bool join_overlapping_objects = true;
+  double join_overlap_threshold = 0.5;  // (0, 1]
   // An object that already carries the detection's (vehicle, track id) is merged with a lower bar: this
   // fraction (0..overlap_threshold). The tracker's id is a hint, the overlap still decides; an id switch
   // onto a neighbouring box therefore does not merge two boxes.

@@ -192,6 +192,43 @@ TEST(MapCreatorTest, DeepBoxSeenFromBothSidesIsOneObjectByItsOppositeFaces) {
   }
 }
 
+// The deep box seen on its two end faces, with the opposite-face rule off: two objects, whose cuboids overlap
+// too little for the detection test. Seen from the side, the side face's detection merges into one of them,
+// which then spans the box's depth and overlaps the other: the two are folded into the older.
+TEST(MapCreatorTest, CountedObjectsThatComeToOverlapAreJoined) {
+  for (const bool join_overlapping_objects : {true, false}) {
+    MapCreatorOptions options;
+    options.merge_opposite_faces = false;
+    options.join_overlapping_objects = join_overlapping_objects;
+    MapCreator map(options);
+    Feeder feeder(&map, {Box(3.0, 0.0, 0.5, 0.95, 0.6, 0.4)});
+    feeder.See("agv1", CameraAt(1.5, 0.0), {0}, {1}, 0.9f);
+    feeder.See("agv2", CameraAt(4.5, 0.0, M_PI), {0}, {1}, 0.9f);
+    ASSERT_EQ(map.certain_count(), 2) << "the two end faces must not pass the detection test";
+    const MapUpdate update = feeder.See("agv1", CameraAt(3.0, -2.0, M_PI / 2.0), {0}, {2}, 0.9f);
+    ASSERT_EQ(update.tracks.size(), 1u);
+    EXPECT_EQ(update.tracks[0].decision, TrackDecision::kMerged) << update.tracks[0].detail;
+    if (!join_overlapping_objects) {
+      EXPECT_EQ(map.certain_count(), 2);
+      continue;
+    }
+    ASSERT_EQ(map.certain_count(), 1);
+    const MapObject& joined = map.objects()[0];
+    EXPECT_EQ(joined.id, 1);
+    EXPECT_EQ(joined.observations, 3);
+    EXPECT_THAT(joined.vehicle_ids, ElementsAre("agv1", "agv2"));
+    EXPECT_NEAR(joined.cuboid.size_m.x(), 0.95, kCuboidToleranceM);
+    EXPECT_NEAR(joined.cuboid.center_m.x(), 3.0, kCuboidToleranceM);
+    ASSERT_EQ(update.removed.size(), 1u);
+    EXPECT_EQ(update.removed[0].id, 2);
+    EXPECT_EQ(update.removed[0].reason, RemovalReason::kJoinedOverlapping);
+    EXPECT_EQ(update.tracks[0].object_id, 1);
+    // The folded object's track now belongs to the joined one.
+    EXPECT_EQ(feeder.See("agv2", CameraAt(4.5, 0.0, M_PI), {0}, {1}, 0.9f).tracks[0].object_id, 1);
+    EXPECT_EQ(map.certain_count(), 1);
+  }
+}
+
 // The deep box again, but a board hides most of its first face from the first camera: the two faces seen
 // first cover too different rectangles to be joined, so the far face becomes a second object. Seen again
 // from a pose the board does not block, the first face grows into the far face's rectangle, and the two
@@ -550,7 +587,8 @@ TEST(MapCreatorTest, InvalidOptionsAreRefusedNamingTheField) {
            {"min_face_size_m", [](MapCreatorOptions* o) { o->min_face_size_m = 0.0; }},
            {"plane_fit_attempts", [](MapCreatorOptions* o) { o->plane_fit_attempts = 0; }},
            {"max_face_size_m", [](MapCreatorOptions* o) { o->max_face_size_m = 0.1; }},
-           {"opposite_face_min_iou", [](MapCreatorOptions* o) { o->opposite_face_min_iou = 0.0; }}}) {
+           {"opposite_face_min_iou", [](MapCreatorOptions* o) { o->opposite_face_min_iou = 0.0; }},
+           {"join_overlap_threshold", [](MapCreatorOptions* o) { o->join_overlap_threshold = 0.0; }}}) {
     MapCreatorOptions bad;
     set(&bad);
     const auto refused = MapCreator::Create(bad);
