@@ -407,7 +407,8 @@ class MapCreator::Impl {
   // detection afterwards.
   int64_t JoinOppositeFace(int64_t id, double face_yaw_rad, const Eigen::Vector3d& viewpoint, CallChanges* changes);
   // join_overlapping_objects: when the certain object `id`, just merged into or added and refitted, overlaps
-  // another certain object by join_overlap_threshold, the younger of the two is folded into the older (repeated
+  // another certain object by join_overlap_threshold and the points of the two together fit in a box no larger
+  // than max_face_size_m along any axis, the younger of the two is folded into the older (repeated
   // while one overlaps). Returns the id of the object that holds the detection afterwards.
   int64_t JoinOverlapping(int64_t id, double face_yaw_rad, const Eigen::Vector3d& viewpoint, CallChanges* changes);
   // Folds the object at `index` and the one at `partner` into the older of the two (the smaller id), which is
@@ -769,10 +770,17 @@ int64_t MapCreator::Impl::JoinOverlapping(int64_t id, double face_yaw_rad, const
     const int index = IndexOf(id);
     int partner = -1;
     double best_fraction = -1.0;
+    const MapObject& grown = objects_[index];
+    const FrameExtent grown_extent = ExtentInFrame(grown.points_world, grown.cuboid.yaw_rad);
     for (size_t i = 0; i < objects_.size(); ++i) {
       if (static_cast<int>(i) == index || !objects_[i].certain()) continue;
-      const double fraction = OverlapFraction(objects_[index].cuboid, objects_[i].cuboid);
-      if (fraction >= options_.join_overlap_threshold && fraction > best_fraction) {
+      const double fraction = OverlapFraction(grown.cuboid, objects_[i].cuboid);
+      if (fraction < options_.join_overlap_threshold || fraction <= best_fraction) continue;
+      // One box: the two objects' points together fit within max_face_size_m along every axis.
+      const FrameExtent other = ExtentInFrame(objects_[i].points_world, grown.cuboid.yaw_rad);
+      const Eigen::Vector3d joined_size =
+          grown_extent.high.cwiseMax(other.high) - grown_extent.low.cwiseMin(other.low);
+      if (joined_size.maxCoeff() <= options_.max_face_size_m) {
         best_fraction = fraction;
         partner = static_cast<int>(i);
       }

@@ -115,7 +115,8 @@ struct MapCreatorOptions {
   double overlap_threshold = 0.3;
   // The overlap test between counted objects too: a certain object that, refitted after a merge or an add,
   // overlaps another certain object by at least join_overlap_threshold of the smaller volume is folded with
-  // it into the older id (RemovalReason::kJoinedOverlapping). An object's cuboid grows with its points and its
+  // it into the older id (RemovalReason::kJoinedOverlapping), unless the points of the two would together
+  // span more than max_face_size_m along an axis. An object's cuboid grows with its points and its
   // extension follows the latest viewpoint, so two objects of one box, each started by a detection that
   // overlapped neither, can come to overlap later; the detection test alone never compares them again. The
   // bar is higher than overlap_threshold's: two established objects that overlap a little are more often two
