@@ -38,15 +38,17 @@ double AlignHeading(double yaw_rad, double direction_rad) {
                                                                       : WrapAngleRad(yaw_rad + M_PI);
 }
 
-// The reported rectangle of a fit at `pose` with sides (length_m, width_m), its heading the direction of travel:
-// of the rectangle's two axes the one closer to `velocity_direction_rad` becomes the heading (pointed along
-// the velocity), and when that is the width axis the sides swap, so the rectangle itself stays the fitted one.
-// Vehicles drive along their body axis; a fit lying across its velocity is a vehicle shorter than the model.
+// A fitted rectangle as reported: heading, the side along it and the side across it.
 struct HeadedRectangle {
   double yaw_rad = 0.0;
   double length_m = 0.0;
   double width_m = 0.0;
 };
+
+// The rectangle fitted at yaw `fitted_yaw_rad` with sides (length_m, width_m), headed along its travel: of its
+// two axes the one closer to `velocity_direction_rad` (within 45 degrees of it) becomes the heading, pointed
+// along the velocity, and when that is the width axis the sides swap, so the rectangle stays the fitted one.
+// Vehicles drive along their body axis; a fit lying across its velocity is a vehicle shorter than the model.
 HeadedRectangle HeadAlongVelocity(double fitted_yaw_rad, double length_m, double width_m,
                                   double velocity_direction_rad) {
   const double off_axis_rad = std::abs(WrapAngleRad(2.0 * (fitted_yaw_rad - velocity_direction_rad))) / 2.0;
