@@ -192,6 +192,24 @@ TEST(MapCreatorTest, DeepBoxSeenFromBothSidesIsOneObjectByItsOppositeFaces) {
   }
 }
 
+// The 0.95 m deep box at x = 3 of the join tests, counted as objects 1 (agv1) and 2 (agv2) and seen a third
+// time: `update` folded object 2 into object 1 for `reason`, and object 1 holds the whole box.
+void ExpectTheDeepBoxJoinedIntoTheOlder(const MapCreator& map, const MapUpdate& update, RemovalReason reason) {
+  ASSERT_EQ(map.certain_count(), 1);
+  const MapObject& joined = map.objects()[0];
+  EXPECT_EQ(joined.id, 1);
+  EXPECT_EQ(joined.observations, 3);
+  EXPECT_THAT(joined.vehicle_ids, ElementsAre("agv1", "agv2"));
+  EXPECT_NEAR(joined.cuboid.size_m.x(), 0.95, kCuboidToleranceM);
+  EXPECT_NEAR(joined.cuboid.center_m.x(), 3.0, kCuboidToleranceM);
+  ASSERT_EQ(update.removed.size(), 1u);
+  EXPECT_EQ(update.removed[0].id, 2);
+  EXPECT_EQ(update.removed[0].reason, reason);
+  EXPECT_THAT(update.updated_ids, ElementsAre(1));
+  ASSERT_EQ(update.tracks.size(), 1u);
+  EXPECT_EQ(update.tracks[0].object_id, 1);
+}
+
 // The deep box seen on its two end faces, with the opposite-face rule off: two objects, whose cuboids overlap
 // too little for the detection test. Seen from the side, the side face's detection merges into one of them,
 // which then spans the box's depth and overlaps the other: the two are folded into the older.
@@ -212,17 +230,7 @@ TEST(MapCreatorTest, CountedObjectsThatComeToOverlapAreJoined) {
       EXPECT_EQ(map.certain_count(), 2);
       continue;
     }
-    ASSERT_EQ(map.certain_count(), 1);
-    const MapObject& joined = map.objects()[0];
-    EXPECT_EQ(joined.id, 1);
-    EXPECT_EQ(joined.observations, 3);
-    EXPECT_THAT(joined.vehicle_ids, ElementsAre("agv1", "agv2"));
-    EXPECT_NEAR(joined.cuboid.size_m.x(), 0.95, kCuboidToleranceM);
-    EXPECT_NEAR(joined.cuboid.center_m.x(), 3.0, kCuboidToleranceM);
-    ASSERT_EQ(update.removed.size(), 1u);
-    EXPECT_EQ(update.removed[0].id, 2);
-    EXPECT_EQ(update.removed[0].reason, RemovalReason::kJoinedOverlapping);
-    EXPECT_EQ(update.tracks[0].object_id, 1);
+    ExpectTheDeepBoxJoinedIntoTheOlder(map, update, RemovalReason::kJoinedOverlapping);
     // The folded object's track now belongs to the joined one.
     EXPECT_EQ(feeder.See("agv2", CameraAt(4.5, 0.0, M_PI), {0}, {1}, 0.9f).tracks[0].object_id, 1);
     EXPECT_EQ(map.certain_count(), 1);
@@ -248,18 +256,7 @@ TEST(MapCreatorTest, FaceThatGrowsIntoTheOppositeFaceOfAnotherObjectIsJoinedToIt
       EXPECT_EQ(map.certain_count(), 2);
       continue;
     }
-    ASSERT_EQ(map.certain_count(), 1);
-    const MapObject& joined = map.objects()[0];
-    EXPECT_EQ(joined.id, 1);
-    EXPECT_EQ(joined.observations, 3);
-    EXPECT_THAT(joined.vehicle_ids, ElementsAre("agv1", "agv2"));
-    EXPECT_NEAR(joined.cuboid.size_m.x(), 0.95, kCuboidToleranceM);
-    EXPECT_NEAR(joined.cuboid.center_m.x(), 3.0, kCuboidToleranceM);
-    ASSERT_EQ(update.removed.size(), 1u);
-    EXPECT_EQ(update.removed[0].id, 2);
-    EXPECT_EQ(update.removed[0].reason, RemovalReason::kJoinedOppositeFace);
-    EXPECT_THAT(update.updated_ids, ElementsAre(1));
-    EXPECT_EQ(update.tracks[0].object_id, 1);
+    ExpectTheDeepBoxJoinedIntoTheOlder(map, update, RemovalReason::kJoinedOppositeFace);
     // The far face's track now belongs to the joined object: seeing it again merges there.
     const MapUpdate again = feeder.See("agv2", CameraAt(4.5, 0.0, M_PI), {0}, {1}, 0.9f);
     EXPECT_EQ(again.tracks[0].object_id, 1);
