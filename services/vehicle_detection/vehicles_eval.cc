@@ -320,8 +320,10 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
                {"x_m", detection.pose_map.x_m}, {"y_m", detection.pose_map.y_m},
                {"position_error_m", best_distance}, {"heading_error_deg", heading},
                {"velocity_error_mps", velocity_error_mps}, {"yaw_deg", detection.pose_map.yaw_rad * kDegPerRad},
-               {"truth_yaw_deg", truth.pose.yaw_rad * kDegPerRad}, {"velocity_mps", {detection.velocity_map_mps.x(), detection.velocity_map_mps.y()}},
-               {"truth_velocity_mps", {truth.velocity_mps.x(), truth.velocity_mps.y()}}, {"age_scans", detection.age_scans}});
+               {"truth_yaw_deg", truth.pose.yaw_rad * kDegPerRad},
+               {"velocity_mps", {detection.velocity_map_mps.x(), detection.velocity_map_mps.y()}},
+               {"truth_velocity_mps", {truth.velocity_mps.x(), truth.velocity_mps.y()}},
+               {"age_scans", detection.age_scans}});
         }
       }
       const std::map<int32_t, Visibility> visibility = VisibilityOf(frame.lidar);
