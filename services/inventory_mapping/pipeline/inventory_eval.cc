@@ -19,9 +19,10 @@
 // inventory service streams them to navigation. The time budget is the same (one sweep's duration unless
 // --seconds is given).
 //
-// Scoring (docs: services/inventory_mapping/README.md): counted boxes are matched one to one to ground-truth
-// boxes, nearest unclaimed box whose centre is within 0.5 m in the floor plane and whose height band
-// overlaps; a second counted box on an already matched box is a double count (and a false positive).
+// Scoring (scoring/map_scoring.h): counted boxes are matched one to one to ground-truth boxes whose centre is
+// within 0.5 m in the floor plane and whose height band overlaps, by the optimal assignment (the most matches,
+// then the least summed distance); a counted box left unmatched beside an already matched box is a double
+// count (and a false positive).
 // Recall is over the boxes the route could have seen (visible in at least one frame with at least
 // min_visible_fraction). detector_alone_* score per-frame 2D detections at IoU 0.5 against the visible boxes.
 

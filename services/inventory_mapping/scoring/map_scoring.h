@@ -4,11 +4,14 @@
 // Scoring of an inventory map against ground-truth boxes, the one rule used by `rackscan-eval inventory`,
 // `rackscan-eval score-map` and the demo's summary.
 //
-// Counted boxes, most confident first, are matched one to one to ground-truth boxes: the nearest unclaimed
-// truth box whose centre is within kMatchRadiusM in the floor plane and whose height band overlaps. A counted
-// box with no such box is a false positive; when the nearest truth box within the radius was already claimed
-// it is also a double count. Uncertain areas are then matched the same way against the boxes left unclaimed
-// (uncertain_true: they would be true positives if counted).
+// Counted boxes are matched one to one to ground-truth boxes. A pair can match when the truth box's centre is
+// within kMatchRadiusM of the counted box's in the floor plane and their height bands overlap. Of all one-to-one
+// matchings over such pairs, the one with the most matches is taken, and among those the one with the least
+// summed floor distance (an optimal assignment, not a greedy one: taking the boxes in some order lets one box
+// claim a neighbour's truth box and leaves the neighbour's own object unmatched). A counted box left unmatched
+// is a false positive; when some truth box is within its reach (they are then all claimed) it is also a double
+// count. Uncertain areas are then matched the same way against the boxes left unclaimed (uncertain_true: they
+// would be true positives if counted).
 
 #include <cstdint>
 #include <vector>
@@ -21,7 +24,7 @@ constexpr double kMatchRadiusM = 0.5;
 
 struct ScoredObject {
   Cuboid cuboid;
-  double confidence = 0.0;
+  double confidence = 0.0;  // carried for the callers' reports; the matching does not use it
 };
 
 struct MapScore {
@@ -35,7 +38,7 @@ struct MapScore {
   // matched[i]: truth box i was matched by a counted box.
   std::vector<bool> matched;
   // Per counted box, in the input order: the truth box it matched (-1 for a false positive), and for a double
-  // count the truth box within the radius that another counted box had claimed.
+  // count the nearest truth box within its reach (claimed by another counted box).
   std::vector<int> truth_of_counted;
   std::vector<int> claimed_truth_of_double_count;
 
@@ -43,7 +46,7 @@ struct MapScore {
   double MeanPositionErrorM() const { return true_positives > 0 ? position_error_sum_m / true_positives : 0.0; }
 };
 
-// `truth` in the world frame, z at the box centre. Deterministic (ties keep input order).
+// `truth` in the world frame, z at the box centre. Deterministic: the same input gives the same matching.
 MapScore ScoreMap(const std::vector<ScoredObject>& counted, const std::vector<ScoredObject>& uncertain,
                   const std::vector<Cuboid>& truth);
 
