@@ -350,6 +350,8 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
               {{"scan", processed - 1}, {"vehicle_id", moving[j]->id}, {"speed_mps", moving[j]->velocity_mps.norm()},
                {"range_m", std::hypot(moving[j]->pose.x_m - frame.localization_pose.x_m,
                                       moving[j]->pose.y_m - frame.localization_pose.y_m)},
+               {"x_m", moving[j]->pose.x_m}, {"y_m", moving[j]->pose.y_m},
+               {"yaw_deg", moving[j]->pose.yaw_rad * kDegPerRad}, {"kind", moving[j]->kind},
                {"points", it->second.points}, {"fully_occluded", it->second.fully_occluded},
                {"nearest_detection_m", nearest_detection_m}, {"nearest_other_vehicle_m", nearest_other_vehicle_m}});
         }
