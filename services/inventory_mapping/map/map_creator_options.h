@@ -74,9 +74,10 @@ struct MapCreatorOptions {
   double max_plane_tilt_deg = 15.0;
   // A box face is at least this wide and tall (metres, > 0): the extent of the plane's inliers along the
   // horizontal in-plane axis and along the vertical, between their 5th and 95th percentiles. A narrower plane
-  // is a rack upright (0.08 m) or beam (0.12 m) in front of the box, widened by the depth inflation, not a box
-  // face (the simulator's boxes are at least 0.25 m on a side).
-  double min_face_size_m = 0.12;
+  // is a rack upright (0.08 m) or beam (0.12 m) in front of the box, widened by a few centimetres of range
+  // noise and depth inflation, not a box face (the simulator's boxes are at least 0.25 m on a side). At 0.12 m
+  // the top level's beam front, seen 0.13-0.17 m tall, passed and was counted (map/README.md).
+  double min_face_size_m = 0.15;
   // ... and at most this wide and tall (metres, > min_face_size_m): a wider plane cuts through several boxes or
   // the structure behind them (its inliers spread along a line through a rack), not one box face.
   double max_face_size_m = 1.5;

@@ -441,6 +441,31 @@ TEST(MapCreatorTest, RackUprightIsSkippedAsTooSmallForABoxFace) {
   EXPECT_TRUE(map.objects().empty());
 }
 
+// A rack beam's front as the lidar sees it: the 0.12 m beam spread to 0.14 m by range noise, 1 m of it in the
+// crop, 3 m ahead. It is no box face; a face of the smallest box (0.25 m) at the same place is one.
+TEST(MapCreatorTest, RackBeamFrontIsSkippedAsTooLowForABoxFace) {
+  for (const double height_m : {0.14, 0.25}) {
+    MapCreator map(MapCreatorOptions{});
+    SyntheticCamera camera;
+    const Rigid3 pose = CameraAt(0.0, 0.0);
+    std::mt19937 rng(kSeed);
+    FrameObservation frame = MakeFrame("agv1", 1, pose, camera);
+    auto track = ObserveBox({Box(3.0, 0.0, 0.5, 0.05, 1.0, height_m)}, 0, pose, camera, 1, 0.95f, kPointsPerTrack,
+                            kNoiseM, &rng);
+    ASSERT_TRUE(track.has_value());
+    frame.tracks.push_back(*track);
+    const absl::StatusOr<MapUpdate> update = map.Update(frame);
+    ASSERT_TRUE(update.ok()) << update.status();
+    if (height_m < 0.2) {
+      EXPECT_EQ(update->tracks[0].skip_reason, SkipReason::kFaceTooSmall) << update->tracks[0].detail;
+      EXPECT_TRUE(map.objects().empty());
+    } else {
+      EXPECT_EQ(update->tracks[0].skip_reason, SkipReason::kNone) << update->tracks[0].detail;
+      EXPECT_EQ(map.objects().size(), 1u);
+    }
+  }
+}
+
 // A plane 2.5 m wide (the structure behind a detection, or several boxes in a row) is no single box face.
 TEST(MapCreatorTest, PlaneWiderThanAnyBoxIsSkippedAsTooLargeForABoxFace) {
   MapCreator map(MapCreatorOptions{});
