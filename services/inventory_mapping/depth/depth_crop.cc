@@ -88,6 +88,14 @@ absl::StatusOr<PointCloud> BackProjectToCamera(const DepthCrop& crop, const Pinh
   return cloud;
 }
 
+std::vector<Eigen::Vector3f> ReturnsInCrop(const std::vector<VisibleReturn>& returns, const DepthCrop& crop) {
+  std::vector<Eigen::Vector3f> points;
+  for (const VisibleReturn& visible : returns) {
+    if (crop.roi_px.contains(cv::Point(visible.column_px, visible.row_px))) points.push_back(visible.point_camera_m);
+  }
+  return points;
+}
+
 absl::StatusOr<PointCloud> BackProjectToWorld(const DepthCrop& crop, const PinholeIntrinsics& intrinsics,
                                               const Rigid3& world_from_camera, const std::string& frame) {
   if (auto status = ValidateRigidTransform(world_from_camera, "world_from_camera"); !status.ok()) return status;

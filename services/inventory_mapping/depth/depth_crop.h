@@ -8,11 +8,13 @@
 #include <opencv2/core/mat.hpp>
 #include <opencv2/core/types.hpp>
 #include <string>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "common/geometry.h"
 #include "common/point_cloud.h"
+#include "services/inventory_mapping/depth/lidar_depth_projector.h"
 #include "services/inventory_mapping/depth/pinhole_intrinsics.h"
 
 namespace rackscan::depth {
@@ -54,6 +56,11 @@ absl::StatusOr<DepthCrop> CropDepth(const cv::Mat& depth_m, const ImageBoxPx& bo
 // intrinsics or a crop that does not lie inside the intrinsics' image.
 absl::StatusOr<PointCloud> BackProjectToCamera(const DepthCrop& crop, const PinholeIntrinsics& intrinsics,
                                                const std::string& frame = "camera");
+
+// The camera-frame points of the visible returns (LidarDepthProjector's DepthImage::visible_returns) whose
+// pixel lies in the crop: one point per lidar return, where BackProjectToCamera gives one per pixel its
+// square covers.
+std::vector<Eigen::Vector3f> ReturnsInCrop(const std::vector<VisibleReturn>& returns, const DepthCrop& crop);
 
 // BackProjectToCamera() followed by world_from_camera (checked to be rigid); `frame` names the world frame.
 absl::StatusOr<PointCloud> BackProjectToWorld(const DepthCrop& crop, const PinholeIntrinsics& intrinsics,

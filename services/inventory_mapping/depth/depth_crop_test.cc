@@ -137,6 +137,20 @@ TEST(DepthCropTest, BackProjectionRoundTripsThroughTheDepthImage) {
   }
 }
 
+TEST(DepthCropTest, ReturnsInCropAreTheVisibleReturnsWhosePixelLiesInTheCrop) {
+  DepthCrop crop;
+  crop.roi_px = cv::Rect(100, 50, 20, 10);  // columns 100..119, rows 50..59
+  const std::vector<VisibleReturn> returns = {{100, 50, Eigen::Vector3f(1, 2, 3)},
+                                              {119, 59, Eigen::Vector3f(4, 5, 6)},
+                                              {120, 55, Eigen::Vector3f(7, 8, 9)},     // one column right of it
+                                              {110, 49, Eigen::Vector3f(10, 11, 12)}};  // one row above it
+  const std::vector<Eigen::Vector3f> points = ReturnsInCrop(returns, crop);
+  ASSERT_EQ(points.size(), 2u);
+  EXPECT_EQ(points[0], Eigen::Vector3f(1, 2, 3));
+  EXPECT_EQ(points[1], Eigen::Vector3f(4, 5, 6));
+  EXPECT_TRUE(ReturnsInCrop(returns, DepthCrop{}).empty());
+}
+
 TEST(DepthCropTest, BackProjectionRejectsBadIntrinsicsAndCropsOutsideTheImage) {
   absl::StatusOr<DepthCrop> crop = CropDepth(ConstantDepth(2.0f), ImageBoxPx{10, 10, 50, 50}, DepthCropOptions());
   ASSERT_TRUE(crop.ok());

@@ -75,6 +75,7 @@ absl::StatusOr<DepthImage> LidarDepthProjector::Project(const PointCloud& cloud_
   const float max_depth = static_cast<float>(options_.max_depth_m);
   const float max_radius = static_cast<float>(options_.max_radius_px);
   const int min_radius = options_.min_radius_px;
+  const bool list_returns = options_.list_visible_returns;
 
   for (const CloudPoint& point : cloud_in_vehicle.points) {
     const Eigen::Vector3f in_camera = rotation * Eigen::Vector3f(point.x, point.y, point.z) + translation;
@@ -109,9 +110,21 @@ absl::StatusOr<DepthImage> LidarDepthProjector::Project(const PointCloud& cloud_
       float* line = pixels + static_cast<ptrdiff_t>(r) * width;
       for (int c = first_column; c <= last_column; ++c) line[c] = std::min(line[c], z);
     }
+    if (list_returns && column >= 0 && column < width && row >= 0 && row < height) {
+      result.visible_returns.push_back(VisibleReturn{column, row, in_camera});
+    }
     ++result.points_used;
   }
 
+  // A return stays visible when no nearer return's square covers its pixel (its own square gives the pixel
+  // its depth exactly, so the comparison is exact).
+  std::vector<VisibleReturn>& returns = result.visible_returns;
+  returns.erase(std::remove_if(returns.begin(), returns.end(),
+                               [&](const VisibleReturn& visible) {
+                                 return visible.point_camera_m.z() >
+                                        pixels[static_cast<ptrdiff_t>(visible.row_px) * width + visible.column_px];
+                               }),
+                returns.end());
   const int pixel_count = width * height;
   // Branch-free so that it vectorises.
   for (int i = 0; i < pixel_count; ++i) pixels[i] = pixels[i] == kNoReturn ? 0.0f : pixels[i];

@@ -12,6 +12,9 @@
 #include <memory>
 #include <opencv2/core/mat.hpp>
 #include <string>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -36,6 +39,8 @@ struct LidarDepthOptions {
   // When non-empty, PointCloud::frame must equal it (e.g. "base_link"); guards against a cloud in the
   // wrong frame. Empty: not checked.
   std::string expected_cloud_frame;
+  // Also fill DepthImage::visible_returns (about a quarter more time for Project; depth_benchmark).
+  bool list_visible_returns = false;
 };
 
 inline constexpr int kMaxInflationRadiusPx = 64;
@@ -43,10 +48,21 @@ inline constexpr int kMaxInflationRadiusPx = 64;
 // INVALID_ARGUMENT naming the field when an option is out of range.
 absl::Status ValidateLidarDepthOptions(const LidarDepthOptions& options);
 
+// A lidar return as the depth image shows it: the pixel its point projects to, and the point.
+struct VisibleReturn {
+  int column_px = 0;
+  int row_px = 0;
+  Eigen::Vector3f point_camera_m = Eigen::Vector3f::Zero();  // camera frame (OpenCV axes), metres
+};
+
 struct DepthImage {
   // CV_32FC1, height_px x width_px: camera-frame z (metres, along the optical axis) of the nearest return
   // covering the pixel; 0 where no return does.
   cv::Mat depth_m;
+  // With LidarDepthOptions::list_visible_returns: the returns whose own pixel is on the image and shows their
+  // depth (no nearer return's square covers it), one entry per return, in input order; empty otherwise. Unlike the pixels of depth_m, each is one measurement: a return
+  // splatted over (2r + 1)^2 pixels appears here once.
+  std::vector<VisibleReturn> visible_returns;
   // Returns that landed on the image (their square overlaps it) within the depth range.
   int64_t points_used = 0;
   // Returns ignored: non-finite, out of the depth range (behind the camera included) or off the image.

@@ -117,6 +117,36 @@ TEST(LidarDepthProjectorTest, ANearSquareCoversAFarReturnButAFarSquareDoesNotCov
   EXPECT_FLOAT_EQ(image->depth_m.at<float>(240, 313), 0.0f);
 }
 
+// The same two returns and a third far one beyond the near square: each return is listed once, at its own
+// pixel, unless a nearer return's square covers that pixel.
+TEST(LidarDepthProjectorTest, VisibleReturnsAreTheReturnsNoNearerSquareHides) {
+  LidarDepthOptions options;
+  options.inflation_gain_px_m = 6.0;
+  options.max_radius_px = 10;
+  options.list_visible_returns = true;
+  std::unique_ptr<LidarDepthProjector> projector = MakeProjector(options, Rigid3::Identity());
+  ASSERT_NE(projector, nullptr);
+  PointCloud cloud;
+  cloud.points.push_back(CloudPoint{0.5f / 320.0f, 0.5f / 320.0f, 1.0f, 1.0f});                // (320, 240)
+  cloud.points.push_back(CloudPoint{5.5f * 2.0f / 320.0f, 0.5f * 2.0f / 320.0f, 2.0f, 1.0f});  // (325, 240)
+  cloud.points.push_back(CloudPoint{10.5f * 2.0f / 320.0f, 0.5f * 2.0f / 320.0f, 2.0f, 1.0f}); // (330, 240)
+  absl::StatusOr<DepthImage> image = projector->Project(cloud);
+  ASSERT_TRUE(image.ok()) << image.status();
+  ASSERT_EQ(image->visible_returns.size(), 2u);
+  EXPECT_EQ(image->visible_returns[0].column_px, 320);
+  EXPECT_EQ(image->visible_returns[0].row_px, 240);
+  EXPECT_FLOAT_EQ(image->visible_returns[0].point_camera_m.z(), 1.0f);
+  EXPECT_EQ(image->visible_returns[1].column_px, 330);
+  EXPECT_FLOAT_EQ(image->visible_returns[1].point_camera_m.x(), 10.5f * 2.0f / 320.0f);
+  // The image still has many pixels per return.
+  EXPECT_GT(cv::countNonZero(image->depth_m > 0.0f), 100);
+  // Not listed unless asked for.
+  options.list_visible_returns = false;
+  const absl::StatusOr<DepthImage> unlisted = MakeProjector(options, Rigid3::Identity())->Project(cloud);
+  ASSERT_TRUE(unlisted.ok()) << unlisted.status();
+  EXPECT_TRUE(unlisted->visible_returns.empty());
+}
+
 TEST(LidarDepthProjectorTest, AReturnCoversASquareWhoseRadiusShrinksWithDepth) {
   LidarDepthOptions options;
   options.inflation_gain_px_m = 6.0;

@@ -85,8 +85,10 @@ absl::StatusOr<PipelineResult> InventoryPipeline::Process(const PipelineFrame& f
   }
 
   // Depth from lidar, then one observation per track.
+  depth::LidarDepthOptions depth_options = options_.depth;
+  depth_options.list_visible_returns = options_.track_cloud == TrackCloudSource::kVisibleReturns;
   absl::StatusOr<std::unique_ptr<depth::LidarDepthProjector>> projector =
-      depth::LidarDepthProjector::Create(frame.intrinsics, frame.vehicle_from_camera.inverse(), options_.depth);
+      depth::LidarDepthProjector::Create(frame.intrinsics, frame.vehicle_from_camera.inverse(), depth_options);
   if (!projector.ok()) return projector.status();
   mapping::FrameObservation observation;
   observation.vehicle_id = frame.vehicle_id;
@@ -108,7 +110,9 @@ absl::StatusOr<PipelineResult> InventoryPipeline::Process(const PipelineFrame& f
       track_observation.y_max = track.y_max;
       absl::StatusOr<depth::DepthCrop> crop = depth::CropDepth(
           depth_image->depth_m, depth::ImageBoxPx{track.x_min, track.y_min, track.x_max, track.y_max}, options_.crop);
-      if (crop.ok()) {
+      if (crop.ok() && options_.track_cloud == TrackCloudSource::kVisibleReturns) {
+        track_observation.points_camera = depth::ReturnsInCrop(depth_image->visible_returns, *crop);
+      } else if (crop.ok()) {
         absl::StatusOr<PointCloud> points = depth::BackProjectToCamera(*crop, frame.intrinsics);
         if (points.ok()) {
           track_observation.points_camera.reserve(points->size());

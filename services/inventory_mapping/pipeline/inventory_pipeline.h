@@ -28,10 +28,22 @@
 
 namespace rackscan::inventory {
 
+// What a track's point cloud is made of.
+enum class TrackCloudSource {
+  // One point per crop pixel with depth (BackProjectToCamera): each lidar return as often as its splatted
+  // square covers pixels of the crop, about 12 times on the simulated route.
+  kCropPixels,
+  // One point per visible lidar return in the crop (ReturnsInCrop): about 12 times fewer points, so the map
+  // update costs about a ninth; the map creator's point-count thresholds (min_points, min_inliers) then count
+  // returns. Measured in map/README.md; not the default until those thresholds are chosen for it.
+  kVisibleReturns,
+};
+
 struct PipelineOptions {
   tracking::ByteTrackerOptions tracker;
   depth::LidarDepthOptions depth;
   depth::DepthCropOptions crop;
+  TrackCloudSource track_cloud = TrackCloudSource::kCropPixels;
   // map.tracking_threshold is Tt: the tracker's high/low split; 0 runs without a tracker (fresh id per
   // detection), as the paper's "Tt = 0" ablation.
   mapping::MapCreatorOptions map;
