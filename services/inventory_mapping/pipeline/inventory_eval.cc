@@ -9,7 +9,7 @@
 //                           [--overlap-threshold F]                     (the merge test's overlap fraction)
 //                           [--min-face-size M] [--max-face-size M] [--plane-fit-attempts N]   (face fitting)
 //                           [--min-object-depth M] [--opposite-faces 0|1]   (one box seen on two faces)
-//                           [--object-points pixels|returns] [--min-points N]   (a track's point cloud)
+//                           [--track-cloud pixels|returns] [--min-points N]   (a track's point cloud)
 //                           [--map-out FILE]   (the final map and the truth, matched, as JSON, with each
 //                                               truth box's track outcomes and uncertainty reasons)
 //
@@ -73,7 +73,7 @@ struct EvalConfig {
   double plane_fit_attempts = std::nan("");  // MapCreatorOptions::plane_fit_attempts override
   double min_object_depth_m = std::nan("");  // MapCreatorOptions::min_object_depth_m override
   double opposite_faces = std::nan("");      // MapCreatorOptions::merge_opposite_faces override (0 or 1)
-  std::string object_points = "pixels";  // "pixels" or "returns" (PipelineOptions::track_cloud)
+  std::string track_cloud = "pixels";    // "pixels" or "returns" (PipelineOptions::track_cloud)
   double min_points = std::nan("");          // MapCreatorOptions::min_points override
   std::string nav = "route";   // "route" or "explore"
   std::string policy = "rl";   // the exploration policy of --nav explore
@@ -199,11 +199,11 @@ absl::StatusOr<PipelineOptions> BuildPipelineOptions(const EvalConfig& config) {
   if (!std::isnan(config.opposite_faces)) options.map.merge_opposite_faces = config.opposite_faces != 0.0;
   if (!std::isnan(config.plane_fit_attempts)) options.map.plane_fit_attempts = static_cast<int>(config.plane_fit_attempts);
   if (!std::isnan(config.min_points)) options.map.min_points = static_cast<int>(config.min_points);
-  if (config.object_points == "returns") {
+  if (config.track_cloud == "returns") {
     options.track_cloud = TrackCloudSource::kVisibleReturns;
-  } else if (config.object_points != "pixels") {
+  } else if (config.track_cloud != "pixels") {
     return absl::InvalidArgumentError(
-        absl::StrCat("--object-points must be pixels or returns, got '", config.object_points, "'"));
+        absl::StrCat("--track-cloud must be pixels or returns, got '", config.track_cloud, "'"));
   }
   if (absl::Status valid = mapping::ValidateMapCreatorOptions(options.map); !valid.ok()) return valid;
   return options;
@@ -500,7 +500,7 @@ absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
   config.detector = args.GetString("detector", "oracle");
   config.tp = args.GetString("tp", "high");
   config.map_out_path = args.GetString("map-out", "");
-  config.object_points = args.GetString("object-points", "pixels");
+  config.track_cloud = args.GetString("track-cloud", "pixels");
   const std::pair<const char*, double*> overrides[] = {{"max-plane-distance", &config.max_plane_distance_m},
                                                        {"min-inliers", &config.min_inliers},
                                                        {"min-inlier-fraction", &config.min_inlier_fraction},

@@ -82,9 +82,9 @@ TEST(InventoryEvalTest, BadFlagsExitWithTwoAndSayWhy) {
   const EvalProcessResult bad_policy = RunEval("--frames 5 --nav explore --policy teleport --json", true);
   EXPECT_EQ(bad_policy.exit_code, 2);
   EXPECT_THAT(bad_policy.output, ::testing::HasSubstr("--policy must be rl, frontier or random"));
-  const EvalProcessResult bad_points = RunEval("--frames 5 --object-points voxels --json", true);
+  const EvalProcessResult bad_points = RunEval("--frames 5 --track-cloud voxels --json", true);
   EXPECT_EQ(bad_points.exit_code, 2);
-  EXPECT_THAT(bad_points.output, ::testing::HasSubstr("--object-points must be pixels or returns"));
+  EXPECT_THAT(bad_points.output, ::testing::HasSubstr("--track-cloud must be pixels or returns"));
   const EvalProcessResult bad_min_points = RunEval("--frames 5 --min-points 1 --json", true);
   EXPECT_EQ(bad_min_points.exit_code, 2);
   EXPECT_THAT(bad_min_points.output, ::testing::HasSubstr("min_points"));

@@ -34,8 +34,9 @@ enum class TrackCloudSource {
   // square covers pixels of the crop, about 12 times on the simulated route.
   kCropPixels,
   // One point per visible lidar return in the crop (ReturnsInCrop): about 12 times fewer points, so the map
-  // update costs about a ninth; the map creator's point-count thresholds (min_points, min_inliers) then count
-  // returns. Measured in map/README.md; not the default until those thresholds are chosen for it.
+  // update costs about a tenth; the map creator's point-count thresholds (min_points, min_inliers) then count
+  // returns. Not the default: on the tuning seeds it gave more recall but less precision and more double
+  // counts (map/README.md).
   kVisibleReturns,
 };
 
