@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -29,8 +30,36 @@ constexpr size_t kMaxHistoryScans = 32;
 constexpr double kSidewaysMotionRad = 30.0 * M_PI / 180.0;
 // A fit rotated by 90 degrees that scores at least this share of the best is a second hypothesis.
 constexpr double kAmbiguousFitScoreRatio = 0.9;
+// An object nearer than its segment's floor range whose points span less than this in height is a flat
+// sliver, metres (see FlatSliversInBlindZone).
+constexpr double kFlatSliverHeightSpanM = 0.05;
 
 double Diagonal(const MeasurementModelOptions& m) { return std::hypot(m.length_m, m.width_m); }
+
+// Per object: true when it lies nearer than its segment's floor range (where the lowest beam has not yet
+// reached the floor) and its points span less than kFlatSliverHeightSpanM in height. There the lidar sees a
+// low object's flat top only along the line where the lowest beam grazes it, a line fixed to the AGV, so as
+// the AGV drives the sliver moves with it and gives a fit and motion evidence as a vehicle following it
+// would. A vehicle that near shows a vertical face over many beams (a few centimetres apart at that range).
+// Such a sliver is left out of every fit and candidate.
+std::vector<bool> FlatSliversInBlindZone(const std::vector<ClusteredObject>& objects, const GroundSegmentation& ground,
+                                         const VirtualScan& scan) {
+  std::vector<bool> sliver(objects.size(), false);
+  for (size_t o = 0; o < objects.size(); ++o) {
+    const ClusteredObject& object = objects[o];
+    if (object.point_indices.empty() || object.max_height_m - object.min_height_m >= kFlatSliverHeightSpanM) continue;
+    float nearest_m = std::numeric_limits<float>::infinity();
+    int nearest_index = object.point_indices.front();
+    for (const int index : object.point_indices) {
+      if (ground.range_m[index] < nearest_m) {
+        nearest_m = ground.range_m[index];
+        nearest_index = index;
+      }
+    }
+    sliver[o] = nearest_m < scan.floor_range_m(scan.SegmentOf(ground.azimuth_rad[nearest_index]));
+  }
+  return sliver;
+}
 
 // `yaw` or `yaw + pi`, whichever points closer to `direction_rad`.
 double AlignHeading(double yaw_rad, double direction_rad) {
@@ -83,6 +112,8 @@ struct VehicleDetector::Frame {
   std::vector<Eigen::Vector2d> object_centroid_map;
   std::vector<double> object_radius_m;  // Largest distance of an object point from its centroid.
   std::optional<VirtualScan> virtual_scan;
+  // Per object: a flat sliver near the AGV (FlatSliversInBlindZone).
+  std::vector<bool> object_is_flat_sliver;
 };
 
 struct VehicleDetector::Track {
@@ -226,6 +257,7 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
   recycled_scan_.reset();
   if (!scan.ok()) return scan.status();
   frame->virtual_scan.emplace(std::move(*scan));
+  frame->object_is_flat_sliver = FlatSliversInBlindZone(frame->objects, *ground, *frame->virtual_scan);
 
   const MotionOptions& mo = options_.motion;
   if (!history_.empty() && stamp_s - history_.back()->stamp_s > mo.max_scan_interval_s) {
@@ -334,6 +366,7 @@ ScanEvidence VehicleDetector::Gather(const Frame& frame, const Eigen::Vector2d& 
   for (size_t o = 0; o < frame.objects.size(); ++o) {
     if ((frame.object_centroid_map[o] - center_map).norm() > radius_m + frame.object_radius_m[o]) continue;
     if (frame.objects[o].extent_m.sizes().norm() > options_.max_object_extent_m) continue;
+    if (frame.object_is_flat_sliver[o]) continue;
     for (const Eigen::Vector2d& p : frame.object_points_map[o]) {
       if ((p - center_map).squaredNorm() <= radius_squared) evidence.points_map_m.push_back(p);
     }
@@ -438,6 +471,7 @@ void VehicleDetector::DetectCandidates(const Frame& previous, const Frame& curre
   for (int o : difference.dynamic_candidates) {
     const ClusteredObject& object = current.objects[o];
     if (object.extent_m.sizes().norm() > options_.max_object_extent_m ||
+        current.object_is_flat_sliver[o] ||
         static_cast<int>(object.point_indices.size()) < options_.differencing.min_object_points) {
       continue;
     }

@@ -126,8 +126,9 @@ class VehicleDetector {
   explicit VehicleDetector(const DetectorOptions& options);
   absl::Status ValidateScan(const PointCloud& cloud, const Rigid3& map_from_vehicle, double stamp_s) const;
   // Obstacle points of `frame` within `radius_m` of `center_map`, thinned to max_points (0: the model's).
-  // Points of objects larger than max_object_extent_m (racks, walls) are left out: no rectangle, neither a
-  // new fit nor a track, feeds on them.
+  // Points of objects larger than max_object_extent_m (racks, walls) and of flat slivers near the AGV
+  // (FlatSliversInBlindZone in the .cc) are left out: no rectangle, neither a new fit nor a track, feeds on
+  // them.
   ScanEvidence Gather(const Frame& frame, const Eigen::Vector2d& center_map, double radius_m,
                       int max_points = 0) const;
   // `evidence_reference`: the scan for the tracks' kept-up motion evidence, or null to skip it this scan.

@@ -125,6 +125,31 @@ TEST(VehicleDetectorTest, AVehicleShorterThanTheModelIsHeadedAlongItsTravel) {
   EXPECT_GE(settled, 5);
 }
 
+// Near the AGV, where the lowest beam has not reached the floor yet, a low object's flat top is seen only
+// along the line where that beam grazes it, and the line moves with the AGV. A plate 2 cm thick at 1.13 m,
+// driving beside the AGV at its speed, stands for that line: it is no vehicle. The same footprint as a body
+// standing on the floor, at the same place and speed, is one.
+TEST(VehicleDetectorTest, AFlatSliverNearTheAgvIsNoVehicleButABodyIs) {
+  LidarSpec roof_lidar;
+  roof_lidar.mount_in_vehicle_m = Eigen::Vector3d(0.0, 0.0, 2.05);
+  const Eigen::Vector2d ego_velocity(1.0, 0.0);
+  for (const bool flat : {true, false}) {
+    auto detector = MakeDetector(WarehouseForkliftOptions());
+    MovingBox object;
+    object.box = flat ? SyntheticBox{Pose2{1.5, 2.8, 0.0}, 1.8, 0.9, 0.02, 1.13}
+                      : SyntheticBox{Pose2{1.5, 2.8, 0.0}, 1.8, 0.9, 1.15, 0.0};
+    object.velocity_mps = ego_velocity;
+    const auto results = RunScans(detector.get(), {object}, 15, Pose2{}, ego_velocity, 51, {roof_lidar});
+    int reported = 0;
+    for (const DetectionResult& result : results) reported += static_cast<int>(result.vehicles.size());
+    if (flat) {
+      EXPECT_EQ(reported, 0) << "a flat sliver near the AGV";
+    } else {
+      EXPECT_GE(reported, 5) << "a body at the same place and speed";
+    }
+  }
+}
+
 TEST(VehicleDetectorTest, ReportsNothingForStaticBoxesWhileTheEgoVehicleDrives) {
   auto detector = MakeDetector(RoadCarOptions());
   std::vector<MovingBox> parked(3);
