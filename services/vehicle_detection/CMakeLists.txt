@@ -10,6 +10,7 @@ rackscan_add_library(rackscan_vehicle_detection
     options.cc
     scaling_series.cc
     scan_differencing.cc
+    track_duplicates.cc
     vehicle_detector.cc
     vehicle_fitter.cc
     virtual_scan.cc
@@ -27,6 +28,7 @@ rackscan_add_test(vehicle_detection_test
     ground_segmentation_test.cc
     likelihood_field_model_test.cc
     scaling_series_test.cc
+    track_duplicates_test.cc
     vehicle_detector_test.cc
     vehicle_fitter_test.cc
     virtual_scan_test.cc

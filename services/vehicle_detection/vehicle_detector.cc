@@ -8,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "services/vehicle_detection/constant_velocity_filter.h"
 #include "services/vehicle_detection/scaling_series.h"
+#include "services/vehicle_detection/track_duplicates.h"
 
 namespace rackscan::vehicle_detection {
 namespace {
@@ -85,12 +86,6 @@ HeadedRectangle HeadAlongVelocity(double fitted_yaw_rad, double length_m, double
     return {AlignHeading(fitted_yaw_rad, velocity_direction_rad), length_m, width_m};
   }
   return {AlignHeading(fitted_yaw_rad + 0.5 * M_PI, velocity_direction_rad), width_m, length_m};
-}
-
-// True when `point` lies in the rectangle of half sizes (hx, hy) at `pose`.
-bool InsideRectangle(const Pose2& pose, double hx, double hy, const Eigen::Vector2d& point) {
-  const Eigen::Vector2d local = pose.Inverse().Apply(point);
-  return std::abs(local.x()) <= hx && std::abs(local.y()) <= hy;
 }
 
 uint64_t MixSeed(uint64_t seed, uint64_t counter) {
@@ -447,17 +442,13 @@ void VehicleDetector::UpdateTracks(const Frame& current, const Frame* evidence_r
   }
   // Two tracks on one vehicle: keep the older (lower id, it was born first).
   std::sort(kept.begin(), kept.end(), [](const Track& a, const Track& b) { return a.id < b.id; });
+  std::vector<TrackFootprint> footprints;
+  footprints.reserve(kept.size());
+  for (const Track& track : kept) footprints.push_back({track.pose_map, track.velocity_mps, track.confirmed});
+  const std::vector<bool> duplicate = FindDuplicateTracks(footprints, m.length_m, m.width_m);
   std::vector<Track> unique;
-  for (const Track& track : kept) {
-    bool duplicate = false;
-    for (const Track& other : unique) {
-      if (InsideRectangle(other.pose_map, 0.5 * m.length_m, 0.5 * m.width_m,
-                          Eigen::Vector2d(track.pose_map.x_m, track.pose_map.y_m))) {
-        duplicate = true;
-        break;
-      }
-    }
-    if (!duplicate) unique.push_back(track);
+  for (size_t i = 0; i < kept.size(); ++i) {
+    if (!duplicate[i]) unique.push_back(std::move(kept[i]));
   }
   tracks_ = std::move(unique);
 }
