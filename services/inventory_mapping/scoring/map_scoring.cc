@@ -3,7 +3,6 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <numeric>
-#include <utility>
 
 #include "services/inventory_mapping/tracking/linear_assignment.h"
 
@@ -39,11 +38,9 @@ std::vector<int> AssignOneToOne(const std::vector<Cuboid>& objects, const std::v
   // Union-find over objects (0..object_count-1) and truth boxes (object_count..).
   std::vector<int> parent(object_count + truth_count);
   std::iota(parent.begin(), parent.end(), 0);
-  std::vector<std::pair<int, int>> edges;
   for (int o = 0; o < object_count; ++o) {
     for (int t = 0; t < truth_count; ++t) {
       if (!available[t] || !CanMatch(objects[o], truth[t])) continue;
-      edges.emplace_back(o, t);
       parent[FindRoot(parent, o)] = FindRoot(parent, object_count + t);
     }
   }
