@@ -393,10 +393,10 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
   }
 
   // Score the map.
-  std::vector<scoring::ScoredObject> certain;
-  std::vector<scoring::ScoredObject> uncertain;
+  std::vector<Cuboid> certain;
+  std::vector<Cuboid> uncertain;
   for (const mapping::MapObject& object : (*pipeline)->map().objects()) {
-    (object.certain() ? certain : uncertain).push_back(scoring::ScoredObject{object.cuboid, object.confidence});
+    (object.certain() ? certain : uncertain).push_back(object.cuboid);
   }
   std::vector<Cuboid> truth;
   for (const sim::BoxTruth& box : warehouse.boxes) truth.push_back(box.cuboid);

@@ -84,40 +84,33 @@ int NearestMatchable(const Cuboid& object, const std::vector<Cuboid>& truth) {
   return nearest;
 }
 
-std::vector<Cuboid> CuboidsOf(const std::vector<ScoredObject>& objects) {
-  std::vector<Cuboid> cuboids;
-  cuboids.reserve(objects.size());
-  for (const ScoredObject& object : objects) cuboids.push_back(object.cuboid);
-  return cuboids;
-}
-
 }  // namespace
 
-MapScore ScoreMap(const std::vector<ScoredObject>& counted, const std::vector<ScoredObject>& uncertain,
+MapScore ScoreMap(const std::vector<Cuboid>& counted, const std::vector<Cuboid>& uncertain,
                   const std::vector<Cuboid>& truth) {
   MapScore score;
   score.counted = static_cast<int64_t>(counted.size());
   score.matched.assign(truth.size(), false);
   score.claimed_truth_of_double_count.assign(counted.size(), -1);
-  score.truth_of_counted = AssignOneToOne(CuboidsOf(counted), truth, std::vector<bool>(truth.size(), true));
+  score.truth_of_counted = AssignOneToOne(counted, truth, std::vector<bool>(truth.size(), true));
   for (size_t i = 0; i < counted.size(); ++i) {
     const int match = score.truth_of_counted[i];
     if (match < 0) continue;
     score.matched[match] = true;
     ++score.true_positives;
-    score.position_error_sum_m += FloorDistanceM(counted[i].cuboid, truth[match]);
+    score.position_error_sum_m += FloorDistanceM(counted[i], truth[match]);
   }
   for (size_t i = 0; i < counted.size(); ++i) {
     if (score.truth_of_counted[i] >= 0) continue;
     ++score.false_positives;
     // With the most matches, every truth box within an unmatched box's reach is claimed: it is a double count.
-    const int nearest = NearestMatchable(counted[i].cuboid, truth);
+    const int nearest = NearestMatchable(counted[i], truth);
     score.claimed_truth_of_double_count[i] = nearest;
     if (nearest >= 0) ++score.double_counts;
   }
   std::vector<bool> unclaimed(truth.size());
   for (size_t i = 0; i < truth.size(); ++i) unclaimed[i] = !score.matched[i];
-  const std::vector<int> uncertain_matches = AssignOneToOne(CuboidsOf(uncertain), truth, unclaimed);
+  const std::vector<int> uncertain_matches = AssignOneToOne(uncertain, truth, unclaimed);
   for (const int match : uncertain_matches) (match >= 0 ? score.uncertain_true : score.uncertain_false) += 1;
   return score;
 }

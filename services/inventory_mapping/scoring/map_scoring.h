@@ -22,11 +22,6 @@ namespace rackscan::scoring {
 
 constexpr double kMatchRadiusM = 0.5;
 
-struct ScoredObject {
-  Cuboid cuboid;
-  double confidence = 0.0;  // carried for the callers' reports; the matching does not use it
-};
-
 struct MapScore {
   int64_t counted = 0;
   int64_t true_positives = 0;
@@ -47,7 +42,7 @@ struct MapScore {
 };
 
 // `truth` in the world frame, z at the box centre. Deterministic: the same input gives the same matching.
-MapScore ScoreMap(const std::vector<ScoredObject>& counted, const std::vector<ScoredObject>& uncertain,
+MapScore ScoreMap(const std::vector<Cuboid>& counted, const std::vector<Cuboid>& uncertain,
                   const std::vector<Cuboid>& truth);
 
 }  // namespace rackscan::scoring

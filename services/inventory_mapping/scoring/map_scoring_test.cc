@@ -12,7 +12,8 @@ Cuboid Box(double x, double y, double z) {
   return cuboid;
 }
 
-ScoredObject Object(double x, double y, double z, double confidence) { return ScoredObject{Box(x, y, z), confidence}; }
+// `confidence` documents what the callers' maps hold; the matching ignores it.
+Cuboid Object(double x, double y, double z, double /*confidence*/) { return Box(x, y, z); }
 
 TEST(MapScoringTest, MatchesOneToOneAndCallsTheFartherDuplicateADoubleCount) {
   const std::vector<Cuboid> truth = {Box(0, 0, 0.5), Box(2, 0, 0.5), Box(4, 0, 0.5)};

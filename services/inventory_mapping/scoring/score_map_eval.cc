@@ -36,9 +36,9 @@ int Fail(const std::string& message) {
 }
 
 struct Inventory {
-  std::vector<ScoredObject> counted;
+  std::vector<Cuboid> counted;
   std::vector<std::string> counted_rack;  // per counted box; "" outside every rack or without the column
-  std::vector<ScoredObject> uncertain;
+  std::vector<Cuboid> uncertain;
 };
 
 struct Truth {
@@ -86,11 +86,11 @@ absl::StatusOr<Inventory> ReadCountsCsv(const std::string& path) {
             absl::StrCat(path, ":", line_number, ": '", fields[column[names[i]]], "' is not a number (", names[i], ")"));
       }
     }
-    ScoredObject object;
-    object.cuboid.center_m = Eigen::Vector3d(values[0], values[1], values[2]);
-    object.cuboid.size_m = Eigen::Vector3d(values[3], values[4], values[5]);
-    object.cuboid.yaw_rad = values[6];
-    object.confidence = values[7];
+    // The confidence column is checked to be a number; the matching does not use it.
+    Cuboid object;
+    object.center_m = Eigen::Vector3d(values[0], values[1], values[2]);
+    object.size_m = Eigen::Vector3d(values[3], values[4], values[5]);
+    object.yaw_rad = values[6];
     const std::string& kind = fields[column["kind"]];
     if (kind == "item") {
       inventory.counted.push_back(object);
