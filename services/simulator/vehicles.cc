@@ -12,6 +12,8 @@ const Eigen::Vector3f kDarkGrey(0.04f, 0.04f, 0.045f);
 const Eigen::Vector3f kCargoColor(0.35f, 0.2f, 0.08f);
 // Spacing of the footprints checked along a vehicle's route when it looks out for AGVs, metres.
 constexpr double kLookAheadSampleM = 0.25;
+// Step along its route by which a vehicle's start is moved off another vehicle, metres.
+constexpr double kStartSearchStepM = 0.25;
 
 // A cuboid given in the vehicle frame (x forward from the footprint centre, z up from the floor).
 void AddPart(const Pose2& pose, double x, double y, double z_min, double lx, double ly, double lz,
@@ -100,6 +102,32 @@ absl::StatusOr<Traffic> Traffic::Create(const Warehouse& warehouse, const Traffi
     Vehicle v{script, *path, 0.0, 1.0, 0.0, 0.0, 0.0, Pose2{}};
     v.s_m = script.start_s_m;
     v.pose = PoseOnPath(v, v.s_m);
+    // No vehicle starts in, or in the way of, another: a start drawn where this vehicle would overlap one placed
+    // before it, have one in the free space it keeps ahead (yield distance plus braking distance), or stand in
+    // that space of one, moves on along its route to the first clear place. Only where the whole route is
+    // taken does the drawn start stay.
+    auto keep_out_ahead_m = [&options](const Vehicle& vehicle) {
+      const double start_speed_mps = ProfileSpeed(vehicle.script, 0.0);
+      return options.yield_distance_m + start_speed_mps * start_speed_mps / (2.0 * options.braking_mps2);
+    };
+    auto clear = [&](const Vehicle& candidate) {
+      std::vector<Footprint> placed;
+      for (const Vehicle& other : traffic.vehicles_) placed.push_back(FootprintOf(other));
+      if (ObstacleAhead(candidate, candidate.s_m, keep_out_ahead_m(candidate), placed)) return false;
+      const std::vector<Footprint> own = {FootprintOf(candidate)};
+      for (const Vehicle& other : traffic.vehicles_) {
+        if (ObstacleAhead(other, other.s_m, keep_out_ahead_m(other), own)) return false;
+      }
+      return true;
+    };
+    for (double moved_m = 0.0; !clear(v) && moved_m < v.path.length_m(); moved_m += kStartSearchStepM) {
+      v.s_m = script.start_s_m + moved_m;
+      v.pose = PoseOnPath(v, v.s_m);
+    }
+    if (!clear(v)) {
+      v.s_m = script.start_s_m;
+      v.pose = PoseOnPath(v, v.s_m);
+    }
     v.speed_mps = ProfileSpeed(script, 0.0);  // Under way when the simulation starts.
     traffic.vehicles_.push_back(std::move(v));
   }

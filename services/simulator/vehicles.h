@@ -65,12 +65,14 @@ struct TrafficOptions {
 
 class Traffic {
  public:
+  // Places every scripted vehicle at its drawn start, moved on along its route past any vehicle placed before
+  // it (and the stop distance around that one), so that no two start in one another.
   static absl::StatusOr<Traffic> Create(const Warehouse& warehouse, const TrafficOptions& options);
 
   // Advances every vehicle by dt_s, yielding to the AGV footprints given (at their current poses) and to the
   // other vehicles in the same way, so that two never drive into each other. Two that block each other (head
-  // on) both stand until reverse_after_s turns them round. Of two whose footprints already overlap (placed so at
-  // the start), the one with the higher id waits and the other drives out.
+  // on) both stand until reverse_after_s turns them round. Of two whose footprints already overlap (possible only
+  // when a route had no clear place at the start), the one with the higher id waits and the other drives out.
   void Step(double time_s, double dt_s, absl::Span<const Footprint> agvs);
 
   std::vector<VehicleState> States() const;

@@ -56,6 +56,8 @@ TEST(TrafficTest, VehiclesFollowTheirRoutesAndYieldToAgvs) {
 TEST(TrafficTest, AVehicleBrakesWithinItsLimitsForAnAgvInItsPathAndItsVelocityIsItsMotion) {
   auto warehouse = GenerateWarehouse(6, WarehousePreset::kMedium);
   ASSERT_TRUE(warehouse.ok());
+  // The vehicle alone, so that it brakes for the AGV only.
+  warehouse->vehicles.resize(1);
   const TrafficOptions options;
   auto traffic = Traffic::Create(*warehouse, options);
   ASSERT_TRUE(traffic.ok());
@@ -161,6 +163,48 @@ TEST(TrafficTest, VehiclesYieldToEachOtherAndNeverDriveIntoOneAnother) {
       EXPECT_FALSE(FootprintsOverlap(before[i], before[j])) << "vehicles " << i << " and " << j << " still overlap";
     }
   }
+}
+
+// The generator draws starts at random along shared loops; in the eval's crowded scene (eight vehicles in the
+// small warehouse) some seeds drew two almost on top of each other (seed 26: a forklift 0.1 m from another,
+// driving out through it for 4 s). Placed, no two overlap, and none stands in the free space another keeps
+// ahead of it, so every vehicle drives off at once.
+TEST(TrafficTest, NoVehicleStartsInOrInTheWayOfAnother) {
+  const TrafficOptions options;
+  constexpr double kDtS = 0.02;
+  int moved_starts = 0;
+  for (uint64_t seed = 1; seed <= 40; ++seed) {
+    WarehouseOptions crowded = OptionsForPreset(WarehousePreset::kSmall);
+    crowded.num_vehicles = 8;
+    auto warehouse = GenerateWarehouse(seed, crowded);
+    ASSERT_TRUE(warehouse.ok());
+    auto traffic = Traffic::Create(*warehouse, options);
+    ASSERT_TRUE(traffic.ok());
+    const std::vector<Footprint> start = traffic->Footprints();
+    for (size_t i = 0; i < start.size(); ++i) {
+      for (size_t j = 0; j < i; ++j) {
+        EXPECT_FALSE(FootprintsOverlap(start[i], start[j])) << "seed " << seed << ": vehicles " << j << " and " << i;
+      }
+    }
+    const std::vector<VehicleState> before = traffic->States();
+    traffic->Step(0.0, kDtS, {});
+    const std::vector<VehicleState> after = traffic->States();
+    for (size_t i = 0; i < after.size(); ++i) {
+      EXPECT_GE(after[i].velocity_mps.norm(), before[i].velocity_mps.norm() - options.braking_mps2 * kDtS - 1e-9)
+          << "seed " << seed << ": vehicle " << i << " brakes at the start";
+    }
+    // The drawn starts, for the count of those that had to move.
+    std::vector<Footprint> drawn;
+    for (const VehicleScript& script : warehouse->vehicles) {
+      auto path = RoutePath::Create(script.route_waypoints, /*closed=*/true, warehouse->route_corner_radius_m);
+      ASSERT_TRUE(path.ok());
+      const Pose2 pose = path->PoseAt(script.start_s_m);
+      drawn.push_back(Footprint{{pose.x_m, pose.y_m}, script.size_m.x(), script.size_m.y(), pose.yaw_rad});
+    }
+    for (size_t i = 0; i < start.size(); ++i) moved_starts += (start[i].center_m - drawn[i].center_m).norm() > 1e-9;
+  }
+  // The test means something only if some drawn starts were taken.
+  EXPECT_GT(moved_starts, 0);
 }
 
 TEST(TrafficTest, RefusesNonPositiveAccelerationLimits) {
