@@ -171,7 +171,11 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   const bool with_details = args.GetBool("details");
   const std::string trace_dir = args.GetString("trace-dir", "");
   const std::string keep_out = args.GetString("keep-out", "none");
-  for (const absl::Status& status : {seed.status(), scans.status(), args.Finish()}) {
+  // The model's size; 0 keeps the forklift preset's (as the service's vehicle_length_m / vehicle_width_m).
+  const absl::StatusOr<double> vehicle_length_m = args.GetDouble("vehicle-length", 0.0);
+  const absl::StatusOr<double> vehicle_width_m = args.GetDouble("vehicle-width", 0.0);
+  for (const absl::Status& status :
+       {seed.status(), scans.status(), vehicle_length_m.status(), vehicle_width_m.status(), args.Finish()}) {
     if (!status.ok()) return Fail(status);
   }
   if (*scans < 3) return Fail(absl::InvalidArgumentError("--scans must be at least 3"));
@@ -203,6 +207,8 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
     return Fail(absl::InvalidArgumentError("--virtual-scan must be improved or original; got '" + virtual_scan + "'"));
   }
   detector_options.seed = static_cast<uint64_t>(*seed);
+  if (*vehicle_length_m != 0.0) detector_options.model.length_m = *vehicle_length_m;
+  if (*vehicle_width_m != 0.0) detector_options.model.width_m = *vehicle_width_m;
   if (keep_out == "racks") {
     for (const sim::RackRow& rack : (*simulator)->warehouse().racks) {
       detector_options.keep_out_zones.push_back(KeepOutZone{
@@ -315,10 +321,15 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
         const double velocity_error_mps = (detection.velocity_map_mps - truth.velocity_mps).norm();
         velocity_sq += velocity_error_mps * velocity_error_mps;
         if (with_details) {
+          // The centre's error in the truth vehicle's body frame: along its heading (+ = ahead) and across it.
+          const double dx = detection.pose_map.x_m - truth.pose.x_m;
+          const double dy = detection.pose_map.y_m - truth.pose.y_m;
+          const double cos_yaw = std::cos(truth.pose.yaw_rad), sin_yaw = std::sin(truth.pose.yaw_rad);
           true_positive_details.push_back(
               {{"scan", processed - 1}, {"track", detection.id}, {"vehicle_id", truth.id}, {"kind", truth.kind},
                {"x_m", detection.pose_map.x_m}, {"y_m", detection.pose_map.y_m},
-               {"position_error_m", best_distance}, {"heading_error_deg", heading},
+               {"position_error_m", best_distance}, {"error_ahead_m", cos_yaw * dx + sin_yaw * dy},
+               {"error_left_m", -sin_yaw * dx + cos_yaw * dy}, {"heading_error_deg", heading},
                {"velocity_error_mps", velocity_error_mps}, {"yaw_deg", detection.pose_map.yaw_rad * kDegPerRad},
                {"truth_yaw_deg", truth.pose.yaw_rad * kDegPerRad},
                {"velocity_mps", {detection.velocity_map_mps.x(), detection.velocity_map_mps.y()}},
