@@ -40,11 +40,15 @@ absl::Status CheckPositiveInt(const std::string& name, int value, int high) {
 
 DetectorOptions WarehouseForkliftOptions() {
   DetectorOptions options;
-  // The body of a 1.5-2.5 t counterbalance forklift without its forks (as the simulator's forklift,
-  // 2.3 x 1.15 m). The earlier 3.0 x 1.2 m (forks included) put the fitted centre of smaller vehicles more
-  // than the 1 m gate off: on evaluation seed 1 it gave open P/R 0.185/0.384 against 0.412/0.767.
-  constexpr double kForkliftLengthM = 2.4;
-  constexpr double kForkliftWidthM = 1.1;
+  // The part of a warehouse truck the lidar sees: above the ground threshold, so without a forklift's forks.
+  // The simulator's trucks show 1.62 x 1.15 m (forklift: chassis and mast; its 2.3 m footprint includes the
+  // forks 5-10 cm above the floor), 1.8 x 0.95 m (tugger) and 1.2 x 0.8 m (cart); 1.8 x 1.0 m is the largest of
+  // them. The earlier 2.4 x 1.1 m, taken for a forklift's body, was fitted behind the forklift's mast (its
+  // centre 0.3-0.6 m behind the truth) and beyond the others' near faces: on the fresh seeds 27-28 it gave
+  // P / R 0.967 / 0.805 and velocity RMSE 0.258 m/s against 0.976 / 0.858 and 0.182 (README, Performance).
+  // Before it, 3.0 x 1.2 m put the fitted centre of smaller vehicles more than the 1 m gate off.
+  constexpr double kForkliftLengthM = 1.8;
+  constexpr double kForkliftWidthM = 1.0;
   constexpr double kForkliftMaxSpeedMps = 5.0;
   constexpr double kWarehouseRangeM = 40.0;
   options.model.length_m = kForkliftLengthM;

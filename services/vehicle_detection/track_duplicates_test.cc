@@ -5,7 +5,7 @@
 namespace rackscan::vehicle_detection {
 namespace {
 
-constexpr double kLengthM = 2.4;  // the forklift preset's model
+constexpr double kLengthM = 2.4;  // a model of 2.4 x 1.1 m (the forklift preset until 2026-12-24)
 constexpr double kWidthM = 1.1;
 
 TrackFootprint Track(double x, double y, double vx, bool confirmed = true) {

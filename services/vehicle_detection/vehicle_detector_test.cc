@@ -98,10 +98,11 @@ TEST(VehicleDetectorTest, DetectsAForkliftDrivingAtWalkingPaceWhileTheEgoVehicle
   EXPECT_LT(std::abs(WrapAngleRad(vehicle.pose_map.yaw_rad - M_PI / 2)) * kDegPerRad, 5.0);
 }
 
-// A cart much shorter than the model's 2.4 x 1.1 m, driving away and seen from behind: its 0.8 m rear face is
-// fitted by the model's long side, across the cart. It drives along its body, so once the track's velocity
-// has settled the reported heading is the rectangle axis along the travel, with the sides swapped to match,
-// and the velocity runs along that heading (the rectangle's sideways slides are not motion).
+// A cart shorter than the model (1.2 x 0.8 m against 1.8 x 1.0 m), driving away and seen from behind: its 0.8 m
+// rear face can be fitted by either side of the model, and with the 2.4 x 1.1 m model of before it was fitted
+// by the long side, across the cart. It drives along its body, so once the track's velocity has settled the
+// reported heading is the rectangle axis along the travel, with the sides swapped to match when that is the
+// width axis, and the velocity runs along that heading (the rectangle's sideways slides are not motion).
 TEST(VehicleDetectorTest, AVehicleShorterThanTheModelIsHeadedAlongItsTravel) {
   auto detector = MakeDetector(WarehouseForkliftOptions());
   constexpr double kSpeedMps = 1.0;
@@ -115,8 +116,10 @@ TEST(VehicleDetectorTest, AVehicleShorterThanTheModelIsHeadedAlongItsTravel) {
       ++settled;
       EXPECT_LT(std::abs(WrapAngleRad(vehicle.pose_map.yaw_rad)) * kDegPerRad, 15.0)
           << "scan " << k << ", velocity " << vehicle.velocity_map_mps.transpose();
-      EXPECT_DOUBLE_EQ(vehicle.length_m, 1.1) << "the fitted rectangle lies across the cart";
-      EXPECT_DOUBLE_EQ(vehicle.width_m, 2.4);
+      const MeasurementModelOptions& model = WarehouseForkliftOptions().model;
+      EXPECT_TRUE((vehicle.length_m == model.length_m && vehicle.width_m == model.width_m) ||
+                  (vehicle.length_m == model.width_m && vehicle.width_m == model.length_m))
+          << "the reported sides are the fitted rectangle's: " << vehicle.length_m << " x " << vehicle.width_m;
       const Eigen::Vector2d heading(std::cos(vehicle.pose_map.yaw_rad), std::sin(vehicle.pose_map.yaw_rad));
       EXPECT_NEAR(heading.x() * vehicle.velocity_map_mps.y() - heading.y() * vehicle.velocity_map_mps.x(), 0.0, 1e-9);
       EXPECT_LT((vehicle.velocity_map_mps - cart.velocity_mps).norm(), 0.3) << "scan " << k;

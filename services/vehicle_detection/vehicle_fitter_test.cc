@@ -84,10 +84,11 @@ SlideScene SceneWith(const testing::SyntheticBox& box, uint64_t seed) {
 }
 
 // A 0.5 m deep, 1.6 m high block 2.5 m ahead (a tugger's cab, its low body hidden under the lowest beam) fitted
-// with the 2.4 m rectangle behind it: the floor before the block was never seen at body height, so the
+// with the model's rectangle behind it: the floor before the block was never seen at body height, so the
 // rectangle may slide towards the ego vehicle until its far end reaches the block's back, and the middle of
-// that slide is reported. Without the blind-zone test the floor before the block counts as seen free and
-// the fit stays where it is.
+// that slide, the block's centre, is reported. Without the blind-zone test the floor before the block counts as
+// seen free and the fit stays where it is, give or take one 0.1 m slide step (the floor is known in 0.2 m bins,
+// and the one holding the block's front is occupied).
 TEST(VehicleFitterTest, CentreOfFeasibleSlideMovesARectangleSeenAsOneEndBlockToTheMiddleOfItsSlide) {
   const DetectorOptions options = WarehouseForkliftOptions();
   const SlideScene cab = SceneWith(testing::SyntheticBox{Pose2{2.75, 0.0, 0.0}, 0.5, 1.0, 1.6, 0.0}, 51);
@@ -96,14 +97,15 @@ TEST(VehicleFitterTest, CentreOfFeasibleSlideMovesARectangleSeenAsOneEndBlockToT
   differencing.lidar_height_m = testing::LidarSpec().mount_in_vehicle_m.z();
   const Pose2 slid =
       CentreOfFeasibleSlide(behind_the_block, cab.points_map, *cab.scan, Pose2{}, options.model, differencing);
-  EXPECT_NEAR(slid.x_m, 2.75, 0.2) << "the middle of 3.7 m (block at the near face) and 1.8 m (at the far face)";
+  EXPECT_NEAR(slid.x_m, 2.75, 0.2) << "the middle of 2.5 m + L/2 (block at the near face) and 3.0 m - L/2 (at the far face)";
   EXPECT_NEAR(slid.y_m, 0.0, 1e-9);
   EXPECT_DOUBLE_EQ(slid.yaw_rad, 0.0);
 
   differencing.lidar_height_m = 0.0;
   const Pose2 kept =
       CentreOfFeasibleSlide(behind_the_block, cab.points_map, *cab.scan, Pose2{}, options.model, differencing);
-  EXPECT_NEAR(kept.x_m, behind_the_block.x_m, 1e-9);
+  EXPECT_NEAR(kept.x_m, behind_the_block.x_m, 0.1 + 1e-9);
+  EXPECT_GT(std::abs(slid.x_m - kept.x_m), 0.5) << "the blind-zone test is what lets the rectangle slide";
 }
 
 // A forklift-sized box seen whole from 8 m: its near face and the free floor before it pin the rectangle.

@@ -34,7 +34,8 @@ using vehicle_detection::testing::SyntheticScene;
 constexpr double kScanPeriodS = 0.1;
 constexpr int64_t kNanosecondsPerSecond = 1000000000;
 
-// A forklift (2.4 x 1.1 m, the warehouse preset's size) driving at 2 m/s along y past a parked AGV, seen by one 32 x 512 lidar.
+// A forklift of 2.4 x 1.1 m (larger than the warehouse preset's 1.8 x 1.0 m model) driving at 2 m/s along y past a
+// parked AGV, seen by one 32 x 512 lidar.
 v1::Frame ForkliftScan(int k) {
   SyntheticScene scene;
   const double t = k * kScanPeriodS;
@@ -108,7 +109,7 @@ TEST_F(VehicleDetectionIntegrationTest, DetectOnceFindsTheMovingForkliftAndRejec
   EXPECT_EQ(forklift.pose().frame(), "map");
   EXPECT_NEAR(forklift.velocity_mps().y(), 2.0, 0.4);
   EXPECT_NEAR(forklift.velocity_mps().x(), 0.0, 0.4);
-  EXPECT_DOUBLE_EQ(forklift.length_m(), 2.4);
+  EXPECT_DOUBLE_EQ(forklift.length_m(), 1.8) << "the reported size is the model's";
   EXPECT_GT(forklift.track_id(), 0u);
   EXPECT_GT(forklift.confidence(), 0.0);
 

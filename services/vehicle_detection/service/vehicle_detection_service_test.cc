@@ -17,9 +17,10 @@ using ::testing::HasSubstr;
 
 constexpr int64_t kScanPeriodNs = 100000000;
 
+// A truck of the warehouse preset's size (1.8 x 1.0 m) driving at 2 m/s along y, 8 m ahead.
 v1::Frame ScanFrame(int k) {
   testing::SyntheticScene scene;
-  scene.boxes.push_back(testing::SyntheticBox{Pose2{8.0, -2.0 + 0.2 * k, M_PI / 2}, 3.0, 1.2, 2.1, 0.0});
+  scene.boxes.push_back(testing::SyntheticBox{Pose2{8.0, -2.0 + 0.2 * k, M_PI / 2}, 1.8, 1.0, 2.1, 0.0});
   testing::LidarSpec lidar;
   lidar.rings = 16;
   lidar.columns = 512;
