@@ -60,6 +60,7 @@ DetectorOptions WarehouseForkliftOptions() {
   options.motion.min_speed_mps = 0.4;
   options.motion.min_difference_interval_s = 0.25;
   options.motion.track_evidence_interval_s = 1.0;
+  options.motion.slow_difference_interval_s = 1.0;
   options.differencing.min_new_bins = 2;
   // The AGV's roof lidars (services/simulator/lidar.h).
   constexpr double kAgvLidarHeightM = 2.05;
@@ -163,6 +164,9 @@ absl::Status ValidateOptions(const DetectorOptions& options) {
       CheckRange("motion.min_difference_interval_s", mo.min_difference_interval_s, 0.0, 10.0));
   RACKSCAN_RETURN_IF_ERROR_OPT(
       CheckRange("motion.track_evidence_interval_s", mo.track_evidence_interval_s, 0.0, 10.0));
+  RACKSCAN_RETURN_IF_ERROR_OPT(
+      CheckRange("motion.slow_difference_interval_s", mo.slow_difference_interval_s, 0.0, 10.0));
+  RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange("motion.slow_max_speed_mps", mo.slow_max_speed_mps, 0.1, mo.max_speed_mps));
   RACKSCAN_RETURN_IF_ERROR_OPT(CheckPositiveInt("motion.max_static_track_scans", mo.max_static_track_scans, 1000));
   RACKSCAN_RETURN_IF_ERROR_OPT(
       CheckRange("motion.min_previous_score_ratio", mo.min_previous_score_ratio, 0.0, 1.0));

@@ -116,6 +116,15 @@ struct MotionOptions {
   double max_scan_interval_s = 0.5;      // A longer gap between stamps restarts the history.
   double min_difference_interval_s = 0.0;  // Difference against the newest scan at least this old (0: the
                                            // previous scan, as in the paper).
+  // A second differencing for slow vehicles (an addition to the paper; seconds, 0: off): objects that were
+  // no candidate of the first differencing and lie clear of every track are also differenced against the
+  // newest scan at least this old and, when they show new bins there, become candidates with that scan as their
+  // reference. A truck following the AGV at its walking pace moves less in min_difference_interval_s than the
+  // differencing's bin tolerance.
+  double slow_difference_interval_s = 0.0;
+  // The speeds the second differencing searches (m/s, 0.1..max_speed_mps): a faster vehicle moves beyond the
+  // bin tolerance within min_difference_interval_s and is the first differencing's.
+  double slow_max_speed_mps = 1.2;
   // Motion evidence kept up over a track's life (an addition to the paper, which checks it at birth only):
   // a confirmed track whose support points lie less than min_newly_occupied_fraction in space that the scan
   // at least track_evidence_interval_s older saw free, for more than max_static_track_scans scans in a row,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <set>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -25,6 +26,14 @@ constexpr int kRotatedFitFirstStageMultiplier = 1;
 constexpr double kConfidenceSupportScale = 15.0;
 // Candidates closer than this to a track's centre, beyond half the vehicle diagonal, belong to it, metres.
 constexpr double kExplainedMarginM = 0.5;
+// The same margin for the second differencing's candidates, metres: an object this near a track is taken for
+// another part of that track's vehicle (the older scan shows such a part moved by the whole vehicle's motion,
+// and a track born on it lags the vehicle).
+constexpr double kSlowExplainedMarginM = 1.4;
+// The second differencing runs on every this many scans: a truck slow enough to need it is found a scan later
+// at most, and it halves the cost (on the benchmark's scans 10.7 ms per scan run every scan, against 7.7 ms
+// without it).
+constexpr int64_t kSlowDifferenceEveryScans = 2;
 // Most scans kept for the reference search (bounds memory at high scan rates).
 constexpr size_t kMaxHistoryScans = 32;
 // A velocity more than this off the fitted length axis counts as sideways, radians.
@@ -276,7 +285,27 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
     statistics.newly_free_bins = difference->CountOf(ChangeType::kNewlyFree);
     statistics.newly_occluded_bins = difference->CountOf(ChangeType::kNewlyOccluded);
     statistics.dynamic_candidates = static_cast<int>(difference->dynamic_candidates.size());
-    DetectCandidates(*reference, *frame, *difference, stamp_s - reference->stamp_s, &statistics);
+    DetectCandidates(*reference, *frame, *difference, stamp_s - reference->stamp_s, mo.max_speed_mps,
+                     kExplainedMarginM, &statistics);
+    // Slow vehicles: the same against an older scan, for the objects that were no candidate against the
+    // first reference (those were judged there) and that no track explains yet.
+    const bool slow_turn = scans_processed_ % kSlowDifferenceEveryScans == 0;
+    const Frame* slow_reference = mo.slow_difference_interval_s > 0.0 && slow_turn
+                                      ? NewestAtLeast(stamp_s, mo.slow_difference_interval_s)
+                                      : nullptr;
+    if (slow_reference != nullptr && slow_reference != reference) {
+      absl::StatusOr<ScanDifference> slow_difference =
+          DifferenceScans(*slow_reference->virtual_scan, slow_reference->map_from_vehicle, *frame->virtual_scan,
+                          frame->map_from_vehicle, static_cast<int>(frame->objects.size()), options_.differencing);
+      if (!slow_difference.ok()) return slow_difference.status();
+      const std::set<int> judged(difference->dynamic_candidates.begin(), difference->dynamic_candidates.end());
+      std::vector<int>& slow_candidates = slow_difference->dynamic_candidates;
+      slow_candidates.erase(std::remove_if(slow_candidates.begin(), slow_candidates.end(),
+                                           [&judged](int o) { return judged.count(o) != 0; }),
+                            slow_candidates.end());
+      DetectCandidates(*slow_reference, *frame, *slow_difference, stamp_s - slow_reference->stamp_s,
+                       mo.slow_max_speed_mps, kSlowExplainedMarginM, &statistics);
+    }
     last_difference_ = std::move(*difference);
   }
 
@@ -315,8 +344,10 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
     result.vehicles.push_back(vehicle);
   }
   history_.push_back(std::move(frame));
+  ++scans_processed_;
   // Keep what a later reference search can use: scans younger than the longer interval plus one older.
-  const double kept_interval_s = std::max(mo.min_difference_interval_s, mo.track_evidence_interval_s);
+  const double kept_interval_s =
+      std::max({mo.min_difference_interval_s, mo.track_evidence_interval_s, mo.slow_difference_interval_s});
   while (history_.size() > 1 &&
          (history_.size() > kMaxHistoryScans || stamp_s - history_[1]->stamp_s >= kept_interval_s)) {
     recycled_scan_ = std::move(history_.front()->virtual_scan);
@@ -454,7 +485,8 @@ void VehicleDetector::UpdateTracks(const Frame& current, const Frame* evidence_r
 }
 
 void VehicleDetector::DetectCandidates(const Frame& previous, const Frame& current, const ScanDifference& difference,
-                                       double dt_s, ScanStatistics* statistics) {
+                                       double dt_s, double max_speed_mps, double explained_margin_m,
+                                       ScanStatistics* statistics) {
   const MeasurementModelOptions& m = options_.model;
   const MotionOptions& mo = options_.motion;
   const TrackerOptions& t = options_.tracker;
@@ -469,7 +501,7 @@ void VehicleDetector::DetectCandidates(const Frame& previous, const Frame& curre
     const Eigen::Vector2d centroid = current.object_centroid_map[o];
     bool explained = false;
     for (const Track& track : tracks_) {
-      if (InsideRectangle(track.pose_map, 0.5 * m.length_m + kExplainedMarginM, 0.5 * m.width_m + kExplainedMarginM,
+      if (InsideRectangle(track.pose_map, 0.5 * m.length_m + explained_margin_m, 0.5 * m.width_m + explained_margin_m,
                           centroid)) {
         explained = true;
         break;
@@ -516,7 +548,7 @@ void VehicleDetector::DetectCandidates(const Frame& previous, const Frame& curre
 
     // Velocity: where was each hypothesis in the reference scan? Vehicles do not drive sideways, so a
     // hypothesis whose velocity runs along its length wins over one whose velocity runs across it.
-    const double reach = mo.max_speed_mps * dt_s;
+    const double reach = max_speed_mps * dt_s;
     struct Motion {
       VehicleFit fit;
       ScanEvidence before;

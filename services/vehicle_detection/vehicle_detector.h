@@ -140,8 +140,11 @@ class VehicleDetector {
   // `reference` saw free space (IsObservedFree); `*inside` receives how many lay inside.
   double NewlyOccupiedFraction(const std::vector<Eigen::Vector2d>& points_map, const Pose2& pose,
                                const Frame& reference, int* inside) const;
+  // Steps 5-6 for the difference's dynamic candidates against `previous`, dt_s older, searching speeds up to
+  // max_speed_mps; a candidate inside a track's rectangle grown by explained_margin_m is that track's.
+  // Survivors become tentative tracks.
   void DetectCandidates(const Frame& previous, const Frame& current, const ScanDifference& difference,
-                        double dt_s, ScanStatistics* statistics);
+                        double dt_s, double max_speed_mps, double explained_margin_m, ScanStatistics* statistics);
   uint64_t NextSeed();
   // True when the map-frame point lies in one of options_.keep_out_zones.
   bool InKeepOutZone(const Pose2& pose_map) const;
@@ -157,6 +160,7 @@ class VehicleDetector {
   std::vector<Track> tracks_;
   int64_t next_track_id_ = 1;
   uint64_t seed_counter_ = 0;
+  int64_t scans_processed_ = 0;  // scans accepted since the detector was made (the slow differencing's turn)
 };
 
 }  // namespace rackscan::vehicle_detection

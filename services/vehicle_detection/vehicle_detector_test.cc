@@ -98,6 +98,34 @@ TEST(VehicleDetectorTest, DetectsAForkliftDrivingAtWalkingPaceWhileTheEgoVehicle
   EXPECT_LT(std::abs(WrapAngleRad(vehicle.pose_map.yaw_rad - M_PI / 2)) * kDegPerRad, 5.0);
 }
 
+// A truck creeping at 0.6 m/s, 7 m from the parked ego vehicle: in the preset's 0.25 s to the reference scan it
+// moves 0.15 m, within the differencing's +-1 bin tolerance, so only the second differencing, against a scan
+// 1 s old, finds it (the case of a truck following the AGV at its pace, whose place relative to the AGV stays
+// the same).
+TEST(VehicleDetectorTest, ASlowTruckIsFoundByTheSecondDifferencingOnly) {
+  for (const double slow_interval_s : {1.0, 0.0}) {
+    DetectorOptions options = WarehouseForkliftOptions();
+    options.motion.slow_difference_interval_s = slow_interval_s;
+    auto detector = MakeDetector(options);
+    MovingBox truck;
+    truck.box = SyntheticBox{Pose2{7.0, -1.0, M_PI / 2}, 1.8, 1.0, 1.8, 0.0};
+    truck.velocity_mps = Eigen::Vector2d(0.0, 0.45);
+    const auto results = RunScans(detector.get(), {truck}, 30, Pose2{}, Eigen::Vector2d::Zero(), 61);
+    int reported = 0;
+    for (const DetectionResult& result : results) {
+      for (const DynamicVehicle& vehicle : result.vehicles) {
+        ++reported;
+        EXPECT_LT((vehicle.velocity_map_mps - truck.velocity_mps).norm(), 0.3);
+      }
+    }
+    if (slow_interval_s > 0.0) {
+      EXPECT_GE(reported, 10) << "from the scan 1 s old on, less the third scan's consistency";
+    } else {
+      EXPECT_EQ(reported, 0) << "the 0.25 s differencing alone does not see it";
+    }
+  }
+}
+
 // A cart shorter than the model (1.2 x 0.8 m against 1.8 x 1.0 m), driving away and seen from behind: its 0.8 m
 // rear face can be fitted by either side of the model, and with the 2.4 x 1.1 m model of before it was fitted
 // by the long side, across the cart. It drives along its body, so once the track's velocity has settled the

@@ -102,6 +102,9 @@ absl::StatusOr<DetectorOptions> ToDetectorOptions(const v1::VehicleDetectionOpti
   if (options.vehicle_width_m() != 0) detector.model.width_m = options.vehicle_width_m();
   if (options.seed() != 0) detector.seed = options.seed();
   if (options.has_lidar_height_m()) detector.differencing.lidar_height_m = options.lidar_height_m();
+  if (options.has_slow_difference_interval_s()) {
+    detector.motion.slow_difference_interval_s = options.slow_difference_interval_s();
+  }
   if (!options.layout_path().empty()) {
     absl::StatusOr<std::vector<KeepOutZone>> zones = KeepOutZonesFromLayout(options.layout_path());
     if (!zones.ok()) return zones.status();

@@ -95,6 +95,22 @@ TEST(VehicleDetectionServiceTest, RejectsUnknownPresetsAndAbsurdVehicleSizesNami
   const absl::Status below_the_floor = ResolveServiceOptions(options).status();
   EXPECT_EQ(below_the_floor.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(below_the_floor.message(), HasSubstr("lidar_height_m"));
+  options.clear_lidar_height_m();
+  options.set_slow_difference_interval_s(-1.0);
+  const absl::Status before_the_scan = ResolveServiceOptions(options).status();
+  EXPECT_EQ(before_the_scan.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(before_the_scan.message(), HasSubstr("slow_difference_interval_s"));
+}
+
+TEST(VehicleDetectionServiceTest, TheSlowDifferencingIntervalOverridesThePresetsAndZeroTurnsItOff) {
+  v1::VehicleDetectionOptions options;
+  EXPECT_DOUBLE_EQ(ToDetectorOptions(options)->motion.slow_difference_interval_s,
+                   WarehouseForkliftOptions().motion.slow_difference_interval_s);
+  options.set_slow_difference_interval_s(0.0);
+  EXPECT_DOUBLE_EQ(ToDetectorOptions(options)->motion.slow_difference_interval_s, 0.0);
+  options.clear_slow_difference_interval_s();
+  options.set_preset("road");
+  EXPECT_DOUBLE_EQ(ToDetectorOptions(options)->motion.slow_difference_interval_s, 0.0);
 }
 
 TEST(VehicleDetectionServiceTest, TheLidarHeightOverridesThePresetsAndZeroTurnsTheBlindZoneTestOff) {
