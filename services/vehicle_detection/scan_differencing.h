@@ -26,8 +26,9 @@
 // below the top of the object now occupying it; otherwise the top of a low pallet, whose visible part
 // grows at the AGV's speed as the AGV drives away from it, would look like a vehicle following the AGV.
 // The beam is taken to descend linearly from lidar_height_m at the vehicle origin to the floor at the
-// segment's nearest ground return (VirtualScan::floor_range_m), which errs towards "seen" for a lidar ahead
-// of the origin.
+// segment's floor range (VirtualScan::floor_range_m: the nearest ground return, or nearer where an obstacle
+// return low on the beam shows it reached the floor sooner), which errs towards "seen" for a lidar ahead of
+// the origin.
 // A current object is a dynamic candidate when at least `min_new_bins` of its occupied bins are new and they
 // are at least `min_new_fraction` of them.
 

@@ -256,8 +256,9 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
     frame->object_centroid_map.push_back(centroid);
     frame->object_radius_m.push_back(std::sqrt(radius));
   }
-  absl::StatusOr<VirtualScan> scan = VirtualScan::Build(cloud, *ground, frame->objects, options_.virtual_scan,
-                                                        recycled_scan_ ? &*recycled_scan_ : nullptr);
+  absl::StatusOr<VirtualScan> scan =
+      VirtualScan::Build(cloud, *ground, frame->objects, options_.virtual_scan, options_.differencing.lidar_height_m,
+                         recycled_scan_ ? &*recycled_scan_ : nullptr);
   recycled_scan_.reset();
   if (!scan.ok()) return scan.status();
   frame->virtual_scan.emplace(std::move(*scan));

@@ -83,7 +83,8 @@ int VirtualScan::CountBins(BinState state) const {
 
 absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const GroundSegmentation& ground,
                                                const std::vector<ClusteredObject>& objects,
-                                               const VirtualScanOptions& options, VirtualScan* recycled) {
+                                               const VirtualScanOptions& options, double lidar_height_m,
+                                               VirtualScan* recycled) {
   if (options.num_segments <= 0 || options.num_bins <= 0 || !(options.bin_size_m > 0.0)) {
     return absl::InvalidArgumentError(absl::StrCat("virtual scan needs positive segments, bins and bin size, got ",
                                                    options.num_segments, " x ", options.num_bins, " x ",
@@ -108,9 +109,14 @@ absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const Gr
     const int segment = scan.SegmentOf(ground.azimuth_rad[point]);
     int& observed = scan.observed_bins_[segment];
     observed = std::max(observed, bin + 1);
+    float& floor = scan.floor_range_m_[segment];
     if (ground.labels[point] == PointLabel::kGround) {
-      float& floor = scan.floor_range_m_[segment];
       floor = std::min(floor, ground.range_m[point]);
+    } else if (ground.labels[point] == PointLabel::kObstacle && lidar_height_m > 0.0 &&
+               ground.height_above_ground_m[point] < lidar_height_m) {
+      const double reach_m =
+          ground.range_m[point] * lidar_height_m / (lidar_height_m - ground.height_above_ground_m[point]);
+      floor = std::min(floor, static_cast<float>(reach_m));
     }
   }
   const float nearest_floor_m = *std::min_element(scan.floor_range_m_.begin(), scan.floor_range_m_.end());

@@ -53,11 +53,14 @@ class VirtualScan {
  public:
   // Builds the scan of one merged lidar scan in the vehicle frame. `ground` carries the per-point range and
   // azimuth; `objects` the clustered obstacle points. INVALID_ARGUMENT when the options are malformed.
-  // `recycled`, when given, is a scan that is no longer needed: its buffers (1.4 MB at 720 x 400) are reused
-  // instead of allocated and page-faulted anew, and it is left empty. The result does not depend on it.
+  // `lidar_height_m` (> 0) lets obstacle returns bound the floor range too (floor_range_m); 0 leaves it to the
+  // ground returns. `recycled`, when given, is a scan that is no longer needed: its buffers (1.4 MB at
+  // 720 x 400) are reused instead of allocated and page-faulted anew, and it is left empty. The result does not
+  // depend on it.
   static absl::StatusOr<VirtualScan> Build(const PointCloud& cloud, const GroundSegmentation& ground,
                                            const std::vector<ClusteredObject>& objects,
-                                           const VirtualScanOptions& options, VirtualScan* recycled = nullptr);
+                                           const VirtualScanOptions& options, double lidar_height_m = 0.0,
+                                           VirtualScan* recycled = nullptr);
 
   VirtualScanType type() const { return options_.type; }
   int num_segments() const { return options_.num_segments; }
@@ -73,7 +76,12 @@ class VirtualScan {
   int observed_bins(int segment) const { return observed_bins_[segment]; }
   // Range of the segment's nearest ground return, where the lidar's lowest beam first reaches the floor;
   // segments without one (blocked near by) take the smallest over all segments, +infinity when no segment
-  // has one. Nearer than it the lidar sees only what stands high enough (see scan_differencing.h).
+  // has one. Nearer than it the lidar sees only what stands high enough (see scan_differencing.h). Built with
+  // a lidar height H, an obstacle return at range r and height h < H bounds it too, by r H / (H - h): the
+  // beam that hit it passed that low there, so the lowest beam, modelled as the line from H at the vehicle
+  // origin to the floor, reaches the floor no farther. Without that bound an object standing where the lowest
+  // beam meets the floor hides the floor there, the nearest ground return is the far end of its shadow, and
+  // the modelled beam passes metres too high over the object.
   float floor_range_m(int segment) const { return floor_range_m_[segment]; }
   // The bins that objects' spans marked (improved) or the nearest object's span (original).
   const std::vector<MarkedBin>& marked_bins() const { return marked_bins_; }

@@ -135,7 +135,7 @@ TEST(VirtualScanTest, BuildingIntoARecycledScanGivesTheSameScanAsBuildingAfresh)
   const VirtualScan fresh = *VirtualScan::Build(p.cloud, p.ground, p.objects, options);
   VirtualScan donor = *VirtualScan::Build(q.cloud, q.ground, q.objects, options);
   ASSERT_GT(donor.marked_bins().size(), 0u);
-  const VirtualScan recycled = *VirtualScan::Build(p.cloud, p.ground, p.objects, options, &donor);
+  const VirtualScan recycled = *VirtualScan::Build(p.cloud, p.ground, p.objects, options, 0.0, &donor);
   ASSERT_EQ(recycled.marked_bins().size(), fresh.marked_bins().size());
   int differing_bins = 0;
   for (int segment = 0; segment < options.num_segments; ++segment) {
@@ -274,6 +274,26 @@ TEST(VirtualScanTest, RecordsEachSegmentsFloorRangeAndTheObjectTopOfEachMarkedBi
   const VirtualScan original_scan = *VirtualScan::Build(p.cloud, p.ground, p.objects, original);
   ASSERT_FALSE(original_scan.marked_bins().empty());
   for (const MarkedBin& marked : original_scan.marked_bins()) EXPECT_FLOAT_EQ(marked.top_height_m, 1.7f);
+}
+
+// A cart's rear face 5.3 m ahead of a lidar 2.05 m up, where the lowest beam meets the floor: it hides the floor
+// there, and the segment's nearest ground return is the far end of its shadow, 8.9 m out. Read from the ground
+// alone, the modelled beam would pass 0.83 m above the floor at the face; the face's own return at 0.31 m
+// bounds the floor range to 5.3 x 2.05 / (2.05 - 0.31) = 6.24 m. A return above the lidar bounds nothing.
+TEST(VirtualScanTest, AnObstacleReturnLowOnTheBeamBoundsTheFloorRange) {
+  constexpr double kLidarHeightM = 2.05;
+  Products p = HandMade({{5.3, 0.0025}, {5.3, 0.0025}});
+  p.ground.height_above_ground_m[0] = 0.31f;
+  p.ground.height_above_ground_m[1] = 0.9f;
+  AddPoint(&p, 8.9, 0.0025, PointLabel::kGround, 0.0f);
+  AddPoint(&p, 4.0, -1.0, PointLabel::kObstacle, 2.3f);  // over the lidar: no bound
+  AddPoint(&p, 4.9, -1.0, PointLabel::kGround, 0.0f);
+  const VirtualScan ground_only = *VirtualScan::Build(p.cloud, p.ground, p.objects, VirtualScanOptions());
+  EXPECT_NEAR(ground_only.floor_range_m(ground_only.SegmentOf(0.0025)), 8.9, 1e-5);
+  const VirtualScan bounded =
+      *VirtualScan::Build(p.cloud, p.ground, p.objects, VirtualScanOptions(), kLidarHeightM);
+  EXPECT_NEAR(bounded.floor_range_m(bounded.SegmentOf(0.0025)), 5.3 * kLidarHeightM / (kLidarHeightM - 0.31), 1e-4);
+  EXPECT_NEAR(bounded.floor_range_m(bounded.SegmentOf(-1.0)), 4.9, 1e-5);
 }
 
 // The near blind zone of a roof lidar: the lowest beam comes down to the top of a 1 m high pallet only
