@@ -70,6 +70,12 @@ TEST(VehiclesEvalTest, DetailsListEveryMissWithWhatLayNearIt) {
       EXPECT_TRUE(miss.contains(field)) << field;
     }
   }
+  ASSERT_TRUE(result["true_positive_details"].is_array());
+  for (const nlohmann::json& match : result["true_positive_details"]) {
+    // The centre's error in the truth vehicle's frame is the position error split in two.
+    EXPECT_NEAR(std::hypot(match["error_ahead_m"].get<double>(), match["error_left_m"].get<double>()),
+                match["position_error_m"].get<double>(), 1e-9);
+  }
 }
 
 TEST(VehiclesEvalTest, AnUnknownScenarioFails) {
@@ -78,6 +84,20 @@ TEST(VehiclesEvalTest, AnUnknownScenarioFails) {
       eval::RunEvalProcess("vehicles", "--seed 1 --scenario rush-hour --json", /*with_stderr=*/true);
   EXPECT_NE(run.exit_code, 0);
   EXPECT_THAT(run.output, HasSubstr("rush-hour"));
+}
+
+TEST(VehiclesEvalTest, AModelSizeTheDetectorRefusesFailsNamingTheField) {
+  ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
+  const eval::EvalProcessResult negative =
+      eval::RunEvalProcess("vehicles", "--seed 1 --scenario open --scans 3 --vehicle-length -1 --json",
+                           /*with_stderr=*/true);
+  EXPECT_NE(negative.exit_code, 0);
+  EXPECT_THAT(negative.output, HasSubstr("length_m"));
+  const eval::EvalProcessResult not_a_number =
+      eval::RunEvalProcess("vehicles", "--seed 1 --scenario open --scans 3 --vehicle-width wide --json",
+                           /*with_stderr=*/true);
+  EXPECT_NE(not_a_number.exit_code, 0);
+  EXPECT_THAT(not_a_number.output, HasSubstr("--vehicle-width"));
 }
 
 }  // namespace
