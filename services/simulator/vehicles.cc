@@ -110,9 +110,9 @@ absl::StatusOr<Traffic> Traffic::Create(const Warehouse& warehouse, const Traffi
       const double start_speed_mps = ProfileSpeed(vehicle.script, 0.0);
       return options.yield_distance_m + start_speed_mps * start_speed_mps / (2.0 * options.braking_mps2);
     };
+    std::vector<Footprint> placed;
+    for (const Vehicle& other : traffic.vehicles_) placed.push_back(FootprintOf(other));
     auto clear = [&](const Vehicle& candidate) {
-      std::vector<Footprint> placed;
-      for (const Vehicle& other : traffic.vehicles_) placed.push_back(FootprintOf(other));
       if (ObstacleAhead(candidate, candidate.s_m, keep_out_ahead_m(candidate), placed)) return false;
       const std::vector<Footprint> own = {FootprintOf(candidate)};
       for (const Vehicle& other : traffic.vehicles_) {

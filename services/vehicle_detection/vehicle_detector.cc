@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <set>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -299,11 +298,12 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
           DifferenceScans(*slow_reference->virtual_scan, slow_reference->map_from_vehicle, *frame->virtual_scan,
                           frame->map_from_vehicle, static_cast<int>(frame->objects.size()), options_.differencing);
       if (!slow_difference.ok()) return slow_difference.status();
-      const std::set<int> judged(difference->dynamic_candidates.begin(), difference->dynamic_candidates.end());
+      const std::vector<int>& judged = difference->dynamic_candidates;  // ascending
       std::vector<int>& slow_candidates = slow_difference->dynamic_candidates;
-      slow_candidates.erase(std::remove_if(slow_candidates.begin(), slow_candidates.end(),
-                                           [&judged](int o) { return judged.count(o) != 0; }),
-                            slow_candidates.end());
+      slow_candidates.erase(
+          std::remove_if(slow_candidates.begin(), slow_candidates.end(),
+                         [&judged](int o) { return std::binary_search(judged.begin(), judged.end(), o); }),
+          slow_candidates.end());
       DetectCandidates(*slow_reference, *frame, *slow_difference, stamp_s - slow_reference->stamp_s,
                        mo.slow_max_speed_mps, kSlowExplainedMarginM, &statistics);
     }
