@@ -10,3 +10,8 @@ get_property(eval_areas GLOBAL PROPERTY RACKSCAN_EVAL_AREAS)
 rackscan_add_executable(rackscan-eval
   SOURCES eval_main.cc
   DEPS rackscan_eval_framework ${eval_areas})
+
+rackscan_add_test(eval_args_test
+  SOURCES eval_args_test.cc
+  DEPS rackscan_eval_framework
+  LABEL unit)

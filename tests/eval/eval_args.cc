@@ -59,7 +59,10 @@ absl::StatusOr<double> EvalArgs::GetDouble(const std::string& name, double defau
 bool EvalArgs::GetBool(const std::string& name) const {
   asked_.insert(name);
   const auto it = values_.find(name);
-  return it != values_.end() && it->second != "false" && it->second != "0";
+  if (it == values_.end()) return false;
+  if (it->second == "true" || it->second == "1") return true;
+  if (it->second != "false" && it->second != "0") bad_booleans_.insert(name);
+  return false;
 }
 
 bool EvalArgs::Has(const std::string& name) const { return values_.count(name) > 0; }
@@ -69,8 +72,14 @@ absl::Status EvalArgs::Finish() const {
   for (const auto& [name, value] : values_) {
     if (asked_.count(name) == 0) unknown.push_back("--" + name);
   }
-  if (unknown.empty()) return absl::OkStatus();
-  return absl::InvalidArgumentError(absl::StrCat("unknown flag(s): ", absl::StrJoin(unknown, ", ")));
+  std::vector<std::string> problems;
+  if (!unknown.empty()) problems.push_back(absl::StrCat("unknown flag(s): ", absl::StrJoin(unknown, ", ")));
+  for (const std::string& name : bad_booleans_) {
+    problems.push_back(absl::StrCat("--", name, " is a switch and takes no value (or true / false), got '",
+                                    values_.at(name), "'"));
+  }
+  if (problems.empty()) return absl::OkStatus();
+  return absl::InvalidArgumentError(absl::StrJoin(problems, "; "));
 }
 
 }  // namespace rackscan::eval

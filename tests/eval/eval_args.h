@@ -24,15 +24,19 @@ class EvalArgs {
   // The value, or INVALID_ARGUMENT naming the flag when it does not parse.
   absl::StatusOr<int64_t> GetInt(const std::string& name, int64_t default_value) const;
   absl::StatusOr<double> GetDouble(const std::string& name, double default_value) const;
+  // True for a bare `--name` and for the values true / 1, false for false / 0 and when absent. Any other
+  // value (as in `--details 41`, where 41 was meant for another flag) is remembered and Finish() rejects it.
   bool GetBool(const std::string& name) const;
   bool Has(const std::string& name) const;
 
-  // INVALID_ARGUMENT listing every flag given that no getter asked for.
+  // INVALID_ARGUMENT listing every flag given that no getter asked for, and every boolean flag given a value
+  // that is no boolean.
   absl::Status Finish() const;
 
  private:
   std::map<std::string, std::string> values_;
   mutable std::set<std::string> asked_;
+  mutable std::set<std::string> bad_booleans_;
 };
 
 }  // namespace rackscan::eval
