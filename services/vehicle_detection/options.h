@@ -67,6 +67,10 @@ struct DifferencingOptions {
   // Height of the lidar above the floor, metres; > 0 turns on the near blind-zone test of the new bins
   // (scan_differencing.h), 0 leaves it off (the paper).
   double lidar_height_m = 0.0;
+  // With lidar_height_m > 0: a new bin of DifferenceScans must also have been seen past the shadows of the
+  // objects nearer in its segment of the previous scan (scan_differencing.h). The detector turns it on for its slow
+  // differencing only (MotionOptions::slow_difference_interval_s; vehicle_detector.cc says why).
+  bool shadow_test = false;
 };
 
 // The vehicle model: fixed rectangle and the weights of both measurement models.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "absl/strings/str_cat.h"
 
@@ -34,18 +35,31 @@ bool ObservedFreeBin(const VirtualScan& scan, int segment, int bin, const Differ
 // model, the segment's floor range and the bin grid are each a few centimetres off at the zone's edge.
 constexpr double kBlindZoneHeightMarginM = 0.1;
 
-// Near blind zone: true when the lowest beam of `scan` passed below `top_height_m` at the bin, so an
-// object that tall standing there would have been seen. The beam descends linearly from the lidar's height
-// at the vehicle origin to the floor at the segment's floor range.
-bool SeenAtHeight(const VirtualScan& scan, int segment, int bin, float top_height_m,
+// True when the lowest beam of `scan` that reached the bin passed below `top_height_m` there, so an object
+// that tall standing there would have been seen. Beams descend linearly from the lidar's height at the vehicle
+// origin; the lowest reaches the floor at the segment's floor range (the near blind zone), and `with_shadows`
+// none that reached the bin descended faster than one passing over the objects nearer in the segment
+// (VirtualScan::Shadow).
+bool SeenAtHeight(const VirtualScan& scan, int segment, int bin, float top_height_m, bool with_shadows,
                   const DifferencingOptions& options) {
   if (!(options.lidar_height_m > 0.0)) return true;
-  const double floor_range_m = scan.floor_range_m(segment);
-  if (!std::isfinite(floor_range_m)) return true;
   // The nearest range the tolerance allows: the bin is "seen" only if the beam was low enough there too.
-  const double range_m = std::max(0, bin - options.tolerance_bins) * scan.bin_size_m();
-  if (range_m >= floor_range_m) return true;
-  return top_height_m >= options.lidar_height_m * (1.0 - range_m / floor_range_m) + kBlindZoneHeightMarginM;
+  const int near_bin = std::max(0, bin - options.tolerance_bins);
+  const double range_m = near_bin * scan.bin_size_m();
+  const double floor_range_m = scan.floor_range_m(segment);
+  // The steepest descent of a beam that reached the bin, metres per metre of range.
+  double descent = std::isfinite(floor_range_m) && floor_range_m > 0.0 ? options.lidar_height_m / floor_range_m
+                                                                       : std::numeric_limits<double>::infinity();
+  if (with_shadows) {
+    for (const VirtualScan::Shadow* shadow = scan.shadows_begin(segment); shadow != scan.shadows_end(segment);
+         ++shadow) {
+      if (shadow->nearest_bin < near_bin) descent = std::min(descent, static_cast<double>(shadow->descent));
+    }
+  }
+  if (!std::isfinite(descent)) return true;
+  const double lowest_beam_m = options.lidar_height_m - descent * range_m;
+  if (lowest_beam_m <= 0.0) return true;
+  return top_height_m >= lowest_beam_m + kBlindZoneHeightMarginM;
 }
 
 // Compares the marked bins of `from` against `to`. `forward` is true for current-against-previous.
@@ -71,7 +85,8 @@ void CompareMarked(const VirtualScan& from, const Pose2& map_from_from, const Vi
     if (forward) {
       if (here == BinState::kOccupied) {
         if (object >= 0) ++difference->occupied_bins_per_object[object];
-        if (observed_free_there && SeenAtHeight(to, segment, bin, marked.top_height_m, options)) {
+        if (observed_free_there &&
+            SeenAtHeight(to, segment, bin, marked.top_height_m, options.shadow_test, options)) {
           change.type = ChangeType::kNew;
           if (object >= 0) ++difference->new_bins_per_object[object];
           difference->changes.push_back(change);
@@ -110,7 +125,7 @@ bool IsObservedFreeAtHeight(const VirtualScan& scan, const Eigen::Vector2d& poin
   int bin = 0;
   if (!scan.Locate(point_vehicle_m, &segment, &bin)) return false;
   return ObservedFreeBin(scan, segment, bin, options) &&
-         SeenAtHeight(scan, segment, bin, static_cast<float>(height_m), options);
+         SeenAtHeight(scan, segment, bin, static_cast<float>(height_m), /*with_shadows=*/true, options);
 }
 
 int ScanDifference::CountOf(ChangeType type) const {

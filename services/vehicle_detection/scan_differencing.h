@@ -29,6 +29,11 @@
 // segment's floor range (VirtualScan::floor_range_m: the nearest ground return, or nearer where an obstacle
 // return low on the beam shows it reached the floor sooner), which errs towards "seen" for a lidar ahead of
 // the origin.
+// Shadows (with options.shadow_test as well, an addition to the paper): a bin is new only when the previous
+// scan's beams also reached it low enough past the objects nearer in its segment (VirtualScan::Shadow: each
+// object below the lidar hides what stands lower than the line from the lidar over its top). The improved
+// scan marks the bins behind a low object free, so otherwise a lower pallet stack behind it, coming into view
+// as the AGV moves aside, would look as if it had just arrived there.
 // A current object is a dynamic candidate when at least `min_new_bins` of its occupied bins are new and they
 // are at least `min_new_fraction` of them.
 
@@ -72,8 +77,8 @@ bool IsObservedFree(const VirtualScan& scan, const Eigen::Vector2d& point_vehicl
                     const DifferencingOptions& options);
 
 // True when the vehicle-frame point is observed free (IsObservedFree) and, with options.lidar_height_m > 0, the
-// lowest beam there passed below `height_m` (see "The near blind zone" above): an object that tall standing at
-// the point would have been seen.
+// lowest beam that reached it passed below `height_m` (the near blind zone and the shadows above, the shadows
+// whatever options.shadow_test says): an object that tall standing at the point would have been seen.
 bool IsObservedFreeAtHeight(const VirtualScan& scan, const Eigen::Vector2d& point_vehicle_m, double height_m,
                             const DifferencingOptions& options);
 

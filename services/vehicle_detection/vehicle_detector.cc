@@ -294,9 +294,15 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
                                       ? NewestAtLeast(stamp_s, mo.slow_difference_interval_s)
                                       : nullptr;
     if (slow_reference != nullptr && slow_reference != reference) {
+      // Over a second the AGV moves far enough that low static objects (pallet stacks, clutter) show parts
+      // the older scan could not see past the objects in front of them; the shadow test keeps those from
+      // counting as new. The first differencing goes without it: there the far end of a truck driving away
+      // is often its only new bins, and they lie in the shadow the truck itself cast in the reference.
+      DifferencingOptions slow_differencing = options_.differencing;
+      slow_differencing.shadow_test = true;
       absl::StatusOr<ScanDifference> slow_difference =
           DifferenceScans(*slow_reference->virtual_scan, slow_reference->map_from_vehicle, *frame->virtual_scan,
-                          frame->map_from_vehicle, static_cast<int>(frame->objects.size()), options_.differencing);
+                          frame->map_from_vehicle, static_cast<int>(frame->objects.size()), slow_differencing);
       if (!slow_difference.ok()) return slow_difference.status();
       const std::vector<int>& judged = difference->dynamic_candidates;  // ascending
       std::vector<int>& slow_candidates = slow_difference->dynamic_candidates;

@@ -22,8 +22,11 @@ VirtualScan::VirtualScan(const VirtualScanOptions& options, BinState initial_sta
     observed_bins_ = std::move(recycled->observed_bins_);
     floor_range_m_ = std::move(recycled->floor_range_m_);
     marked_bins_ = std::move(recycled->marked_bins_);
+    shadows_ = std::move(recycled->shadows_);
+    shadow_begin_ = std::move(recycled->shadow_begin_);
     segment_directions_ = std::move(recycled->segment_directions_);
     marked_bins_.clear();
+    shadows_.clear();
     segment_directions_.clear();
   }
   const size_t num_cells = static_cast<size_t>(options.num_segments) * options.num_bins;
@@ -32,6 +35,7 @@ VirtualScan::VirtualScan(const VirtualScanOptions& options, BinState initial_sta
   nearest_range_m_.assign(options.num_segments, std::numeric_limits<float>::infinity());
   observed_bins_.assign(options.num_segments, 0);
   floor_range_m_.assign(options.num_segments, std::numeric_limits<float>::infinity());
+  shadow_begin_.assign(options.num_segments + 1, 0);
   segment_directions_.reserve(options.num_segments);
   for (int segment = 0; segment < options.num_segments; ++segment) {
     const double azimuth = SegmentAzimuthRad(segment);
@@ -129,6 +133,7 @@ absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const Gr
     int segment;
     int nearest_bin;  // b_j
     float top_height_m;
+    float shadow_descent;  // the smallest beam descent over the object's returns (Shadow), kNoShadow for none
   };
   struct Span {
     int bmin = kNoBin;
@@ -138,6 +143,8 @@ absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const Gr
   std::vector<Span> spans(objects.size());
   std::vector<int> nearest_of_segment(num_segments, kNoBin);
   std::vector<float> top_of_segment(num_segments, 0.0f);
+  constexpr float kNoShadow = std::numeric_limits<float>::infinity();
+  std::vector<float> descent_of_segment(num_segments, kNoShadow);
   std::vector<int> nearest_object_of_segment(num_segments, -1);
   std::vector<int> touched;
   for (size_t o = 0; o < objects.size(); ++o) {
@@ -151,7 +158,12 @@ absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const Gr
       span.bmax = std::max(span.bmax, bin);
       if (nearest_of_segment[segment] == kNoBin) touched.push_back(segment);
       nearest_of_segment[segment] = std::min(nearest_of_segment[segment], bin);
-      top_of_segment[segment] = std::max(top_of_segment[segment], ground.height_above_ground_m[point]);
+      const float height_m = ground.height_above_ground_m[point];
+      top_of_segment[segment] = std::max(top_of_segment[segment], height_m);
+      if (lidar_height_m > 0.0 && height_m < lidar_height_m && ground.range_m[point] > 0.0f) {
+        descent_of_segment[segment] = std::min(
+            descent_of_segment[segment], static_cast<float>((lidar_height_m - height_m) / ground.range_m[point]));
+      }
       if (ground.range_m[point] < scan.nearest_range_m_[segment]) {
         scan.nearest_range_m_[segment] = ground.range_m[point];
         nearest_object_of_segment[segment] = static_cast<int>(o);
@@ -159,10 +171,33 @@ absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const Gr
     }
     std::sort(touched.begin(), touched.end());
     for (int segment : touched) {
+      // An object reaching the lidar's height in the segment casts no shadow there (see Shadow).
+      const float shadow_descent = top_of_segment[segment] < lidar_height_m ? descent_of_segment[segment] : kNoShadow;
       span.segment_nearest.push_back(
-          SegmentNearest{segment, nearest_of_segment[segment], top_of_segment[segment]});
+          SegmentNearest{segment, nearest_of_segment[segment], top_of_segment[segment], shadow_descent});
       nearest_of_segment[segment] = kNoBin;
       top_of_segment[segment] = 0.0f;
+      descent_of_segment[segment] = kNoShadow;
+    }
+  }
+
+  // The shadows, grouped by segment (a counting sort).
+  for (const Span& span : spans) {
+    for (const SegmentNearest& entry : span.segment_nearest) {
+      if (entry.shadow_descent != kNoShadow) ++scan.shadow_begin_[entry.segment + 1];
+    }
+  }
+  for (int segment = 0; segment < num_segments; ++segment) {
+    scan.shadow_begin_[segment + 1] += scan.shadow_begin_[segment];
+  }
+  scan.shadows_.resize(scan.shadow_begin_[num_segments]);
+  {
+    std::vector<int> next(scan.shadow_begin_.begin(), scan.shadow_begin_.end() - 1);
+    for (const Span& span : spans) {
+      for (const SegmentNearest& entry : span.segment_nearest) {
+        if (entry.shadow_descent == kNoShadow) continue;
+        scan.shadows_[next[entry.segment]++] = Shadow{entry.nearest_bin, entry.shadow_descent};
+      }
     }
   }
 
@@ -193,7 +228,7 @@ absl::StatusOr<VirtualScan> VirtualScan::Build(const PointCloud& cloud, const Gr
   // Per object: free before b_j, occupied at b_j, occluded up to b_max.
   for (size_t o = 0; o < objects.size(); ++o) {
     const Span& span = spans[o];
-    for (const auto& [segment, nearest_bin, top_height_m] : span.segment_nearest) {
+    for (const auto& [segment, nearest_bin, top_height_m, shadow_descent] : span.segment_nearest) {
       for (int bin = span.bmin; bin <= span.bmax; ++bin) {
         const BinState state =
             bin < nearest_bin ? BinState::kFree : (bin == nearest_bin ? BinState::kOccupied : BinState::kOccluded);

@@ -83,6 +83,20 @@ class VirtualScan {
   // beam meets the floor hides the floor there, the nearest ground return is the far end of its shadow, and
   // the modelled beam passes metres too high over the object.
   float floor_range_m(int segment) const { return floor_range_m_[segment]; }
+  // The shadows of the segment's objects (built with a lidar height H > 0; none without one): per object
+  // covering the segment with returns below H only there, its nearest bin and the smallest descent of a beam
+  // from H at the vehicle origin to one of those returns. Objects are taken as solid
+  // below their returns, so a beam that descended faster hit the object, and behind it the lowest beam that
+  // can have passed is at H - slope x range: there the lidar saw only what stands higher (a low pallet stack
+  // hides the floor and the lower stacks behind it, although the improved scan marks those bins free). An
+  // object reaching H in the segment (a rack, a wall, a forklift's mast) casts none there: racks are open
+  // below their beams, and behind a wall nothing was observed anyway (observed_bins).
+  struct Shadow {
+    int32_t nearest_bin;
+    float descent;  // metres of height per metre of range, < lidar height / nearest range
+  };
+  const Shadow* shadows_begin(int segment) const { return shadows_.data() + shadow_begin_[segment]; }
+  const Shadow* shadows_end(int segment) const { return shadows_.data() + shadow_begin_[segment + 1]; }
   // The bins that objects' spans marked (improved) or the nearest object's span (original).
   const std::vector<MarkedBin>& marked_bins() const { return marked_bins_; }
 
@@ -113,6 +127,9 @@ class VirtualScan {
   std::vector<int> observed_bins_;
   std::vector<float> floor_range_m_;
   std::vector<MarkedBin> marked_bins_;
+  // The shadows grouped by segment: segment s owns [shadow_begin_[s], shadow_begin_[s + 1]).
+  std::vector<Shadow> shadows_;
+  std::vector<int> shadow_begin_;
   double segments_per_rad_ = 0.0;
   // Unit vector of each segment's centre azimuth (the cos and sin of SegmentAzimuthRad).
   std::vector<Eigen::Vector2d> segment_directions_;

@@ -338,6 +338,78 @@ TEST(ScanDifferencingTest, TheTopOfALowObjectComingOutOfTheBlindZoneIsNotNew) {
   EXPECT_GE(appeared.new_bins_per_object[box], 5);
 }
 
+// Each object casts its shadow per segment from the return whose beam descends least; one reaching the
+// lidar's height there casts none (a rack is open below its beams), and without a lidar height there are none.
+TEST(VirtualScanTest, ALowObjectCastsAShadowFromItsHighestReturnAndOneReachingTheLidarNone) {
+  constexpr double kLidarHeightM = 2.0;
+  const double azimuth_low = 0.0025;  // Segment 360.
+  const double azimuth_tall = 1.0;
+  Products p;
+  ClusteredObject low;
+  low.point_indices.push_back(AddPoint(&p, 5.05, azimuth_low, PointLabel::kObstacle, 0.5f));
+  low.point_indices.push_back(AddPoint(&p, 5.45, azimuth_low, PointLabel::kObstacle, 1.0f));  // descent 0.183
+  ClusteredObject tall;
+  tall.point_indices.push_back(AddPoint(&p, 8.05, azimuth_tall, PointLabel::kObstacle, 1.0f));
+  tall.point_indices.push_back(AddPoint(&p, 8.05, azimuth_tall, PointLabel::kObstacle, 2.5f));
+  p.objects = {low, tall};
+  const VirtualScan scan = *VirtualScan::Build(p.cloud, p.ground, p.objects, VirtualScanOptions(), kLidarHeightM);
+  const int segment = scan.SegmentOf(azimuth_low);
+  ASSERT_EQ(scan.shadows_end(segment) - scan.shadows_begin(segment), 1);
+  EXPECT_EQ(scan.shadows_begin(segment)->nearest_bin, 25);
+  EXPECT_NEAR(scan.shadows_begin(segment)->descent, (kLidarHeightM - 1.0) / 5.45, 1e-6);
+  const int tall_segment = scan.SegmentOf(azimuth_tall);
+  EXPECT_EQ(scan.shadows_end(tall_segment) - scan.shadows_begin(tall_segment), 0);
+
+  const VirtualScan without_height = *VirtualScan::Build(p.cloud, p.ground, p.objects, VirtualScanOptions());
+  EXPECT_EQ(without_height.shadows_end(segment) - without_height.shadows_begin(segment), 0);
+}
+
+// A low pallet stack hidden behind a taller one comes into view as the AGV moves aside. The earlier scan
+// marked its bins free (the improved scan's rule beyond an object's span) though its beams there passed
+// above the stack's top; the shadow test keeps the stack from looking as if it had just arrived, while a box
+// standing higher than that shadow, really new there, still is new.
+TEST(ScanDifferencingTest, ALowObjectComingOutOfTheShadowOfAnotherIsNotNewWithTheShadowTest) {
+  const testing::LidarSpec lidar;
+  testing::SyntheticScene scene;
+  scene.boxes.push_back(testing::SyntheticBox{Pose2{6.0, 0.0, 0.0}, 0.6, 1.0, 1.2, 0.0});  // Front stack.
+  scene.boxes.push_back(testing::SyntheticBox{Pose2{7.5, 0.0, 0.0}, 0.6, 1.0, 0.8, 0.0});  // Hidden stack.
+  const Pose2 ego_before{0.0, 0.0, 0.0};
+  const Pose2 ego_after{0.0, 4.0, 0.0};
+  const Products before = Process(scene, ego_before, 41);
+  const Products after = Process(scene, ego_after, 42);
+  ASSERT_LT(ObjectOfBox(before, 1), 0) << "the front stack hides the low one at first";
+  const int hidden = ObjectOfBox(after, 1);
+  ASSERT_GE(hidden, 0);
+  const double lidar_height_m = lidar.mount_in_vehicle_m.z();
+  const VirtualScan scan_before =
+      *VirtualScan::Build(before.cloud, before.ground, before.objects, VirtualScanOptions(), lidar_height_m);
+  const VirtualScan scan_after =
+      *VirtualScan::Build(after.cloud, after.ground, after.objects, VirtualScanOptions(), lidar_height_m);
+  const int num_objects = static_cast<int>(after.objects.size());
+  DifferencingOptions blind_zone_only;
+  blind_zone_only.lidar_height_m = lidar_height_m;
+  const ScanDifference phantom =
+      *DifferenceScans(scan_before, ego_before, scan_after, ego_after, num_objects, blind_zone_only);
+  EXPECT_GE(phantom.new_bins_per_object[hidden], blind_zone_only.min_new_bins)
+      << "the effect the test removes must be there without it";
+  DifferencingOptions with_shadows = blind_zone_only;
+  with_shadows.shadow_test = true;
+  const ScanDifference difference =
+      *DifferenceScans(scan_before, ego_before, scan_after, ego_after, num_objects, with_shadows);
+  EXPECT_EQ(difference.new_bins_per_object[hidden], 0);
+
+  testing::SyntheticScene arrived = scene;
+  arrived.boxes[1].height_m = 1.8;  // Above the front stack's shadow there (1.13 m at 7 m).
+  const Products with_box = Process(arrived, ego_after, 43);
+  const int box = ObjectOfBox(with_box, 1);
+  ASSERT_GE(box, 0);
+  const VirtualScan scan_with_box =
+      *VirtualScan::Build(with_box.cloud, with_box.ground, with_box.objects, VirtualScanOptions(), lidar_height_m);
+  const ScanDifference appeared = *DifferenceScans(scan_before, ego_before, scan_with_box, ego_after,
+                                                   static_cast<int>(with_box.objects.size()), with_shadows);
+  EXPECT_GE(appeared.new_bins_per_object[box], with_shadows.min_new_bins);
+}
+
 TEST(ScanDifferencingTest, RejectsScansOfDifferentGeometry) {
   Products p = HandMade({{5.0, 0.0}});
   VirtualScanOptions coarse;
