@@ -85,15 +85,15 @@ class VirtualScan {
   float floor_range_m(int segment) const { return floor_range_m_[segment]; }
   // The shadows of the segment's objects (built with a lidar height H > 0; none without one): per object
   // covering the segment with returns below H only there, its nearest bin and the smallest descent of a beam
-  // from H at the vehicle origin to one of those returns. Objects are taken as solid
-  // below their returns, so a beam that descended faster hit the object, and behind it the lowest beam that
-  // can have passed is at H - slope x range: there the lidar saw only what stands higher (a low pallet stack
-  // hides the floor and the lower stacks behind it, although the improved scan marks those bins free). An
-  // object reaching H in the segment (a rack, a wall, a forklift's mast) casts none there: racks are open
-  // below their beams, and behind a wall nothing was observed anyway (observed_bins).
+  // from H at the vehicle origin to one of those returns. Objects are taken as solid below their returns, so
+  // a beam that descended faster hit the object, and behind it the lowest beam that can have passed is at
+  // H - descent x range: there the lidar saw only what stands higher (a low pallet stack hides the floor and
+  // the lower stacks behind it, although the improved scan marks those bins free). An object reaching H in the
+  // segment (a rack, a wall, a forklift's mast) casts none there: racks are open below their beams, and behind
+  // a wall nothing was observed anyway (observed_bins). In no particular order within a segment.
   struct Shadow {
     int32_t nearest_bin;
-    float descent;  // metres of height per metre of range, < lidar height / nearest range
+    float descent;  // (H - h) / r of the object's return that descends least, metres per metre
   };
   const Shadow* shadows_begin(int segment) const { return shadows_.data() + shadow_begin_[segment]; }
   const Shadow* shadows_end(int segment) const { return shadows_.data() + shadow_begin_[segment + 1]; }
