@@ -32,6 +32,20 @@ int ObjectOfBox(const Products& p, int box) {
   return -1;
 }
 
+// The new bins of the object on synthetic box `box` when `scene`, scanned from `ego` (with `seed`), is
+// differenced against `before`, taken from `ego_before`; -1 when no object lies on the box.
+int NewBinsOfBox(const testing::SyntheticScene& scene, const Pose2& ego, uint64_t seed, int box,
+                 const VirtualScan& before, const Pose2& ego_before, const DifferencingOptions& options,
+                 double lidar_height_m) {
+  const Products p = Process(scene, ego, seed);
+  const int object = ObjectOfBox(p, box);
+  if (object < 0) return -1;
+  const VirtualScan scan = *VirtualScan::Build(p.cloud, p.ground, p.objects, VirtualScanOptions(), lidar_height_m);
+  const ScanDifference difference =
+      *DifferenceScans(before, ego_before, scan, ego, static_cast<int>(p.objects.size()), options);
+  return difference.new_bins_per_object[object];
+}
+
 // A hand-made object: points at the given (range, azimuth) pairs.
 // Appends one point at (range, azimuth) with its ground-segmentation label and height; returns its index.
 int AddPoint(Products* p, double range, double azimuth, PointLabel label, float height_m) {
@@ -328,14 +342,7 @@ TEST(ScanDifferencingTest, TheTopOfALowObjectComingOutOfTheBlindZoneIsNotNew) {
 
   testing::SyntheticScene arrived = scene;
   arrived.boxes.push_back(testing::SyntheticBox{Pose2{-2.0, -2.5, 0.0}, 2.4, 1.1, 2.0, 0.0});  // Tall box.
-  const Products with_box = Process(arrived, ego_after, 33);
-  const int box = ObjectOfBox(with_box, 1);
-  ASSERT_GE(box, 0);
-  const VirtualScan scan_with_box =
-      *VirtualScan::Build(with_box.cloud, with_box.ground, with_box.objects, VirtualScanOptions());
-  const ScanDifference appeared = *DifferenceScans(scan_before, ego_before, scan_with_box, ego_after,
-                                                   static_cast<int>(with_box.objects.size()), with_test);
-  EXPECT_GE(appeared.new_bins_per_object[box], 5);
+  EXPECT_GE(NewBinsOfBox(arrived, ego_after, 33, 1, scan_before, ego_before, with_test, 0.0), 5);
 }
 
 // Each object casts its shadow per segment from the return whose beam descends least; one reaching the
@@ -400,14 +407,8 @@ TEST(ScanDifferencingTest, ALowObjectComingOutOfTheShadowOfAnotherIsNotNewWithTh
 
   testing::SyntheticScene arrived = scene;
   arrived.boxes[1].height_m = 1.8;  // Above the front stack's shadow there (1.13 m at 7 m).
-  const Products with_box = Process(arrived, ego_after, 43);
-  const int box = ObjectOfBox(with_box, 1);
-  ASSERT_GE(box, 0);
-  const VirtualScan scan_with_box =
-      *VirtualScan::Build(with_box.cloud, with_box.ground, with_box.objects, VirtualScanOptions(), lidar_height_m);
-  const ScanDifference appeared = *DifferenceScans(scan_before, ego_before, scan_with_box, ego_after,
-                                                   static_cast<int>(with_box.objects.size()), with_shadows);
-  EXPECT_GE(appeared.new_bins_per_object[box], with_shadows.min_new_bins);
+  EXPECT_GE(NewBinsOfBox(arrived, ego_after, 43, 1, scan_before, ego_before, with_shadows, lidar_height_m),
+            with_shadows.min_new_bins);
 }
 
 TEST(ScanDifferencingTest, RejectsScansOfDifferentGeometry) {
