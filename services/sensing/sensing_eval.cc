@@ -294,7 +294,7 @@ int RunSensingEval(const eval::EvalArgs& args) {
   const auto frames_flag = args.GetInt("frames", 150);
   const auto points_flag = args.GetInt("points", 2 * 64 * 1024);
   const auto subscribers_flag = args.GetInt("subscribers", 3);
-  const auto seed_flag = args.GetInt("seed", 1);
+  const auto seed_flag = args.GetSeed("seed", 1);
   const auto rounds_flag = args.GetInt("rounds", 3);
   const bool json = args.GetBool("json");
   for (const absl::Status& status :

@@ -66,7 +66,7 @@ int Fail(const std::string& message) {
 }
 
 int RunSimEval(const eval::EvalArgs& args) {
-  auto seed = args.GetInt("seed", 1);
+  auto seed = args.GetSeed("seed", 1);
   auto frames_wanted = args.GetInt("frames", 20);
   auto agvs = args.GetInt("agvs", 1);
   const std::string dump = args.GetString("dump", "");
@@ -77,7 +77,6 @@ int RunSimEval(const eval::EvalArgs& args) {
     if (!s.ok()) return Fail(std::string(s.message()));
   }
   if (absl::Status s = args.Finish(); !s.ok()) return Fail(std::string(s.message()));
-  if (*seed < 0) return Fail("--seed must be >= 0");
   if (*frames_wanted < 1 || *frames_wanted > kMaxFrames) return Fail(absl::StrCat("--frames must be in [1, ", kMaxFrames, "]"));
   if (!(*start_s >= 0.0 && *start_s <= kMaxStartS)) return Fail(absl::StrCat("--start-s must be in [0, ", kMaxStartS, "]"));
   if (*agvs < 1 || *agvs > kMaxAgvs) return Fail(absl::StrCat("--agvs must be in [1, ", kMaxAgvs, "]"));

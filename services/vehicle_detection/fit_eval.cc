@@ -25,7 +25,7 @@ int RunFitEval(const eval::EvalArgs& args) {
   const auto length = args.GetDouble("length", options.detector.model.length_m);
   const auto width = args.GetDouble("width", options.detector.model.width_m);
   const auto sensor_height = args.GetDouble("sensor-height", options.sensor_height_m);
-  const auto seed = args.GetInt("seed", static_cast<int64_t>(options.detector.seed));
+  const auto seed = args.GetSeed("seed", static_cast<int64_t>(options.detector.seed));
   const bool json = args.GetBool("json");
   for (const absl::Status& status : {fields.status(), length.status(), width.status(), sensor_height.status(),
                                      seed.status(), args.Finish()}) {

@@ -163,7 +163,7 @@ int Fail(const absl::Status& status) {
 }
 
 int RunVehiclesEval(const eval::EvalArgs& args) {
-  const absl::StatusOr<int64_t> seed = args.GetInt("seed", 1);
+  const absl::StatusOr<int64_t> seed = args.GetSeed("seed", 1);
   const std::string scenario_name = args.GetString("scenario", "open");
   const std::string virtual_scan = args.GetString("virtual-scan", "improved");
   const absl::StatusOr<int64_t> scans = args.GetInt("scans", kDefaultScans);

@@ -56,6 +56,14 @@ absl::StatusOr<double> EvalArgs::GetDouble(const std::string& name, double defau
   return value;
 }
 
+absl::StatusOr<int64_t> EvalArgs::GetSeed(const std::string& name, int64_t default_value) const {
+  const absl::StatusOr<int64_t> value = GetInt(name, default_value);
+  if (value.ok() && *value < 0) {
+    return absl::InvalidArgumentError(absl::StrCat("--", name, " must be a whole number >= 0, got ", *value));
+  }
+  return value;
+}
+
 bool EvalArgs::GetBool(const std::string& name) const {
   asked_.insert(name);
   const auto it = values_.find(name);

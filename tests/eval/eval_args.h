@@ -24,6 +24,8 @@ class EvalArgs {
   // The value, or INVALID_ARGUMENT naming the flag when it does not parse.
   absl::StatusOr<int64_t> GetInt(const std::string& name, int64_t default_value) const;
   absl::StatusOr<double> GetDouble(const std::string& name, double default_value) const;
+  // A random seed: a whole number >= 0 (it becomes a uint64_t), or INVALID_ARGUMENT naming the flag.
+  absl::StatusOr<int64_t> GetSeed(const std::string& name, int64_t default_value) const;
   // True for a bare `--name` and for the values true / 1, false for false / 0 and when absent. Any other
   // value (as in `--details 41`, where 41 was meant for another flag) is remembered and Finish() rejects it.
   bool GetBool(const std::string& name) const;

@@ -40,6 +40,16 @@ TEST(EvalArgsTest, AFlagNobodyAskedForIsNamed) {
   EXPECT_NE(finished.message().find("--sead"), std::string::npos) << finished;
 }
 
+TEST(EvalArgsTest, ASeedMustBeAWholeNumberNotBelowZero) {
+  const absl::StatusOr<EvalArgs> args = ParseAll({"--seed", "-3", "--other-seed", "x"});
+  ASSERT_TRUE(args.ok());
+  const absl::StatusOr<int64_t> negative = args->GetSeed("seed", 1);
+  EXPECT_EQ(negative.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(negative.status().message().find("--seed"), std::string::npos) << negative.status();
+  EXPECT_EQ(args->GetSeed("other-seed", 1).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(*args->GetSeed("absent-seed", 7), 7);
+}
+
 // A value after a switch was meant for something else; taking it as "true" would hide the mistake.
 TEST(EvalArgsTest, ASwitchGivenAValueThatIsNoBooleanIsRefused) {
   const absl::StatusOr<EvalArgs> args = ParseAll({"--json", "--details", "41"});

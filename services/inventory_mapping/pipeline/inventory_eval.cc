@@ -480,7 +480,7 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
 
 absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
   EvalConfig config;
-  const auto seed = args.GetInt("seed", 101);
+  const auto seed = args.GetSeed("seed", 101);
   const auto agvs = args.GetInt("agvs", 1);
   const auto tt = args.GetDouble("tt", 0.3);
   const auto td = args.GetDouble("td", 0.5);

@@ -55,7 +55,7 @@ nlohmann::json MeanOfReached(const std::vector<std::optional<double>>& values) {
 }
 
 int RunExploreEval(const eval::EvalArgs& args) {
-  auto seed = args.GetInt("seed", 1);
+  auto seed = args.GetSeed("seed", 1);
   auto seeds = args.GetInt("seeds", 1);
   auto minutes = args.GetDouble("minutes", 10.0);
   auto period = args.GetDouble("sample-period-s", 10.0);
@@ -74,7 +74,7 @@ int RunExploreEval(const eval::EvalArgs& args) {
       return 2;
     }
   }
-  if (*seed < 0 || *seeds < 1 || *seed + *seeds > static_cast<int64_t>(kFirstTrainingWarehouseSeed)) {
+  if (*seeds < 1 || *seed + *seeds > static_cast<int64_t>(kFirstTrainingWarehouseSeed)) {
     std::cerr << "explore: evaluation warehouses must be in [0, " << kFirstTrainingWarehouseSeed
               << ") (training uses the seeds above), got --seed " << *seed << " --seeds " << *seeds << "\n";
     return 2;
