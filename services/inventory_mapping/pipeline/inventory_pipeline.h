@@ -36,7 +36,7 @@ enum class TrackCloudSource {
   // One point per visible lidar return in the crop (ReturnsInCrop): about 12 times fewer points, so the map
   // update costs about a tenth; the map creator's point-count thresholds (min_points, min_inliers) then count
   // returns. Not the default: on the tuning seeds it gave more recall but less precision and more double
-  // counts (map/README.md).
+  // counts (docs/inventory_map_history.md, "The returns as the track's cloud").
   kVisibleReturns,
 };
 
