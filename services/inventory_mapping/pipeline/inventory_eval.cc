@@ -10,6 +10,7 @@
 //                           [--min-face-size M] [--max-face-size M] [--plane-fit-attempts N]   (face fitting)
 //                           [--min-object-depth M] [--opposite-faces 0|1]   (one box seen on two faces)
 //                           [--track-cloud pixels|returns] [--min-points N]   (a track's point cloud)
+//                           [--sor-mean-k N] [--sor-stddev-multiplier F]   (Statistical Outlier Removal)
 //                           [--map-out FILE]   (the final map and the truth, matched, as JSON, with each
 //                                               truth box's track outcomes and uncertainty reasons)
 //
@@ -75,6 +76,8 @@ struct EvalConfig {
   double opposite_faces = std::nan("");      // MapCreatorOptions::merge_opposite_faces override (0 or 1)
   std::string track_cloud = "pixels";    // "pixels" or "returns" (PipelineOptions::track_cloud)
   double min_points = std::nan("");          // MapCreatorOptions::min_points override
+  double sor_mean_k = std::nan("");          // MapCreatorOptions::sor_mean_k override
+  double sor_stddev_multiplier = std::nan("");  // MapCreatorOptions::sor_stddev_multiplier override
   std::string nav = "route";   // "route" or "explore"
   std::string policy = "rl";   // the exploration policy of --nav explore
   double seconds = 0;  // 0: one pass of the sweep route
@@ -199,6 +202,8 @@ absl::StatusOr<PipelineOptions> BuildPipelineOptions(const EvalConfig& config) {
   if (!std::isnan(config.opposite_faces)) options.map.merge_opposite_faces = config.opposite_faces != 0.0;
   if (!std::isnan(config.plane_fit_attempts)) options.map.plane_fit_attempts = static_cast<int>(config.plane_fit_attempts);
   if (!std::isnan(config.min_points)) options.map.min_points = static_cast<int>(config.min_points);
+  if (!std::isnan(config.sor_mean_k)) options.map.sor_mean_k = static_cast<int>(config.sor_mean_k);
+  if (!std::isnan(config.sor_stddev_multiplier)) options.map.sor_stddev_multiplier = config.sor_stddev_multiplier;
   if (config.track_cloud == "returns") {
     options.track_cloud = TrackCloudSource::kVisibleReturns;
   } else if (config.track_cloud != "pixels") {
@@ -512,7 +517,9 @@ absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
                                                        {"plane-fit-attempts", &config.plane_fit_attempts},
                                                        {"min-object-depth", &config.min_object_depth_m},
                                                        {"opposite-faces", &config.opposite_faces},
-                                                       {"min-points", &config.min_points}};
+                                                       {"min-points", &config.min_points},
+                                                       {"sor-mean-k", &config.sor_mean_k},
+                                                       {"sor-stddev-multiplier", &config.sor_stddev_multiplier}};
   for (const auto& [flag, value] : overrides) {
     const absl::StatusOr<double> parsed = args.GetDouble(flag, std::nan(""));
     if (!parsed.ok()) return parsed.status();

@@ -88,6 +88,9 @@ TEST(InventoryEvalTest, BadFlagsExitWithTwoAndSayWhy) {
   const EvalProcessResult bad_min_points = RunEval("--frames 5 --min-points 1 --json", true);
   EXPECT_EQ(bad_min_points.exit_code, 2);
   EXPECT_THAT(bad_min_points.output, ::testing::HasSubstr("min_points"));
+  const EvalProcessResult bad_sor = RunEval("--frames 5 --sor-stddev-multiplier 0 --json", true);
+  EXPECT_EQ(bad_sor.exit_code, 2);
+  EXPECT_THAT(bad_sor.output, ::testing::HasSubstr("sor_stddev_multiplier"));
 }
 
 // Counting while the exploration policy drives (the navigation controller in the loop): 20 simulated seconds.
