@@ -11,7 +11,8 @@
 #   OUT_DIR/transcripts.tsv        `wav_path<TAB>words said`, for acoustic adaptation (adapt/train_map.sh)
 #
 # Splits (voices never overlap between tune and test, nor do the distractors):
-#   tune   voices en-us, en-gb, en-us+f3, en-gb+m3; speeds 140 and 175 wpm; the tune distractors.
+#   tune   voices en-us, en-gb, en-us+f3, en-gb+m3; speeds 140 and 175 wpm; the tune distractors, among them
+#          words one phone from a one-word command (top, salt, lift, light, candle, ignore, ...).
 #          Use it to choose thresholds.
 #   test   voices en-gb-scotland, en-029, en-us-nyc, en-gb-x-rp+f4, en-gb-x-gbclan+m7; speeds 130 and 185 wpm;
 #          the test distractors (bed, marvin, sheila, happy, ...). Use it to report figures.
@@ -118,6 +119,19 @@ where did I put my coffee
 let us have lunch at noon
 can you hear me
 this pallet is very heavy
+shop
+top
+salt
+fault
+lift
+theft
+light
+night
+coward
+candle
+castle
+ignore
+explode
 EOF
 )
 distractors_test=$(cat <<'EOF'
