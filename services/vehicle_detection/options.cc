@@ -38,6 +38,16 @@ absl::Status CheckPositiveInt(const std::string& name, int value, int high) {
 
 }  // namespace
 
+std::vector<KeepOutZone> KeepOutZonesOutsideFloor(const Eigen::Vector2d& floor_min_m, const Eigen::Vector2d& floor_max_m) {
+  const Eigen::Vector2d size = floor_max_m - floor_min_m;
+  const Eigen::Vector2d centre = 0.5 * (floor_min_m + floor_max_m);
+  const double depth = kOutsideFloorDepthM;
+  return {KeepOutZone{Pose2{centre.x(), floor_min_m.y() - 0.5 * depth, 0.0}, size.x() + 2.0 * depth, depth},
+          KeepOutZone{Pose2{centre.x(), floor_max_m.y() + 0.5 * depth, 0.0}, size.x() + 2.0 * depth, depth},
+          KeepOutZone{Pose2{floor_min_m.x() - 0.5 * depth, centre.y(), 0.0}, depth, size.y()},
+          KeepOutZone{Pose2{floor_max_m.x() + 0.5 * depth, centre.y(), 0.0}, depth, size.y()}};
+}
+
 DetectorOptions WarehouseForkliftOptions() {
   DetectorOptions options;
   // The part of a warehouse truck the lidar sees: above the ground threshold, so without a forklift's forks.

@@ -159,6 +159,12 @@ struct KeepOutZone {
   double width_m = 0.0;
 };
 
+// Keep-out zones covering everything outside the floor rectangle [floor_min_m, floor_max_m] (map frame) out to
+// kOutsideFloorDepthM beyond it: the walls and what lies past them, where no vehicle's centre can be. Each
+// side's zone reaches past the corners, so every point outside the rectangle (within that depth) lies in one.
+inline constexpr double kOutsideFloorDepthM = 10.0;
+std::vector<KeepOutZone> KeepOutZonesOutsideFloor(const Eigen::Vector2d& floor_min_m, const Eigen::Vector2d& floor_max_m);
+
 struct DetectorOptions {
   GroundSegmentationOptions ground;
   ClusteringOptions clustering;

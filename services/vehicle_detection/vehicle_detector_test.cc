@@ -7,6 +7,7 @@
 
 #include "gtest/gtest.h"
 #include "services/vehicle_detection/synthetic_scan.h"
+#include "services/vehicle_detection/track_duplicates.h"
 
 namespace rackscan::vehicle_detection {
 namespace {
@@ -250,6 +251,32 @@ TEST(VehicleDetectorTest, NoVehicleIsReportedWithItsCentreInAKeepOutZone) {
   DetectorOptions bad = RoadCarOptions();
   bad.keep_out_zones.push_back(KeepOutZone{Pose2{0.0, 0.0, 0.0}, 0.0, 1.0});
   EXPECT_EQ(VehicleDetector::Create(bad).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+// The floor's outside as keep-out zones: every point beyond a wall or a corner (within the zones' depth) lies in
+// exactly one or two of them, no point on the floor in any.
+TEST(VehicleDetectorTest, TheZonesOutsideTheFloorCoverEverythingBeyondItsEdgesAndNothingOnIt) {
+  const Eigen::Vector2d floor_min(0.0, 0.0);
+  const Eigen::Vector2d floor_max(24.8, 17.8);
+  const std::vector<KeepOutZone> zones = KeepOutZonesOutsideFloor(floor_min, floor_max);
+  const auto zones_holding = [&zones](const Eigen::Vector2d& point) {
+    int holding = 0;
+    for (const KeepOutZone& zone : zones) {
+      if (InsideRectangle(zone.center_map, 0.5 * zone.length_m, 0.5 * zone.width_m, point)) ++holding;
+    }
+    return holding;
+  };
+  for (const Eigen::Vector2d& on_floor :
+       {Eigen::Vector2d(0.05, 0.05), Eigen::Vector2d(12.4, 8.9), Eigen::Vector2d(24.75, 17.75),
+        Eigen::Vector2d(0.05, 17.75), Eigen::Vector2d(24.75, 0.05)}) {
+    EXPECT_EQ(zones_holding(on_floor), 0) << on_floor.transpose();
+  }
+  for (const Eigen::Vector2d& outside :
+       {Eigen::Vector2d(-0.1, 8.0), Eigen::Vector2d(25.2, 13.1), Eigen::Vector2d(10.8, 18.3),
+        Eigen::Vector2d(12.0, -0.3), Eigen::Vector2d(-2.0, -2.0), Eigen::Vector2d(30.0, 20.0),
+        Eigen::Vector2d(24.8 + kOutsideFloorDepthM - 0.1, 17.8 + kOutsideFloorDepthM - 0.1)}) {
+    EXPECT_GE(zones_holding(outside), 1) << outside.transpose();
+  }
 }
 
 TEST(VehicleDetectorTest, OriginalVirtualScanLosesAVehicleHiddenBehindALowerObject) {

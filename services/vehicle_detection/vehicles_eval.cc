@@ -1,7 +1,8 @@
 // rackscan-eval vehicles --seed S --scenario open|occluded|crowded [--virtual-scan improved|original]
-//   [--scans N] [--keep-out none|racks] [--details] [--trace-dir DIR] --json
+//   [--scans N] [--keep-out none|racks|layout] [--details] [--trace-dir DIR] --json
 // (--details: false_positive_details and miss_details, what lay near each false positive and each miss, and
-// true_positive_details, each match's errors and the kind of vehicle it matched)
+// true_positive_details, each match's errors and the kind of vehicle it matched; --keep-out: the static map's
+// zones the detector gets, racks the rack footprints, layout those and the outside of the floor, the walls)
 //
 // Runs the simulator library in process (services/simulator/simulator.h) and the vehicle detector on every
 // lidar frame of agv-1, and scores the detections against the simulator's ground truth of every other moving
@@ -209,14 +210,21 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   detector_options.seed = static_cast<uint64_t>(*seed);
   if (*vehicle_length_m != 0.0) detector_options.model.length_m = *vehicle_length_m;
   if (*vehicle_width_m != 0.0) detector_options.model.width_m = *vehicle_width_m;
-  if (keep_out == "racks") {
+  if (keep_out == "racks" || keep_out == "layout") {
     for (const sim::RackRow& rack : (*simulator)->warehouse().racks) {
       detector_options.keep_out_zones.push_back(KeepOutZone{
           Pose2{rack.footprint.center_m.x(), rack.footprint.center_m.y(), rack.footprint.yaw_rad},
           rack.footprint.size_m.x(), rack.footprint.size_m.y()});
     }
   } else if (keep_out != "none") {
-    return Fail(absl::InvalidArgumentError("--keep-out must be racks or none; got '" + keep_out + "'"));
+    return Fail(absl::InvalidArgumentError("--keep-out must be layout, racks or none; got '" + keep_out + "'"));
+  }
+  if (keep_out == "layout") {
+    const Eigen::Vector2d& floor_min = (*simulator)->warehouse().static_scene.floor_min_m;
+    const Eigen::Vector2d& floor_max = (*simulator)->warehouse().static_scene.floor_max_m;
+    for (const KeepOutZone& wall : KeepOutZonesOutsideFloor(floor_min, floor_max)) {
+      detector_options.keep_out_zones.push_back(wall);
+    }
   }
   auto detector = VehicleDetector::Create(detector_options);
   if (!detector.ok()) return Fail(detector.status());

@@ -86,6 +86,20 @@ TEST(VehiclesEvalTest, AnUnknownScenarioFails) {
   EXPECT_THAT(run.output, HasSubstr("rush-hour"));
 }
 
+TEST(VehiclesEvalTest, TheKeepOutModeIsOneOfLayoutRacksOrNone) {
+  ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
+  const eval::EvalProcessResult layout =
+      eval::RunEvalProcess("vehicles", "--seed 1 --scenario open --scans 3 --keep-out layout --json",
+                           /*with_stderr=*/false);
+  ASSERT_EQ(layout.exit_code, 0) << layout.output;
+  EXPECT_THAT(layout.output, HasSubstr("\"keep_out\":\"layout\""));
+  const eval::EvalProcessResult walls =
+      eval::RunEvalProcess("vehicles", "--seed 1 --scenario open --scans 3 --keep-out walls --json",
+                           /*with_stderr=*/true);
+  EXPECT_NE(walls.exit_code, 0);
+  EXPECT_THAT(walls.output, HasSubstr("--keep-out must be layout, racks or none; got 'walls'"));
+}
+
 TEST(VehiclesEvalTest, AModelSizeTheDetectorRefusesFailsNamingTheField) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
   const eval::EvalProcessResult negative =
