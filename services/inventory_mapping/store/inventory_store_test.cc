@@ -668,6 +668,15 @@ TEST(WarehouseLayoutTest, ParsesTheSimulatorLayoutFormat) {
   ASSERT_EQ(layout->racks.size(), 1u);
   EXPECT_EQ(layout->racks[0].rack, "A01-R01");
   EXPECT_DOUBLE_EQ(layout->racks[0].footprint.size_m.x(), 10.8);
+  EXPECT_FALSE(layout->has_floor);
+
+  std::string floored = json;
+  floored.insert(1, R"("floor": {"min_m": [0, 0], "max_m": [24.8, 17.8]}, )");
+  absl::StatusOr<WarehouseLayout> with_floor = ParseLayoutJson(floored);
+  ASSERT_TRUE(with_floor.ok()) << with_floor.status();
+  EXPECT_TRUE(with_floor->has_floor);
+  EXPECT_DOUBLE_EQ(with_floor->floor_max_m.x(), 24.8);
+  EXPECT_DOUBLE_EQ(with_floor->floor_max_m.y(), 17.8);
 }
 
 TEST(WarehouseLayoutTest, RejectsMalformedLayoutsNamingTheEntry) {
@@ -680,6 +689,10 @@ TEST(WarehouseLayoutTest, RejectsMalformedLayoutsNamingTheEntry) {
       {R"({"locations": [{"code": "A-1", "cuboid": {"center": [0,0,0], "size": [1,-1,1]}}]})", "positive"},
       {R"({"locations": [{"code": "A-1", "cuboid": {"center": [0,0,0], "size": [1,1,1]}},
                          {"code": "A-1", "cuboid": {"center": [0,0,0], "size": [1,1,1]}}]})", "more than once"},
+      {R"({"floor": {"min_m": [0, 0], "max_m": [0, 5]},
+           "locations": [{"code": "A-1", "cuboid": {"center": [0,0,0], "size": [1,1,1]}}]})", "'floor'"},
+      {R"({"floor": {"min_m": [0, 0]},
+           "locations": [{"code": "A-1", "cuboid": {"center": [0,0,0], "size": [1,1,1]}}]})", "'floor'"},
   };
   for (const auto& [json, message] : cases) {
     absl::StatusOr<WarehouseLayout> layout = ParseLayoutJson(json);

@@ -117,6 +117,11 @@ struct WarehouseLayout {
   std::string warehouse;
   std::vector<LayoutRack> racks;
   std::vector<LayoutLocation> locations;
+  // The floor rectangle, world frame, metres, when the layout gives one (the simulator's does): outside it
+  // are the walls. has_floor false: not given.
+  bool has_floor = false;
+  Eigen::Vector2d floor_min_m = Eigen::Vector2d::Zero();
+  Eigen::Vector2d floor_max_m = Eigen::Vector2d::Zero();
 };
 
 struct ItemCount {

@@ -206,6 +206,23 @@ absl::StatusOr<WarehouseLayout> ParseLayoutJson(absl::string_view json_text) {
       layout.racks.push_back(std::move(rack));
     }
   }
+  if (root.contains("floor")) {
+    const Json& floor = root.at("floor");
+    const auto corner = [&floor](const char* key, Eigen::Vector2d* out) {
+      if (!floor.is_object() || !floor.contains(key) || !floor.at(key).is_array() || floor.at(key).size() != 2 ||
+          !floor.at(key)[0].is_number() || !floor.at(key)[1].is_number()) {
+        return false;
+      }
+      *out = Eigen::Vector2d(floor.at(key)[0].get<double>(), floor.at(key)[1].get<double>());
+      return out->allFinite();
+    };
+    if (!corner("min_m", &layout.floor_min_m) || !corner("max_m", &layout.floor_max_m) ||
+        !(layout.floor_min_m.array() < layout.floor_max_m.array()).all()) {
+      return absl::InvalidArgumentError(
+          "'floor' must be {\"min_m\": [x, y], \"max_m\": [x, y]} with finite numbers and min below max in x and y");
+    }
+    layout.has_floor = true;
+  }
   absl::Status unique = CheckUniqueLocations(layout);
   if (!unique.ok()) return unique;
   return layout;

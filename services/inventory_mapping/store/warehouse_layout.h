@@ -11,7 +11,8 @@
 //     "warehouse", "rack" and "zone" are optional; a missing rack/zone is derived from the code.
 //  2. JSON, the simulator's layout (services/simulator/world.cc LayoutToJson, "format":
 //     "rackscan.warehouse_layout.v1"): locations[] with "location_code" and "volume" {"center_m", "size_m",
-//     "yaw_rad"}, racks[] with "rack", "front_aisle" and "footprint". Keys "center_m"/"size_m"/"yaw_rad" are
+//     "yaw_rad"}, racks[] with "rack", "front_aisle" and "footprint", and "floor" {"min_m": [x, y], "max_m":
+//     [x, y]}, the floor rectangle (optional in either shape). Keys "center_m"/"size_m"/"yaw_rad" are
 //     accepted in the documented shape too, and "location_code" for "code".
 //  3. CSV with the header `location_code,x,y,z,length,width,height,yaw`; rack and zone are derived.
 // Derivation from a code split at '-': zone = the first part, rack = the first two parts ("A-01-2-3" -> zone

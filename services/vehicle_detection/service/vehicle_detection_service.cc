@@ -77,6 +77,11 @@ absl::StatusOr<std::vector<KeepOutZone>> KeepOutZonesFromLayout(const std::strin
     zones.push_back(KeepOutZone{Pose2{footprint.center_m.x(), footprint.center_m.y(), footprint.yaw_rad},
                                 footprint.size_m.x(), footprint.size_m.y()});
   }
+  if (layout->has_floor) {
+    for (const KeepOutZone& wall : KeepOutZonesOutsideFloor(layout->floor_min_m, layout->floor_max_m)) {
+      zones.push_back(wall);
+    }
+  }
   return zones;
 }
 

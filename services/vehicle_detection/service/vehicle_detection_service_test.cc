@@ -71,6 +71,19 @@ TEST(VehicleDetectionServiceTest, ALayoutsRacksBecomeKeepOutZonesAndABadLayoutIs
   EXPECT_DOUBLE_EQ(detector->keep_out_zones[0].length_m, 10.8);
   EXPECT_DOUBLE_EQ(detector->keep_out_zones[0].width_m, 1.1);
 
+  // With the floor rectangle (the simulator's layout has it) its outside is kept out too: four zones more.
+  const std::string floored_path = dir + "vdet_floored_layout.json";
+  std::ofstream(floored_path) << R"({"format": "rackscan.warehouse_layout.v1", "frame": "map",
+      "floor": {"min_m": [0, 0], "max_m": [24.8, 17.8]},
+      "racks": [{"rack": 1, "front_aisle": 1, "back_aisle": 2,
+                 "footprint": {"center_m": [10, 3, 2.4], "size_m": [10.8, 1.1, 4.8], "yaw_rad": 0.1}}],
+      "locations": [{"location_code": "A01-R01-L1-B01", "aisle": 1, "rack": 1, "level": 1, "bin": 1,
+                     "volume": {"center_m": [5.95, 3, 0.8], "size_m": [2.7, 1.1, 1.5], "yaw_rad": 0}}]})";
+  options.set_layout_path(floored_path);
+  absl::StatusOr<DetectorOptions> floored = ToDetectorOptions(options);
+  ASSERT_TRUE(floored.ok()) << floored.status();
+  EXPECT_EQ(floored->keep_out_zones.size(), 5u);
+
   options.set_layout_path(dir + "no_such_layout.json");
   EXPECT_EQ(ToDetectorOptions(options).status().code(), absl::StatusCode::kNotFound);
   EXPECT_THAT(ResolveServiceOptions(options).status().message(), HasSubstr("no_such_layout.json"));
