@@ -1,5 +1,6 @@
 #include "services/vehicle_detection/track_duplicates.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace rackscan::vehicle_detection {
@@ -16,17 +17,26 @@ std::vector<bool> FindDuplicateTracks(const std::vector<TrackFootprint>& oldest_
   for (size_t i = 0; i < oldest_first.size(); ++i) {
     const TrackFootprint& track = oldest_first[i];
     const Eigen::Vector2d centre(track.pose_map.x_m, track.pose_map.y_m);
-    for (const size_t k : kept) {
+    for (size_t& k : kept) {
       const TrackFootprint& older = oldest_first[k];
-      const Eigen::Vector2d older_centre(older.pose_map.x_m, older.pose_map.y_m);
-      const bool same_motion = track.confirmed && older.confirmed && (centre - older_centre).norm() < 0.5 * length_m &&
+      const bool same_motion = track.confirmed && older.confirmed &&
+                               InsideRectangle(older.pose_map, length_m, width_m, centre) &&
                                (track.velocity_mps - older.velocity_mps).norm() < kSameMotionVelocityMps;
-      if (same_motion || InsideRectangle(older.pose_map, 0.5 * length_m, 0.5 * width_m, centre)) {
+      if (InsideRectangle(older.pose_map, 0.5 * length_m, 0.5 * width_m, centre)) {
         duplicate[i] = true;
         break;
       }
+      if (same_motion) {
+        if (track.support_points > older.support_points) {
+          duplicate[k] = true;
+          k = i;
+        } else {
+          duplicate[i] = true;
+        }
+        break;
+      }
     }
-    if (!duplicate[i]) kept.push_back(i);
+    if (!duplicate[i] && std::find(kept.begin(), kept.end(), i) == kept.end()) kept.push_back(i);
   }
   return duplicate;
 }

@@ -19,17 +19,20 @@ struct TrackFootprint {
   Pose2 pose_map;                                    // rectangle centre and yaw
   Eigen::Vector2d velocity_mps = Eigen::Vector2d::Zero();
   bool confirmed = false;
+  int support_points = 0;  // points on the rectangle in the last fit
 };
 
-// Two confirmed tracks closer than half the model's length whose velocities differ by less than this are one
+// Two confirmed tracks whose rectangles would overlap and whose velocities differ by less than this are one
 // vehicle, m/s.
 constexpr double kSameMotionVelocityMps = 0.3;
 
-// For tracks ordered oldest first: true for each track that duplicates an older track kept before it, which
-// is when its centre lies inside the older one's length_m x width_m rectangle, or when both are confirmed,
-// their centres are less than length_m / 2 apart and their velocities differ by less than
-// kSameMotionVelocityMps (two fits on two parts of one vehicle, e.g. a tugger's cab and its load, that the
-// first test misses because they lie side by side). A duplicate is compared with no later track.
+// For tracks ordered oldest first: true for each track that duplicates another. A track whose centre lies
+// inside the length_m x width_m rectangle of an older track kept before it is the duplicate. Two confirmed
+// tracks whose velocities differ by less than kSameMotionVelocityMps, the younger's centre within the older's
+// rectangle grown to 2 length_m x 2 width_m (two vehicles of the model's size that close would overlap), are
+// two fits on two parts of one vehicle (a tugger's cab and its load side by side, a forklift's body and its
+// load one behind the other): the one with fewer support points is the duplicate, the older on a tie. A
+// duplicate is compared with no later track.
 std::vector<bool> FindDuplicateTracks(const std::vector<TrackFootprint>& oldest_first, double length_m,
                                       double width_m);
 

@@ -482,7 +482,7 @@ void VehicleDetector::UpdateTracks(const Frame& current, const Frame* evidence_r
   std::sort(kept.begin(), kept.end(), [](const Track& a, const Track& b) { return a.id < b.id; });
   std::vector<TrackFootprint> footprints;
   footprints.reserve(kept.size());
-  for (const Track& track : kept) footprints.push_back({track.pose_map, track.velocity_mps, track.confirmed});
+  for (const Track& track : kept) footprints.push_back({track.pose_map, track.velocity_mps, track.confirmed, track.support_points});
   const std::vector<bool> duplicate = FindDuplicateTracks(footprints, m.length_m, m.width_m);
   std::vector<Track> unique;
   for (size_t i = 0; i < kept.size(); ++i) {
