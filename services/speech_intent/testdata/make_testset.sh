@@ -12,7 +12,7 @@
 #
 # Splits (voices never overlap between tune and test, nor do the distractors):
 #   tune   voices en-us, en-gb, en-us+f3, en-gb+m3; speeds 140 and 175 wpm; the tune distractors, among them
-#          words one phone from a one-word command (top, salt, lift, light, candle, ignore, ...).
+#          near neighbours of the one-word commands (top, salt, lift, light, candle, ignore, ...).
 #          Use it to choose thresholds.
 #   test   voices en-gb-scotland, en-029, en-us-nyc, en-gb-x-rp+f4, en-gb-x-gbclan+m7; speeds 130 and 185 wpm;
 #          the test distractors (bed, marvin, sheila, happy, ...). Use it to report figures.
