@@ -1,6 +1,5 @@
 #include "services/vehicle_detection/track_duplicates.h"
 
-#include <algorithm>
 #include <cmath>
 
 namespace rackscan::vehicle_detection {
@@ -17,6 +16,7 @@ std::vector<bool> FindDuplicateTracks(const std::vector<TrackFootprint>& oldest_
   for (size_t i = 0; i < oldest_first.size(); ++i) {
     const TrackFootprint& track = oldest_first[i];
     const Eigen::Vector2d centre(track.pose_map.x_m, track.pose_map.y_m);
+    bool took_older_place = false;
     for (size_t& k : kept) {
       const TrackFootprint& older = oldest_first[k];
       const bool same_motion = track.confirmed && older.confirmed &&
@@ -30,13 +30,14 @@ std::vector<bool> FindDuplicateTracks(const std::vector<TrackFootprint>& oldest_
         if (track.support_points > older.support_points) {
           duplicate[k] = true;
           k = i;
+          took_older_place = true;
         } else {
           duplicate[i] = true;
         }
         break;
       }
     }
-    if (!duplicate[i] && std::find(kept.begin(), kept.end(), i) == kept.end()) kept.push_back(i);
+    if (!duplicate[i] && !took_older_place) kept.push_back(i);
   }
   return duplicate;
 }
