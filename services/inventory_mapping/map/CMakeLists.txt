@@ -20,12 +20,12 @@ rackscan_add_test(map_creator_test
 # Checks the SOR against pcl::StatisticalOutlierRemoval, so it links PCL itself.
 rackscan_add_test(statistical_outlier_removal_test
   SOURCES statistical_outlier_removal_test.cc
-  DEPS rackscan_map_creator rackscan_pcl
+  DEPS rackscan_map_creator rackscan_map_synthetic_scene rackscan_pcl
   LABEL unit)
 
 rackscan_add_benchmark(map_creator_benchmark
   SOURCES map_creator_benchmark.cc
-  DEPS rackscan_map_creator rackscan_map_synthetic_scene)
+  DEPS rackscan_map_creator rackscan_map_synthetic_scene rackscan_pcl)
 
 # Rack face coverage of a session (how much of the layout's faces the cameras have looked at).
 rackscan_add_library(rackscan_rack_face_coverage

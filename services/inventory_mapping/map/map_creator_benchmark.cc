@@ -3,6 +3,10 @@
 //
 //   build-*/bin/map_creator_benchmark
 
+#include <pcl/filters/statistical_outlier_removal.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
 #include <algorithm>
 #include <random>
 #include <vector>
@@ -18,6 +22,7 @@ namespace {
 using testing::LookingCameraPose;
 using testing::MakeFrame;
 using testing::ObserveBox;
+using testing::SplatAsDepthPixels;
 using testing::SyntheticCamera;
 
 constexpr uint32_t kSeed = 7;
@@ -131,6 +136,63 @@ void BM_StatisticalOutlierRemovalPerTrack(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_StatisticalOutlierRemovalPerTrack)->Unit(benchmark::kMicrosecond);
+
+// The SOR step on what the map creator gets from a depth crop: the same tracks' points splatted as the
+// default LidarDepthOptions splat returns (gain 8 px m, radius at most 6 px) and every pixel back-projected.
+void BM_StatisticalOutlierRemovalPerSplattedTrack(benchmark::State& state) {
+  constexpr double kInflationGainPxM = 8.0;
+  constexpr int kMaxRadiusPx = 6;
+  std::mt19937 rng(kSeed);
+  const std::vector<Cuboid> boxes = RackScene();
+  const FrameObservation frame = FrameAt(boxes, 0, 0.0, 0, &rng);
+  std::vector<std::vector<Eigen::Vector3f>> crops;
+  int64_t points = 0;
+  for (const TrackObservation& track : frame.tracks) {
+    crops.push_back(SplatAsDepthPixels(track.points_camera, SyntheticCamera(), kInflationGainPxM, kMaxRadiusPx));
+    points += static_cast<int64_t>(crops.back().size());
+  }
+  const MapCreatorOptions options;
+  size_t next = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(
+        StatisticalOutlierInliers(crops[next++ % crops.size()], options.sor_mean_k, options.sor_stddev_multiplier));
+  }
+  state.counters["points_per_track"] = static_cast<double>(points) / static_cast<double>(crops.size());
+}
+BENCHMARK(BM_StatisticalOutlierRemovalPerSplattedTrack)->Unit(benchmark::kMicrosecond);
+
+// The baseline of the two above, in the same run: pcl::StatisticalOutlierRemoval (FLANN kd-tree) on the same
+// splatted crops, the copy into a pcl::PointCloud included. Argument: 1 for the splatted crops, 0 for the
+// tracks' own points.
+void BM_PclStatisticalOutlierRemovalPerTrack(benchmark::State& state) {
+  constexpr double kInflationGainPxM = 8.0;
+  constexpr int kMaxRadiusPx = 6;
+  std::mt19937 rng(kSeed);
+  const std::vector<Cuboid> boxes = RackScene();
+  const FrameObservation frame = FrameAt(boxes, 0, 0.0, 0, &rng);
+  std::vector<std::vector<Eigen::Vector3f>> crops;
+  for (const TrackObservation& track : frame.tracks) {
+    crops.push_back(state.range(0) != 0
+                        ? SplatAsDepthPixels(track.points_camera, SyntheticCamera(), kInflationGainPxM, kMaxRadiusPx)
+                        : track.points_camera);
+  }
+  const MapCreatorOptions options;
+  size_t next = 0;
+  pcl::Indices kept;
+  for (auto _ : state) {
+    const std::vector<Eigen::Vector3f>& crop = crops[next++ % crops.size()];
+    pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+    cloud->reserve(crop.size());
+    for (const Eigen::Vector3f& p : crop) cloud->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+    pcl::StatisticalOutlierRemoval<pcl::PointXYZ> filter;
+    filter.setInputCloud(cloud);
+    filter.setMeanK(options.sor_mean_k);
+    filter.setStddevMulThresh(options.sor_stddev_multiplier);
+    filter.filter(kept);
+    benchmark::DoNotOptimize(kept);
+  }
+}
+BENCHMARK(BM_PclStatisticalOutlierRemovalPerTrack)->ArgName("splatted")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace rackscan::mapping

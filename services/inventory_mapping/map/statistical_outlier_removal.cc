@@ -23,6 +23,9 @@ constexpr int kMaxRefinements = 8;
 // Cell coordinates are packed into 21 bits each.
 constexpr int kCoordinateBits = 21;
 constexpr int64_t kMaxCoordinate = (int64_t{1} << kCoordinateBits) - 1;
+// The cell-skipping bound is shrunk by this fraction of the cloud's largest coordinate (metres per metre):
+// far above float rounding (6e-8), far below any point spacing.
+constexpr double kPruneSlackRelative = 1e-5;
 
 // The occupied cells of a sparse 3D grid: points sorted by cell, and an open-addressing table from packed
 // cell coordinates to the run of points in that cell.
@@ -162,10 +165,27 @@ std::vector<int> StatisticalOutlierInliers(const std::vector<Eigen::Vector3f>& p
       best[position] = squared_distance;
     }
   };
+  // A cell none of whose points can be nearer than the k-th distance found is skipped; the query's own cell
+  // goes first, so that bound is tight early. The bound is the distance from the query to the cell's box,
+  // shrunk by a slack so that rounding (points in float, cells computed in double) never skips a cell
+  // that holds a nearer point: the k distances found are exactly those of the full search.
+  const double prune_slack_m =
+      kPruneSlackRelative * (std::max(low.cwiseAbs().maxCoeff(), high.cwiseAbs().maxCoeff()) + cell);
+  const auto visit_cell_unless_farther = [&](size_t c, const Eigen::Array3i& coordinates, int own_slot,
+                                             const Eigen::Vector3f& query) {
+    if (found == k) {
+      const Eigen::Array3d cell_low = low.cast<double>().array() + coordinates.cast<double>() * cell;
+      const Eigen::Array3d q = query.cast<double>().array();
+      const Eigen::Array3d gap =
+          ((cell_low - q).max(q - (cell_low + cell)) - prune_slack_m).max(0.0);
+      if (gap.matrix().squaredNorm() > static_cast<double>(best[k - 1])) return;
+    }
+    visit_cell(c, own_slot, query);
+  };
   const double max_ring = max_extent / cell + 1.0;
   // The queries go cell by cell, so the occupied cells of the first block (ring 1) are looked up once per
   // cell, not once per point.
-  std::vector<int> first_block;
+  std::vector<std::pair<int, Eigen::Array3i>> first_block;
   for (size_t query_cell = 0; query_cell < grid.occupied_cells(); ++query_cell) {
     const Eigen::Array3i centre = SparseGrid::Unpack(grid.cell_key(query_cell));
     first_block.clear();
@@ -174,8 +194,9 @@ std::vector<int> StatisticalOutlierInliers(const std::vector<Eigen::Vector3f>& p
     for (int x = block_first.x(); x <= block_last.x(); ++x) {
       for (int y = block_first.y(); y <= block_last.y(); ++y) {
         for (int z = block_first.z(); z <= block_last.z(); ++z) {
-          const int c = grid.Find(SparseGrid::Key(Eigen::Array3i(x, y, z)));
-          if (c >= 0) first_block.push_back(c);
+          const Eigen::Array3i coordinates(x, y, z);
+          const int c = grid.Find(SparseGrid::Key(coordinates));
+          if (c >= 0 && c != static_cast<int>(query_cell)) first_block.emplace_back(c, coordinates);
         }
       }
     }
@@ -183,12 +204,18 @@ std::vector<int> StatisticalOutlierInliers(const std::vector<Eigen::Vector3f>& p
       const Eigen::Vector3f query = grid.sorted_point(own_slot);
       for (int ring = 1;;) {
         found = 0;
+        visit_cell(query_cell, own_slot, query);
         if (ring == 1) {
-          for (const int c : first_block) visit_cell(static_cast<size_t>(c), own_slot, query);
+          for (const auto& [c, coordinates] : first_block) {
+            visit_cell_unless_farther(static_cast<size_t>(c), coordinates, own_slot, query);
+          }
         } else if (std::pow(2.0 * ring + 1.0, 3) > static_cast<double>(grid.occupied_cells())) {
           // A large block: walk the occupied cells instead of the block's.
           for (size_t c = 0; c < grid.occupied_cells(); ++c) {
-            if (((SparseGrid::Unpack(grid.cell_key(c)) - centre).abs() <= ring).all()) visit_cell(c, own_slot, query);
+            const Eigen::Array3i coordinates = SparseGrid::Unpack(grid.cell_key(c));
+            if (c != query_cell && ((coordinates - centre).abs() <= ring).all()) {
+              visit_cell_unless_farther(c, coordinates, own_slot, query);
+            }
           }
         } else {
           const Eigen::Array3i first = (centre - ring).max(0);
@@ -196,8 +223,11 @@ std::vector<int> StatisticalOutlierInliers(const std::vector<Eigen::Vector3f>& p
           for (int x = first.x(); x <= last.x(); ++x) {
             for (int y = first.y(); y <= last.y(); ++y) {
               for (int z = first.z(); z <= last.z(); ++z) {
-                const int c = grid.Find(SparseGrid::Key(Eigen::Array3i(x, y, z)));
-                if (c >= 0) visit_cell(static_cast<size_t>(c), own_slot, query);
+                const Eigen::Array3i coordinates(x, y, z);
+                const int c = grid.Find(SparseGrid::Key(coordinates));
+                if (c >= 0 && c != static_cast<int>(query_cell)) {
+                  visit_cell_unless_farther(static_cast<size_t>(c), coordinates, own_slot, query);
+                }
               }
             }
           }

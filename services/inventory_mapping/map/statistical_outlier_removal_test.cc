@@ -9,6 +9,7 @@
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "services/inventory_mapping/map/synthetic_scene.h"
 
 namespace rackscan::mapping {
 namespace {
@@ -62,6 +63,27 @@ TEST(StatisticalOutlierRemovalTest, KeepsTheSamePointsAsPclWithBackgroundBehindT
   points.emplace_back(5.0f, 5.0f, 20.0f);  // one far stray return
   for (const int mean_k : {8, 20}) {
     EXPECT_EQ(StatisticalOutlierInliers(points, mean_k, 1.5), PclInliers(points, mean_k, 1.5)) << "k " << mean_k;
+  }
+}
+
+// The crops the map creator gets: every lidar return splatted over a square of pixels and each pixel
+// back-projected, so the cloud is patches of points a pixel apart, nearer patches hiding farther ones. The
+// k nearest neighbours of most points lie in their own patch, which is where the search skips whole cells.
+TEST(StatisticalOutlierRemovalTest, KeepsTheSamePointsAsPclOnSplattedDepthPixels) {
+  std::mt19937 rng(kSeed);
+  std::vector<Eigen::Vector3f> returns = FaceWithOutliers(300, 15, &rng);
+  std::uniform_real_distribution<float> across(-0.6f, 0.6f);
+  for (int i = 0; i < 100; ++i) returns.emplace_back(across(rng), across(rng), 6.0f);
+  const testing::SyntheticCamera camera;
+  constexpr double kInflationGainPxM = 8.0;
+  constexpr int kMaxRadiusPx = 6;
+  const std::vector<Eigen::Vector3f> pixels = testing::SplatAsDepthPixels(returns, camera, kInflationGainPxM, kMaxRadiusPx);
+  ASSERT_GT(pixels.size(), 10 * returns.size());
+  for (const int mean_k : {8, 30}) {
+    for (const double multiplier : {0.5, 1.5}) {
+      EXPECT_EQ(StatisticalOutlierInliers(pixels, mean_k, multiplier), PclInliers(pixels, mean_k, multiplier))
+          << "k " << mean_k << " multiplier " << multiplier;
+    }
   }
 }
 

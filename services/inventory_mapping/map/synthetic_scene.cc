@@ -125,4 +125,35 @@ std::optional<TrackObservation> ObserveBox(const std::vector<Cuboid>& boxes, int
   return track;
 }
 
+std::vector<Eigen::Vector3f> SplatAsDepthPixels(const std::vector<Eigen::Vector3f>& points_camera,
+                                                const SyntheticCamera& camera, double inflation_gain_px_m,
+                                                int max_radius_px) {
+  const int width = camera.width_px;
+  const int height = camera.height_px;
+  std::vector<float> depth_m(static_cast<size_t>(width) * height, std::numeric_limits<float>::infinity());
+  for (const Eigen::Vector3f& point : points_camera) {
+    if (!(point.z() > 0.0f)) continue;
+    const int u = static_cast<int>(std::lround(camera.fx_px * point.x() / point.z() + camera.cx_px));
+    const int v = static_cast<int>(std::lround(camera.fy_px * point.y() / point.z() + camera.cy_px));
+    const int radius =
+        std::min(max_radius_px, static_cast<int>(std::lround(inflation_gain_px_m / static_cast<double>(point.z()))));
+    for (int row = std::max(0, v - radius); row <= std::min(height - 1, v + radius); ++row) {
+      for (int column = std::max(0, u - radius); column <= std::min(width - 1, u + radius); ++column) {
+        float& pixel = depth_m[static_cast<size_t>(row) * width + column];
+        pixel = std::min(pixel, point.z());
+      }
+    }
+  }
+  std::vector<Eigen::Vector3f> pixels;
+  for (int row = 0; row < height; ++row) {
+    for (int column = 0; column < width; ++column) {
+      const float z = depth_m[static_cast<size_t>(row) * width + column];
+      if (!std::isfinite(z)) continue;
+      pixels.emplace_back(static_cast<float>((column - camera.cx_px) * z / camera.fx_px),
+                          static_cast<float>((row - camera.cy_px) * z / camera.fy_px), z);
+    }
+  }
+  return pixels;
+}
+
 }  // namespace rackscan::mapping::testing

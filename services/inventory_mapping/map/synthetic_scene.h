@@ -41,6 +41,15 @@ std::optional<TrackObservation> ObserveBox(const std::vector<Cuboid>& boxes, int
                                            int64_t track_id, float confidence, int point_count, double noise_stddev_m,
                                            std::mt19937* rng);
 
+// What a depth crop back-projects for the lidar points `points_camera` (camera frame, OpenCV axes, in front of
+// the camera): each point covers a square of radius round(inflation_gain_px_m / z) pixels (at most
+// max_radius_px) on the image, the nearest depth winning each pixel, as LidarDepthProjector splats returns,
+// and every covered pixel becomes the point on its ray at its depth, as BackProjectToCamera does. So each
+// return comes back as a small patch of points one pixel apart.
+std::vector<Eigen::Vector3f> SplatAsDepthPixels(const std::vector<Eigen::Vector3f>& points_camera,
+                                                const SyntheticCamera& camera, double inflation_gain_px_m,
+                                                int max_radius_px);
+
 }  // namespace rackscan::mapping::testing
 
 #endif  // RACKSCAN_SERVICES_INVENTORY_MAPPING_MAP_SYNTHETIC_SCENE_H_

@@ -142,6 +142,9 @@ absl::Status WriteMapDump(const std::string& path, const std::vector<mapping::Ma
     entry["id"] = object.id;
     entry["observations"] = object.observations;
     entry["tracks"] = object.tracks.size();
+    for (const mapping::TrackKey& track : object.tracks) {
+      entry["track_keys"].push_back(absl::StrCat(track.vehicle_id, ":", track.track_id));
+    }
     entry["confidence"] = object.confidence;
     if (!object.points_world.empty()) {  // the extent of the merged points, world axes
       Eigen::Vector3f low = object.points_world.front();
