@@ -359,6 +359,8 @@ const char* RemovalReasonName(RemovalReason reason) {
       return "joined_opposite_face";
     case RemovalReason::kJoinedOverlapping:
       return "joined_overlapping";
+    case RemovalReason::kJoinedTopSliver:
+      return "joined_top_sliver";
   }
   return "unknown";
 }
@@ -411,6 +413,13 @@ class MapCreator::Impl {
   // than max_face_size_m along any axis, the younger of the two is folded into the older (repeated
   // while one overlaps). Returns the id of the object that holds the detection afterwards.
   int64_t JoinOverlapping(int64_t id, double face_yaw_rad, const Eigen::Vector3d& viewpoint, CallChanges* changes);
+  // join_top_slivers: while the certain object `id` and another certain object are a top sliver and the box
+  // it tops (either way round), folds them (Fold). Returns the id that holds the object now.
+  int64_t JoinTopSlivers(int64_t id, double face_yaw_rad, const Eigen::Vector3d& viewpoint, CallChanges* changes);
+  // Whether the points of `sliver` are the top strip of a face of the box whose points are `box`'s.
+  bool IsTopSliverOf(const MapObject& sliver, const MapObject& box) const;
+  // The height part of that test, on the two objects' lowest and highest points (world z, metres).
+  bool IsTopSliverHeight(double sliver_low_m, double sliver_high_m, double box_low_m, double box_high_m) const;
   // Folds the object at `index` and the one at `partner` into the older of the two (the smaller id), which is
   // refitted; the younger is removed for `reason`. Returns the kept id.
   int64_t Fold(int index, int partner, double face_yaw_rad, const Eigen::Vector3d& viewpoint, RemovalReason reason,
@@ -708,6 +717,9 @@ void MapCreator::Impl::Integrate(const FrameObservation& frame, Detection detect
   if (certain && options_.join_overlapping_objects) {
     target_id = JoinOverlapping(target_id, detection.face_yaw_rad, viewpoint, changes);
   }
+  if (certain && options_.join_top_slivers) {
+    target_id = JoinTopSlivers(target_id, detection.face_yaw_rad, viewpoint, changes);
+  }
   result->object_id = target_id;
 
   if (certain) {
@@ -787,6 +799,66 @@ int64_t MapCreator::Impl::JoinOverlapping(int64_t id, double face_yaw_rad, const
     }
     if (partner < 0) return id;
     id = Fold(index, partner, face_yaw_rad, viewpoint, RemovalReason::kJoinedOverlapping, changes);
+  }
+}
+
+bool MapCreator::Impl::IsTopSliverOf(const MapObject& sliver, const MapObject& box) const {
+  if (sliver.points_world.empty() || box.points_world.empty()) return false;
+  const FrameExtent s = ExtentInFrame(sliver.points_world, box.cuboid.yaw_rad);
+  const FrameExtent b = ExtentInFrame(box.points_world, box.cuboid.yaw_rad);
+  if (!IsTopSliverHeight(s.low.z(), s.high.z(), b.low.z(), b.high.z())) return false;
+  const Eigen::Vector3d sliver_size = s.high - s.low;
+  const int normal = sliver_size.x() <= sliver_size.y() ? 0 : 1;
+  const int across = 1 - normal;
+  if (sliver_size[normal] > options_.opposite_face_max_thickness_m) return false;
+  // The gap along the normal between the sliver's face and the box's points (0 when they overlap).
+  const double gap = std::max({0.0, s.low[normal] - b.high[normal], b.low[normal] - s.high[normal]});
+  if (gap > options_.opposite_face_max_distance_m) return false;
+  const double covered = std::min(s.high[across], b.high[across]) - std::max(s.low[across], b.low[across]);
+  if (covered < options_.sliver_min_across_overlap * sliver_size[across]) return false;
+  const Eigen::Vector3d joined_size = s.high.cwiseMax(b.high) - s.low.cwiseMin(b.low);
+  return joined_size.maxCoeff() <= options_.max_face_size_m;
+}
+
+bool MapCreator::Impl::IsTopSliverHeight(double sliver_low_m, double sliver_high_m, double box_low_m,
+                                         double box_high_m) const {
+  return std::abs(sliver_high_m - box_high_m) <= options_.sliver_top_tolerance_m &&
+         sliver_high_m - sliver_low_m <= options_.sliver_max_height_fraction * (box_high_m - box_low_m);
+}
+
+int64_t MapCreator::Impl::JoinTopSlivers(int64_t id, double face_yaw_rad, const Eigen::Vector3d& viewpoint,
+                                         CallChanges* changes) {
+  const auto height_range = [](const MapObject& object) {
+    Eigen::Vector2d range(std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity());
+    for (const Eigen::Vector3f& point : object.points_world) {
+      range = Eigen::Vector2d(std::min(range.x(), static_cast<double>(point.z())),
+                              std::max(range.y(), static_cast<double>(point.z())));
+    }
+    return range;
+  };
+  while (true) {
+    const int index = IndexOf(id);
+    const MapObject& grown = objects_[index];
+    const Eigen::Vector2d grown_height = height_range(grown);
+    int partner = -1;
+    for (size_t i = 0; i < objects_.size() && partner < 0; ++i) {
+      const MapObject& other = objects_[i];
+      if (static_cast<int>(i) == index || !other.certain()) continue;
+      if ((other.cuboid.center_m.head<2>() - grown.cuboid.center_m.head<2>()).norm() >
+          options_.opposite_face_max_distance_m + options_.max_face_size_m) {
+        continue;
+      }
+      // The heights first: most neighbours fail them, and they need no frame.
+      const Eigen::Vector2d other_height = height_range(other);
+      if ((IsTopSliverHeight(grown_height.x(), grown_height.y(), other_height.x(), other_height.y()) &&
+           IsTopSliverOf(grown, other)) ||
+          (IsTopSliverHeight(other_height.x(), other_height.y(), grown_height.x(), grown_height.y()) &&
+           IsTopSliverOf(other, grown))) {
+        partner = static_cast<int>(i);
+      }
+    }
+    if (partner < 0) return id;
+    id = Fold(index, partner, face_yaw_rad, viewpoint, RemovalReason::kJoinedTopSliver, changes);
   }
 }
 

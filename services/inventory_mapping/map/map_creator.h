@@ -151,6 +151,9 @@ enum class RemovalReason {
   // A counted object whose refitted cuboid came to overlap another counted object by the overlap test
   // (join_overlapping_objects); folded the same way.
   kJoinedOverlapping = 4,
+  // A counted object seen only as the top of a face, whose top is another counted object's top on the same
+  // or the opposite face of one box (join_top_slivers); folded the same way.
+  kJoinedTopSliver = 5,
 };
 
 const char* RemovalReasonName(RemovalReason reason);

@@ -77,15 +77,16 @@ FrameObservation FrameAt(const std::vector<Cuboid>& boxes, int row, double y_m, 
   return frame;
 }
 
-// Arguments: merge_opposite_faces and join_overlapping_objects (1, the defaults, or 0), so that each rule's
-// cost (the opposite-face detection test and join, the overlap join of map objects) is measured against the
-// same run without it.
+// Arguments: merge_opposite_faces, join_overlapping_objects and join_top_slivers (1, the defaults, or 0), so
+// that each rule's cost (the opposite-face detection test and join, the overlap join of map objects, the
+// top-sliver join) is measured against the same run without it.
 void BM_MapUpdatePerFrame(benchmark::State& state) {
   std::mt19937 rng(kSeed);
   const std::vector<Cuboid> boxes = RackScene();
   MapCreatorOptions options;
   options.merge_opposite_faces = state.range(0) != 0;
   options.join_overlapping_objects = state.range(1) != 0;
+  options.join_top_slivers = state.range(2) != 0;
   MapCreator map(options);
   int64_t stamp_ns = 0;
   // Warm-up (not timed): drive along every row so the map holds its boxes.
@@ -116,10 +117,11 @@ void BM_MapUpdatePerFrame(benchmark::State& state) {
   state.counters["certain"] = static_cast<double>(map.certain_count());
 }
 BENCHMARK(BM_MapUpdatePerFrame)
-    ->ArgNames({"opposite_faces", "join_overlapping"})
-    ->Args({1, 1})
-    ->Args({1, 0})
-    ->Args({0, 0})
+    ->ArgNames({"opposite_faces", "join_overlapping", "top_slivers"})
+    ->Args({1, 1, 1})
+    ->Args({1, 1, 0})
+    ->Args({1, 0, 0})
+    ->Args({0, 0, 0})
     ->Unit(benchmark::kMillisecond);
 
 // The SOR step alone on one track of kPointsPerTrack points (k = the default sor_mean_k).

@@ -131,6 +131,17 @@ absl::Status ValidateMapCreatorOptions(const MapCreatorOptions& options) {
       options.join_overlap_threshold > 1.0) {
     return OutOfRange("join_overlap_threshold", options.join_overlap_threshold, "in (0, 1]");
   }
+  if (!std::isfinite(options.sliver_top_tolerance_m) || options.sliver_top_tolerance_m < 0.0) {
+    return OutOfRange("sliver_top_tolerance_m", options.sliver_top_tolerance_m, ">= 0");
+  }
+  if (!std::isfinite(options.sliver_max_height_fraction) || options.sliver_max_height_fraction <= 0.0 ||
+      options.sliver_max_height_fraction > 1.0) {
+    return OutOfRange("sliver_max_height_fraction", options.sliver_max_height_fraction, "in (0, 1]");
+  }
+  if (!std::isfinite(options.sliver_min_across_overlap) || options.sliver_min_across_overlap <= 0.0 ||
+      options.sliver_min_across_overlap > 1.0) {
+    return OutOfRange("sliver_min_across_overlap", options.sliver_min_across_overlap, "in (0, 1]");
+  }
   if (!InClosed(options.same_track_overlap_threshold, 0.0, options.overlap_threshold)) {
     return OutOfRange("same_track_overlap_threshold", options.same_track_overlap_threshold,
                       "in [0, overlap_threshold]");

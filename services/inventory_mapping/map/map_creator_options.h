@@ -124,6 +124,23 @@ struct MapCreatorOptions {
   // neighbouring boxes, each extended by min_object_depth_m, than one.
   bool join_overlapping_objects = true;
   double join_overlap_threshold = 0.5;  // (0, 1]
+  // Top slivers: a tall box whose lower part is hidden from a viewpoint (a shorter box stands in front of it
+  // along the line of sight) shows only the top of that face, and the detector boxes that strip alone. Such
+  // a counted object S is folded into a counted object B (RemovalReason::kJoinedTopSliver, older id kept)
+  // when all of these hold, in B's frame:
+  //   - S is one face: its points are at most opposite_face_max_thickness_m thick along a floor axis (its
+  //     normal axis), and its face lies on B's points along that axis or at most opposite_face_max_distance_m
+  //     beyond them (the same face of the box, or the opposite one);
+  //   - their tops agree within sliver_top_tolerance_m, and S's points are at most
+  //     sliver_max_height_fraction of B's points' height;
+  //   - along the other floor axis, B's points cover at least sliver_min_across_overlap of S's width;
+  //   - the points of the two together span at most max_face_size_m along every axis.
+  // A neighbour on the same shelf with its own top shares its bottom, not its top, with B; one of the same
+  // height is a sliver only when it is hidden in its lower part and never seen otherwise.
+  bool join_top_slivers = true;
+  double sliver_top_tolerance_m = 0.05;      // >= 0
+  double sliver_max_height_fraction = 0.5;   // (0, 1]
+  double sliver_min_across_overlap = 0.25;   // (0, 1]
   // An object that already carries the detection's (vehicle, track id) is merged with a lower bar: this
   // fraction (0..overlap_threshold). The tracker's id is a hint, the overlap still decides; an id switch
   // onto a neighbouring box therefore does not merge two boxes.

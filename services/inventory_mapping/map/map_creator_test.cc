@@ -311,6 +311,72 @@ TEST(MapCreatorTest, OuterFacesOfTwoNeighbouringBoxesOfDifferentHeightsAreNotJoi
   }
 }
 
+// The scene of the top-sliver tests: a 1 m tall, 0.9 m deep box (x 2.55..3.45) and a 0.7 m box in front of
+// its east face (x 3.55..3.95). From the east camera at 0.9 m only the top 0.31 m of the tall box's east face
+// shows over the short box, and that strip's cuboid overlaps a cuboid of the west face too little for the
+// detection test, the volume join or the opposite-face rule.
+std::vector<Cuboid> TallBoxBehindAShortOne() {
+  return {Box(3.0, 0.0, 0.5, 0.9, 0.6, 1.0), Box(3.75, 0.0, 0.35, 0.4, 0.6, 0.7)};
+}
+MapUpdate SeeOverTheShortBox(Feeder* feeder) {
+  return feeder->See("agv2", CameraAt(5.5, 0.0, M_PI, 0.9), {0, 1}, {1, 2}, 0.9f);
+}
+double TopM(const MapObject& object) { return object.cuboid.center_m.z() + 0.5 * object.cuboid.size_m.z(); }
+
+// Seen whole from the west first: the strip's top is the tall box's top, so it goes into that object; the
+// short box, whose own top is lower, stays a box of its own.
+TEST(MapCreatorTest, TopOfAFaceSeenOverAShorterBoxIsJoinedToTheBoxItTops) {
+  for (const bool join_top_slivers : {true, false}) {
+    MapCreatorOptions options;
+    options.join_top_slivers = join_top_slivers;
+    MapCreator map(options);
+    Feeder feeder(&map, TallBoxBehindAShortOne());
+    feeder.See("agv1", CameraAt(1.5, 0.0), {0}, {1}, 0.9f);
+    const MapUpdate east = SeeOverTheShortBox(&feeder);
+    ASSERT_EQ(east.tracks.size(), 2u);
+    const MapObject* strip = map.FindObject(east.tracks[0].object_id);
+    const MapObject* in_front = map.FindObject(east.tracks[1].object_id);
+    ASSERT_NE(strip, nullptr) << east.tracks[0].detail;
+    ASSERT_NE(in_front, nullptr) << east.tracks[1].detail;
+    EXPECT_NEAR(TopM(*in_front), 0.7, kCuboidToleranceM);
+    EXPECT_NE(in_front->id, strip->id);
+    if (!join_top_slivers) {
+      EXPECT_EQ(map.certain_count(), 3);
+      EXPECT_NEAR(TopM(*strip), 1.0, kCuboidToleranceM);
+      EXPECT_LT(strip->cuboid.size_m.z(), 0.5) << "the east camera must see only the top of the tall box";
+      continue;
+    }
+    EXPECT_EQ(map.certain_count(), 2);
+    EXPECT_EQ(strip->id, 1);
+    EXPECT_NEAR(strip->cuboid.size_m.x(), 0.9, kCuboidToleranceM);
+    EXPECT_NEAR(strip->cuboid.center_m.x(), 3.0, kCuboidToleranceM);
+    EXPECT_NEAR(strip->cuboid.size_m.z(), 1.0, kCuboidToleranceM);
+  }
+}
+
+// The strip is counted first (object 1), then the west face is seen low and close, only up to 0.63 m (its top
+// is not the strip's: object 3), then whole: object 3 grows to the tall box's top and is folded into the
+// strip's older id.
+TEST(MapCreatorTest, FaceThatGrowsToTheTopOfAStripCountedEarlierIsJoinedToIt) {
+  MapCreator map(MapCreatorOptions{});
+  Feeder feeder(&map, TallBoxBehindAShortOne());
+  SeeOverTheShortBox(&feeder);
+  ASSERT_EQ(map.certain_count(), 2);
+  const MapUpdate low = feeder.See("agv1", CameraAt(2.0, 0.0, 0.0, 0.3), {0}, {1}, 0.9f);
+  ASSERT_EQ(map.certain_count(), 3) << low.tracks[0].detail;
+  ASSERT_EQ(low.tracks[0].object_id, 3);
+  const MapUpdate whole = feeder.See("agv1", CameraAt(1.5, 0.0), {0}, {1}, 0.9f);
+  EXPECT_EQ(map.certain_count(), 2);
+  ASSERT_EQ(whole.removed.size(), 1u);
+  EXPECT_EQ(whole.removed[0].id, 3);
+  EXPECT_EQ(whole.removed[0].reason, RemovalReason::kJoinedTopSliver);
+  EXPECT_EQ(whole.tracks[0].object_id, 1);
+  const MapObject* tall = map.FindObject(1);
+  ASSERT_NE(tall, nullptr);
+  EXPECT_NEAR(tall->cuboid.size_m.x(), 0.9, kCuboidToleranceM);
+  EXPECT_NEAR(tall->cuboid.size_m.z(), 1.0, kCuboidToleranceM);
+}
+
 TEST(MapCreatorTest, LowConfidenceDetectionIsUncertainAndDeletedWhenItsTrackBecomesCertain) {
   MapCreatorOptions options;
   options.detection_threshold = 0.5;
@@ -610,7 +676,11 @@ TEST(MapCreatorTest, InvalidOptionsAreRefusedNamingTheField) {
            {"plane_fit_attempts", [](MapCreatorOptions* o) { o->plane_fit_attempts = 0; }},
            {"max_face_size_m", [](MapCreatorOptions* o) { o->max_face_size_m = 0.1; }},
            {"opposite_face_min_iou", [](MapCreatorOptions* o) { o->opposite_face_min_iou = 0.0; }},
-           {"join_overlap_threshold", [](MapCreatorOptions* o) { o->join_overlap_threshold = 0.0; }}}) {
+           {"join_overlap_threshold", [](MapCreatorOptions* o) { o->join_overlap_threshold = 0.0; }},
+           {"sliver_top_tolerance_m", [](MapCreatorOptions* o) { o->sliver_top_tolerance_m = -0.01; }},
+           {"sliver_max_height_fraction", [](MapCreatorOptions* o) { o->sliver_max_height_fraction = 1.5; }},
+           {"sliver_min_across_overlap",
+            [](MapCreatorOptions* o) { o->sliver_min_across_overlap = std::nan(""); }}}) {
     MapCreatorOptions bad;
     set(&bad);
     const auto refused = MapCreator::Create(bad);
