@@ -124,65 +124,48 @@ BENCHMARK(BM_MapUpdatePerFrame)
     ->Args({0, 0, 0})
     ->Unit(benchmark::kMillisecond);
 
-// The SOR step alone on one track of kPointsPerTrack points (k = the default sor_mean_k).
-void BM_StatisticalOutlierRemovalPerTrack(benchmark::State& state) {
-  std::mt19937 rng(kSeed);
-  const std::vector<Cuboid> boxes = RackScene();
-  const FrameObservation frame = FrameAt(boxes, 0, 0.0, 0, &rng);
-  const MapCreatorOptions options;
-  size_t next = 0;
-  for (auto _ : state) {
-    const TrackObservation& track = frame.tracks[next++ % frame.tracks.size()];
-    benchmark::DoNotOptimize(
-        StatisticalOutlierInliers(track.points_camera, options.sor_mean_k, options.sor_stddev_multiplier));
-  }
-}
-BENCHMARK(BM_StatisticalOutlierRemovalPerTrack)->Unit(benchmark::kMicrosecond);
-
-// The SOR step on what the map creator gets from a depth crop: the same tracks' points splatted as the
+// The clouds the SOR benchmarks filter: the tracks of the frame in front of row 0, either their own points
+// (kPointsPerTrack each) or what the map creator gets from a depth crop of them: the points splatted as the
 // default LidarDepthOptions splat returns (gain 8 px m, radius at most 6 px) and every pixel back-projected.
-void BM_StatisticalOutlierRemovalPerSplattedTrack(benchmark::State& state) {
+std::vector<std::vector<Eigen::Vector3f>> SorClouds(bool splatted) {
   constexpr double kInflationGainPxM = 8.0;
   constexpr int kMaxRadiusPx = 6;
   std::mt19937 rng(kSeed);
-  const std::vector<Cuboid> boxes = RackScene();
-  const FrameObservation frame = FrameAt(boxes, 0, 0.0, 0, &rng);
-  std::vector<std::vector<Eigen::Vector3f>> crops;
-  int64_t points = 0;
+  const FrameObservation frame = FrameAt(RackScene(), 0, 0.0, 0, &rng);
+  std::vector<std::vector<Eigen::Vector3f>> clouds;
   for (const TrackObservation& track : frame.tracks) {
-    crops.push_back(SplatAsDepthPixels(track.points_camera, SyntheticCamera(), kInflationGainPxM, kMaxRadiusPx));
-    points += static_cast<int64_t>(crops.back().size());
+    clouds.push_back(splatted
+                         ? SplatAsDepthPixels(track.points_camera, SyntheticCamera(), kInflationGainPxM, kMaxRadiusPx)
+                         : track.points_camera);
   }
+  return clouds;
+}
+
+// The SOR step alone, one track per iteration (k = the default sor_mean_k). Argument: 1 for the splatted
+// crops, 0 for the tracks' own points.
+void BM_StatisticalOutlierRemovalPerTrack(benchmark::State& state) {
+  const std::vector<std::vector<Eigen::Vector3f>> clouds = SorClouds(state.range(0) != 0);
   const MapCreatorOptions options;
   size_t next = 0;
+  int64_t points = 0;
+  for (const auto& cloud : clouds) points += static_cast<int64_t>(cloud.size());
   for (auto _ : state) {
-    benchmark::DoNotOptimize(
-        StatisticalOutlierInliers(crops[next++ % crops.size()], options.sor_mean_k, options.sor_stddev_multiplier));
+    benchmark::DoNotOptimize(StatisticalOutlierInliers(clouds[next++ % clouds.size()], options.sor_mean_k,
+                                                       options.sor_stddev_multiplier));
   }
-  state.counters["points_per_track"] = static_cast<double>(points) / static_cast<double>(crops.size());
+  state.counters["points_per_track"] = static_cast<double>(points) / static_cast<double>(clouds.size());
 }
-BENCHMARK(BM_StatisticalOutlierRemovalPerSplattedTrack)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_StatisticalOutlierRemovalPerTrack)->ArgName("splatted")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
-// The baseline of the two above, in the same run: pcl::StatisticalOutlierRemoval (FLANN kd-tree) on the same
-// splatted crops, the copy into a pcl::PointCloud included. Argument: 1 for the splatted crops, 0 for the
-// tracks' own points.
+// Its baseline in the same run: pcl::StatisticalOutlierRemoval (FLANN kd-tree) on the same clouds, the copy
+// into a pcl::PointCloud included. Same argument.
 void BM_PclStatisticalOutlierRemovalPerTrack(benchmark::State& state) {
-  constexpr double kInflationGainPxM = 8.0;
-  constexpr int kMaxRadiusPx = 6;
-  std::mt19937 rng(kSeed);
-  const std::vector<Cuboid> boxes = RackScene();
-  const FrameObservation frame = FrameAt(boxes, 0, 0.0, 0, &rng);
-  std::vector<std::vector<Eigen::Vector3f>> crops;
-  for (const TrackObservation& track : frame.tracks) {
-    crops.push_back(state.range(0) != 0
-                        ? SplatAsDepthPixels(track.points_camera, SyntheticCamera(), kInflationGainPxM, kMaxRadiusPx)
-                        : track.points_camera);
-  }
+  const std::vector<std::vector<Eigen::Vector3f>> clouds = SorClouds(state.range(0) != 0);
   const MapCreatorOptions options;
   size_t next = 0;
   pcl::Indices kept;
   for (auto _ : state) {
-    const std::vector<Eigen::Vector3f>& crop = crops[next++ % crops.size()];
+    const std::vector<Eigen::Vector3f>& crop = clouds[next++ % clouds.size()];
     pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
     cloud->reserve(crop.size());
     for (const Eigen::Vector3f& p : crop) cloud->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));

@@ -9,7 +9,8 @@
 //                           [--overlap-threshold F]                     (the merge test's overlap fraction)
 //                           [--min-face-size M] [--max-face-size M] [--plane-fit-attempts N]   (face fitting)
 //                           [--min-object-depth M] [--opposite-faces 0|1]   (one box seen on two faces)
-//                           [--top-slivers 0|1]   (a face's top strip joined to the box it tops)
+//                           [--top-slivers 0|1] [--sliver-max-height-fraction F]   (a face's top strip
+//                                               joined to the box it tops)
 //                           [--track-cloud pixels|returns] [--min-points N]   (a track's point cloud)
 //                           [--sor-mean-k N] [--sor-stddev-multiplier F]   (Statistical Outlier Removal)
 //                           [--map-out FILE]   (the final map and the truth, matched, as JSON, with each
@@ -76,6 +77,7 @@ struct EvalConfig {
   double min_object_depth_m = std::nan("");  // MapCreatorOptions::min_object_depth_m override
   double opposite_faces = std::nan("");      // MapCreatorOptions::merge_opposite_faces override (0 or 1)
   double top_slivers = std::nan("");         // MapCreatorOptions::join_top_slivers override (0 or 1)
+  double sliver_max_height_fraction = std::nan("");  // MapCreatorOptions::sliver_max_height_fraction override
   std::string track_cloud = "pixels";    // "pixels" or "returns" (PipelineOptions::track_cloud)
   double min_points = std::nan("");          // MapCreatorOptions::min_points override
   double sor_mean_k = std::nan("");          // MapCreatorOptions::sor_mean_k override
@@ -206,6 +208,9 @@ absl::StatusOr<PipelineOptions> BuildPipelineOptions(const EvalConfig& config) {
   if (!std::isnan(config.min_object_depth_m)) options.map.min_object_depth_m = config.min_object_depth_m;
   if (!std::isnan(config.opposite_faces)) options.map.merge_opposite_faces = config.opposite_faces != 0.0;
   if (!std::isnan(config.top_slivers)) options.map.join_top_slivers = config.top_slivers != 0.0;
+  if (!std::isnan(config.sliver_max_height_fraction)) {
+    options.map.sliver_max_height_fraction = config.sliver_max_height_fraction;
+  }
   if (!std::isnan(config.plane_fit_attempts)) options.map.plane_fit_attempts = static_cast<int>(config.plane_fit_attempts);
   if (!std::isnan(config.min_points)) options.map.min_points = static_cast<int>(config.min_points);
   if (!std::isnan(config.sor_mean_k)) options.map.sor_mean_k = static_cast<int>(config.sor_mean_k);
@@ -524,6 +529,7 @@ absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
                                                        {"min-object-depth", &config.min_object_depth_m},
                                                        {"opposite-faces", &config.opposite_faces},
                                                        {"top-slivers", &config.top_slivers},
+                                                       {"sliver-max-height-fraction", &config.sliver_max_height_fraction},
                                                        {"min-points", &config.min_points},
                                                        {"sor-mean-k", &config.sor_mean_k},
                                                        {"sor-stddev-multiplier", &config.sor_stddev_multiplier}};
