@@ -18,6 +18,7 @@
 #include <map>
 #include <numeric>
 #include <set>
+#include <thread>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -394,7 +395,10 @@ class MapCreator::Impl {
 
   // Algorithm 1 lines 7-11: filters one track and lifts it into the world. Returns false and fills the
   // skip fields of `result` when the track is not usable.
-  bool Filter(const FrameObservation& frame, const TrackObservation& track, Detection* detection, TrackResult* result);
+  // Steps 1-5 of one track. Reads the options only, so tracks can be filtered concurrently, each thread with
+  // its own `scratch` (reused to spare allocations).
+  bool Filter(const FrameObservation& frame, const TrackObservation& track, Detection* detection, TrackResult* result,
+              std::vector<Eigen::Vector3f>* scratch) const;
   // Lines 12-19: the overlap test, merge or add, and the deletion of uncertain areas.
   void Integrate(const FrameObservation& frame, Detection detection, TrackResult* result, CallChanges* changes);
   void DeleteUncertainNear(const MapObject& certain, const TrackKey& key, CallChanges* changes);
@@ -447,11 +451,11 @@ class MapCreator::Impl {
   std::map<TrackKey, int64_t> uncertain_owner_;
   int64_t next_certain_id_ = 1;
   int64_t next_uncertain_id_ = 1;                // magnitude of the next negative id
-  std::vector<Eigen::Vector3f> scratch_points_;  // reused by Filter() to spare allocations
+  std::vector<Eigen::Vector3f> scratch_points_;  // Filter()'s scratch on the calling thread
 };
 
 bool MapCreator::Impl::Filter(const FrameObservation& frame, const TrackObservation& track, Detection* detection,
-                              TrackResult* result) {
+                              TrackResult* result, std::vector<Eigen::Vector3f>* scratch) const {
   auto skip = [result](SkipReason reason, std::string detail) {
     result->skip_reason = reason;
     result->detail = std::move(detail);
@@ -469,7 +473,7 @@ bool MapCreator::Impl::Filter(const FrameObservation& frame, const TrackObservat
   }
 
   // to_pointcloud_object: the finite points.
-  std::vector<Eigen::Vector3f>& finite = scratch_points_;
+  std::vector<Eigen::Vector3f>& finite = *scratch;
   finite.clear();
   for (const Eigen::Vector3f& point : track.points_camera) {
     if (point.allFinite()) finite.push_back(point);
@@ -925,11 +929,29 @@ absl::StatusOr<MapUpdate> MapCreator::Impl::Update(const FrameObservation& frame
   MapUpdate update;
   CallChanges changes;
   update.tracks.reserve(frame.tracks.size());
-  for (const TrackObservation& track : frame.tracks) {
-    TrackResult result;
-    result.track_id = track.track_id;
-    Detection detection;
-    if (Filter(frame, track, &detection, &result)) Integrate(frame, std::move(detection), &result, &changes);
+  // Steps 1-5 for every track (on filter_threads threads, track t on thread t mod threads), then steps 6-9 in
+  // input order, so the result does not depend on the number of threads.
+  const size_t track_count = frame.tracks.size();
+  std::vector<Detection> detections(track_count);
+  std::vector<TrackResult> results(track_count);
+  std::vector<char> filtered(track_count, 0);
+  const auto filter_every = [&](size_t first, size_t stride, std::vector<Eigen::Vector3f>* scratch) {
+    for (size_t t = first; t < track_count; t += stride) {
+      results[t].track_id = frame.tracks[t].track_id;
+      filtered[t] = Filter(frame, frame.tracks[t], &detections[t], &results[t], scratch) ? 1 : 0;
+    }
+  };
+  const size_t threads = std::max<size_t>(1, std::min<size_t>(options_.filter_threads, track_count));
+  std::vector<std::thread> helpers;
+  std::vector<std::vector<Eigen::Vector3f>> helper_scratch(threads - 1);
+  for (size_t thread = 1; thread < threads; ++thread) {
+    helpers.emplace_back(filter_every, thread, threads, &helper_scratch[thread - 1]);
+  }
+  filter_every(0, threads, &scratch_points_);
+  for (std::thread& helper : helpers) helper.join();
+  for (size_t t = 0; t < track_count; ++t) {
+    TrackResult& result = results[t];
+    if (filtered[t]) Integrate(frame, std::move(detections[t]), &result, &changes);
     if (result.skip_reason != SkipReason::kNone) result.decision = TrackDecision::kSkipped;
     update.tracks.push_back(std::move(result));
   }

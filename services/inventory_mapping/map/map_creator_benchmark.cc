@@ -79,7 +79,8 @@ FrameObservation FrameAt(const std::vector<Cuboid>& boxes, int row, double y_m, 
 
 // Arguments: merge_opposite_faces, join_overlapping_objects and join_top_slivers (1, the defaults, or 0), so
 // that each rule's cost (the opposite-face detection test and join, the overlap join of map objects, the
-// top-sliver join) is measured against the same run without it.
+// top-sliver join) is measured against the same run without it, and filter_threads (2, the default, or 1).
+// Wall-clock time, since the tracks are filtered on several threads.
 void BM_MapUpdatePerFrame(benchmark::State& state) {
   std::mt19937 rng(kSeed);
   const std::vector<Cuboid> boxes = RackScene();
@@ -87,6 +88,7 @@ void BM_MapUpdatePerFrame(benchmark::State& state) {
   options.merge_opposite_faces = state.range(0) != 0;
   options.join_overlapping_objects = state.range(1) != 0;
   options.join_top_slivers = state.range(2) != 0;
+  options.filter_threads = static_cast<int>(state.range(3));
   MapCreator map(options);
   int64_t stamp_ns = 0;
   // Warm-up (not timed): drive along every row so the map holds its boxes.
@@ -117,11 +119,13 @@ void BM_MapUpdatePerFrame(benchmark::State& state) {
   state.counters["certain"] = static_cast<double>(map.certain_count());
 }
 BENCHMARK(BM_MapUpdatePerFrame)
-    ->ArgNames({"opposite_faces", "join_overlapping", "top_slivers"})
-    ->Args({1, 1, 1})
-    ->Args({1, 1, 0})
-    ->Args({1, 0, 0})
-    ->Args({0, 0, 0})
+    ->ArgNames({"opposite_faces", "join_overlapping", "top_slivers", "filter_threads"})
+    ->Args({1, 1, 1, 2})
+    ->Args({1, 1, 1, 1})
+    ->Args({1, 1, 0, 1})
+    ->Args({1, 0, 0, 1})
+    ->Args({0, 0, 0, 1})
+    ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
 // The clouds the SOR benchmarks filter: the tracks of the frame in front of row 0, either their own points

@@ -106,6 +106,7 @@ absl::Status ValidateMapCreatorOptions(const MapCreatorOptions& options) {
   if (options.plane_fit_attempts < 1) {
     return OutOfRange("plane_fit_attempts", options.plane_fit_attempts, ">= 1");
   }
+  if (options.filter_threads < 1) return OutOfRange("filter_threads", options.filter_threads, ">= 1");
   if (!Positive(options.opposite_face_max_thickness_m)) {
     return OutOfRange("opposite_face_max_thickness_m", options.opposite_face_max_thickness_m, "> 0 metres");
   }

@@ -84,6 +84,10 @@ struct MapCreatorOptions {
   // Planes tried per track: when the dominant plane is not vertical or its size is out of those bounds, its
   // inliers are removed and the next plane of the remaining points is tried (>= 1; 1 = the paper's one fit).
   int plane_fit_attempts = 3;
+  // Threads that filter a frame's tracks (steps 1-5, independent per track) before they are merged into the
+  // map one by one in input order (>= 1; the map is the same for every value, only the time differs). More
+  // than the frame's tracks are not started.
+  int filter_threads = 2;
 
   // Edge of the cubic voxels of the merged object clouds (metres, > 0).
   double voxel_size_m = 0.03;

@@ -377,6 +377,46 @@ TEST(MapCreatorTest, FaceThatGrowsToTheTopOfAStripCountedEarlierIsJoinedToIt) {
   EXPECT_NEAR(tall->cuboid.size_m.z(), 1.0, kCuboidToleranceM);
 }
 
+// Tracks are filtered on several threads and merged in input order, so the map and every track's result
+// are the same, to the last bit, whatever the number of threads.
+TEST(MapCreatorTest, TheMapDoesNotDependOnTheNumberOfFilterThreads) {
+  std::vector<Cuboid> row;
+  for (int i = 0; i < 6; ++i) row.push_back(Box(3.0, -1.5 + 0.6 * i, 0.25 + 0.05 * i, 0.4, 0.5, 0.5 + 0.05 * i));
+  const auto run = [&row](int filter_threads, std::vector<MapUpdate>* updates) {
+    MapCreatorOptions options;
+    options.filter_threads = filter_threads;
+    MapCreator map(options);
+    Feeder feeder(&map, row);
+    for (const double y : {-0.4, 0.0, 0.4}) {
+      updates->push_back(feeder.See("agv1", CameraAt(0.8, y), {0, 1, 2, 3, 4, 5}, {1, 2, 3, 4, 5, 6}, 0.9f));
+    }
+    return map.objects();
+  };
+  std::vector<MapUpdate> one_thread;
+  std::vector<MapUpdate> four_threads;
+  const std::vector<MapObject> with_one = run(1, &one_thread);
+  const std::vector<MapObject> with_four = run(4, &four_threads);
+  ASSERT_EQ(with_one.size(), with_four.size());
+  EXPECT_GE(with_one.size(), 4u);
+  for (size_t i = 0; i < with_one.size(); ++i) {
+    EXPECT_EQ(with_one[i].id, with_four[i].id);
+    EXPECT_EQ(with_one[i].observations, with_four[i].observations);
+    EXPECT_EQ(with_one[i].cuboid.center_m, with_four[i].cuboid.center_m);
+    EXPECT_EQ(with_one[i].cuboid.size_m, with_four[i].cuboid.size_m);
+    EXPECT_EQ(with_one[i].points_world, with_four[i].points_world);
+  }
+  ASSERT_EQ(one_thread.size(), four_threads.size());
+  for (size_t u = 0; u < one_thread.size(); ++u) {
+    ASSERT_EQ(one_thread[u].tracks.size(), four_threads[u].tracks.size());
+    for (size_t t = 0; t < one_thread[u].tracks.size(); ++t) {
+      EXPECT_EQ(one_thread[u].tracks[t].decision, four_threads[u].tracks[t].decision);
+      EXPECT_EQ(one_thread[u].tracks[t].object_id, four_threads[u].tracks[t].object_id);
+      EXPECT_EQ(one_thread[u].tracks[t].inliers, four_threads[u].tracks[t].inliers);
+      EXPECT_EQ(one_thread[u].tracks[t].detail, four_threads[u].tracks[t].detail);
+    }
+  }
+}
+
 TEST(MapCreatorTest, LowConfidenceDetectionIsUncertainAndDeletedWhenItsTrackBecomesCertain) {
   MapCreatorOptions options;
   options.detection_threshold = 0.5;
@@ -677,6 +717,7 @@ TEST(MapCreatorTest, InvalidOptionsAreRefusedNamingTheField) {
            {"max_face_size_m", [](MapCreatorOptions* o) { o->max_face_size_m = 0.1; }},
            {"opposite_face_min_iou", [](MapCreatorOptions* o) { o->opposite_face_min_iou = 0.0; }},
            {"join_overlap_threshold", [](MapCreatorOptions* o) { o->join_overlap_threshold = 0.0; }},
+           {"filter_threads", [](MapCreatorOptions* o) { o->filter_threads = 0; }},
            {"sliver_top_tolerance_m", [](MapCreatorOptions* o) { o->sliver_top_tolerance_m = -0.01; }},
            {"sliver_max_height_fraction", [](MapCreatorOptions* o) { o->sliver_max_height_fraction = 1.5; }},
            {"sliver_min_across_overlap",

@@ -13,6 +13,7 @@
 //                                               joined to the box it tops)
 //                           [--track-cloud pixels|returns] [--min-points N]   (a track's point cloud)
 //                           [--sor-mean-k N] [--sor-stddev-multiplier F]   (Statistical Outlier Removal)
+//                           [--filter-threads N]   (threads filtering a frame's tracks; the map is the same)
 //                           [--map-out FILE]   (the final map and the truth, matched, as JSON, with each
 //                                               truth box's track outcomes and uncertainty reasons)
 //
@@ -82,6 +83,7 @@ struct EvalConfig {
   double min_points = std::nan("");          // MapCreatorOptions::min_points override
   double sor_mean_k = std::nan("");          // MapCreatorOptions::sor_mean_k override
   double sor_stddev_multiplier = std::nan("");  // MapCreatorOptions::sor_stddev_multiplier override
+  double filter_threads = std::nan("");      // MapCreatorOptions::filter_threads override
   std::string nav = "route";   // "route" or "explore"
   std::string policy = "rl";   // the exploration policy of --nav explore
   double seconds = 0;  // 0: one pass of the sweep route
@@ -215,6 +217,7 @@ absl::StatusOr<PipelineOptions> BuildPipelineOptions(const EvalConfig& config) {
   if (!std::isnan(config.min_points)) options.map.min_points = static_cast<int>(config.min_points);
   if (!std::isnan(config.sor_mean_k)) options.map.sor_mean_k = static_cast<int>(config.sor_mean_k);
   if (!std::isnan(config.sor_stddev_multiplier)) options.map.sor_stddev_multiplier = config.sor_stddev_multiplier;
+  if (!std::isnan(config.filter_threads)) options.map.filter_threads = static_cast<int>(config.filter_threads);
   if (config.track_cloud == "returns") {
     options.track_cloud = TrackCloudSource::kVisibleReturns;
   } else if (config.track_cloud != "pixels") {
@@ -532,7 +535,8 @@ absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
                                                        {"sliver-max-height-fraction", &config.sliver_max_height_fraction},
                                                        {"min-points", &config.min_points},
                                                        {"sor-mean-k", &config.sor_mean_k},
-                                                       {"sor-stddev-multiplier", &config.sor_stddev_multiplier}};
+                                                       {"sor-stddev-multiplier", &config.sor_stddev_multiplier},
+                                                       {"filter-threads", &config.filter_threads}};
   for (const auto& [flag, value] : overrides) {
     const absl::StatusOr<double> parsed = args.GetDouble(flag, std::nan(""));
     if (!parsed.ok()) return parsed.status();
