@@ -18,6 +18,7 @@
 #include <map>
 #include <numeric>
 #include <set>
+#include <system_error>
 #include <thread>
 #include <utility>
 
@@ -393,10 +394,9 @@ class MapCreator::Impl {
     std::map<int64_t, int64_t> joined_into;  // kJoinedOppositeFace: folded id -> the id that holds it now
   };
 
-  // Algorithm 1 lines 7-11: filters one track and lifts it into the world. Returns false and fills the
-  // skip fields of `result` when the track is not usable.
-  // Steps 1-5 of one track. Reads the options only, so tracks can be filtered concurrently, each thread with
-  // its own `scratch` (reused to spare allocations).
+  // Algorithm 1 lines 7-11 (steps 1-5): filters one track and lifts it into the world. Returns false and
+  // fills the skip fields of `result` when the track is not usable. Reads the options only, so tracks can be
+  // filtered concurrently, each thread with its own `scratch` (reused to spare allocations).
   bool Filter(const FrameObservation& frame, const TrackObservation& track, Detection* detection, TrackResult* result,
               std::vector<Eigen::Vector3f>* scratch) const;
   // Lines 12-19: the overlap test, merge or add, and the deletion of uncertain areas.
@@ -944,10 +944,16 @@ absl::StatusOr<MapUpdate> MapCreator::Impl::Update(const FrameObservation& frame
   const size_t threads = std::max<size_t>(1, std::min<size_t>(options_.filter_threads, track_count));
   std::vector<std::thread> helpers;
   std::vector<std::vector<Eigen::Vector3f>> helper_scratch(threads - 1);
+  std::vector<size_t> not_started;  // a thread the system refused: its share runs on this thread
   for (size_t thread = 1; thread < threads; ++thread) {
-    helpers.emplace_back(filter_every, thread, threads, &helper_scratch[thread - 1]);
+    try {
+      helpers.emplace_back(filter_every, thread, threads, &helper_scratch[thread - 1]);
+    } catch (const std::system_error&) {
+      not_started.push_back(thread);
+    }
   }
   filter_every(0, threads, &scratch_points_);
+  for (const size_t thread : not_started) filter_every(thread, threads, &helper_scratch[thread - 1]);
   for (std::thread& helper : helpers) helper.join();
   for (size_t t = 0; t < track_count; ++t) {
     TrackResult& result = results[t];
