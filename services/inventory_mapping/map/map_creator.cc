@@ -299,6 +299,19 @@ Eigen::Vector2d FaceSizeM(const CloudXYZ& cloud, const FittedPlane& plane, const
   return Eigen::Vector2d(RobustExtent(&horizontal), RobustExtent(&vertical));
 }
 
+// How many of the `candidates` lie more than margin_m (world z) below the lowest of `face` (both index
+// `cloud`, camera frame).
+size_t CountBelowFace(const CloudXYZ& cloud, const std::vector<int>& candidates, const std::vector<int>& face,
+                      const Rigid3& world_from_camera, double margin_m) {
+  const Eigen::Vector3d up_in_camera = world_from_camera.linear().row(2).transpose();
+  const auto height = [&](int index) { return up_in_camera.dot(cloud.points[index].getVector3fMap().cast<double>()); };
+  double face_low = std::numeric_limits<double>::infinity();
+  for (const int index : face) face_low = std::min(face_low, height(index));
+  size_t below = 0;
+  for (const int index : candidates) below += height(index) < face_low - margin_m ? 1 : 0;
+  return below;
+}
+
 }  // namespace
 
 double CuboidOverlapVolume(const Cuboid& a, const Cuboid& b) {
@@ -507,7 +520,9 @@ bool MapCreator::Impl::Filter(const FrameObservation& frame, const TrackObservat
   std::vector<int> remaining(near->size());
   std::iota(remaining.begin(), remaining.end(), 0);
   FittedPlane face;
-  size_t face_candidates = 0;  // points the face was fitted to: all but the inliers of rejected planes
+  // Points the face was fitted to (all but the inliers of rejected planes), less its support (see
+  // inlier_fraction_ignores_support): the inlier fraction's denominator.
+  size_t face_candidates = 0;
   SkipReason rejection = SkipReason::kNoPlane;
   std::string rejection_detail;
   bool found_face = false;
@@ -551,6 +566,10 @@ bool MapCreator::Impl::Filter(const FrameObservation& frame, const TrackObservat
     } else {
       face = std::move(plane);
       face_candidates = remaining.size();
+      if (options_.inlier_fraction_ignores_support) {
+        face_candidates -= CountBelowFace(*near, remaining, face.indices, frame.world_from_camera,
+                                          options_.support_margin_m);
+      }
       found_face = true;
       break;
     }
@@ -577,6 +596,9 @@ bool MapCreator::Impl::Filter(const FrameObservation& frame, const TrackObservat
       plane_distance_m > 0.0 ? std::abs(face.normal_camera.dot(centroid_camera) / plane_distance_m) : 0.0;
   const double view_angle_deg = std::acos(std::min(1.0, cos_view)) / kDegToRad;
   if (view_angle_deg > tp.max_view_angle_deg) issues |= kNotFrontal;
+  result->face_candidates = static_cast<int>(face_candidates);
+  result->plane_distance_m = plane_distance_m;
+  result->view_angle_deg = view_angle_deg;
   if (track.x_min < tp.image_side_margin_px || track.x_max > frame.image_width - tp.image_side_margin_px) {
     issues |= kAtImageSide;
   }

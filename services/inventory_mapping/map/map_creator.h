@@ -139,6 +139,12 @@ struct TrackResult {
   bool uncertain_in_detection = false;
   uint32_t position_issues = 0;  // PositionIssue bits; non-zero means uncertain in position
   int inliers = 0;               // inliers of the face kept, or of the largest plane tried when skipped
+  // What the position thresholds were applied to, for the face kept (0 when skipped): the points the face
+  // was fitted to (the inlier fraction's denominator), the distance from the camera to the inliers'
+  // centroid (metres), and the angle between the view ray to that centroid and the face normal (degrees).
+  int face_candidates = 0;
+  double plane_distance_m = 0.0;
+  double view_angle_deg = 0.0;
 };
 
 enum class RemovalReason {

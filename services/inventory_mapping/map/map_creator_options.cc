@@ -135,6 +135,9 @@ absl::Status ValidateMapCreatorOptions(const MapCreatorOptions& options) {
   if (!std::isfinite(options.sliver_top_tolerance_m) || options.sliver_top_tolerance_m < 0.0) {
     return OutOfRange("sliver_top_tolerance_m", options.sliver_top_tolerance_m, ">= 0");
   }
+  if (!std::isfinite(options.support_margin_m) || options.support_margin_m < 0.0) {
+    return OutOfRange("support_margin_m", options.support_margin_m, ">= 0 metres");
+  }
   if (!std::isfinite(options.sliver_max_height_fraction) || options.sliver_max_height_fraction <= 0.0 ||
       options.sliver_max_height_fraction > 1.0) {
     return OutOfRange("sliver_max_height_fraction", options.sliver_max_height_fraction, "in (0, 1]");

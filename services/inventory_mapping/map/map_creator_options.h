@@ -84,6 +84,12 @@ struct MapCreatorOptions {
   // Planes tried per track: when the dominant plane is not vertical or its size is out of those bounds, its
   // inliers are removed and the next plane of the remaining points is tried (>= 1; 1 = the paper's one fit).
   int plane_fit_attempts = 3;
+  // The inlier fraction (PositionThresholds::min_inlier_fraction) leaves out the points that reached the face
+  // fit but lie more than support_margin_m below the face's lowest inlier: what a box stands on (the beam and
+  // pallet under a box on a shelf, the floor under one on the floor) is in its 2D box whenever the camera
+  // looks at it from below or from above, and is no sign that the face found is the wrong plane.
+  bool inlier_fraction_ignores_support = true;
+  double support_margin_m = 0.05;  // >= 0
   // Threads that filter a frame's tracks (steps 1-5, independent per track) before they are merged into the
   // map one by one in input order (>= 1; the map is the same for every value, only the time differs). More
   // than the frame's tracks are not started.

@@ -7,6 +7,7 @@
 #include <utility>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "services/inventory_mapping/map/synthetic_scene.h"
@@ -627,6 +628,49 @@ TEST(MapCreatorTest, UprightInFrontOfABoxIsSetAsideAndTheBoxFaceBehindItIsCounte
   }
 }
 
+// A box on a shelf above the camera: its detection holds the box face (and some of its bottom) and the beam
+// it stands on, in front of and below it (here 0.4 of the crop's points). The beam does not count against the face's inlier fraction;
+// the same points above the face (something in front of the box's top) still do.
+TEST(MapCreatorTest, WhatABoxStandsOnDoesNotCountAgainstItsInlierFraction) {
+  const Cuboid box = Box(3.0, 0.0, 2.3, 0.5, 0.6, 0.4);
+  const Cuboid beam_below = Box(2.55, 0.0, 1.98, 0.05, 1.0, 0.12);
+  const Cuboid beam_above = Box(2.55, 0.0, 2.62, 0.05, 1.0, 0.12);
+  const Rigid3 pose = LookingCameraPose(Eigen::Vector3d(0.0, 0.0, 1.6), 0.0);
+  SyntheticCamera camera;
+  for (const bool ignores_support : {false, true}) {
+    for (const bool beam_is_below : {true, false}) {
+      const Cuboid& beam = beam_is_below ? beam_below : beam_above;
+      std::mt19937 rng(kSeed);
+      auto track = ObserveBox({box}, 0, pose, camera, 1, 0.95f, kPointsPerTrack, kNoiseM, &rng);
+      auto structure = ObserveBox({beam}, 0, pose, camera, 2, 0.95f, 2 * kPointsPerTrack / 3, kNoiseM, &rng);
+      ASSERT_TRUE(track.has_value() && structure.has_value());
+      track->points_camera.insert(track->points_camera.end(), structure->points_camera.begin(),
+                                  structure->points_camera.end());
+      MapCreatorOptions options;
+      options.inlier_fraction_ignores_support = ignores_support;
+      MapCreator map(options);
+      FrameObservation frame = MakeFrame("agv1", 1, pose, camera);
+      frame.tracks.push_back(*track);
+      const absl::StatusOr<MapUpdate> update = map.Update(frame);
+      ASSERT_TRUE(update.ok()) << update.status();
+      const TrackResult& result = update->tracks[0];
+      ASSERT_EQ(result.decision, TrackDecision::kAdded) << result.detail;
+      SCOPED_TRACE(absl::StrCat("ignores_support ", ignores_support, ", beam ", beam_is_below ? "below" : "above"));
+      // The box's own points (SOR drops a few of either).
+      const int box_points = static_cast<int>(track->points_camera.size() - structure->points_camera.size());
+      if (ignores_support && beam_is_below) {
+        EXPECT_LE(result.face_candidates, box_points);
+        EXPECT_EQ(result.position_issues, 0u);
+        EXPECT_EQ(map.certain_count(), 1);
+      } else {
+        EXPECT_GT(result.face_candidates, box_points);
+        EXPECT_EQ(result.position_issues, static_cast<uint32_t>(kTooFewInliers));
+        EXPECT_EQ(map.certain_count(), 0);
+      }
+    }
+  }
+}
+
 TEST(MapCreatorTest, TwoAdjacentBoxesWithAFiveCentimetreGapStayTwoObjects) {
   MapCreator map(MapCreatorOptions{});
   // 0.5 wide faces at y = -0.275 and y = +0.275: a 5 cm gap.
@@ -719,6 +763,7 @@ TEST(MapCreatorTest, InvalidOptionsAreRefusedNamingTheField) {
            {"join_overlap_threshold", [](MapCreatorOptions* o) { o->join_overlap_threshold = 0.0; }},
            {"filter_threads", [](MapCreatorOptions* o) { o->filter_threads = 0; }},
            {"sliver_top_tolerance_m", [](MapCreatorOptions* o) { o->sliver_top_tolerance_m = -0.01; }},
+           {"support_margin_m", [](MapCreatorOptions* o) { o->support_margin_m = -0.01; }},
            {"sliver_max_height_fraction", [](MapCreatorOptions* o) { o->sliver_max_height_fraction = 1.5; }},
            {"sliver_min_across_overlap",
             [](MapCreatorOptions* o) { o->sliver_min_across_overlap = std::nan(""); }}}) {

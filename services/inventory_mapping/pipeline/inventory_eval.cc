@@ -14,9 +14,13 @@
 //                                               joined to the box it tops)
 //                           [--track-cloud pixels|returns] [--min-points N]   (a track's point cloud)
 //                           [--sor-mean-k N] [--sor-stddev-multiplier F]   (Statistical Outlier Removal)
+//                           [--ignore-support 0|1]   (the inlier fraction leaves out what the face stands on)
 //                           [--filter-threads N]   (threads filtering a frame's tracks; the map is the same)
 //                           [--map-out FILE]   (the final map and the truth, matched, as JSON, with each
 //                                               truth box's track outcomes and uncertainty reasons)
+//                           [--tracks-out FILE]   (one CSV line per track and frame: the truth box its 2D box
+//                                               matches, its outcome, uncertainty reasons and the measured
+//                                               inliers, distance and view angles)
 //
 // --nav route: every AGV follows the simulator's aisle sweep. --nav explore: every AGV is driven by the
 // navigation controller in EXPLORE mode (services/navigation/sim_exploration.h: the policy, default rl, on the
@@ -32,6 +36,7 @@
 // Recall is over the boxes the route could have seen (visible in at least one frame with at least
 // min_visible_fraction). detector_alone_* score per-frame 2D detections at IoU 0.5 against the visible boxes.
 
+#include <array>
 #include <chrono>
 #include <fstream>
 #include <cmath>
@@ -42,6 +47,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "common/logging.h"
 #include "services/inventory_mapping/detection/box_matching.h"
 #include "services/inventory_mapping/detection/oracle_detector.h"
@@ -86,11 +92,13 @@ struct EvalConfig {
   double sor_mean_k = std::nan("");          // MapCreatorOptions::sor_mean_k override
   double sor_stddev_multiplier = std::nan("");  // MapCreatorOptions::sor_stddev_multiplier override
   double filter_threads = std::nan("");      // MapCreatorOptions::filter_threads override
+  double ignore_support = std::nan("");      // MapCreatorOptions::inlier_fraction_ignores_support override (0|1)
   std::string nav = "route";   // "route" or "explore"
   std::string policy = "rl";   // the exploration policy of --nav explore
   double seconds = 0;  // 0: one pass of the sweep route
   int64_t max_frames = 0;
   std::string map_out_path;  // non-empty: the final map and the truth, matched, as JSON (for diagnosis)
+  std::string tracks_out_path;  // non-empty: one CSV line per track and frame (for diagnosis)
 };
 
 struct EvalFigures {
@@ -113,29 +121,53 @@ nlohmann::json CuboidJson(const Cuboid& cuboid) {
 }
 
 // Per ground-truth box id: (track outcome -> count, uncertainty reason -> count).
-using TracksByBox = std::map<int32_t, std::pair<std::map<std::string, int64_t>, std::map<std::string, int64_t>>>;
+// Per truth box, the tallies of the tracks that matched it: decisions, uncertainty reasons, and (for the tracks
+// that reached the map) the combination of reasons each track had, "certain" for none.
+struct BoxTrackTally {
+  std::map<std::string, int64_t> outcomes;
+  std::map<std::string, int64_t> uncertainty;
+  std::map<std::string, int64_t> uncertainty_combinations;
+};
+using TracksByBox = std::map<int32_t, BoxTrackTally>;
+
+constexpr std::array<std::pair<uint32_t, const char*>, 4> kPositionIssueNames = {{
+    {mapping::kPlaneTooFar, "plane_too_far"},
+    {mapping::kTooFewInliers, "too_few_inliers"},
+    {mapping::kNotFrontal, "not_frontal"},
+    {mapping::kAtImageSide, "at_image_side"},
+}};
+
+// "added_certain", "added_uncertain", "merged" or "skipped_<reason>".
+std::string TrackOutcomeName(const mapping::TrackResult& track) {
+  switch (track.decision) {
+    case mapping::TrackDecision::kAdded:
+      return track.uncertain_in_detection || track.position_issues != 0 ? "added_uncertain" : "added_certain";
+    case mapping::TrackDecision::kMerged:
+      return "merged";
+    case mapping::TrackDecision::kSkipped:
+      break;
+  }
+  return absl::StrCat("skipped_", mapping::SkipReasonName(track.skip_reason));
+}
 
 // Counts one track's decision (or skip reason) in `outcomes` and its uncertainty reasons in `uncertainty`.
 void TallyTrack(const mapping::TrackResult& track, std::map<std::string, int64_t>* outcomes,
                 std::map<std::string, int64_t>* uncertainty) {
-  switch (track.decision) {
-    case mapping::TrackDecision::kAdded:
-      ++(*outcomes)[track.uncertain_in_detection || track.position_issues != 0 ? "added_uncertain" : "added_certain"];
-      break;
-    case mapping::TrackDecision::kMerged:
-      ++(*outcomes)["merged"];
-      break;
-    case mapping::TrackDecision::kSkipped:
-      ++(*outcomes)[absl::StrCat("skipped_", mapping::SkipReasonName(track.skip_reason))];
-      break;
-  }
+  ++(*outcomes)[TrackOutcomeName(track)];
   if (track.uncertain_in_detection) ++(*uncertainty)["uncertain_in_detection"];
-  for (const auto& [bit, name] : {std::pair{mapping::kPlaneTooFar, "plane_too_far"},
-                                  std::pair{mapping::kTooFewInliers, "too_few_inliers"},
-                                  std::pair{mapping::kNotFrontal, "not_frontal"},
-                                  std::pair{mapping::kAtImageSide, "at_image_side"}}) {
+  for (const auto& [bit, name] : kPositionIssueNames) {
     if (track.position_issues & bit) ++(*uncertainty)[name];
   }
+}
+
+// The names of a track's uncertainty reasons joined by '+', "certain" when it has none.
+std::string UncertaintyCombination(const mapping::TrackResult& track) {
+  std::vector<std::string> names;
+  if (track.uncertain_in_detection) names.push_back("detection");
+  for (const auto& [bit, name] : kPositionIssueNames) {
+    if (track.position_issues & bit) names.push_back(name);
+  }
+  return names.empty() ? "certain" : absl::StrJoin(names, "+");
 }
 
 // The map at the end of the run and the truth, with the scorer's matching: per counted object the truth box
@@ -177,8 +209,9 @@ absl::Status WriteMapDump(const std::string& path, const std::vector<mapping::Ma
     entry["seen"] = seen_boxes.count(warehouse.boxes[i].id) > 0;
     entry["matched"] = static_cast<bool>(score.matched[i]);
     if (const auto tracks = tracks_by_box.find(warehouse.boxes[i].id); tracks != tracks_by_box.end()) {
-      entry["track_outcomes"] = tracks->second.first;
-      entry["track_uncertainty"] = tracks->second.second;
+      entry["track_outcomes"] = tracks->second.outcomes;
+      entry["track_uncertainty"] = tracks->second.uncertainty;
+      entry["track_uncertainty_combinations"] = tracks->second.uncertainty_combinations;
     }
     dump["truth"].push_back(entry);
   }
@@ -213,6 +246,7 @@ absl::StatusOr<PipelineOptions> BuildPipelineOptions(const EvalConfig& config) {
   if (!std::isnan(config.opposite_faces)) options.map.merge_opposite_faces = config.opposite_faces != 0.0;
   if (!std::isnan(config.opposite_face_min_iou)) options.map.opposite_face_min_iou = config.opposite_face_min_iou;
   if (!std::isnan(config.top_slivers)) options.map.join_top_slivers = config.top_slivers != 0.0;
+  if (!std::isnan(config.ignore_support)) options.map.inlier_fraction_ignores_support = config.ignore_support != 0.0;
   if (!std::isnan(config.sliver_max_height_fraction)) {
     options.map.sliver_max_height_fraction = config.sliver_max_height_fraction;
   }
@@ -316,6 +350,16 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
   // The same per ground-truth box id, over the tracks whose 2D box best matches it (IoU >= kDetectorIou), with
   // the face's inlier count against min_inliers (for --map-out: why a seen box was not counted).
   TracksByBox tracks_by_box;
+  std::ofstream tracks_out;
+  if (!config.tracks_out_path.empty()) {
+    tracks_out.open(config.tracks_out_path);
+    if (!tracks_out) {
+      figures.error = absl::StrCat("cannot write --tracks-out file ", config.tracks_out_path);
+      return figures;
+    }
+    tracks_out << "frame,vehicle,track,truth_box,truth_top_m,outcome,uncertainty,inliers,face_candidates,"
+                  "plane_distance_m,view_angle_deg,x_min,y_min,x_max,y_max\n";
+  }
   int64_t frames = 0;
   double map_ms_total = 0;
   double detector_ms_total = 0;
@@ -377,7 +421,7 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
       for (size_t t = 0; t < result->update.tracks.size(); ++t) {
         const mapping::TrackResult& track = result->update.tracks[t];
         TallyTrack(track, &track_outcomes, &track_uncertainty);
-        if (config.map_out_path.empty() || t >= result->tracks.size()) continue;
+        if ((config.map_out_path.empty() && config.tracks_out_path.empty()) || t >= result->tracks.size()) continue;
         const tracking::Track& box = result->tracks[t];
         const detection::Detection track_box{box.x_min, box.y_min, box.x_max, box.y_max, box.score, 0};
         double best_iou = kDetectorIou;
@@ -389,10 +433,26 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
             best = static_cast<int>(b);
           }
         }
+        if (tracks_out.is_open()) {
+          const int32_t box_id = best >= 0 ? truth_box_ids[best] : -1;
+          double box_top_m = std::nan("");
+          for (const sim::BoxTruth& truth : warehouse.boxes) {
+            if (truth.id == box_id) box_top_m = truth.cuboid.center_m.z() + truth.cuboid.size_m.z() / 2;
+          }
+          tracks_out << frames << "," << frame.vehicle_id << "," << track.track_id << "," << box_id << ","
+                     << box_top_m << "," << TrackOutcomeName(track) << "," << UncertaintyCombination(track) << ","
+                     << track.inliers << "," << track.face_candidates << "," << track.plane_distance_m << ","
+                     << track.view_angle_deg << "," << box.x_min << ","
+                     << box.y_min << "," << box.x_max << "," << box.y_max << "\n";
+        }
         if (best >= 0) {
-          auto& [outcomes, uncertainty] = tracks_by_box[truth_box_ids[best]];
-          TallyTrack(track, &outcomes, &uncertainty);
-          ++uncertainty[track.inliers < options.map.position.min_inliers ? "below_min_inliers" : "min_inliers_or_more"];
+          BoxTrackTally& tally = tracks_by_box[truth_box_ids[best]];
+          TallyTrack(track, &tally.outcomes, &tally.uncertainty);
+          ++tally.uncertainty[track.inliers < options.map.position.min_inliers ? "below_min_inliers"
+                                                                                : "min_inliers_or_more"];
+          if (track.decision != mapping::TrackDecision::kSkipped) {
+            ++tally.uncertainty_combinations[UncertaintyCombination(track)];
+          }
         }
       }
       const detection::MatchResult match = detection::MatchDetections(result->detections, truth_boxes, {}, kDetectorIou);
@@ -522,6 +582,7 @@ absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
   config.detector = args.GetString("detector", "oracle");
   config.tp = args.GetString("tp", "high");
   config.map_out_path = args.GetString("map-out", "");
+  config.tracks_out_path = args.GetString("tracks-out", "");
   config.track_cloud = args.GetString("track-cloud", "pixels");
   const std::pair<const char*, double*> overrides[] = {{"max-plane-distance", &config.max_plane_distance_m},
                                                        {"min-inliers", &config.min_inliers},
@@ -540,7 +601,8 @@ absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
                                                        {"min-points", &config.min_points},
                                                        {"sor-mean-k", &config.sor_mean_k},
                                                        {"sor-stddev-multiplier", &config.sor_stddev_multiplier},
-                                                       {"filter-threads", &config.filter_threads}};
+                                                       {"filter-threads", &config.filter_threads},
+                                                       {"ignore-support", &config.ignore_support}};
   for (const auto& [flag, value] : overrides) {
     const absl::StatusOr<double> parsed = args.GetDouble(flag, std::nan(""));
     if (!parsed.ok()) return parsed.status();
