@@ -2,6 +2,7 @@
 // face size test of the map creator measured against the paper's single plane fit on the same frames, and
 // the failure modes of bad flags.
 
+#include <cstdint>
 #include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -34,7 +35,9 @@ nlohmann::json RunJson(const std::string& arguments) {
 TEST(InventoryEvalTest, FaceSizeTestRaisesPrecisionWithoutLosingRecall) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "ctest sets RACKSCAN_BIN_DIR";
   const std::string map_dump = ::testing::TempDir() + "/inventory_eval_test_map.json";
-  const nlohmann::json with_test = RunJson(std::string(kShortRun) + " --map-out " + map_dump);
+  const std::string tracks_csv = ::testing::TempDir() + "/inventory_eval_test_tracks.csv";
+  const nlohmann::json with_test =
+      RunJson(std::string(kShortRun) + " --map-out " + map_dump + " --tracks-out " + tracks_csv);
   const nlohmann::json single_fit = RunJson(std::string(kShortRun) + " --min-face-size 0.001 --plane-fit-attempts 1");
   ASSERT_TRUE(with_test.is_object() && single_fit.is_object());
   for (const char* field : {"ground_truth_boxes", "counted", "precision", "recall", "double_counts", "uncertain_true",
@@ -66,6 +69,18 @@ TEST(InventoryEvalTest, FaceSizeTestRaisesPrecisionWithoutLosingRecall) {
   }
   EXPECT_GT(matched, 0);
   EXPECT_EQ(matched_with_tracks_in_the_map, matched);
+
+  // The track log has one line per track the map saw, as many as the outcomes count.
+  std::ifstream tracks_file(tracks_csv);
+  std::string line;
+  ASSERT_TRUE(std::getline(tracks_file, line));
+  EXPECT_THAT(line, ::testing::StartsWith("frame,vehicle,track,truth_box,truth_top_m,outcome,uncertainty,inliers,"));
+  int64_t track_lines = 0;
+  while (std::getline(tracks_file, line)) ++track_lines;
+  int64_t outcomes = 0;
+  for (const auto& [outcome, count] : with_test["track_outcomes"].items()) outcomes += count.get<int64_t>();
+  EXPECT_GT(track_lines, 0);
+  EXPECT_EQ(track_lines, outcomes);
 }
 
 TEST(InventoryEvalTest, BadFlagsExitWithTwoAndSayWhy) {
