@@ -19,8 +19,8 @@ struct PositionThresholds {
   double max_plane_distance_m = 5.0;
   // The plane has "a low number of inliers" when it has fewer than this many inlier points (>= 3) ...
   int min_inliers = 60;
-  // ... or when its inliers are a smaller fraction than this of the points that reached the plane fit
-  // (0..1).
+  // ... or when its inliers are a smaller fraction than this of the points that reached the plane fit, its
+  // support left out (MapCreatorOptions::inlier_fraction_ignores_support) (0..1).
   double min_inlier_fraction = 0.7;
   // The plane is "not seen frontally" when the angle between the camera's view ray to the inlier centroid
   // and the plane normal exceeds this (degrees, 0..90).
