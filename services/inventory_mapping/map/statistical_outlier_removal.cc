@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <numeric>
 #include <utility>
 #include <vector>
@@ -184,8 +185,13 @@ std::vector<int> StatisticalOutlierInliers(const std::vector<Eigen::Vector3f>& p
   };
   const double max_ring = max_extent / cell + 1.0;
   // The queries go cell by cell, so the occupied cells of the first block (ring 1) are looked up once per
-  // cell, not once per point.
+  // cell, not once per point, and their points are copied once into contiguous coordinate arrays: most
+  // queries are settled by the first block, and a loop over it computes every distance without branches.
   std::vector<std::pair<int, Eigen::Array3i>> first_block;
+  std::vector<float> block_x;
+  std::vector<float> block_y;
+  std::vector<float> block_z;
+  std::vector<float> block_distance;
   for (size_t query_cell = 0; query_cell < grid.occupied_cells(); ++query_cell) {
     const Eigen::Array3i centre = SparseGrid::Unpack(grid.cell_key(query_cell));
     first_block.clear();
@@ -200,9 +206,55 @@ std::vector<int> StatisticalOutlierInliers(const std::vector<Eigen::Vector3f>& p
         }
       }
     }
+    // The block's points, the query cell's first (so a query's own point is at its slot's offset).
+    block_x.clear();
+    block_y.clear();
+    block_z.clear();
+    const auto append_cell = [&](size_t c) {
+      for (int slot = grid.begin(c); slot < grid.end(c); ++slot) {
+        const Eigen::Vector3f& point = grid.sorted_point(slot);
+        block_x.push_back(point.x());
+        block_y.push_back(point.y());
+        block_z.push_back(point.z());
+      }
+    };
+    append_cell(query_cell);
+    for (const auto& [c, coordinates] : first_block) append_cell(static_cast<size_t>(c));
+    const int block_size = static_cast<int>(block_x.size());
+    block_distance.resize(block_x.size());
+    const double first_reach = cell;
     for (int own_slot = grid.begin(query_cell); own_slot < grid.end(query_cell); ++own_slot) {
       const Eigen::Vector3f query = grid.sorted_point(own_slot);
-      for (int ring = 1;;) {
+      {
+        const float qx = query.x();
+        const float qy = query.y();
+        const float qz = query.z();
+        for (int j = 0; j < block_size; ++j) {
+          const float dx = block_x[j] - qx;
+          const float dy = block_y[j] - qy;
+          const float dz = block_z[j] - qz;
+          block_distance[j] = dx * dx + dy * dy + dz * dz;
+        }
+        block_distance[own_slot - grid.begin(query_cell)] = std::numeric_limits<float>::infinity();
+        // Insertion as in visit_cell, with the k-th distance kept in a register: most candidates fail one
+        // comparison.
+        found = 0;
+        float bound = std::numeric_limits<float>::infinity();
+        for (int j = 0; j < block_size; ++j) {
+          const float squared_distance = block_distance[j];
+          if (squared_distance >= bound) continue;
+          int position = found < k ? found++ : k - 1;
+          while (position > 0 && best[position - 1] > squared_distance) {
+            best[position] = best[position - 1];
+            --position;
+          }
+          best[position] = squared_distance;
+          if (found == k) bound = best[k - 1];
+        }
+      }
+      // Settled by the first block when the k-th distance is within it; otherwise the rings below search again.
+      const bool settled = found == k && best[k - 1] <= first_reach * first_reach;
+      for (int ring = 1; !settled;) {
         found = 0;
         visit_cell(query_cell, own_slot, query);
         if (ring == 1) {
