@@ -128,6 +128,9 @@ enum PositionIssue : uint32_t {
   kTooFewInliers = 1u << 1,
   kNotFrontal = 1u << 2,
   kAtImageSide = 1u << 3,
+  // Something rises behind the face, above its top: the face may be the front of what holds the detected
+  // object (PositionThresholds::max_rising_behind_fraction).
+  kObjectBehind = 1u << 4,
 };
 
 struct TrackResult {

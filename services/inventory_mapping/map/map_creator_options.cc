@@ -32,6 +32,9 @@ absl::Status ValidatePosition(const PositionThresholds& position) {
   if (!std::isfinite(position.image_side_margin_px) || position.image_side_margin_px < 0.0) {
     return OutOfRange("position.image_side_margin_px", position.image_side_margin_px, ">= 0 pixels");
   }
+  if (!InClosed(position.max_rising_behind_fraction, 0.0, 1.0)) {
+    return OutOfRange("position.max_rising_behind_fraction", position.max_rising_behind_fraction, "in [0, 1]");
+  }
   return absl::OkStatus();
 }
 

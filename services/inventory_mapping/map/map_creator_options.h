@@ -28,6 +28,11 @@ struct PositionThresholds {
   // The box is "at the side of the image" when its 2D box comes closer than this to the left or right image
   // border (pixels, >= 0).
   double image_side_margin_px = 20.0;
+  // The face "has an object behind it" when more than this fraction of its inlier count lie among the points
+  // it was fitted among up to opposite_face_max_distance_m behind it and more than support_margin_m above its
+  // top, the highest at least min_face_size_m above it (0..1; 1 = never): the beam and pallet under a top-level
+  // box cut by the image's top edge, whose plane wins the fit.
+  double max_rising_behind_fraction = 0.1;
 };
 
 // Table 1's "H": strict thresholds, few detections counted but precise positions. Chosen on simulator seed 7

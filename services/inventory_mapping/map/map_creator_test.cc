@@ -671,6 +671,41 @@ TEST(MapCreatorTest, WhatABoxStandsOnDoesNotCountAgainstItsInlierFraction) {
   }
 }
 
+// A top-level box whose 2D box the image edge cuts holds more of the beam and pallet under it than of its
+// own face, so the strip's plane wins the fit. The box rising behind the strip makes it uncertain in
+// position; without the test (fraction 1) the strip is counted as a box. The strip alone is counted.
+TEST(MapCreatorTest, FaceWithAnObjectRisingBehindItIsUncertain) {
+  const Cuboid strip = Box(2.55, 0.0, 3.2, 0.05, 1.0, 0.3);
+  const Cuboid box = Box(3.0, 0.0, 3.6, 0.5, 0.6, 0.5);
+  const Rigid3 pose = LookingCameraPose(Eigen::Vector3d(0.0, 0.0, 2.4), 0.0);
+  SyntheticCamera camera;
+  std::mt19937 rng(kSeed);
+  auto behind = ObserveBox({box}, 0, pose, camera, 1, 0.95f, 2 * kPointsPerTrack / 3, kNoiseM, &rng);
+  auto track = ObserveBox({strip}, 0, pose, camera, 1, 0.95f, 4 * kPointsPerTrack / 3, kNoiseM, &rng);
+  ASSERT_TRUE(track.has_value() && behind.has_value());
+  const TrackObservation strip_alone = *track;
+  track->points_camera.insert(track->points_camera.end(), behind->points_camera.begin(), behind->points_camera.end());
+  for (const double max_fraction : {0.1, 1.0}) {
+    for (const bool with_box_behind : {true, false}) {
+      SCOPED_TRACE(absl::StrCat("max_rising_behind_fraction ", max_fraction, ", box behind ", with_box_behind));
+      MapCreatorOptions options;
+      options.position.max_rising_behind_fraction = max_fraction;
+      MapCreator map(options);
+      FrameObservation frame = MakeFrame("agv1", 1, pose, camera);
+      frame.tracks.push_back(with_box_behind ? *track : strip_alone);
+      const absl::StatusOr<MapUpdate> update = map.Update(frame);
+      ASSERT_TRUE(update.ok()) << update.status();
+      const TrackResult& result = update->tracks[0];
+      ASSERT_EQ(result.decision, TrackDecision::kAdded) << result.detail;
+      const Cuboid& cuboid = map.objects()[0].cuboid;
+      EXPECT_NEAR(cuboid.center_m.z() + 0.5 * cuboid.size_m.z(), 3.35, kCuboidToleranceM);  // the strip's face
+      const bool uncertain = with_box_behind && max_fraction < 1.0;
+      EXPECT_EQ((result.position_issues & kObjectBehind) != 0, uncertain);
+      EXPECT_EQ(map.certain_count(), uncertain ? 0 : 1);
+    }
+  }
+}
+
 TEST(MapCreatorTest, TwoAdjacentBoxesWithAFiveCentimetreGapStayTwoObjects) {
   MapCreator map(MapCreatorOptions{});
   // 0.5 wide faces at y = -0.275 and y = +0.275: a 5 cm gap.
@@ -764,6 +799,8 @@ TEST(MapCreatorTest, InvalidOptionsAreRefusedNamingTheField) {
            {"filter_threads", [](MapCreatorOptions* o) { o->filter_threads = 0; }},
            {"sliver_top_tolerance_m", [](MapCreatorOptions* o) { o->sliver_top_tolerance_m = -0.01; }},
            {"support_margin_m", [](MapCreatorOptions* o) { o->support_margin_m = -0.01; }},
+           {"position.max_rising_behind_fraction",
+            [](MapCreatorOptions* o) { o->position.max_rising_behind_fraction = 1.5; }},
            {"sliver_max_height_fraction", [](MapCreatorOptions* o) { o->sliver_max_height_fraction = 1.5; }},
            {"sliver_min_across_overlap",
             [](MapCreatorOptions* o) { o->sliver_min_across_overlap = std::nan(""); }}}) {

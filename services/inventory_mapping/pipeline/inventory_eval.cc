@@ -5,7 +5,8 @@
 //                           --tt T --td D --tp high|low --nav route|explore [--policy rl|frontier|random]
 //                           [--seconds T] [--frames N] --json
 //                           [--max-plane-distance M] [--min-inliers N] [--min-inlier-fraction F]
-//                           [--max-view-angle DEG] [--side-margin PX]   (single Tp thresholds over the preset)
+//                           [--max-view-angle DEG] [--side-margin PX] [--max-rising-behind F]   (single Tp
+//                                               thresholds over the preset)
 //                           [--overlap-threshold F]                     (the merge test's overlap fraction)
 //                           [--min-face-size M] [--max-face-size M] [--plane-fit-attempts N]   (face fitting)
 //                           [--min-object-depth M] [--opposite-faces 0|1] [--opposite-face-min-iou F]
@@ -78,6 +79,7 @@ struct EvalConfig {
   double min_inlier_fraction = std::nan("");
   double max_view_angle_deg = std::nan("");
   double image_side_margin_px = std::nan("");
+  double max_rising_behind_fraction = std::nan("");
   double overlap_threshold = std::nan("");  // MapCreatorOptions::overlap_threshold override
   double min_face_size_m = std::nan("");     // MapCreatorOptions::min_face_size_m override
   double max_face_size_m = std::nan("");     // MapCreatorOptions::max_face_size_m override
@@ -130,11 +132,12 @@ struct BoxTrackTally {
 };
 using TracksByBox = std::map<int32_t, BoxTrackTally>;
 
-constexpr std::array<std::pair<uint32_t, const char*>, 4> kPositionIssueNames = {{
+constexpr std::array<std::pair<uint32_t, const char*>, 5> kPositionIssueNames = {{
     {mapping::kPlaneTooFar, "plane_too_far"},
     {mapping::kTooFewInliers, "too_few_inliers"},
     {mapping::kNotFrontal, "not_frontal"},
     {mapping::kAtImageSide, "at_image_side"},
+    {mapping::kObjectBehind, "object_behind"},
 }};
 
 // "added_certain", "added_uncertain", "merged" or "skipped_<reason>".
@@ -239,6 +242,9 @@ absl::StatusOr<PipelineOptions> BuildPipelineOptions(const EvalConfig& config) {
   if (!std::isnan(config.min_inlier_fraction)) position.min_inlier_fraction = config.min_inlier_fraction;
   if (!std::isnan(config.max_view_angle_deg)) position.max_view_angle_deg = config.max_view_angle_deg;
   if (!std::isnan(config.image_side_margin_px)) position.image_side_margin_px = config.image_side_margin_px;
+  if (!std::isnan(config.max_rising_behind_fraction)) {
+    position.max_rising_behind_fraction = config.max_rising_behind_fraction;
+  }
   if (!std::isnan(config.overlap_threshold)) options.map.overlap_threshold = config.overlap_threshold;
   if (!std::isnan(config.min_face_size_m)) options.map.min_face_size_m = config.min_face_size_m;
   if (!std::isnan(config.max_face_size_m)) options.map.max_face_size_m = config.max_face_size_m;
@@ -532,7 +538,8 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
         {"min_inliers", position.min_inliers},
         {"min_inlier_fraction", position.min_inlier_fraction},
         {"max_view_angle_deg", position.max_view_angle_deg},
-        {"image_side_margin_px", position.image_side_margin_px}}},
+        {"image_side_margin_px", position.image_side_margin_px},
+        {"max_rising_behind_fraction", position.max_rising_behind_fraction}}},
       {"overlap_threshold", options.map.overlap_threshold},
       {"frames", frames},
       {"simulated_seconds", (*simulator)->time_s()},
@@ -589,6 +596,7 @@ absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
                                                        {"min-inlier-fraction", &config.min_inlier_fraction},
                                                        {"max-view-angle", &config.max_view_angle_deg},
                                                        {"side-margin", &config.image_side_margin_px},
+                                                       {"max-rising-behind", &config.max_rising_behind_fraction},
                                                        {"overlap-threshold", &config.overlap_threshold},
                                                        {"min-face-size", &config.min_face_size_m},
                                                        {"max-face-size", &config.max_face_size_m},
