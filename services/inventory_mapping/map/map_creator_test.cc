@@ -77,6 +77,16 @@ Rigid3 CameraAt(double x, double y, double yaw = 0.0, double height = 0.6) {
   return LookingCameraPose(Eigen::Vector3d(x, y, height), yaw);
 }
 
+// Feeds a fresh frame holding one track to `map`; the update (empty, with a test failure, when refused).
+MapUpdate UpdateWithOneTrack(MapCreator* map, const Rigid3& pose, const SyntheticCamera& camera,
+                             const TrackObservation& track) {
+  FrameObservation frame = MakeFrame("agv1", 1, pose, camera);
+  frame.tracks.push_back(track);
+  absl::StatusOr<MapUpdate> update = map->Update(frame);
+  EXPECT_TRUE(update.ok()) << update.status();
+  return update.ok() ? *update : MapUpdate{};
+}
+
 // Yaw folded into (-45, 45] degrees, as the map reports it.
 double FoldedYaw(double yaw) { return std::remainder(yaw, M_PI / 2.0); }
 
@@ -606,11 +616,9 @@ TEST(MapCreatorTest, UprightInFrontOfABoxIsSetAsideAndTheBoxFaceBehindItIsCounte
     MapCreatorOptions options;
     options.plane_fit_attempts = attempts;
     MapCreator map(options);
-    FrameObservation frame = MakeFrame("agv1", 1, pose, camera);
-    frame.tracks.push_back(*track);
-    const absl::StatusOr<MapUpdate> update = map.Update(frame);
-    ASSERT_TRUE(update.ok()) << update.status();
-    const TrackResult& result = update->tracks[0];
+    const MapUpdate update = UpdateWithOneTrack(&map, pose, camera, *track);
+    ASSERT_EQ(update.tracks.size(), 1u);
+    const TrackResult& result = update.tracks[0];
     if (attempts == 1) {
       EXPECT_EQ(result.skip_reason, SkipReason::kFaceTooSmall) << result.detail;
       EXPECT_TRUE(map.objects().empty());
@@ -629,8 +637,8 @@ TEST(MapCreatorTest, UprightInFrontOfABoxIsSetAsideAndTheBoxFaceBehindItIsCounte
 }
 
 // A box on a shelf above the camera: its detection holds the box face (and some of its bottom) and the beam
-// it stands on, in front of and below it (here 0.4 of the crop's points). The beam does not count against the face's inlier fraction;
-// the same points above the face (something in front of the box's top) still do.
+// it stands on, in front of and below it (here 0.4 of the crop's points). The beam does not count against the
+// face's inlier fraction; the same points above the face (something in front of the box's top) still do.
 TEST(MapCreatorTest, WhatABoxStandsOnDoesNotCountAgainstItsInlierFraction) {
   const Cuboid box = Box(3.0, 0.0, 2.3, 0.5, 0.6, 0.4);
   const Cuboid beam_below = Box(2.55, 0.0, 1.98, 0.05, 1.0, 0.12);
@@ -649,11 +657,9 @@ TEST(MapCreatorTest, WhatABoxStandsOnDoesNotCountAgainstItsInlierFraction) {
       MapCreatorOptions options;
       options.inlier_fraction_ignores_support = ignores_support;
       MapCreator map(options);
-      FrameObservation frame = MakeFrame("agv1", 1, pose, camera);
-      frame.tracks.push_back(*track);
-      const absl::StatusOr<MapUpdate> update = map.Update(frame);
-      ASSERT_TRUE(update.ok()) << update.status();
-      const TrackResult& result = update->tracks[0];
+      const MapUpdate update = UpdateWithOneTrack(&map, pose, camera, *track);
+      ASSERT_EQ(update.tracks.size(), 1u);
+      const TrackResult& result = update.tracks[0];
       ASSERT_EQ(result.decision, TrackDecision::kAdded) << result.detail;
       SCOPED_TRACE(absl::StrCat("ignores_support ", ignores_support, ", beam ", beam_is_below ? "below" : "above"));
       // The box's own points (SOR drops a few of either).
@@ -691,11 +697,9 @@ TEST(MapCreatorTest, FaceWithAnObjectRisingBehindItIsUncertain) {
       MapCreatorOptions options;
       options.position.max_rising_behind_fraction = max_fraction;
       MapCreator map(options);
-      FrameObservation frame = MakeFrame("agv1", 1, pose, camera);
-      frame.tracks.push_back(with_box_behind ? *track : strip_alone);
-      const absl::StatusOr<MapUpdate> update = map.Update(frame);
-      ASSERT_TRUE(update.ok()) << update.status();
-      const TrackResult& result = update->tracks[0];
+      const MapUpdate update = UpdateWithOneTrack(&map, pose, camera, with_box_behind ? *track : strip_alone);
+      ASSERT_EQ(update.tracks.size(), 1u);
+      const TrackResult& result = update.tracks[0];
       ASSERT_EQ(result.decision, TrackDecision::kAdded) << result.detail;
       const Cuboid& cuboid = map.objects()[0].cuboid;
       EXPECT_NEAR(cuboid.center_m.z() + 0.5 * cuboid.size_m.z(), 3.35, kCuboidToleranceM);  // the strip's face
