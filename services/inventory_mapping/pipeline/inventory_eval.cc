@@ -21,7 +21,7 @@
 //                                               truth box's track outcomes and uncertainty reasons)
 //                           [--tracks-out FILE]   (one CSV line per track and frame: the truth box its 2D box
 //                                               matches, its outcome, uncertainty reasons and the measured
-//                                               inliers, distance and view angles)
+//                                               inliers, fraction denominator, distance and view angle)
 //
 // --nav route: every AGV follows the simulator's aisle sweep. --nav explore: every AGV is driven by the
 // navigation controller in EXPLORE mode (services/navigation/sim_exploration.h: the policy, default rl, on the
@@ -122,7 +122,6 @@ nlohmann::json CuboidJson(const Cuboid& cuboid) {
           {"yaw_rad", cuboid.yaw_rad}};
 }
 
-// Per ground-truth box id: (track outcome -> count, uncertainty reason -> count).
 // Per truth box, the tallies of the tracks that matched it: decisions, uncertainty reasons, and (for the tracks
 // that reached the map) the combination of reasons each track had, "certain" for none.
 struct BoxTrackTally {
