@@ -314,27 +314,24 @@ size_t CountBelowFace(const CloudXYZ& cloud, const std::vector<int>& candidates,
 
 // What rises behind a face: of the `candidates`, the points at most max_setback_m behind the face (away from
 // the camera, beyond margin_m) and more than margin_m above its highest inlier, and how far the highest of
-// them is above that inlier (metres; 0 when there are none). Both index `cloud`, camera frame.
+// them is above that inlier (metres; 0 when there are none). Both index `cloud`; `centroid_camera` is the mean
+// of the face's inliers; camera frame.
 struct RisingBehind {
   size_t points = 0;
   double rise_m = 0.0;
 };
 RisingBehind PointsRisingBehind(const CloudXYZ& cloud, const std::vector<int>& candidates, const FittedPlane& face,
-                                const Rigid3& world_from_camera, double margin_m, double max_setback_m) {
+                                const Eigen::Vector3d& centroid_camera, const Rigid3& world_from_camera,
+                                double margin_m, double max_setback_m) {
   const Eigen::Vector3d up_in_camera = world_from_camera.linear().row(2).transpose();
   const auto point = [&cloud](int index) { return cloud.points[index].getVector3fMap().cast<double>(); };
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   double face_high = -std::numeric_limits<double>::infinity();
-  for (const int index : face.indices) {
-    centroid += point(index);
-    face_high = std::max(face_high, up_in_camera.dot(point(index)));
-  }
-  centroid /= static_cast<double>(face.indices.size());
+  for (const int index : face.indices) face_high = std::max(face_high, up_in_camera.dot(point(index)));
   RisingBehind rising;
   for (const int index : candidates) {
     const Eigen::Vector3d p = point(index);
     const double rise = up_in_camera.dot(p) - face_high;
-    const double setback = -face.normal_camera.dot(p - centroid);  // the normal points to the camera
+    const double setback = -face.normal_camera.dot(p - centroid_camera);  // the normal points to the camera
     if (rise <= margin_m || setback <= margin_m || setback > max_setback_m) continue;
     ++rising.points;
     rising.rise_m = std::max(rising.rise_m, rise);
@@ -627,8 +624,9 @@ bool MapCreator::Impl::Filter(const FrameObservation& frame, const TrackObservat
   const double view_angle_deg = std::acos(std::min(1.0, cos_view)) / kDegToRad;
   if (view_angle_deg > tp.max_view_angle_deg) issues |= kNotFrontal;
   if (tp.max_rising_behind_fraction < 1.0) {
-    const RisingBehind rising = PointsRisingBehind(*near, remaining, face, frame.world_from_camera,
-                                                   options_.support_margin_m, options_.opposite_face_max_distance_m);
+    const RisingBehind rising =
+        PointsRisingBehind(*near, remaining, face, centroid_camera, frame.world_from_camera, options_.support_margin_m,
+                           options_.opposite_face_max_distance_m);
     if (rising.rise_m >= options_.min_face_size_m &&
         static_cast<double>(rising.points) > tp.max_rising_behind_fraction * static_cast<double>(inlier_count)) {
       issues |= kObjectBehind;
