@@ -12,6 +12,7 @@
 #include <pcl/segmentation/sac_segmentation.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <iterator>
@@ -987,14 +988,22 @@ absl::StatusOr<MapUpdate> MapCreator::Impl::Update(const FrameObservation& frame
   MapUpdate update;
   CallChanges changes;
   update.tracks.reserve(frame.tracks.size());
-  // Steps 1-5 for every track (on filter_threads threads, track t on thread t mod threads), then steps 6-9 in
-  // input order, so the result does not depend on the number of threads.
+  // Steps 1-5 for every track on filter_threads threads, then steps 6-9 in input order, so the result does not
+  // depend on the number of threads. Each thread takes the next track not yet taken, the tracks with the most
+  // points first, so that one large crop does not leave the other threads idle at the frame's end.
   const size_t track_count = frame.tracks.size();
   std::vector<Detection> detections(track_count);
   std::vector<TrackResult> results(track_count);
   std::vector<char> filtered(track_count, 0);
-  const auto filter_every = [&](size_t first, size_t stride, std::vector<Eigen::Vector3f>* scratch) {
-    for (size_t t = first; t < track_count; t += stride) {
+  std::vector<size_t> largest_first(track_count);
+  std::iota(largest_first.begin(), largest_first.end(), size_t{0});
+  std::stable_sort(largest_first.begin(), largest_first.end(), [&frame](size_t a, size_t b) {
+    return frame.tracks[a].points_camera.size() > frame.tracks[b].points_camera.size();
+  });
+  std::atomic<size_t> next_untaken{0};
+  const auto filter_untaken = [&](std::vector<Eigen::Vector3f>* scratch) {
+    for (size_t taken = next_untaken++; taken < track_count; taken = next_untaken++) {
+      const size_t t = largest_first[taken];
       results[t].track_id = frame.tracks[t].track_id;
       filtered[t] = Filter(frame, frame.tracks[t], &detections[t], &results[t], scratch) ? 1 : 0;
     }
@@ -1002,16 +1011,14 @@ absl::StatusOr<MapUpdate> MapCreator::Impl::Update(const FrameObservation& frame
   const size_t threads = std::max<size_t>(1, std::min<size_t>(options_.filter_threads, track_count));
   std::vector<std::thread> helpers;
   std::vector<std::vector<Eigen::Vector3f>> helper_scratch(threads - 1);
-  std::vector<size_t> not_started;  // a thread the system refused: its share runs on this thread
   for (size_t thread = 1; thread < threads; ++thread) {
     try {
-      helpers.emplace_back(filter_every, thread, threads, &helper_scratch[thread - 1]);
+      helpers.emplace_back(filter_untaken, &helper_scratch[thread - 1]);
     } catch (const std::system_error&) {
-      not_started.push_back(thread);
+      break;  // the system refused a thread: the threads started, this one among them, take all tracks
     }
   }
-  filter_every(0, threads, &scratch_points_);
-  for (const size_t thread : not_started) filter_every(thread, threads, &helper_scratch[thread - 1]);
+  filter_untaken(&scratch_points_);
   for (std::thread& helper : helpers) helper.join();
   for (size_t t = 0; t < track_count; ++t) {
     TrackResult& result = results[t];
