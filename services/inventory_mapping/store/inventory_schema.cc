@@ -195,12 +195,79 @@ CREATE TRIGGER uncertain_count_delete AFTER DELETE ON uncertain_areas BEGIN
 END;
 )sql";
 
+// Counts by confidence band, so that CountItems with min_confidence reads a few hundred rows instead of every
+// item above the threshold. An item's band is CAST(confidence * 100 AS INTEGER) (0..100; the same expression
+// everywhere, so that the reader and the triggers agree on every item's band); a count with min_confidence t
+// sums the bands above t's band from these tables and counts the items of t's own band from the covering
+// confidence index. Kept exact by the same kind of triggers as the v2 counts, in the same transaction.
+constexpr char kSchemaV3[] = R"sql(
+CREATE TABLE zone_band_counts (
+  session_key INTEGER NOT NULL REFERENCES sessions (session_key) ON DELETE CASCADE,
+  zone TEXT NOT NULL,
+  band INTEGER NOT NULL,
+  n INTEGER NOT NULL,
+  PRIMARY KEY (session_key, zone, band)
+) WITHOUT ROWID;
+CREATE TABLE rack_band_counts (
+  session_key INTEGER NOT NULL REFERENCES sessions (session_key) ON DELETE CASCADE,
+  rack TEXT NOT NULL,
+  band INTEGER NOT NULL,
+  zone TEXT NOT NULL,
+  n INTEGER NOT NULL,
+  PRIMARY KEY (session_key, rack, band)
+) WITHOUT ROWID;
+CREATE INDEX rack_band_counts_by_zone ON rack_band_counts (session_key, zone, rack, band, n);
+-- The threshold's own band of a rack or a zone, read from the index alone.
+CREATE INDEX items_by_rack_confidence ON items (session_key, rack, confidence, zone);
+CREATE INDEX items_by_zone_confidence ON items (session_key, zone, confidence, rack);
+
+INSERT INTO zone_band_counts (session_key, zone, band, n)
+  SELECT session_key, zone, CAST(confidence * 100 AS INTEGER), COUNT(*) FROM items
+  GROUP BY session_key, zone, CAST(confidence * 100 AS INTEGER);
+INSERT INTO rack_band_counts (session_key, rack, band, zone, n)
+  SELECT session_key, rack, CAST(confidence * 100 AS INTEGER), MAX(zone), COUNT(*) FROM items
+  GROUP BY session_key, rack, CAST(confidence * 100 AS INTEGER);
+
+CREATE TRIGGER items_band_insert AFTER INSERT ON items BEGIN
+  INSERT INTO zone_band_counts (session_key, zone, band, n)
+    VALUES (NEW.session_key, NEW.zone, CAST(NEW.confidence * 100 AS INTEGER), 1)
+    ON CONFLICT (session_key, zone, band) DO UPDATE SET n = n + 1;
+  INSERT INTO rack_band_counts (session_key, rack, band, zone, n)
+    VALUES (NEW.session_key, NEW.rack, CAST(NEW.confidence * 100 AS INTEGER), NEW.zone, 1)
+    ON CONFLICT (session_key, rack, band) DO UPDATE SET n = n + 1, zone = excluded.zone;
+END;
+
+CREATE TRIGGER items_band_delete AFTER DELETE ON items BEGIN
+  UPDATE zone_band_counts SET n = n - 1
+    WHERE session_key = OLD.session_key AND zone = OLD.zone AND band = CAST(OLD.confidence * 100 AS INTEGER);
+  UPDATE rack_band_counts SET n = n - 1
+    WHERE session_key = OLD.session_key AND rack = OLD.rack AND band = CAST(OLD.confidence * 100 AS INTEGER);
+END;
+
+CREATE TRIGGER items_band_move AFTER UPDATE OF confidence, rack, zone ON items
+  WHEN CAST(OLD.confidence * 100 AS INTEGER) IS NOT CAST(NEW.confidence * 100 AS INTEGER) OR
+       OLD.rack IS NOT NEW.rack OR OLD.zone IS NOT NEW.zone
+BEGIN
+  UPDATE zone_band_counts SET n = n - 1
+    WHERE session_key = OLD.session_key AND zone = OLD.zone AND band = CAST(OLD.confidence * 100 AS INTEGER);
+  UPDATE rack_band_counts SET n = n - 1
+    WHERE session_key = OLD.session_key AND rack = OLD.rack AND band = CAST(OLD.confidence * 100 AS INTEGER);
+  INSERT INTO zone_band_counts (session_key, zone, band, n)
+    VALUES (NEW.session_key, NEW.zone, CAST(NEW.confidence * 100 AS INTEGER), 1)
+    ON CONFLICT (session_key, zone, band) DO UPDATE SET n = n + 1;
+  INSERT INTO rack_band_counts (session_key, rack, band, zone, n)
+    VALUES (NEW.session_key, NEW.rack, CAST(NEW.confidence * 100 AS INTEGER), NEW.zone, 1)
+    ON CONFLICT (session_key, rack, band) DO UPDATE SET n = n + 1, zone = excluded.zone;
+END;
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& Migrations() {
   static const std::vector<Migration>* const kMigrations = new std::vector<Migration>{
       {1, kSchemaV1},
       {2, kSchemaV2},
+      {3, kSchemaV3},
   };
   return *kMigrations;
 }

@@ -9,13 +9,15 @@
 //   v1: sessions, vehicles, items, uncertain areas, object points, pose samples, layout, expected counts.
 //   v2: maintained counts (sessions.counted_items / uncertain_areas, zone_counts, rack_counts,
 //       location_counts) kept exact by triggers on items and uncertain_areas, backfilled from v1 data.
+//   v3: counts by confidence band per zone and per rack (zone_band_counts, rack_band_counts) for CountItems
+//       with min_confidence, kept and backfilled the same way.
 
 #include <vector>
 
 namespace rackscan::inventory {
 
 inline constexpr char kSchemaApplication[] = "rackscan.inventory";
-inline constexpr int kCurrentSchemaVersion = 2;
+inline constexpr int kCurrentSchemaVersion = 3;
 // PRAGMA application_id ("RSCI"), so `file` and other tools can tell the database apart.
 inline constexpr int kSqliteApplicationId = 0x52534349;
 

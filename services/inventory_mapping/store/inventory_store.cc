@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <set>
 #include <utility>
 #include <string_view>
@@ -70,6 +71,70 @@ void AppendFilterConditions(const ItemFilter& filter, std::string* sql, std::vec
     absl::StrAppend(sql, " AND confidence >= ?");
     binds->push_back(*filter.min_confidence);
   }
+}
+
+// Runs a count query whose rows are (group key, count) and adds each row's count to counts[key].
+absl::Status AddGroupedCounts(SqliteConnection& connection, const std::string& sql, const std::vector<Binding>& binds,
+                              std::map<std::string, int64_t>* counts) {
+  absl::StatusOr<Statement> statement = connection.Prepare(sql);
+  if (!statement.ok()) return statement.status();
+  BindAll(*statement, binds);
+  while (true) {
+    absl::StatusOr<bool> row = statement->Step();
+    if (!row.ok()) return row.status();
+    if (!*row) return absl::OkStatus();
+    (*counts)[statement->ColumnText(0)] += statement->ColumnInt(1);
+  }
+}
+
+// CountItems with min_confidence and no location term, grouped by group_column (zone, rack or none): the
+// confidence bands above the threshold's band from the band counts (schema v3), plus the items of the
+// threshold's own band at or above it, read from an item index alone (the planner takes the rack or zone
+// index when the filter names one). An item's band is CAST(confidence * 100 AS INTEGER) in the triggers
+// (inventory_schema.cc) and here alike, so the two parts split the items exactly.
+absl::StatusOr<CountResult> CountByConfidenceBand(SqliteConnection& connection, int64_t session_key,
+                                                  const char* group_column, const ItemFilter& filter) {
+  // An item of band b has confidence * 100 < b + 1; the bound only narrows the index range, the band test
+  // decides, so it keeps a margin far above rounding.
+  constexpr double kBandsPerUnit = 100.0;
+  constexpr double kBandEdgeMargin = 1e-9;
+  const double threshold = *filter.min_confidence;
+  const double own_band_end = (std::floor(threshold * kBandsPerUnit) + 1.0) / kBandsPerUnit + kBandEdgeMargin;
+  ItemFilter codes = filter;
+  codes.min_confidence.reset();
+  const bool rack_level = (group_column != nullptr && std::string_view(group_column) == "rack") || filter.rack;
+  const std::string group = group_column == nullptr ? "''" : group_column;
+  const std::string group_by = group_column == nullptr ? "" : absl::StrCat(" GROUP BY +", group_column);
+
+  std::string bands_where = " WHERE session_key = ? AND band > CAST(? * 100 AS INTEGER)";
+  std::vector<Binding> bands_binds = {session_key, threshold};
+  AppendFilterConditions(codes, &bands_where, &bands_binds);
+  std::string own_band_where =
+      " WHERE session_key = ? AND confidence >= ? AND confidence < ? AND "
+      "CAST(confidence * 100 AS INTEGER) = CAST(? * 100 AS INTEGER)";
+  std::vector<Binding> own_band_binds = {session_key, threshold, own_band_end, threshold};
+  AppendFilterConditions(codes, &own_band_where, &own_band_binds);
+
+  std::map<std::string, int64_t> counts;
+  absl::Status status = AddGroupedCounts(
+      connection,
+      absl::StrCat("SELECT ", group, ", SUM(n) FROM ", rack_level ? "rack_band_counts" : "zone_band_counts",
+                   bands_where, group_by),
+      bands_binds, &counts);
+  if (status.ok()) {
+    status = AddGroupedCounts(connection,
+                              absl::StrCat("SELECT ", group, ", COUNT(*) FROM items", own_band_where, group_by),
+                              own_band_binds, &counts);
+  }
+  if (!status.ok()) return status;
+  CountResult result;
+  for (const auto& [group_key, count] : counts) {  // std::map: sorted by key
+    if (group_column != nullptr && count <= 0) continue;
+    result.counts.push_back({group_key, static_cast<uint64_t>(std::max<int64_t>(0, count))});
+    result.total += result.counts.back().count;
+  }
+  if (group_column == nullptr && result.counts.empty()) result.counts.push_back({"", 0});
+  return result;
 }
 
 absl::Status CheckCuboidRecord(const Cuboid& cuboid, absl::string_view what) {
@@ -1015,6 +1080,14 @@ absl::StatusOr<CountResult> InventoryStore::CountItems(absl::string_view session
   absl::StatusOr<SessionKey> key = LookUpSession(reader.connection(), session);
   if (!key.ok()) return key.status();
 
+  const char* group_column = group_by == GroupBy::kZone       ? "zone"
+                             : group_by == GroupBy::kRack     ? "rack"
+                             : group_by == GroupBy::kLocation ? "location_code"
+                                                              : nullptr;
+  if (filter->min_confidence && group_by != GroupBy::kLocation && !filter->location) {
+    return CountByConfidenceBand(reader.connection(), key->key, group_column, *filter);
+  }
+
   // The coarsest maintained table that has every column the grouping and the filter need.
   const char* table = nullptr;
   const char* table_key = nullptr;  // the column that identifies a row of a count table
@@ -1042,10 +1115,6 @@ absl::StatusOr<CountResult> InventoryStore::CountItems(absl::string_view session
   if (table_key != nullptr) where += " AND n > 0";
   std::vector<Binding> binds = {key->key};
   AppendFilterConditions(*filter, &where, &binds);
-  const char* group_column = group_by == GroupBy::kZone       ? "zone"
-                             : group_by == GroupBy::kRack     ? "rack"
-                             : group_by == GroupBy::kLocation ? "location_code"
-                                                              : nullptr;
   const char* count_expression = table_key == nullptr ? "COUNT(*)" : "SUM(n)";
   // No ORDER BY (results are sorted here), and "+column" in GROUP BY: either would make the planner walk the
   // primary key in order instead of using the filter's index.

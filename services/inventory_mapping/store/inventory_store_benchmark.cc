@@ -117,7 +117,7 @@ struct Query {
   const char* label;
   GroupBy group_by;
   const char* filter;
-  int queries_per_client;  // fewer for the slow min_confidence scans, to keep the run short
+  int queries_per_client;  // fewer for the answers of hundreds of groups, to keep the run short
 };
 
 const Query kQueries[] = {
@@ -127,8 +127,9 @@ const Query kQueries[] = {
     {"by_location_in_rack", GroupBy::kLocation, "rack=C-07", 100},
     {"total_location_prefix", GroupBy::kNone, "location=C-07-1*", 100},
     {"by_rack_all_500", GroupBy::kRack, "", 20},
-    {"by_zone_min_confidence", GroupBy::kZone, "min_confidence=0.9", 4},
-    {"rack_and_min_confidence", GroupBy::kNone, "rack=C-07 AND min_confidence=0.9", 4},
+    {"by_zone_min_confidence", GroupBy::kZone, "min_confidence=0.9", 100},
+    {"rack_and_min_confidence", GroupBy::kNone, "rack=C-07 AND min_confidence=0.9", 100},
+    {"by_rack_in_zone_min_confidence", GroupBy::kRack, "zone=C AND min_confidence=0.9", 100},
 };
 
 void BM_CountItemsUnderConcurrentClients(benchmark::State& state) {

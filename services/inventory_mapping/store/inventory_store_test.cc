@@ -196,11 +196,19 @@ TEST(InventoryStoreOpenTest, MigratesAVersionOneDatabaseAndBackfillsTheCounts) {
   EXPECT_EQ(by_zone->counts[0].count, 2u);
   EXPECT_EQ(by_zone->counts[1].key, "B");
   EXPECT_EQ(by_zone->counts[1].count, 1u);
+  // The confidence bands (v3) are backfilled too: 0.9 and 0.8 in zone A, 0.7 in zone B.
+  absl::StatusOr<CountResult> confident = (*store)->CountItems(session->name, GroupBy::kZone, "min_confidence=0.8");
+  ASSERT_TRUE(confident.ok()) << confident.status();
+  ASSERT_EQ(confident->counts.size(), 1u);
+  EXPECT_EQ(confident->counts[0].key, "A");
+  EXPECT_EQ(confident->counts[0].count, 2u);
+  EXPECT_EQ((*store)->CountItems(session->name, GroupBy::kRack, "min_confidence=0.7")->total, 3u);
   // The migrated file keeps counting through the triggers.
   FrameBatch batch;
   batch.delete_item_ids = {1};
   ASSERT_TRUE((*store)->ApplyFrameBatch(session->name, batch).ok());
   EXPECT_EQ((*store)->CountItems(session->name, GroupBy::kNone, "zone=A")->total, 1u);
+  EXPECT_EQ((*store)->CountItems(session->name, GroupBy::kNone, "min_confidence=0.8")->total, 1u);
 }
 
 TEST(InventoryStoreOpenTest, RefusesRandomBytesAndLeavesThemUntouched) {
@@ -463,7 +471,13 @@ TEST_F(InventoryStoreTest, CountItemsMatchesABruteForceCountThroughUpsertsMovesA
   const std::vector<std::string> filters = {
       "", "zone=A", "zone=B*", "rack=A-02", "rack=B*", "location=A-01-1-2", "location=A-0*", "location=*",
       "min_confidence=0.75", "zone=A AND min_confidence=0.5", "rack=A-01 AND location=A-01-1-1",
-      "zone=B AND rack=B-0* AND min_confidence=0.9", "zone=Z"};
+      "zone=B AND rack=B-0* AND min_confidence=0.9", "zone=Z",
+      // Thresholds on band edges (the confidences are whole hundredths; 0.29 * 100 < 29 in binary, 0.57 * 100
+      // > 57), at the ends, and with every code term the band counts serve.
+      "min_confidence=0.29", "min_confidence=0.57", "min_confidence=0", "min_confidence=1",
+      "min_confidence=0.999", "rack=A-01 AND min_confidence=0.5", "rack=A* AND min_confidence=0.57",
+      "zone=A AND rack=A-0* AND min_confidence=0.31", "zone=B* AND min_confidence=0.3",
+      "location=A-0* AND min_confidence=0.6"};
   for (GroupBy group_by : {GroupBy::kNone, GroupBy::kZone, GroupBy::kRack, GroupBy::kLocation}) {
     for (const std::string& filter : filters) {
       absl::StatusOr<CountResult> result = store_->CountItems(session, group_by, filter);
