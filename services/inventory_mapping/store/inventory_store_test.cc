@@ -472,8 +472,9 @@ TEST_F(InventoryStoreTest, CountItemsMatchesABruteForceCountThroughUpsertsMovesA
       "", "zone=A", "zone=B*", "rack=A-02", "rack=B*", "location=A-01-1-2", "location=A-0*", "location=*",
       "min_confidence=0.75", "zone=A AND min_confidence=0.5", "rack=A-01 AND location=A-01-1-1",
       "zone=B AND rack=B-0* AND min_confidence=0.9", "zone=Z",
-      // Thresholds on band edges (the confidences are whole hundredths; 0.29 * 100 < 29 in binary, 0.57 * 100
-      // > 57), at the ends, and with every code term the band counts serve.
+      // Thresholds on band edges (the confidences are whole hundredths, and 0.29 * 100 and 0.57 * 100 are just
+      // under 29 and 57 in binary, so 0.29 shares band 28 with 0.28), at the ends, and with every code term the
+      // band counts serve.
       "min_confidence=0.29", "min_confidence=0.57", "min_confidence=0", "min_confidence=1",
       "min_confidence=0.999", "rack=A-01 AND min_confidence=0.5", "rack=A* AND min_confidence=0.57",
       "zone=A AND rack=A-0* AND min_confidence=0.31", "zone=B* AND min_confidence=0.3",
