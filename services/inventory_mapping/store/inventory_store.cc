@@ -73,6 +73,25 @@ void AppendFilterConditions(const ItemFilter& filter, std::string* sql, std::vec
   }
 }
 
+// A read transaction on a reader connection: the statements run while it is open read one snapshot, whatever
+// the writer commits meanwhile. It ends when it goes out of scope.
+class ReadTransaction {
+ public:
+  explicit ReadTransaction(SqliteConnection& connection) : connection_(connection) {}
+  ~ReadTransaction() {
+    if (open_) connection_.Exec("COMMIT").IgnoreError();
+  }
+  absl::Status Begin() {
+    absl::Status status = connection_.Exec("BEGIN");
+    open_ = status.ok();
+    return status;
+  }
+
+ private:
+  SqliteConnection& connection_;
+  bool open_ = false;
+};
+
 // Runs a count query whose rows are (group key, count) and adds each row's count to counts[key].
 absl::Status AddGroupedCounts(SqliteConnection& connection, const std::string& sql, const std::vector<Binding>& binds,
                               std::map<std::string, int64_t>* counts) {
@@ -115,8 +134,13 @@ absl::StatusOr<CountResult> CountByConfidenceBand(SqliteConnection& connection, 
   std::vector<Binding> own_band_binds = {session_key, threshold, own_band_end, threshold};
   AppendFilterConditions(codes, &own_band_where, &own_band_binds);
 
+  // One snapshot for both parts: an item whose band changes between them would otherwise be counted in both
+  // or in neither.
+  ReadTransaction snapshot(connection);
+  absl::Status status = snapshot.Begin();
+  if (!status.ok()) return status;
   std::map<std::string, int64_t> counts;
-  absl::Status status = AddGroupedCounts(
+  status = AddGroupedCounts(
       connection,
       absl::StrCat("SELECT ", group, ", SUM(n) FROM ", rack_level ? "rack_band_counts" : "zone_band_counts",
                    bands_where, group_by),
@@ -1292,12 +1316,9 @@ absl::StatusOr<std::string> InventoryStore::ExportSession(absl::string_view sess
   }
   ReaderLease reader = AcquireReader();
   // One read transaction, so the session, items and areas are one consistent snapshot.
-  absl::Status status = reader.connection().Exec("BEGIN");
+  ReadTransaction snapshot(reader.connection());
+  absl::Status status = snapshot.Begin();
   if (!status.ok()) return status;
-  struct EndRead {
-    SqliteConnection& connection;
-    ~EndRead() { connection.Exec("COMMIT").IgnoreError(); }
-  } end_read{reader.connection()};
   absl::StatusOr<SessionKey> key = LookUpSession(reader.connection(), session);
   if (!key.ok()) return key.status();
   absl::StatusOr<SessionRecord> record = ReadSession(reader.connection(), key->key);

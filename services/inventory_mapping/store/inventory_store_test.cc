@@ -927,6 +927,42 @@ TEST_F(InventoryStoreTest, ReadersSeeWholeBatchesWhileTheWriterWrites) {
   EXPECT_EQ(store_->CountItems(session, GroupBy::kNone, "")->total, 200u);
 }
 
+// A count with min_confidence adds two parts read by two statements: the bands above the threshold's and the
+// threshold's own band. Items that the writer keeps moving between the two must be counted once each.
+TEST_F(InventoryStoreTest, ConfidenceCountsSeeOneSnapshotWhileItemsChangeBand) {
+  ASSERT_TRUE(store_->ImportLayout(kWarehouse, TestLayout()).ok());
+  const std::string session = StartSession();
+  constexpr int kItems = 20;
+  constexpr double kOwnBandConfidence = 0.905;     // band 90, the threshold's own band
+  constexpr double kHigherBandConfidence = 0.955;  // band 95
+  const auto write_all = [&](double confidence) {
+    FrameBatch batch;
+    for (int i = 0; i < kItems; ++i) batch.upsert_items.push_back(Item(i + 1, Box(1 + 2 * (i % 3), 5, 1), confidence));
+    return store_->ApplyFrameBatch(session, batch);
+  };
+  ASSERT_TRUE(write_all(kOwnBandConfidence).ok());
+  std::atomic<bool> done{false};
+  std::atomic<int> wrong{0};
+  std::atomic<int> queries{0};
+  std::vector<std::thread> readers;
+  for (int r = 0; r < 3; ++r) {
+    readers.emplace_back([&] {
+      while (!done.load()) {
+        absl::StatusOr<CountResult> counts = store_->CountItems(session, GroupBy::kZone, "min_confidence=0.9");
+        if (!counts.ok() || counts->total != kItems) ++wrong;
+        ++queries;
+      }
+    });
+  }
+  for (int b = 0; b < 200; ++b) {
+    ASSERT_TRUE(write_all(b % 2 == 0 ? kHigherBandConfidence : kOwnBandConfidence).ok());
+  }
+  done = true;
+  for (std::thread& reader : readers) reader.join();
+  EXPECT_EQ(wrong.load(), 0) << "of " << queries.load() << " counts";
+  EXPECT_GT(queries.load(), 0);
+}
+
 // ---- Request syntax ----
 
 TEST(RequestSyntaxTest, PrefixUpperBoundIsTheNextStringAfterThePrefixRange) {
