@@ -71,7 +71,8 @@ FROM runtime-base AS inventory-mapping
 RUN apt-get update -q \
  && apt-get install -y -q --no-install-recommends libabsl20220623 libgrpc++1.51 libgrpc29 libprotobuf32 \
       libspdlog1.10 libfmt9 libcpp-httplib0.11 libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 \
-      libopencv-dnn406 libpcl-common1.13 libpcl-filters1.13 libpcl-segmentation1.13 libsqlite3-0 libtorch1.13 \
+      libopencv-dnn406 libpcl-common1.13 libpcl-filters1.13 libpcl-sample-consensus1.13 libpcl-segmentation1.13 \
+      libsqlite3-0 libtorch1.13 \
  && rm -rf /var/lib/apt/lists/* \
  && install -d -o 10001 -g 10001 -m 0750 /var/lib/rackscan
 COPY --from=build /src/build/bin/rackscan-inventory-mapping /usr/local/bin/rackscan-inventory-mapping

@@ -2,7 +2,7 @@
 # per-track point-cloud objects, SOR / passthrough / vertical SAC plane filters, certain and uncertain
 # objects, cuboids, overlap merging. Eigen + PCL (only in the .cc files); no gRPC, no SQLite.
 rackscan_add_library(rackscan_map_creator
-  SOURCES map_creator.cc map_creator_options.cc statistical_outlier_removal.cc
+  SOURCES map_creator.cc map_creator_options.cc plane_ransac.cc statistical_outlier_removal.cc
   DEPS Eigen3::Eigen absl::status absl::statusor absl::strings)
 # PCL stays out of the public interface: map_creator.h has no PCL include.
 target_link_libraries(rackscan_map_creator PRIVATE rackscan_pcl)
@@ -21,6 +21,12 @@ rackscan_add_test(map_creator_test
 rackscan_add_test(statistical_outlier_removal_test
   SOURCES statistical_outlier_removal_test.cc
   DEPS rackscan_map_creator rackscan_map_synthetic_scene rackscan_pcl
+  LABEL unit)
+
+# Checks the RANSAC plane fit against pcl::SACSegmentation, so it links PCL itself.
+rackscan_add_test(plane_ransac_test
+  SOURCES plane_ransac_test.cc
+  DEPS rackscan_map_creator rackscan_pcl
   LABEL unit)
 
 rackscan_add_benchmark(map_creator_benchmark

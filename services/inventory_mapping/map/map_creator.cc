@@ -7,9 +7,6 @@
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
-#include <pcl/sample_consensus/method_types.h>
-#include <pcl/sample_consensus/model_types.h>
-#include <pcl/segmentation/sac_segmentation.h>
 
 #include <algorithm>
 #include <atomic>
@@ -24,6 +21,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "services/inventory_mapping/map/plane_ransac.h"
 #include "services/inventory_mapping/map/statistical_outlier_removal.h"
 
 namespace rackscan::mapping {
@@ -248,17 +246,10 @@ struct FittedPlane {
 // keeps fewer than min_points inliers or returns a degenerate normal.
 bool FitPlane(const CloudXYZ::ConstPtr& cloud, const std::vector<int>& candidates, const MapCreatorOptions& options,
               FittedPlane* plane) {
-  pcl::SACSegmentation<pcl::PointXYZ> segmentation;  // not randomly seeded: deterministic
-  segmentation.setOptimizeCoefficients(true);
-  segmentation.setModelType(pcl::SACMODEL_PLANE);
-  segmentation.setMethodType(pcl::SAC_RANSAC);
-  segmentation.setDistanceThreshold(options.plane_inlier_distance_m);
-  segmentation.setMaxIterations(options.plane_max_iterations);
-  segmentation.setInputCloud(cloud);
-  segmentation.setIndices(pcl::IndicesPtr(new std::vector<int>(candidates)));
   pcl::PointIndices inliers;
   pcl::ModelCoefficients coefficients;
-  segmentation.segment(inliers, coefficients);
+  FitRansacPlane(cloud, candidates, options.plane_inlier_distance_m, options.plane_max_iterations, &inliers,
+                 &coefficients);
   if (static_cast<int>(inliers.indices.size()) < options.min_points || coefficients.values.size() != 4) return false;
   Eigen::Vector3d normal(coefficients.values[0], coefficients.values[1], coefficients.values[2]);
   const double norm = normal.norm();

@@ -6,13 +6,18 @@
 #include <pcl/filters/statistical_outlier_removal.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
+#include <pcl/sample_consensus/method_types.h>
+#include <pcl/sample_consensus/model_types.h>
+#include <pcl/segmentation/sac_segmentation.h>
 
 #include <algorithm>
+#include <numeric>
 #include <random>
 #include <vector>
 
 #include "benchmark/benchmark.h"
 #include "services/inventory_mapping/map/map_creator.h"
+#include "services/inventory_mapping/map/plane_ransac.h"
 #include "services/inventory_mapping/map/statistical_outlier_removal.h"
 #include "services/inventory_mapping/map/synthetic_scene.h"
 
@@ -182,6 +187,62 @@ void BM_PclStatisticalOutlierRemovalPerTrack(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_PclStatisticalOutlierRemovalPerTrack)->ArgName("splatted")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// The first plane fit of each track (the map creator's RANSAC, default options) on the SOR benchmarks' clouds,
+// converted to pcl::PointCloud before the timing. Argument: 1 for the splatted crops, 0 for the tracks' own points.
+std::vector<pcl::PointCloud<pcl::PointXYZ>::ConstPtr> PlaneFitClouds(bool splatted) {
+  std::vector<pcl::PointCloud<pcl::PointXYZ>::ConstPtr> clouds;
+  for (const std::vector<Eigen::Vector3f>& crop : SorClouds(splatted)) {
+    pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+    cloud->reserve(crop.size());
+    for (const Eigen::Vector3f& p : crop) cloud->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+    clouds.push_back(cloud);
+  }
+  return clouds;
+}
+
+void BM_PlaneFitPerTrack(benchmark::State& state) {
+  const std::vector<pcl::PointCloud<pcl::PointXYZ>::ConstPtr> clouds = PlaneFitClouds(state.range(0) != 0);
+  const MapCreatorOptions options;
+  size_t next = 0;
+  pcl::PointIndices inliers;
+  pcl::ModelCoefficients coefficients;
+  for (auto _ : state) {
+    const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cloud = clouds[next++ % clouds.size()];
+    std::vector<int> all(cloud->size());
+    std::iota(all.begin(), all.end(), 0);
+    FitRansacPlane(cloud, all, options.plane_inlier_distance_m, options.plane_max_iterations, &inliers,
+                   &coefficients);
+    benchmark::DoNotOptimize(inliers);
+  }
+}
+BENCHMARK(BM_PlaneFitPerTrack)->ArgName("splatted")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// Its baseline in the same run: pcl::SACSegmentation as the map creator used it, which fits the same plane (the
+// same inliers and coefficients, plane_ransac_test). Same argument.
+void BM_PclPlaneFitPerTrack(benchmark::State& state) {
+  const std::vector<pcl::PointCloud<pcl::PointXYZ>::ConstPtr> clouds = PlaneFitClouds(state.range(0) != 0);
+  const MapCreatorOptions options;
+  size_t next = 0;
+  pcl::PointIndices inliers;
+  pcl::ModelCoefficients coefficients;
+  for (auto _ : state) {
+    const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cloud = clouds[next++ % clouds.size()];
+    std::vector<int> all(cloud->size());
+    std::iota(all.begin(), all.end(), 0);
+    pcl::SACSegmentation<pcl::PointXYZ> segmentation;
+    segmentation.setOptimizeCoefficients(true);
+    segmentation.setModelType(pcl::SACMODEL_PLANE);
+    segmentation.setMethodType(pcl::SAC_RANSAC);
+    segmentation.setDistanceThreshold(options.plane_inlier_distance_m);
+    segmentation.setMaxIterations(options.plane_max_iterations);
+    segmentation.setInputCloud(cloud);
+    segmentation.setIndices(pcl::IndicesPtr(new std::vector<int>(std::move(all))));
+    segmentation.segment(inliers, coefficients);
+    benchmark::DoNotOptimize(inliers);
+  }
+}
+BENCHMARK(BM_PclPlaneFitPerTrack)->ArgName("splatted")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace rackscan::mapping
