@@ -5,10 +5,12 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <condition_variable>
 #include <cstring>
 #include <limits>
 #include <map>
 #include <set>
+#include <thread>
 #include <utility>
 #include <string_view>
 #include <variant>
@@ -111,6 +113,12 @@ absl::Status AddGroupedCounts(SqliteConnection& connection, const std::string& s
 // threshold's own band at or above it, read from an item index alone (the planner takes the rack or zone
 // index when the filter names one). An item's band is CAST(confidence * 100 AS INTEGER) in the triggers
 // (inventory_schema.cc) and here alike, so the two parts split the items exactly.
+//
+// A threshold on a band edge needs no item at all: when the largest double below the threshold falls in a
+// lower band than the threshold, then (the band being monotone in the confidence) an item is at or above the
+// threshold exactly when its band is at or above the threshold's band, and the band counts alone answer.
+// Whole hundredths, the thresholds people write (0.9, 0.5, 0.75), are on an edge; 0.29 is not (0.29 * 100 is
+// just under 29 in binary, so 0.29 shares band 28 with the doubles below it), nor is 0.905.
 absl::StatusOr<CountResult> CountByConfidenceBand(SqliteConnection& connection, int64_t session_key,
                                                   const char* group_column, const ItemFilter& filter) {
   // An item of band b has confidence * 100 < b + 1; the bound only narrows the index range, the band test
@@ -125,7 +133,13 @@ absl::StatusOr<CountResult> CountByConfidenceBand(SqliteConnection& connection, 
   const std::string group = group_column == nullptr ? "''" : group_column;
   const std::string group_by = group_column == nullptr ? "" : absl::StrCat(" GROUP BY +", group_column);
 
-  std::string bands_where = " WHERE session_key = ? AND band > CAST(? * 100 AS INTEGER)";
+  // The same double arithmetic as SQLite's CAST(x * 100 AS INTEGER): IEEE products, truncation toward zero.
+  const auto band_of = [](double confidence) { return static_cast<int64_t>(confidence * kBandsPerUnit); };
+  const bool on_band_edge =
+      band_of(std::nextafter(threshold, -std::numeric_limits<double>::infinity())) < band_of(threshold);
+
+  std::string bands_where = absl::StrCat(" WHERE session_key = ? AND band ", on_band_edge ? ">=" : ">",
+                                         " CAST(? * 100 AS INTEGER)");
   std::vector<Binding> bands_binds = {session_key, threshold};
   AppendFilterConditions(codes, &bands_where, &bands_binds);
   std::string own_band_where =
@@ -145,7 +159,7 @@ absl::StatusOr<CountResult> CountByConfidenceBand(SqliteConnection& connection, 
       absl::StrCat("SELECT ", group, ", SUM(n) FROM ", rack_level ? "rack_band_counts" : "zone_band_counts",
                    bands_where, group_by),
       bands_binds, &counts);
-  if (status.ok()) {
+  if (status.ok() && !on_band_edge) {
     status = AddGroupedCounts(connection,
                               absl::StrCat("SELECT ", group, ", COUNT(*) FROM items", own_band_where, group_by),
                               own_band_binds, &counts);
@@ -322,17 +336,24 @@ absl::Status Refuse(const std::string& path, absl::string_view why) {
 }  // namespace
 
 struct InventoryStore::ReaderSlot {
-  std::mutex mutex;
   std::unique_ptr<SqliteConnection> connection;
+};
+
+struct InventoryStore::ReaderWaiter {
+  std::condition_variable handed_over;
+  ReaderSlot* slot = nullptr;  // set, under readers_mutex_, by the release that serves this waiter
 };
 
 class InventoryStore::ReaderLease {
  public:
-  explicit ReaderLease(ReaderSlot* slot) : lock_(slot->mutex), slot_(slot) {}
+  ReaderLease(InventoryStore* store, ReaderSlot* slot) : store_(store), slot_(slot) {}
+  ReaderLease(const ReaderLease&) = delete;
+  ReaderLease& operator=(const ReaderLease&) = delete;
+  ~ReaderLease() { store_->ReleaseReader(slot_); }
   SqliteConnection& connection() { return *slot_->connection; }
 
  private:
-  std::unique_lock<std::mutex> lock_;
+  InventoryStore* store_;
   ReaderSlot* slot_;
 };
 
@@ -351,9 +372,9 @@ absl::StatusOr<std::unique_ptr<InventoryStore>> InventoryStore::Open(const std::
     return absl::InvalidArgumentError(
         absl::StrCat("the inventory database path must be a plain file path, got '", path, "'"));
   }
-  if (options.reader_connections < 1 || options.reader_connections > kMaxReaderConnections) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("reader_connections must be in 1..", kMaxReaderConnections, ", got ", options.reader_connections));
+  if (options.reader_connections < 0 || options.reader_connections > kMaxReaderConnections) {
+    return absl::InvalidArgumentError(absl::StrCat("reader_connections must be 0 (one per hardware thread) or in 1..",
+                                                   kMaxReaderConnections, ", got ", options.reader_connections));
   }
   if (options.busy_timeout < absl::ZeroDuration()) return absl::InvalidArgumentError("busy_timeout must be >= 0");
   std::unique_ptr<InventoryStore> store(new InventoryStore(path, options));
@@ -463,7 +484,11 @@ absl::Status InventoryStore::Initialize() {
     version = migration.to_version;
   }
 
-  for (int i = 0; i < options_.reader_connections; ++i) {
+  int reader_connections = options_.reader_connections;
+  if (reader_connections == 0) {
+    reader_connections = std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, kMaxReaderConnections);
+  }
+  for (int i = 0; i < reader_connections; ++i) {
     absl::StatusOr<std::unique_ptr<SqliteConnection>> reader = SqliteConnection::Open(path_, SQLITE_OPEN_READONLY);
     if (!reader.ok()) return reader.status();
     sqlite3_busy_timeout((*reader)->raw(), busy_ms);
@@ -471,20 +496,41 @@ absl::Status InventoryStore::Initialize() {
     slot->connection = std::move(*reader);
     readers_.push_back(std::move(slot));
   }
+  std::lock_guard<std::mutex> lock(readers_mutex_);
+  for (const auto& slot : readers_) free_readers_.push_back(slot.get());
   return absl::OkStatus();
 }
 
 InventoryStore::ReaderLease InventoryStore::AcquireReader() {
-  // Prefer a free connection; when all are busy, queue on one in round-robin order.
-  static std::atomic<uint64_t> next{0};
-  for (auto& slot : readers_) {
-    if (slot->mutex.try_lock()) {
-      slot->mutex.unlock();
-      // Racy by design: another thread may take it first; then this one simply waits for it.
-      return ReaderLease(slot.get());
-    }
+  // A free connection, unless others queue before this caller; else wait in line. Waiters sleep, so the
+  // queries running are never preempted by queued ones, and a connection goes to the longest waiter.
+  std::unique_lock<std::mutex> lock(readers_mutex_);
+  if (!free_readers_.empty() && reader_waiters_.empty()) {
+    ReaderSlot* slot = free_readers_.back();
+    free_readers_.pop_back();
+    return ReaderLease(this, slot);
   }
-  return ReaderLease(readers_[next.fetch_add(1, std::memory_order_relaxed) % readers_.size()].get());
+  // Shared with the release that serves it, which notifies after unlocking (so the waiter wakes to a free
+  // mutex) and may do so after this call has returned.
+  const auto waiter = std::make_shared<ReaderWaiter>();
+  reader_waiters_.push_back(waiter);
+  waiter->handed_over.wait(lock, [&waiter] { return waiter->slot != nullptr; });
+  return ReaderLease(this, waiter->slot);
+}
+
+void InventoryStore::ReleaseReader(ReaderSlot* slot) {
+  std::shared_ptr<ReaderWaiter> first;
+  {
+    std::lock_guard<std::mutex> lock(readers_mutex_);
+    if (reader_waiters_.empty()) {
+      free_readers_.push_back(slot);
+      return;
+    }
+    first = std::move(reader_waiters_.front());
+    reader_waiters_.pop_front();
+    first->slot = slot;
+  }
+  first->handed_over.notify_one();
 }
 
 absl::StatusOr<int> InventoryStore::SchemaVersion() {

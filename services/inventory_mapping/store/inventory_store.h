@@ -18,6 +18,7 @@
 // a database file that is not ours (foreign, corrupt or newer schema: refused, never modified).
 
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -38,11 +39,12 @@ class SqliteConnection;
 class LocationIndex;
 
 struct InventoryStoreOptions {
-  // Read-only connections serving queries in parallel, 1..64. A query holds one for its duration, so with
-  // fewer connections than concurrent clients a client preempted mid-query stalls those queued behind it
-  // (measured: at 32 clients, p99 of small counts 7.4 ms with 4 connections, 32 us with 16). Each costs up to
-  // SQLite's default page cache (2 MiB).
-  int reader_connections = 16;
+  // Read-only connections, and so the queries run at once: 0 (default) = one per hardware thread, else
+  // 1..64. A query holds one for its duration; more callers wait, asleep, first come first served. With no
+  // more queries running than cores, a running query is not preempted by queued ones, which kept the p99 of
+  // CountItems at 32 clients within 2 ms on 2 cores, at the price of a hand-over (a context switch) per query
+  // under load (store/README.md). Each costs up to SQLite's default page cache (2 MiB).
+  int reader_connections = 0;
   // How long a write waits for another process holding the write lock before UNAVAILABLE.
   absl::Duration busy_timeout = absl::Seconds(5);
   // Run PRAGMA quick_check when opening an existing file (reads the whole file once; O(size)).
@@ -159,8 +161,14 @@ class InventoryStore {
   std::unique_ptr<SqliteConnection> writer_;                                 // guarded by write_mutex_
   std::map<std::string, std::shared_ptr<const LocationIndex>> layout_cache_;  // guarded by write_mutex_
 
+  // A caller queued for a reader connection; ReleaseReader hands the connection to the first in line.
+  struct ReaderWaiter;
+  void ReleaseReader(ReaderSlot* slot);
+
+  std::vector<std::unique_ptr<ReaderSlot>> readers_;  // every reader connection; fixed after Initialize
   std::mutex readers_mutex_;
-  std::vector<std::unique_ptr<ReaderSlot>> readers_;
+  std::vector<ReaderSlot*> free_readers_;     // guarded by readers_mutex_
+  std::deque<std::shared_ptr<ReaderWaiter>> reader_waiters_;  // guarded by readers_mutex_; first come, first served
 };
 
 }  // namespace rackscan::inventory

@@ -130,6 +130,9 @@ const Query kQueries[] = {
     {"by_zone_min_confidence", GroupBy::kZone, "min_confidence=0.9", 100},
     {"rack_and_min_confidence", GroupBy::kNone, "rack=C-07 AND min_confidence=0.9", 100},
     {"by_rack_in_zone_min_confidence", GroupBy::kRack, "zone=C AND min_confidence=0.9", 100},
+    // Thresholds inside a band: the band counts and the band's items above the threshold.
+    {"by_zone_min_confidence_in_band", GroupBy::kZone, "min_confidence=0.905", 100},
+    {"rack_and_min_confidence_in_band", GroupBy::kNone, "rack=C-07 AND min_confidence=0.905", 100},
 };
 
 void BM_CountItemsUnderConcurrentClients(benchmark::State& state) {

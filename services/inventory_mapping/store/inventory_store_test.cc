@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -285,7 +286,10 @@ TEST(InventoryStoreOpenTest, RefusesPathsReadersCannotShareAndBadOptions) {
   EXPECT_EQ(InventoryStore::Open(":memory:").status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(InventoryStore::Open("").status().code(), absl::StatusCode::kInvalidArgument);
   InventoryStoreOptions options;
-  options.reader_connections = 0;
+  options.reader_connections = -1;
+  EXPECT_EQ(InventoryStore::Open(MakeTempDir() + "/x.db", options).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  options.reader_connections = 65;
   EXPECT_EQ(InventoryStore::Open(MakeTempDir() + "/x.db", options).status().code(),
             absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(InventoryStore::Open("/nonexistent-dir/sub/x.db").status().code(), absl::StatusCode::kFailedPrecondition);
@@ -456,6 +460,12 @@ TEST_F(InventoryStoreTest, CountItemsMatchesABruteForceCountThroughUpsertsMovesA
         expected = {location.location_code, location.rack, location.zone, 0.0};
       }
       expected.confidence = std::round(confidence(random) * 100.0) / 100.0;
+      // Some one double off a whole hundredth, on either side of a threshold written as one.
+      if (id % 7 == 0) {
+        expected.confidence = std::nextafter(expected.confidence, 0.0);
+      } else if (id % 11 == 0 && expected.confidence < 1.0) {
+        expected.confidence = std::nextafter(expected.confidence, 1.0);
+      }
       batch.upsert_items.push_back(Item(id, cuboid, expected.confidence));
       reference[id] = expected;
     }
@@ -472,11 +482,12 @@ TEST_F(InventoryStoreTest, CountItemsMatchesABruteForceCountThroughUpsertsMovesA
       "", "zone=A", "zone=B*", "rack=A-02", "rack=B*", "location=A-01-1-2", "location=A-0*", "location=*",
       "min_confidence=0.75", "zone=A AND min_confidence=0.5", "rack=A-01 AND location=A-01-1-1",
       "zone=B AND rack=B-0* AND min_confidence=0.9", "zone=Z",
-      // Thresholds on band edges (the confidences are whole hundredths, and 0.29 * 100 and 0.57 * 100 are just
-      // under 29 and 57 in binary, so 0.29 shares band 28 with 0.28), at the ends, and with every code term the
-      // band counts serve.
+      // Thresholds on band edges, which the band counts answer alone (0.75, 0.5, 0.9 above), and near them (the
+      // confidences are whole hundredths or one double off one, and 0.29 * 100 and 0.57 * 100 are just under 29
+      // and 57 in binary, so 0.29 shares band 28 with 0.28), inside a band, at the ends, and with every code
+      // term the band counts serve.
       "min_confidence=0.29", "min_confidence=0.57", "min_confidence=0", "min_confidence=1",
-      "min_confidence=0.999", "rack=A-01 AND min_confidence=0.5", "rack=A* AND min_confidence=0.57",
+      "min_confidence=0.999", "min_confidence=0.905", "min_confidence=0.3", "zone=A AND min_confidence=0.64", "rack=A-01 AND min_confidence=0.5", "rack=A* AND min_confidence=0.57",
       "zone=A AND rack=A-0* AND min_confidence=0.31", "zone=B* AND min_confidence=0.3",
       "location=A-0* AND min_confidence=0.6"};
   for (GroupBy group_by : {GroupBy::kNone, GroupBy::kZone, GroupBy::kRack, GroupBy::kLocation}) {
@@ -933,6 +944,8 @@ TEST_F(InventoryStoreTest, ConfidenceCountsSeeOneSnapshotWhileItemsChangeBand) {
   ASSERT_TRUE(store_->ImportLayout(kWarehouse, TestLayout()).ok());
   const std::string session = StartSession();
   constexpr int kItems = 20;
+  // The threshold 0.902 lies inside band 90, so a count reads the band counts and the band's items (0.9, on a
+  // band edge, would read the band counts only).
   constexpr double kOwnBandConfidence = 0.905;     // band 90, the threshold's own band
   constexpr double kHigherBandConfidence = 0.955;  // band 95
   const auto write_all = [&](double confidence) {
@@ -948,7 +961,7 @@ TEST_F(InventoryStoreTest, ConfidenceCountsSeeOneSnapshotWhileItemsChangeBand) {
   for (int r = 0; r < 3; ++r) {
     readers.emplace_back([&] {
       while (!done.load()) {
-        absl::StatusOr<CountResult> counts = store_->CountItems(session, GroupBy::kZone, "min_confidence=0.9");
+        absl::StatusOr<CountResult> counts = store_->CountItems(session, GroupBy::kZone, "min_confidence=0.902");
         if (!counts.ok() || counts->total != kItems) ++wrong;
         ++queries;
       }
@@ -961,6 +974,48 @@ TEST_F(InventoryStoreTest, ConfidenceCountsSeeOneSnapshotWhileItemsChangeBand) {
   for (std::thread& reader : readers) reader.join();
   EXPECT_EQ(wrong.load(), 0) << "of " << queries.load() << " counts";
   EXPECT_GT(queries.load(), 0);
+}
+
+// Many more callers than reader connections: each is served in turn (a lost hand-over would hang the test),
+// and every answer is one the writer committed.
+TEST(InventoryStoreReadersTest, CallersQueueForTheConnectionsAndAllAreServed) {
+  InventoryStoreOptions options;
+  options.reader_connections = 1;
+  absl::StatusOr<std::unique_ptr<InventoryStore>> opened = InventoryStore::Open(MakeTempDir() + "/q.db", options);
+  ASSERT_TRUE(opened.ok()) << opened.status();
+  InventoryStore& store = **opened;
+  absl::StatusOr<SessionRecord> session = store.StartSession(kWarehouse, "", {"agv-1"});
+  ASSERT_TRUE(session.ok()) << session.status();
+  constexpr int kCallers = 12;
+  constexpr int kCallsEach = 300;
+  constexpr int kBatches = 50;
+  constexpr int kItemsPerBatch = 2;
+  std::atomic<int> failed{0};
+  std::atomic<int> served{0};
+  std::vector<std::thread> callers;
+  for (int c = 0; c < kCallers; ++c) {
+    callers.emplace_back([&] {
+      for (int q = 0; q < kCallsEach; ++q) {
+        absl::StatusOr<CountResult> counts = store.CountItems(session->name, GroupBy::kNone, "");
+        // Batches add whole pairs of items, so a committed count is even.
+        if (!counts.ok() || counts->total % kItemsPerBatch != 0) ++failed;
+        ++served;
+      }
+    });
+  }
+  for (int b = 0; b < kBatches; ++b) {
+    FrameBatch batch;
+    for (int i = 0; i < kItemsPerBatch; ++i) {
+      const int64_t id = b * kItemsPerBatch + i + 1;
+      batch.upsert_items.push_back(Item(id, Box(static_cast<double>(id), 5, 1), 0.9));
+    }
+    ASSERT_TRUE(store.ApplyFrameBatch(session->name, batch).ok());
+  }
+  for (std::thread& caller : callers) caller.join();
+  EXPECT_EQ(failed.load(), 0);
+  EXPECT_EQ(served.load(), kCallers * kCallsEach);
+  EXPECT_EQ(store.CountItems(session->name, GroupBy::kNone, "")->total,
+            static_cast<uint64_t>(kBatches * kItemsPerBatch));
 }
 
 // ---- Request syntax ----
