@@ -28,34 +28,42 @@ constexpr int64_t kMaxCoordinate = (int64_t{1} << kCoordinateBits) - 1;
 // far above float rounding (6e-8), far below any point spacing.
 constexpr double kPruneSlackRelative = 1e-5;
 
-// The occupied cells of a sparse 3D grid: points sorted by cell, and an open-addressing table from packed
-// cell coordinates to the run of points in that cell.
+// The occupied cells of a sparse 3D grid: points grouped by cell, and an open-addressing table from packed
+// cell coordinates to the run of points in that cell. Built in linear time: the cells are numbered in the
+// order their first point comes, and each cell's points keep their input order. The neighbour distances do not
+// depend on that order, so neither does anything computed from them.
 class SparseGrid {
  public:
   SparseGrid(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3f& low, double cell)
       : low_(low), cell_(cell), inverse_cell_(1.0 / cell) {
     const int n = static_cast<int>(points.size());
-    std::vector<std::pair<uint64_t, int>> keyed(n);
-    for (int i = 0; i < n; ++i) keyed[i] = {Key(Coordinates(points[i])), i};
-    std::sort(keyed.begin(), keyed.end());
+    size_t capacity = 16;
+    while (capacity < 2 * static_cast<size_t>(n)) capacity *= 2;  // at most n cells: load at most 1/2
+    table_.assign(capacity, -1);
+    std::vector<int> cell_of(n);
+    std::vector<int> cell_size;
+    for (int i = 0; i < n; ++i) {
+      const uint64_t key = Key(Coordinates(points[i]));
+      size_t h = Hash(key) & (capacity - 1);
+      while (table_[h] >= 0 && cell_keys_[static_cast<size_t>(table_[h])] != key) h = (h + 1) & (capacity - 1);
+      if (table_[h] < 0) {
+        table_[h] = static_cast<int>(cell_keys_.size());
+        cell_keys_.push_back(key);
+        cell_size.push_back(0);
+      }
+      cell_of[i] = table_[h];
+      ++cell_size[static_cast<size_t>(table_[h])];
+    }
+    cell_begin_.resize(cell_keys_.size() + 1);
+    cell_begin_[0] = 0;
+    for (size_t c = 0; c < cell_keys_.size(); ++c) cell_begin_[c + 1] = cell_begin_[c] + cell_size[c];
+    std::vector<int> next_slot(cell_begin_.begin(), cell_begin_.end() - 1);
     sorted_points_.resize(n);
     original_of_.resize(n);
-    for (int slot = 0; slot < n; ++slot) {
-      sorted_points_[slot] = points[keyed[slot].second];
-      original_of_[slot] = keyed[slot].second;
-      if (slot == 0 || keyed[slot].first != keyed[slot - 1].first) {
-        cell_keys_.push_back(keyed[slot].first);
-        cell_begin_.push_back(slot);
-      }
-    }
-    cell_begin_.push_back(n);
-    size_t capacity = 16;
-    while (capacity < 2 * cell_keys_.size()) capacity *= 2;
-    table_.assign(capacity, -1);
-    for (size_t c = 0; c < cell_keys_.size(); ++c) {
-      size_t h = Hash(cell_keys_[c]) & (capacity - 1);
-      while (table_[h] >= 0) h = (h + 1) & (capacity - 1);
-      table_[h] = static_cast<int>(c);
+    for (int i = 0; i < n; ++i) {
+      const int slot = next_slot[static_cast<size_t>(cell_of[i])]++;
+      sorted_points_[slot] = points[i];
+      original_of_[slot] = i;
     }
   }
 
