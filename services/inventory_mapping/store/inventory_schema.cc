@@ -261,6 +261,13 @@ BEGIN
 END;
 )sql";
 
+// The rack band index leads with the band after the zone, so that a zone's racks at a threshold (group by rack,
+// zone=C AND min_confidence=0.9) read the bands at or above it, not every band of every rack of the zone.
+constexpr char kSchemaV4[] = R"sql(
+DROP INDEX rack_band_counts_by_zone;
+CREATE INDEX rack_band_counts_by_zone_band ON rack_band_counts (session_key, zone, band, rack, n);
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& Migrations() {
@@ -268,6 +275,7 @@ const std::vector<Migration>& Migrations() {
       {1, kSchemaV1},
       {2, kSchemaV2},
       {3, kSchemaV3},
+      {4, kSchemaV4},
   };
   return *kMigrations;
 }

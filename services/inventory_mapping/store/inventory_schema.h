@@ -11,13 +11,15 @@
 //       location_counts) kept exact by triggers on items and uncertain_areas, backfilled from v1 data.
 //   v3: counts by confidence band per zone and per rack (zone_band_counts, rack_band_counts) for CountItems
 //       with min_confidence, kept and backfilled the same way.
+//   v4: the rack band index ordered (session, zone, band, rack), so a zone's racks at a threshold read only
+//       the bands at or above it.
 
 #include <vector>
 
 namespace rackscan::inventory {
 
 inline constexpr char kSchemaApplication[] = "rackscan.inventory";
-inline constexpr int kCurrentSchemaVersion = 3;
+inline constexpr int kCurrentSchemaVersion = 4;
 // PRAGMA application_id ("RSCI"), so `file` and other tools can tell the database apart.
 inline constexpr int kSqliteApplicationId = 0x52534349;
 
