@@ -6,6 +6,8 @@ rackscan_add_library(rackscan_map_creator
   DEPS Eigen3::Eigen absl::status absl::statusor absl::strings)
 # PCL stays out of the public interface: map_creator.h has no PCL include.
 target_link_libraries(rackscan_map_creator PRIVATE rackscan_pcl)
+# The plane fit sums as PCL does, step by step; a fused multiply-add would round differently.
+set_source_files_properties(plane_ransac.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 # Ray-cast boxes, camera and "lidar points inside the 2D box", for the tests and the benchmark only.
 rackscan_add_library(rackscan_map_synthetic_scene

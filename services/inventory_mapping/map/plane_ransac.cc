@@ -23,10 +23,13 @@ float SmallestFloatNotBelow(double value) {
 ContiguousPlaneModel::ContiguousPlaneModel(const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cloud,
                                            const pcl::Indices& candidates)
     : pcl::SampleConsensusModelPlane<pcl::PointXYZ>(cloud, candidates, /*random=*/false) {
-  x_.reserve(candidates.size());
-  y_.reserve(candidates.size());
-  z_.reserve(candidates.size());
-  for (const int index : candidates) {
+  // From the indices the base class kept (it clears them when they outnumber the points), so that array slot
+  // i is always (*indices_)[i].
+  const pcl::Indices& kept = *indices_;
+  x_.reserve(kept.size());
+  y_.reserve(kept.size());
+  z_.reserve(kept.size());
+  for (const int index : kept) {
     const pcl::PointXYZ& point = (*cloud)[static_cast<size_t>(index)];
     x_.push_back(point.x);
     y_.push_back(point.y);
@@ -35,8 +38,9 @@ ContiguousPlaneModel::ContiguousPlaneModel(const pcl::PointCloud<pcl::PointXYZ>:
 }
 
 // Distance() sums in the order of the SSE dot product of Eigen that PCL's count uses on (a, b, c, d) and
-// (x, y, z, 1): lanes 0 + 2 and 1 + 3 first. The build does not contract a * x + c * z into a fused
-// multiply-add (no -mfma), so each step rounds as PCL's does.
+// (x, y, z, 1): lanes 0 + 2 and 1 + 3 first (x86-64; another vector unit's order is checked by
+// plane_ransac_test on that machine). This file is compiled with -ffp-contract=off (CMakeLists.txt), so
+// a * x + c * z is never fused into one multiply-add and each step rounds as PCL's does.
 std::size_t ContiguousPlaneModel::countWithinDistance(const Eigen::VectorXf& model_coefficients,
                                                       double threshold) const {
   if (!isModelValid(model_coefficients)) return 0;

@@ -97,6 +97,7 @@ TEST(PlaneRansacTest, FitsTheSamePlaneOnASubsetOfTheCloudInAnyOrder) {
 }
 
 TEST(PlaneRansacTest, FindsNoPlaneInTooFewPointsAsSacSegmentation) {
+  const pcl::console::VERBOSITY_LEVEL verbosity = pcl::console::getVerbosityLevel();
   pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);  // both report the failed sampling; expected here
   CloudXYZ::Ptr cloud(new CloudXYZ);
   cloud->push_back(pcl::PointXYZ(0.0f, 0.0f, 2.0f));
@@ -107,6 +108,7 @@ TEST(PlaneRansacTest, FindsNoPlaneInTooFewPointsAsSacSegmentation) {
   EXPECT_TRUE(inliers.indices.empty());
   EXPECT_TRUE(coefficients.values.empty());
   ExpectSameFit(cloud, {0, 1}, 0.02, 100);
+  pcl::console::setVerbosityLevel(verbosity);
 }
 
 // Points whose distance from the plane lies within a few float steps of the threshold, on both sides, where a
