@@ -1,12 +1,16 @@
 #include "services/inventory_mapping/store/inventory_store.h"
 
+#include <sched.h>
 #include <sqlite3.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <condition_variable>
+#include <cstdlib>
 #include <cstring>
+#include <deque>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <set>
@@ -32,6 +36,29 @@ namespace {
 constexpr int32_t kDefaultSessionPageSize = 50;
 constexpr int32_t kDefaultItemPageSize = 100;
 constexpr int kMaxReaderConnections = 64;
+
+// The cores this process may run on: the hardware threads, fewer when the affinity mask or a cgroup v2 CPU
+// quota (a container's CPU limit, /sys/fs/cgroup/cpu.max "quota period") allows fewer. At least 1.
+int AvailableCores() {
+  int cores = static_cast<int>(std::thread::hardware_concurrency());
+  cpu_set_t affinity;
+  CPU_ZERO(&affinity);
+  if (sched_getaffinity(0, sizeof(affinity), &affinity) == 0) {
+    const int allowed = CPU_COUNT(&affinity);
+    if (allowed > 0 && (cores <= 0 || allowed < cores)) cores = allowed;
+  }
+  std::ifstream cpu_max("/sys/fs/cgroup/cpu.max");
+  std::string quota;
+  double period_us = 0.0;
+  if (cpu_max >> quota >> period_us && quota != "max" && period_us > 0.0) {
+    const double quota_us = std::strtod(quota.c_str(), nullptr);
+    if (quota_us > 0.0) {
+      const int limited = static_cast<int>(std::ceil(quota_us / period_us));
+      if (cores <= 0 || limited < cores) cores = limited;
+    }
+  }
+  return std::max(cores, 1);
+}
 constexpr size_t kMaxVehiclesPerSession = 256;
 constexpr double kMaxAbsCoordinateM = 1.0e5;
 constexpr size_t kFloatsPerPoint = 3;
@@ -117,8 +144,9 @@ absl::Status AddGroupedCounts(SqliteConnection& connection, const std::string& s
 // A threshold on a band edge needs no item at all: when the largest double below the threshold falls in a
 // lower band than the threshold, then (the band being monotone in the confidence) an item is at or above the
 // threshold exactly when its band is at or above the threshold's band, and the band counts alone answer.
-// Whole hundredths, the thresholds people write (0.9, 0.5, 0.75), are on an edge; 0.29 is not (0.29 * 100 is
-// just under 29 in binary, so 0.29 shares band 28 with the doubles below it), nor is 0.905.
+// Most whole hundredths, the thresholds people write (0.9, 0.5, 0.75), are on an edge; some are not (0.29 * 100
+// is just under 29 in binary, so 0.29 shares band 28 with the doubles below it; 0.57 likewise), nor is 0.905,
+// nor 0 (the largest double below 0 truncates to band 0 too). Those take the two parts.
 absl::StatusOr<CountResult> CountByConfidenceBand(SqliteConnection& connection, int64_t session_key,
                                                   const char* group_column, const ItemFilter& filter) {
   // An item of band b has confidence * 100 < b + 1; the bound only narrows the index range, the band test
@@ -335,26 +363,70 @@ absl::Status Refuse(const std::string& path, absl::string_view why) {
 
 }  // namespace
 
-struct InventoryStore::ReaderSlot {
-  std::unique_ptr<SqliteConnection> connection;
-};
+class InventoryStore::ReaderPool {
+ public:
+  // Before the first Acquire.
+  void Add(std::unique_ptr<SqliteConnection> connection) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    free_.push_back(connection.get());
+    connections_.push_back(std::move(connection));
+  }
 
-struct InventoryStore::ReaderWaiter {
-  std::condition_variable handed_over;
-  ReaderSlot* slot = nullptr;  // set, under readers_mutex_, by the release that serves this waiter
+  // A free connection, unless others queue before this caller; else waits in line. Waiters sleep, so the
+  // reads running are never preempted by queued ones, and a released connection goes to the longest waiter.
+  SqliteConnection* Acquire() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (!free_.empty() && waiters_.empty()) {
+      SqliteConnection* connection = free_.back();
+      free_.pop_back();
+      return connection;
+    }
+    // Shared with the release that serves it, which notifies after unlocking (so the waiter wakes to a free
+    // mutex) and may do so after this call has returned.
+    const auto waiter = std::make_shared<Waiter>();
+    waiters_.push_back(waiter);
+    waiter->handed_over.wait(lock, [&waiter] { return waiter->connection != nullptr; });
+    return waiter->connection;
+  }
+
+  void Release(SqliteConnection* connection) {
+    std::shared_ptr<Waiter> first;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (waiters_.empty()) {
+        free_.push_back(connection);
+        return;
+      }
+      first = std::move(waiters_.front());
+      waiters_.pop_front();
+      first->connection = connection;
+    }
+    first->handed_over.notify_one();
+  }
+
+ private:
+  struct Waiter {
+    std::condition_variable handed_over;
+    SqliteConnection* connection = nullptr;  // set, under mutex_, by the release that serves this waiter
+  };
+
+  std::vector<std::unique_ptr<SqliteConnection>> connections_;
+  std::mutex mutex_;
+  std::vector<SqliteConnection*> free_;           // guarded by mutex_; empty whenever waiters_ is not
+  std::deque<std::shared_ptr<Waiter>> waiters_;  // guarded by mutex_; first come, first served
 };
 
 class InventoryStore::ReaderLease {
  public:
-  ReaderLease(InventoryStore* store, ReaderSlot* slot) : store_(store), slot_(slot) {}
+  explicit ReaderLease(ReaderPool* pool) : pool_(pool), connection_(pool->Acquire()) {}
   ReaderLease(const ReaderLease&) = delete;
   ReaderLease& operator=(const ReaderLease&) = delete;
-  ~ReaderLease() { store_->ReleaseReader(slot_); }
-  SqliteConnection& connection() { return *slot_->connection; }
+  ~ReaderLease() { pool_->Release(connection_); }
+  SqliteConnection& connection() { return *connection_; }
 
  private:
-  InventoryStore* store_;
-  ReaderSlot* slot_;
+  ReaderPool* pool_;
+  SqliteConnection* connection_;
 };
 
 InventoryStore::InventoryStore(std::string path, InventoryStoreOptions options)
@@ -373,8 +445,12 @@ absl::StatusOr<std::unique_ptr<InventoryStore>> InventoryStore::Open(const std::
         absl::StrCat("the inventory database path must be a plain file path, got '", path, "'"));
   }
   if (options.reader_connections < 0 || options.reader_connections > kMaxReaderConnections) {
-    return absl::InvalidArgumentError(absl::StrCat("reader_connections must be 0 (one per hardware thread) or in 1..",
+    return absl::InvalidArgumentError(absl::StrCat("reader_connections must be 0 (one per available core) or in 1..",
                                                    kMaxReaderConnections, ", got ", options.reader_connections));
+  }
+  if (options.bulk_reader_connections < 1 || options.bulk_reader_connections > kMaxReaderConnections) {
+    return absl::InvalidArgumentError(absl::StrCat("bulk_reader_connections must be in 1..", kMaxReaderConnections,
+                                                   ", got ", options.bulk_reader_connections));
   }
   if (options.busy_timeout < absl::ZeroDuration()) return absl::InvalidArgumentError("busy_timeout must be >= 0");
   std::unique_ptr<InventoryStore> store(new InventoryStore(path, options));
@@ -484,54 +560,26 @@ absl::Status InventoryStore::Initialize() {
     version = migration.to_version;
   }
 
-  int reader_connections = options_.reader_connections;
-  if (reader_connections == 0) {
-    reader_connections = std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, kMaxReaderConnections);
+  const int query_connections = options_.reader_connections == 0
+                                    ? std::min(AvailableCores(), kMaxReaderConnections)
+                                    : options_.reader_connections;
+  query_readers_ = std::make_unique<ReaderPool>();
+  bulk_readers_ = std::make_unique<ReaderPool>();
+  for (const auto& [pool, count] : {std::pair{query_readers_.get(), query_connections},
+                                    std::pair{bulk_readers_.get(), options_.bulk_reader_connections}}) {
+    for (int i = 0; i < count; ++i) {
+      absl::StatusOr<std::unique_ptr<SqliteConnection>> reader = SqliteConnection::Open(path_, SQLITE_OPEN_READONLY);
+      if (!reader.ok()) return reader.status();
+      sqlite3_busy_timeout((*reader)->raw(), busy_ms);
+      pool->Add(std::move(*reader));
+    }
   }
-  for (int i = 0; i < reader_connections; ++i) {
-    absl::StatusOr<std::unique_ptr<SqliteConnection>> reader = SqliteConnection::Open(path_, SQLITE_OPEN_READONLY);
-    if (!reader.ok()) return reader.status();
-    sqlite3_busy_timeout((*reader)->raw(), busy_ms);
-    auto slot = std::make_unique<ReaderSlot>();
-    slot->connection = std::move(*reader);
-    readers_.push_back(std::move(slot));
-  }
-  std::lock_guard<std::mutex> lock(readers_mutex_);
-  for (const auto& slot : readers_) free_readers_.push_back(slot.get());
   return absl::OkStatus();
 }
 
-InventoryStore::ReaderLease InventoryStore::AcquireReader() {
-  // A free connection, unless others queue before this caller; else wait in line. Waiters sleep, so the
-  // queries running are never preempted by queued ones, and a connection goes to the longest waiter.
-  std::unique_lock<std::mutex> lock(readers_mutex_);
-  if (!free_readers_.empty() && reader_waiters_.empty()) {
-    ReaderSlot* slot = free_readers_.back();
-    free_readers_.pop_back();
-    return ReaderLease(this, slot);
-  }
-  // Shared with the release that serves it, which notifies after unlocking (so the waiter wakes to a free
-  // mutex) and may do so after this call has returned.
-  const auto waiter = std::make_shared<ReaderWaiter>();
-  reader_waiters_.push_back(waiter);
-  waiter->handed_over.wait(lock, [&waiter] { return waiter->slot != nullptr; });
-  return ReaderLease(this, waiter->slot);
-}
+InventoryStore::ReaderLease InventoryStore::AcquireReader() { return ReaderLease(query_readers_.get()); }
 
-void InventoryStore::ReleaseReader(ReaderSlot* slot) {
-  std::shared_ptr<ReaderWaiter> first;
-  {
-    std::lock_guard<std::mutex> lock(readers_mutex_);
-    if (reader_waiters_.empty()) {
-      free_readers_.push_back(slot);
-      return;
-    }
-    first = std::move(reader_waiters_.front());
-    reader_waiters_.pop_front();
-    first->slot = slot;
-  }
-  first->handed_over.notify_one();
-}
+InventoryStore::ReaderLease InventoryStore::AcquireBulkReader() { return ReaderLease(bulk_readers_.get()); }
 
 absl::StatusOr<int> InventoryStore::SchemaVersion() {
   ReaderLease reader = AcquireReader();
@@ -1291,7 +1339,7 @@ absl::StatusOr<std::vector<Discrepancy>> InventoryStore::GetDiscrepancies(absl::
     if (!parsed.ok()) return parsed.status();
     expected = std::move(*parsed);
   }
-  ReaderLease reader = AcquireReader();
+  ReaderLease reader = AcquireBulkReader();
   absl::StatusOr<SessionKey> key = LookUpSession(reader.connection(), session);
   if (!key.ok()) return key.status();
   absl::StatusOr<SessionRecord> record = ReadSession(reader.connection(), key->key);
@@ -1360,7 +1408,7 @@ absl::StatusOr<std::string> InventoryStore::ExportSession(absl::string_view sess
   if (format != ExportFormat::kCsv && format != ExportFormat::kJson) {
     return absl::InvalidArgumentError("the export format must be CSV or JSON");
   }
-  ReaderLease reader = AcquireReader();
+  ReaderLease reader = AcquireBulkReader();
   // One read transaction, so the session, items and areas are one consistent snapshot.
   ReadTransaction snapshot(reader.connection());
   absl::Status status = snapshot.Begin();
@@ -1485,7 +1533,7 @@ absl::StatusOr<ObjectPoints> InventoryStore::GetObjectPoints(absl::string_view s
 
 absl::StatusOr<std::vector<PoseSample>> InventoryStore::GetTrajectories(absl::string_view session,
                                                                         absl::string_view vehicle_id) {
-  ReaderLease reader = AcquireReader();
+  ReaderLease reader = AcquireBulkReader();
   absl::StatusOr<SessionKey> key = LookUpSession(reader.connection(), session);
   if (!key.ok()) return key.status();
   absl::StatusOr<Statement> statement = reader.connection().Prepare(

@@ -18,7 +18,6 @@
 // a database file that is not ours (foreign, corrupt or newer schema: refused, never modified).
 
 #include <cstdint>
-#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -39,12 +38,16 @@ class SqliteConnection;
 class LocationIndex;
 
 struct InventoryStoreOptions {
-  // Read-only connections, and so the queries run at once: 0 (default) = one per hardware thread, else
-  // 1..64. A query holds one for its duration; more callers wait, asleep, first come first served. With no
-  // more queries running than cores, a running query is not preempted by queued ones, which kept the p99 of
-  // CountItems at 32 clients within 2 ms on 2 cores, at the price of a hand-over (a context switch) per query
-  // under load (store/README.md). Each costs up to SQLite's default page cache (2 MiB).
+  // Read-only connections for queries, and so the queries run at once: 0 (default) = one per core available
+  // to the process (affinity and a cgroup v2 CPU quota count), else 1..64. A query holds one for its duration;
+  // more callers wait, asleep, first come first served. With no more queries running than cores, a running
+  // query is not preempted by queued ones, which kept the p99 of CountItems at 32 clients within 2 ms on 2
+  // cores, at the price of a hand-over (a context switch) per query under load (store/README.md). Each costs
+  // up to SQLite's default page cache (2 MiB).
   int reader_connections = 0;
+  // Read-only connections, queued the same way, for the reads that walk a whole session (ExportSession,
+  // GetTrajectories, GetDiscrepancies), so that they never hold up the queries' connections. 1..64.
+  int bulk_reader_connections = 2;
   // How long a write waits for another process holding the write lock before UNAVAILABLE.
   absl::Duration busy_timeout = absl::Seconds(5);
   // Run PRAGMA quick_check when opening an existing file (reads the whole file once; O(size)).
@@ -135,7 +138,6 @@ class InventoryStore {
   absl::StatusOr<std::vector<PoseSample>> GetTrajectories(absl::string_view session, absl::string_view vehicle_id = "");
 
  private:
-  struct ReaderSlot;
   struct SessionKey {
     int64_t key = 0;
     SessionName name;
@@ -144,9 +146,12 @@ class InventoryStore {
 
   InventoryStore(std::string path, InventoryStoreOptions options);
   absl::Status Initialize();
-  // A reader connection, exclusively held until the returned lease is destroyed.
+  // A first-come-first-served pool of read-only connections.
+  class ReaderPool;
+  // A connection of a pool, exclusively held until the lease is destroyed.
   class ReaderLease;
-  ReaderLease AcquireReader();
+  ReaderLease AcquireReader();      // from the query pool
+  ReaderLease AcquireBulkReader();  // from the bulk pool
   absl::StatusOr<SessionKey> LookUpSession(SqliteConnection& connection, absl::string_view name);
   absl::StatusOr<SessionRecord> ReadSession(SqliteConnection& connection, int64_t session_key);
   // The layout index of a warehouse (cached); caller holds write_mutex_.
@@ -161,14 +166,8 @@ class InventoryStore {
   std::unique_ptr<SqliteConnection> writer_;                                 // guarded by write_mutex_
   std::map<std::string, std::shared_ptr<const LocationIndex>> layout_cache_;  // guarded by write_mutex_
 
-  // A caller queued for a reader connection; ReleaseReader hands the connection to the first in line.
-  struct ReaderWaiter;
-  void ReleaseReader(ReaderSlot* slot);
-
-  std::vector<std::unique_ptr<ReaderSlot>> readers_;  // every reader connection; fixed after Initialize
-  std::mutex readers_mutex_;
-  std::vector<ReaderSlot*> free_readers_;     // guarded by readers_mutex_
-  std::deque<std::shared_ptr<ReaderWaiter>> reader_waiters_;  // guarded by readers_mutex_; first come, first served
+  std::unique_ptr<ReaderPool> query_readers_;  // fixed after Initialize
+  std::unique_ptr<ReaderPool> bulk_readers_;   // fixed after Initialize
 };
 
 }  // namespace rackscan::inventory

@@ -292,6 +292,10 @@ TEST(InventoryStoreOpenTest, RefusesPathsReadersCannotShareAndBadOptions) {
   options.reader_connections = 65;
   EXPECT_EQ(InventoryStore::Open(MakeTempDir() + "/x.db", options).status().code(),
             absl::StatusCode::kInvalidArgument);
+  options.reader_connections = 0;
+  options.bulk_reader_connections = 0;
+  EXPECT_EQ(InventoryStore::Open(MakeTempDir() + "/x.db", options).status().code(),
+            absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(InventoryStore::Open("/nonexistent-dir/sub/x.db").status().code(), absl::StatusCode::kFailedPrecondition);
 }
 
@@ -1003,15 +1007,17 @@ TEST(InventoryStoreReadersTest, CallersQueueForTheConnectionsAndAllAreServed) {
       }
     });
   }
-  for (int b = 0; b < kBatches; ++b) {
+  bool written = true;  // no ASSERT before the callers are joined
+  for (int b = 0; b < kBatches && written; ++b) {
     FrameBatch batch;
     for (int i = 0; i < kItemsPerBatch; ++i) {
       const int64_t id = b * kItemsPerBatch + i + 1;
       batch.upsert_items.push_back(Item(id, Box(static_cast<double>(id), 5, 1), 0.9));
     }
-    ASSERT_TRUE(store.ApplyFrameBatch(session->name, batch).ok());
+    written = store.ApplyFrameBatch(session->name, batch).ok();
   }
   for (std::thread& caller : callers) caller.join();
+  ASSERT_TRUE(written);
   EXPECT_EQ(failed.load(), 0);
   EXPECT_EQ(served.load(), kCallers * kCallsEach);
   EXPECT_EQ(store.CountItems(session->name, GroupBy::kNone, "")->total,
