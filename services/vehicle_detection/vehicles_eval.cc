@@ -175,8 +175,10 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   // The model's size; 0 keeps the forklift preset's (as the service's vehicle_length_m / vehicle_width_m).
   const absl::StatusOr<double> vehicle_length_m = args.GetDouble("vehicle-length", 0.0);
   const absl::StatusOr<double> vehicle_width_m = args.GetDouble("vehicle-width", 0.0);
-  for (const absl::Status& status :
-       {seed.status(), scans.status(), vehicle_length_m.status(), vehicle_width_m.status(), args.Finish()}) {
+  // Scans a confirmed track lives on unseen (not reported) before it is dropped; -1 keeps the preset's.
+  const absl::StatusOr<int64_t> max_misses = args.GetInt("max-misses", -1);
+  for (const absl::Status& status : {seed.status(), scans.status(), vehicle_length_m.status(), vehicle_width_m.status(),
+                                     max_misses.status(), args.Finish()}) {
     if (!status.ok()) return Fail(status);
   }
   if (*scans < 3) return Fail(absl::InvalidArgumentError("--scans must be at least 3"));
@@ -210,6 +212,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   detector_options.seed = static_cast<uint64_t>(*seed);
   if (*vehicle_length_m != 0.0) detector_options.model.length_m = *vehicle_length_m;
   if (*vehicle_width_m != 0.0) detector_options.model.width_m = *vehicle_width_m;
+  if (*max_misses >= 0) detector_options.tracker.max_misses = static_cast<int>(*max_misses);
   if (keep_out == "racks" || keep_out == "layout") {
     for (const sim::RackRow& rack : (*simulator)->warehouse().racks) {
       detector_options.keep_out_zones.push_back(KeepOutZone{
