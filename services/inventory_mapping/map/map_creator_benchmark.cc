@@ -201,7 +201,9 @@ std::vector<pcl::PointCloud<pcl::PointXYZ>::ConstPtr> PlaneFitClouds(bool splatt
   return clouds;
 }
 
-void BM_PlaneFitPerTrack(benchmark::State& state) {
+// Times `fit(cloud, all its indices, options, &inliers, &coefficients)` over the clouds, one per iteration.
+template <typename PlaneFit>
+void TimePlaneFits(benchmark::State& state, PlaneFit fit) {
   const std::vector<pcl::PointCloud<pcl::PointXYZ>::ConstPtr> clouds = PlaneFitClouds(state.range(0) != 0);
   const MapCreatorOptions options;
   size_t next = 0;
@@ -211,25 +213,26 @@ void BM_PlaneFitPerTrack(benchmark::State& state) {
     const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cloud = clouds[next++ % clouds.size()];
     std::vector<int> all(cloud->size());
     std::iota(all.begin(), all.end(), 0);
-    FitRansacPlane(cloud, all, options.plane_inlier_distance_m, options.plane_max_iterations, &inliers,
-                   &coefficients);
+    fit(cloud, std::move(all), options, &inliers, &coefficients);
     benchmark::DoNotOptimize(inliers);
   }
+}
+
+void BM_PlaneFitPerTrack(benchmark::State& state) {
+  TimePlaneFits(state, [](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cloud, std::vector<int> all,
+                          const MapCreatorOptions& options, pcl::PointIndices* inliers,
+                          pcl::ModelCoefficients* coefficients) {
+    FitRansacPlane(cloud, all, options.plane_inlier_distance_m, options.plane_max_iterations, inliers, coefficients);
+  });
 }
 BENCHMARK(BM_PlaneFitPerTrack)->ArgName("splatted")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 // Its baseline in the same run: pcl::SACSegmentation as the map creator used it, which fits the same plane (the
 // same inliers and coefficients, plane_ransac_test). Same argument.
 void BM_PclPlaneFitPerTrack(benchmark::State& state) {
-  const std::vector<pcl::PointCloud<pcl::PointXYZ>::ConstPtr> clouds = PlaneFitClouds(state.range(0) != 0);
-  const MapCreatorOptions options;
-  size_t next = 0;
-  pcl::PointIndices inliers;
-  pcl::ModelCoefficients coefficients;
-  for (auto _ : state) {
-    const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cloud = clouds[next++ % clouds.size()];
-    std::vector<int> all(cloud->size());
-    std::iota(all.begin(), all.end(), 0);
+  TimePlaneFits(state, [](const pcl::PointCloud<pcl::PointXYZ>::ConstPtr& cloud, std::vector<int> all,
+                          const MapCreatorOptions& options, pcl::PointIndices* inliers,
+                          pcl::ModelCoefficients* coefficients) {
     pcl::SACSegmentation<pcl::PointXYZ> segmentation;
     segmentation.setOptimizeCoefficients(true);
     segmentation.setModelType(pcl::SACMODEL_PLANE);
@@ -238,9 +241,8 @@ void BM_PclPlaneFitPerTrack(benchmark::State& state) {
     segmentation.setMaxIterations(options.plane_max_iterations);
     segmentation.setInputCloud(cloud);
     segmentation.setIndices(pcl::IndicesPtr(new std::vector<int>(std::move(all))));
-    segmentation.segment(inliers, coefficients);
-    benchmark::DoNotOptimize(inliers);
-  }
+    segmentation.segment(*inliers, *coefficients);
+  });
 }
 BENCHMARK(BM_PclPlaneFitPerTrack)->ArgName("splatted")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
