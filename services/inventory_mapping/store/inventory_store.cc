@@ -4,7 +4,6 @@
 #include <sqlite3.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <condition_variable>
 #include <cstdlib>
@@ -36,6 +35,11 @@ namespace {
 constexpr int32_t kDefaultSessionPageSize = 50;
 constexpr int32_t kDefaultItemPageSize = 100;
 constexpr int kMaxReaderConnections = 64;
+constexpr size_t kMaxVehiclesPerSession = 256;
+constexpr double kMaxAbsCoordinateM = 1.0e5;
+constexpr size_t kFloatsPerPoint = 3;
+
+using Binding = std::variant<int64_t, double, std::string>;
 
 // The cores this process may run on: the hardware threads, fewer when the affinity mask or a cgroup v2 CPU
 // quota (a container's CPU limit, /sys/fs/cgroup/cpu.max "quota period") allows fewer. At least 1.
@@ -59,11 +63,6 @@ int AvailableCores() {
   }
   return std::max(cores, 1);
 }
-constexpr size_t kMaxVehiclesPerSession = 256;
-constexpr double kMaxAbsCoordinateM = 1.0e5;
-constexpr size_t kFloatsPerPoint = 3;
-
-using Binding = std::variant<int64_t, double, std::string>;
 
 void BindAll(Statement& statement, const std::vector<Binding>& bindings) {
   for (size_t i = 0; i < bindings.size(); ++i) {

@@ -491,7 +491,8 @@ TEST_F(InventoryStoreTest, CountItemsMatchesABruteForceCountThroughUpsertsMovesA
       // and 57 in binary, so 0.29 shares band 28 with 0.28), inside a band, at the ends, and with every code
       // term the band counts serve.
       "min_confidence=0.29", "min_confidence=0.57", "min_confidence=0", "min_confidence=1",
-      "min_confidence=0.999", "min_confidence=0.905", "min_confidence=0.3", "zone=A AND min_confidence=0.64", "rack=A-01 AND min_confidence=0.5", "rack=A* AND min_confidence=0.57",
+      "min_confidence=0.999", "min_confidence=0.905", "min_confidence=0.3", "zone=A AND min_confidence=0.64",
+      "rack=A-01 AND min_confidence=0.5", "rack=A* AND min_confidence=0.57",
       "zone=A AND rack=A-0* AND min_confidence=0.31", "zone=B* AND min_confidence=0.3",
       "location=A-0* AND min_confidence=0.6"};
   for (GroupBy group_by : {GroupBy::kNone, GroupBy::kZone, GroupBy::kRack, GroupBy::kLocation}) {
@@ -980,11 +981,12 @@ TEST_F(InventoryStoreTest, ConfidenceCountsSeeOneSnapshotWhileItemsChangeBand) {
   EXPECT_GT(queries.load(), 0);
 }
 
-// Many more callers than reader connections: each is served in turn (a lost hand-over would hang the test),
-// and every answer is one the writer committed.
+// Many more callers than reader connections, in both pools: each is served in turn (a lost hand-over would
+// hang the test), and every answer is one the writer committed.
 TEST(InventoryStoreReadersTest, CallersQueueForTheConnectionsAndAllAreServed) {
   InventoryStoreOptions options;
   options.reader_connections = 1;
+  options.bulk_reader_connections = 1;
   absl::StatusOr<std::unique_ptr<InventoryStore>> opened = InventoryStore::Open(MakeTempDir() + "/q.db", options);
   ASSERT_TRUE(opened.ok()) << opened.status();
   InventoryStore& store = **opened;
@@ -1007,6 +1009,17 @@ TEST(InventoryStoreReadersTest, CallersQueueForTheConnectionsAndAllAreServed) {
       }
     });
   }
+  constexpr int kExporters = 3;
+  constexpr int kExportsEach = 20;
+  std::atomic<int> exported{0};
+  for (int e = 0; e < kExporters; ++e) {
+    callers.emplace_back([&] {
+      for (int x = 0; x < kExportsEach; ++x) {
+        if (!store.ExportSession(session->name, ExportFormat::kJson).ok()) ++failed;
+        ++exported;
+      }
+    });
+  }
   bool written = true;  // no ASSERT before the callers are joined
   for (int b = 0; b < kBatches && written; ++b) {
     FrameBatch batch;
@@ -1020,6 +1033,7 @@ TEST(InventoryStoreReadersTest, CallersQueueForTheConnectionsAndAllAreServed) {
   ASSERT_TRUE(written);
   EXPECT_EQ(failed.load(), 0);
   EXPECT_EQ(served.load(), kCallers * kCallsEach);
+  EXPECT_EQ(exported.load(), kExporters * kExportsEach);
   EXPECT_EQ(store.CountItems(session->name, GroupBy::kNone, "")->total,
             static_cast<uint64_t>(kBatches * kItemsPerBatch));
 }
