@@ -1,6 +1,6 @@
 // rackscan-eval speech --manifest FILE.tsv [--json] [--wake-phrase "hey forklift"] [--min-confidence 0.5]
 //     [--stop-min-confidence 0.35] [--model-dir DIR] [--adapted-model DIR|none] [--phone-loop-lw 0.5]
-//     [--no-baseline] [--scores FILE.tsv]
+//     [--top-n-gaussians 2] [--no-baseline] [--scores FILE.tsv]
 //
 // Scores the speech-command recognizer (adapted model, phone-loop rejection) and the plain-grammar PocketSphinx
 // baseline (the model as installed, no rejection) on a
@@ -69,8 +69,9 @@ int RunSpeechEval(const eval::EvalArgs& args) {
     return 2;
   }
   absl::StatusOr<double> stop_conf = args.GetDouble("stop-min-confidence", options.stop_min_confidence);
+  absl::StatusOr<int64_t> top_n = args.GetInt("top-n-gaussians", options.top_n_gaussians);
   for (const absl::Status& s :
-       {min_conf.status(), stop_conf.status(), loop_lw.status(), args.Finish()}) {
+       {min_conf.status(), stop_conf.status(), loop_lw.status(), top_n.status(), args.Finish()}) {
     if (!s.ok()) {
       std::cerr << "rackscan-eval speech: " << s.message() << "\n";
       return 2;
@@ -84,6 +85,11 @@ int RunSpeechEval(const eval::EvalArgs& args) {
   options.min_confidence = *min_conf;
   options.stop_min_confidence = *stop_conf;
   options.phone_loop_language_weight = *loop_lw;
+  if (*top_n < 1 || *top_n > 8) {
+    std::cerr << "rackscan-eval speech: --top-n-gaussians must be within 1..8\n";
+    return 2;
+  }
+  options.top_n_gaussians = static_cast<int>(*top_n);
 
   absl::StatusOr<std::vector<ManifestEntry>> entries = ReadManifest(manifest_path);
   if (!entries.ok()) {
@@ -130,6 +136,7 @@ int RunSpeechEval(const eval::EvalArgs& args) {
   report["wake_phrase"] = options.wake_phrase;
   report["adapted_model_dir"] = options.adapted_model_dir.empty() ? kNoAdaptedModel : options.adapted_model_dir;
   report["phone_loop_language_weight"] = options.phone_loop_language_weight;
+  report["top_n_gaussians"] = options.top_n_gaussians;
   if (!no_baseline) {
     RecognizerOptions baseline = options;
     baseline.rejection = RejectionMethod::kNone;
