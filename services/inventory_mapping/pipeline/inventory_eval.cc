@@ -21,7 +21,8 @@
 //                                               truth box's track outcomes and uncertainty reasons)
 //                           [--tracks-out FILE]   (one CSV line per track and frame: the truth box its 2D box
 //                                               matches, its outcome, uncertainty reasons and the measured
-//                                               inliers, fraction denominator, distance and view angle)
+//                                               inliers, fraction denominator, distance and view angle,
+//                                               and the map object it ended in, 0 when skipped)
 //
 // --nav route: every AGV follows the simulator's aisle sweep. --nav explore: every AGV is driven by the
 // navigation controller in EXPLORE mode (services/navigation/sim_exploration.h: the policy, default rl, on the
@@ -363,7 +364,7 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
       return figures;
     }
     tracks_out << "frame,vehicle,track,truth_box,truth_top_m,outcome,uncertainty,inliers,face_candidates,"
-                  "plane_distance_m,view_angle_deg,x_min,y_min,x_max,y_max\n";
+                  "plane_distance_m,view_angle_deg,x_min,y_min,x_max,y_max,object_id\n";
   }
   int64_t frames = 0;
   double map_ms_total = 0;
@@ -448,7 +449,7 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
                      << box_top_m << "," << TrackOutcomeName(track) << "," << UncertaintyCombination(track) << ","
                      << track.inliers << "," << track.face_candidates << "," << track.plane_distance_m << ","
                      << track.view_angle_deg << "," << box.x_min << ","
-                     << box.y_min << "," << box.x_max << "," << box.y_max << "\n";
+                     << box.y_min << "," << box.x_max << "," << box.y_max << "," << track.object_id << "\n";
         }
         if (best >= 0) {
           BoxTrackTally& tally = tracks_by_box[truth_box_ids[best]];

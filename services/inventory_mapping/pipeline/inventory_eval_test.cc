@@ -75,8 +75,15 @@ TEST(InventoryEvalTest, FaceSizeTestRaisesPrecisionWithoutLosingRecall) {
   std::string line;
   ASSERT_TRUE(std::getline(tracks_file, line));
   EXPECT_THAT(line, ::testing::StartsWith("frame,vehicle,track,truth_box,truth_top_m,outcome,uncertainty,inliers,"));
+  EXPECT_THAT(line, ::testing::EndsWith(",object_id"));
   int64_t track_lines = 0;
-  while (std::getline(tracks_file, line)) ++track_lines;
+  int64_t lines_into_an_object = 0;  // the last column is the map object the track went into, 0 when skipped
+  while (std::getline(tracks_file, line)) {
+    ++track_lines;
+    if (line.substr(line.rfind(',') + 1) != "0") ++lines_into_an_object;
+  }
+  EXPECT_GT(lines_into_an_object, 0);
+  EXPECT_LT(lines_into_an_object, track_lines) << "some tracks are skipped (face_too_small above)";
   int64_t outcomes = 0;
   for (const auto& [outcome, count] : with_test["track_outcomes"].items()) outcomes += count.get<int64_t>();
   EXPECT_GT(track_lines, 0);
