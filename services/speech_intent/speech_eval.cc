@@ -10,6 +10,7 @@
 
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <memory>
 
 #include "nlohmann/json.hpp"
@@ -85,11 +86,13 @@ int RunSpeechEval(const eval::EvalArgs& args) {
   options.min_confidence = *min_conf;
   options.stop_min_confidence = *stop_conf;
   options.phone_loop_language_weight = *loop_lw;
-  if (*top_n < 1 || *top_n > 8) {
-    std::cerr << "rackscan-eval speech: --top-n-gaussians must be within 1..8\n";
+  // Out-of-int values become 0, which the recognizer's own range check then refuses.
+  const bool fits_int = *top_n >= std::numeric_limits<int>::min() && *top_n <= std::numeric_limits<int>::max();
+  options.top_n_gaussians = fits_int ? static_cast<int>(*top_n) : 0;
+  if (absl::Status valid = ValidateRecognizerOptions(options); !valid.ok()) {
+    std::cerr << "rackscan-eval speech: " << valid.message() << "\n";
     return 2;
   }
-  options.top_n_gaussians = static_cast<int>(*top_n);
 
   absl::StatusOr<std::vector<ManifestEntry>> entries = ReadManifest(manifest_path);
   if (!entries.ok()) {
