@@ -6,6 +6,7 @@
 
 #include <pocketsphinx.h>
 #include <sphinxbase/err.h>
+#include <sphinxbase/fe.h>
 
 #include <algorithm>
 #include <cctype>
@@ -290,6 +291,8 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
   // Runs one search over the whole utterance and returns its non-filler segments.
   absl::StatusOr<std::vector<Segment>> Decode(const char* search, const Audio16k& utterance) {
     if (ps_set_search(decoder_, search) != 0) return absl::InternalError(absl::StrCat("no PocketSphinx search ", search));
+    absl::Status primed = EstimateChannelFrom(utterance);
+    if (!primed.ok()) return primed;
     if (ps_start_utt(decoder_) != 0) return absl::InternalError("PocketSphinx could not start an utterance");
     if (ps_process_raw(decoder_, utterance.samples.data(), utterance.samples.size(), FALSE, TRUE) < 0) {
       ps_end_utt(decoder_);
@@ -312,6 +315,39 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
       segments.push_back(std::move(s));
     }
     return segments;
+  }
+
+  // Starts a new PocketSphinx stream and runs the front end once over the utterance without decoding, so that
+  // its channel estimates (the noise level of the spectral subtraction) come from this utterance alone.
+  // PocketSphinx keeps them from one utterance of a stream to the next; without a new stream a result depended
+  // on the audio decoded before it, and a new stream with no estimate at all recognises less in noise.
+  absl::Status EstimateChannelFrom(const Audio16k& utterance) {
+    if (ps_start_stream(decoder_) != 0) return absl::InternalError("PocketSphinx could not start a stream");
+    fe_t* front_end = ps_get_fe(decoder_);
+    if (front_end == nullptr || fe_start_utt(front_end) != 0) {
+      return absl::InternalError("PocketSphinx's front end could not start an utterance");
+    }
+    constexpr int32 kFramesPerCall = 64;
+    const size_t coefficients = static_cast<size_t>(fe_get_output_size(front_end));
+    std::vector<mfcc_t> cepstra(kFramesPerCall * coefficients);  // Computed and thrown away.
+    std::vector<mfcc_t*> rows(kFramesPerCall);
+    for (int32 i = 0; i < kFramesPerCall; ++i) rows[i] = cepstra.data() + i * coefficients;
+    const int16* samples = utterance.samples.data();
+    size_t left = utterance.samples.size();
+    while (left > 0) {
+      int32 frames = kFramesPerCall;
+      int32 first_frame = 0;
+      const size_t before = left;
+      if (fe_process_frames(front_end, &samples, &left, rows.data(), &frames, &first_frame) < 0) {
+        return absl::InternalError("PocketSphinx's front end failed on the audio");
+      }
+      if (left == before && frames == 0) break;  // Fewer samples than one frame remain.
+    }
+    int32 last_frames = 0;
+    if (fe_end_utt(front_end, cepstra.data(), &last_frames) < 0) {
+      return absl::InternalError("PocketSphinx's front end could not end the utterance");
+    }
+    return absl::OkStatus();
   }
 
   // exp(min over words of (grammar log-likelihood - phone-loop log-likelihood) / frames), clamped to (0, 1].

@@ -116,6 +116,34 @@ TEST_F(SpeechRecognizerTest, TheShippedAdaptationRecognisesMoreCommandsThanTheMo
   EXPECT_LE(after->false_accepts, before->false_accepts + 1);
 }
 
+TEST_F(SpeechRecognizerTest, AResultDependsOnlyOnItsOwnAudio) {
+  // One recognizer decodes the small set forwards, another backwards: every utterance follows other audio in
+  // the two, and each pass of an utterance follows another pass, so any state carried from one decoding to the
+  // next shows as a different hypothesis or confidence.
+  std::unique_ptr<SpeechRecognizer> forwards = MakeRecognizer(RejectionMethod::kPhoneLoopRatio);
+  std::unique_ptr<SpeechRecognizer> backwards = MakeRecognizer(RejectionMethod::kPhoneLoopRatio);
+  ASSERT_TRUE(forwards != nullptr && backwards != nullptr);
+  const std::vector<ManifestEntry> entries = Entries(*dir_ + "/manifest.tsv");
+  ASSERT_FALSE(entries.empty());
+  std::vector<RecognitionResult> forward_results;
+  for (const ManifestEntry& e : entries) {
+    absl::StatusOr<Audio16k> audio = LoadWavFile(e.wav_path);
+    ASSERT_TRUE(audio.ok()) << audio.status();
+    absl::StatusOr<RecognitionResult> r = forwards->Recognize(*audio);
+    ASSERT_TRUE(r.ok()) << r.status();
+    forward_results.push_back(*r);
+  }
+  for (size_t i = entries.size(); i-- > 0;) {
+    absl::StatusOr<Audio16k> audio = LoadWavFile(entries[i].wav_path);
+    ASSERT_TRUE(audio.ok()) << audio.status();
+    absl::StatusOr<RecognitionResult> r = backwards->Recognize(*audio);
+    ASSERT_TRUE(r.ok()) << r.status();
+    EXPECT_EQ(r->hypothesis, forward_results[i].hypothesis) << entries[i].wav_path;
+    EXPECT_EQ(r->confidence, forward_results[i].confidence) << entries[i].wav_path;
+    EXPECT_EQ(r->intent.type, forward_results[i].intent.type) << entries[i].wav_path;
+  }
+}
+
 TEST_F(SpeechRecognizerTest, RecognisesStopAndLeftWithSlots) {
   std::unique_ptr<SpeechRecognizer> recognizer = MakeRecognizer(RejectionMethod::kPhoneLoopRatio);
   ASSERT_NE(recognizer, nullptr);
@@ -129,6 +157,7 @@ TEST_F(SpeechRecognizerTest, RecognisesStopAndLeftWithSlots) {
   EXPECT_GT(r->intent.confidence, 0.0);
   ASSERT_EQ(r->words.size(), 1u);
   EXPECT_LT(r->words[0].start_s, r->words[0].end_s);
+  EXPECT_LE(r->words[0].end_s, stop->DurationS() + 0.01);  // Times are from the start of this utterance.
 
   absl::StatusOr<Audio16k> left = LoadWavFile(*dir_ + "/wav/u0009_snr20.wav");
   ASSERT_TRUE(left.ok()) << left.status();
