@@ -74,6 +74,10 @@ missing=$(sed 's/<s> //; s/ <\/s>.*//' "$work/transcription" | tr ' ' '\n' | sor
   while read -r w; do grep -q "^$w " "$dict" || echo "$w"; done)
 [[ -z "$missing" ]] || { echo "train_map.sh: words not in $dict: $missing" >&2; exit 1; }
 
+# sphinx_fe's defaults differ from the decoder's front end in two ways: it drops silent frames
+# (-remove_silence) and carries its noise estimate from one file to the next, where the decoder keeps every frame
+# and takes each utterance's estimate from that utterance. Features made the decoder's way were measured and
+# were no better on the held-out voices (README.md, Performance), so the adaptation keeps sphinx_fe's.
 sphinx_fe -argfile "$model/feat.params" -samprate 16000 -c "$work/fileids" -di "$work/wav" -do "$work/mfc" \
   -ei wav -eo mfc -mswav yes > "$work/fe.log" 2>&1
 # Baum-Welch statistics with the model's own front end settings (feat.params: 1s_c_d_dd, three streams, PTM).
