@@ -1,5 +1,6 @@
 // rackscan-eval vehicles --seed S --scenario open|occluded|crowded [--virtual-scan improved|original]
-//   [--scans N] [--keep-out none|racks|layout] [--details] [--trace-dir DIR] --json
+//   [--scans N] [--keep-out none|racks|layout] [--vehicle-length M --vehicle-width M] [--max-misses N]
+//   [--max-velocity-change MPS] [--details] [--trace-dir DIR] --json
 // (--details: false_positive_details and miss_details, what lay near each false positive and each miss, and
 // true_positive_details, each match's errors and the kind of vehicle it matched; --keep-out: the static map's
 // zones the detector gets, racks the rack footprints, layout those and the outside of the floor, the walls)
@@ -177,8 +178,10 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   const absl::StatusOr<double> vehicle_width_m = args.GetDouble("vehicle-width", 0.0);
   // Scans a confirmed track lives on unseen (not reported) before it is dropped; -1 keeps the preset's.
   const absl::StatusOr<int64_t> max_misses = args.GetInt("max-misses", -1);
+  // Motion consistency: the velocity change a tentative track may show on its next scan, m/s; 0 keeps the preset's.
+  const absl::StatusOr<double> max_velocity_change_mps = args.GetDouble("max-velocity-change", 0.0);
   for (const absl::Status& status : {seed.status(), scans.status(), vehicle_length_m.status(), vehicle_width_m.status(),
-                                     max_misses.status(), args.Finish()}) {
+                                     max_misses.status(), max_velocity_change_mps.status(), args.Finish()}) {
     if (!status.ok()) return Fail(status);
   }
   if (*scans < 3) return Fail(absl::InvalidArgumentError("--scans must be at least 3"));
@@ -213,6 +216,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   if (*vehicle_length_m != 0.0) detector_options.model.length_m = *vehicle_length_m;
   if (*vehicle_width_m != 0.0) detector_options.model.width_m = *vehicle_width_m;
   if (*max_misses >= 0) detector_options.tracker.max_misses = static_cast<int>(*max_misses);
+  if (*max_velocity_change_mps != 0.0) detector_options.motion.max_velocity_change_mps = *max_velocity_change_mps;
   if (keep_out == "racks" || keep_out == "layout") {
     for (const sim::RackRow& rack : (*simulator)->warehouse().racks) {
       detector_options.keep_out_zones.push_back(KeepOutZone{
