@@ -114,5 +114,19 @@ TEST(VehiclesEvalTest, AModelSizeTheDetectorRefusesFailsNamingTheField) {
   EXPECT_THAT(not_a_number.output, HasSubstr("--vehicle-width"));
 }
 
+TEST(VehiclesEvalTest, AVelocityChangeTheDetectorRefusesFailsNamingTheField) {
+  ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
+  const eval::EvalProcessResult negative =
+      eval::RunEvalProcess("vehicles", "--seed 1 --scenario open --scans 3 --max-velocity-change -1 --json",
+                           /*with_stderr=*/true);
+  EXPECT_NE(negative.exit_code, 0);
+  EXPECT_THAT(negative.output, HasSubstr("motion.max_velocity_change_mps"));
+  const eval::EvalProcessResult not_a_number =
+      eval::RunEvalProcess("vehicles", "--seed 1 --scenario open --scans 3 --max-velocity-change fast --json",
+                           /*with_stderr=*/true);
+  EXPECT_NE(not_a_number.exit_code, 0);
+  EXPECT_THAT(not_a_number.output, HasSubstr("--max-velocity-change"));
+}
+
 }  // namespace
 }  // namespace rackscan::vehicle_detection
