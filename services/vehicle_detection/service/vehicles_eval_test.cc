@@ -100,32 +100,24 @@ TEST(VehiclesEvalTest, TheKeepOutModeIsOneOfLayoutRacksOrNone) {
   EXPECT_THAT(walls.output, HasSubstr("--keep-out must be layout, racks or none; got 'walls'"));
 }
 
+// Runs the vehicles evaluation with `flags` and expects it to fail with `named` in its message.
+void ExpectRefusedNaming(const std::string& flags, const std::string& named) {
+  const eval::EvalProcessResult run =
+      eval::RunEvalProcess("vehicles", "--seed 1 --scenario open --scans 3 " + flags + " --json", /*with_stderr=*/true);
+  EXPECT_NE(run.exit_code, 0) << flags;
+  EXPECT_THAT(run.output, HasSubstr(named)) << flags;
+}
+
 TEST(VehiclesEvalTest, AModelSizeTheDetectorRefusesFailsNamingTheField) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
-  const eval::EvalProcessResult negative =
-      eval::RunEvalProcess("vehicles", "--seed 1 --scenario open --scans 3 --vehicle-length -1 --json",
-                           /*with_stderr=*/true);
-  EXPECT_NE(negative.exit_code, 0);
-  EXPECT_THAT(negative.output, HasSubstr("length_m"));
-  const eval::EvalProcessResult not_a_number =
-      eval::RunEvalProcess("vehicles", "--seed 1 --scenario open --scans 3 --vehicle-width wide --json",
-                           /*with_stderr=*/true);
-  EXPECT_NE(not_a_number.exit_code, 0);
-  EXPECT_THAT(not_a_number.output, HasSubstr("--vehicle-width"));
+  ExpectRefusedNaming("--vehicle-length -1", "length_m");
+  ExpectRefusedNaming("--vehicle-width wide", "--vehicle-width");
 }
 
 TEST(VehiclesEvalTest, AVelocityChangeTheDetectorRefusesFailsNamingTheField) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
-  const eval::EvalProcessResult negative =
-      eval::RunEvalProcess("vehicles", "--seed 1 --scenario open --scans 3 --max-velocity-change -1 --json",
-                           /*with_stderr=*/true);
-  EXPECT_NE(negative.exit_code, 0);
-  EXPECT_THAT(negative.output, HasSubstr("motion.max_velocity_change_mps"));
-  const eval::EvalProcessResult not_a_number =
-      eval::RunEvalProcess("vehicles", "--seed 1 --scenario open --scans 3 --max-velocity-change fast --json",
-                           /*with_stderr=*/true);
-  EXPECT_NE(not_a_number.exit_code, 0);
-  EXPECT_THAT(not_a_number.output, HasSubstr("--max-velocity-change"));
+  ExpectRefusedNaming("--max-velocity-change -1", "motion.max_velocity_change_mps");
+  ExpectRefusedNaming("--max-velocity-change fast", "--max-velocity-change");
 }
 
 }  // namespace
