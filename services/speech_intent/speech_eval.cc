@@ -1,5 +1,5 @@
 // rackscan-eval speech --manifest FILE.tsv [--json] [--wake-phrase "hey forklift"] [--min-confidence 0.5]
-//     [--stop-min-confidence 0.35] [--model-dir DIR] [--adapted-model DIR|none] [--phone-loop-lw 0.5]
+//     [--stop-min-confidence 0.3] [--model-dir DIR] [--adapted-model DIR|none] [--phone-loop-lw 0.5]
 //     [--top-n-gaussians 2] [--no-baseline] [--scores FILE.tsv]
 //
 // Scores the speech-command recognizer (adapted model, phone-loop rejection) and the plain-grammar PocketSphinx
