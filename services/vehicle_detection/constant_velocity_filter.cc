@@ -5,11 +5,12 @@
 namespace rackscan::vehicle_detection {
 
 ConstantVelocityFilter::ConstantVelocityFilter(const Eigen::Vector2d& position, const Eigen::Vector2d& velocity,
-                                               double position_sigma_m, double velocity_sigma_mps) {
+                                               const Eigen::Matrix2d& position_covariance,
+                                               const Eigen::Matrix2d& velocity_covariance) {
   state_ << position, velocity;
   covariance_.setZero();
-  covariance_.diagonal() << position_sigma_m * position_sigma_m, position_sigma_m * position_sigma_m,
-      velocity_sigma_mps * velocity_sigma_mps, velocity_sigma_mps * velocity_sigma_mps;
+  covariance_.topLeftCorner<2, 2>() = position_covariance;
+  covariance_.bottomRightCorner<2, 2>() = velocity_covariance;
 }
 
 void ConstantVelocityFilter::Predict(double dt_s, const ConstantVelocityNoise& noise) {
@@ -29,10 +30,10 @@ void ConstantVelocityFilter::Predict(double dt_s, const ConstantVelocityNoise& n
   covariance_ = transition * covariance_ * transition.transpose() + process;
 }
 
-void ConstantVelocityFilter::Update(const Eigen::Vector2d& measured_position, const ConstantVelocityNoise& noise) {
+void ConstantVelocityFilter::Update(const Eigen::Vector2d& measured_position,
+                                    const Eigen::Matrix2d& measurement_covariance) {
   // H = [I 0]: the innovation covariance is the position block plus the measurement noise.
-  const Eigen::Matrix2d innovation_covariance =
-      covariance_.topLeftCorner<2, 2>() + Eigen::Matrix2d::Identity() * (noise.position_m * noise.position_m);
+  const Eigen::Matrix2d innovation_covariance = covariance_.topLeftCorner<2, 2>() + measurement_covariance;
   const Eigen::Matrix<double, 4, 2> gain = covariance_.leftCols<2>() * innovation_covariance.inverse();
   state_ += gain * (measured_position - state_.head<2>());
   // Joseph-free form; symmetrised against rounding.

@@ -11,21 +11,21 @@
 namespace rackscan::vehicle_detection {
 
 struct ConstantVelocityNoise {
-  double position_m = 0.15;          // standard deviation of one position measurement, per axis
   double acceleration_mps2 = 1.0;    // standard deviation of the white acceleration, per axis
 };
 
 class ConstantVelocityFilter {
  public:
   ConstantVelocityFilter() = default;
-  // Starts at `position` with `velocity`, uncertain by position_sigma_m and velocity_sigma_mps per axis.
-  ConstantVelocityFilter(const Eigen::Vector2d& position, const Eigen::Vector2d& velocity, double position_sigma_m,
-                         double velocity_sigma_mps);
+  // Starts at `position` with `velocity`, uncertain by the given covariances (position and velocity taken as
+  // uncorrelated).
+  ConstantVelocityFilter(const Eigen::Vector2d& position, const Eigen::Vector2d& velocity,
+                         const Eigen::Matrix2d& position_covariance, const Eigen::Matrix2d& velocity_covariance);
 
   // Moves the state dt_s ahead (dt_s >= 0) and grows the covariance by the acceleration noise.
   void Predict(double dt_s, const ConstantVelocityNoise& noise);
-  // Folds in a measured position.
-  void Update(const Eigen::Vector2d& measured_position, const ConstantVelocityNoise& noise);
+  // Folds in a measured position whose error has `measurement_covariance` (m^2).
+  void Update(const Eigen::Vector2d& measured_position, const Eigen::Matrix2d& measurement_covariance);
 
   Eigen::Vector2d position() const { return state_.head<2>(); }
   Eigen::Vector2d velocity() const { return state_.tail<2>(); }

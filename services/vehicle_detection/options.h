@@ -145,7 +145,8 @@ struct TrackerOptions {
   double min_score_per_point = 0.05;      // Mean log-likelihood per support point needed to count a hit.
   int max_misses = 2;                     // A track is dropped after this many scans without a hit.
   // A track's position and velocity are filtered (constant_velocity_filter.h) with these noises: the fitted
-  // rectangle centre's error (metres) and the vehicles' acceleration (m/s^2), each a standard deviation per axis.
+  // rectangle centre's error (metres; the slack the points leave along the rectangle's axes is added to it,
+  // FittedCentreCovariance) and the vehicles' acceleration (m/s^2), each a standard deviation per axis.
   double position_noise_m = 0.15;
   double acceleration_noise_mps2 = 1.0;
   // How uncertain the velocity of a new track (from the displacement search) is taken to be, m/s per axis.

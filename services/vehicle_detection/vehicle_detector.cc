@@ -414,7 +414,7 @@ void VehicleDetector::UpdateTracks(const Frame& current, const Frame* evidence_r
   const MeasurementModelOptions& m = options_.model;
   const TrackerOptions& t = options_.tracker;
   std::vector<Track> kept;
-  const ConstantVelocityNoise noise{t.position_noise_m, t.acceleration_noise_mps2};
+  const ConstantVelocityNoise noise{t.acceleration_noise_mps2};
   for (Track& track : tracks_) {
     track.supported_this_scan = false;
     const Eigen::Vector2d previous(track.pose_map.x_m, track.pose_map.y_m);
@@ -453,7 +453,7 @@ void VehicleDetector::UpdateTracks(const Frame& current, const Frame* evidence_r
       }
       track.confirmed = true;
     }
-    track.filter.Update(fitted, noise);
+    track.filter.Update(fitted, FittedCentreCovariance(fit.pose_map, evidence.points_map_m, m, t.position_noise_m));
     track.velocity_mps = track.filter.velocity();
     // Keep the yaw continuous with the track (the fit searched only near it).
     track.pose_map = Pose2{track.filter.position().x(), track.filter.position().y(),
@@ -607,8 +607,16 @@ void VehicleDetector::DetectCandidates(const Frame& previous, const Frame& curre
     track.pose_map = fit.pose_map;
     track.pose_map.yaw_rad = AlignHeading(fit.pose_map.yaw_rad, std::atan2(velocity.y(), velocity.x()));
     track.velocity_mps = velocity;
+    // Both the fit and its match in the reference scan slide along the slack the points leave.
+    const Eigen::Matrix2d position_covariance =
+        FittedCentreCovariance(fit.pose_map, evidence.points_map_m, m, t.position_noise_m);
+    const Eigen::Matrix2d slack_covariance =
+        position_covariance - Eigen::Matrix2d::Identity() * (t.position_noise_m * t.position_noise_m);
+    const Eigen::Matrix2d velocity_covariance =
+        Eigen::Matrix2d::Identity() * (t.birth_velocity_sigma_mps * t.birth_velocity_sigma_mps) +
+        2.0 * slack_covariance / (dt_s * dt_s);
     track.filter = ConstantVelocityFilter(Eigen::Vector2d(fit.pose_map.x_m, fit.pose_map.y_m), velocity,
-                                          options_.tracker.position_noise_m, options_.tracker.birth_velocity_sigma_mps);
+                                          position_covariance, velocity_covariance);
     track.support_points = fit.support_points;
     track.supported_this_scan = true;
     tracks_.push_back(track);

@@ -13,7 +13,8 @@
 //     (a forklift at 1 m/s moves half a bin per 10 Hz scan) still change bins.
 //  4. Tracks update: each track's rectangle is searched by Scaling Series around its constant-velocity
 //     prediction in scan k; the fitted centre updates the track's Kalman filter of position and velocity
-//     (constant_velocity_filter.h), which gives the track's pose and velocity. A tentative track (born at k-1) is confirmed when the velocity measured now
+//     (constant_velocity_filter.h), which gives the track's pose and velocity. The measurement's covariance
+//     holds the slack the points leave the fixed-size rectangle (FittedCentreCovariance). A tentative track (born at k-1) is confirmed when the velocity measured now
 //     agrees with the one it was born with within max_velocity_change_mps (motion consistency, the paper's
 //     third scan), otherwise dropped. A confirmed track that finds no support coasts for max_misses scans.
 //     With motion.track_evidence_interval_s > 0 a confirmed track must keep showing motion evidence (its

@@ -127,4 +127,32 @@ Pose2 CentreOfFeasibleSlide(const Pose2& fitted_map, const std::vector<Eigen::Ve
   return Pose2{moved.x(), moved.y(), fitted_map.yaw_rad};
 }
 
+Eigen::Matrix2d FittedCentreCovariance(const Pose2& fitted_map, const std::vector<Eigen::Vector2d>& points_map,
+                                       const MeasurementModelOptions& model, double position_sigma_m) {
+  const Eigen::Vector2d centre(fitted_map.x_m, fitted_map.y_m);
+  const Eigen::Vector2d along(std::cos(fitted_map.yaw_rad), std::sin(fitted_map.yaw_rad));
+  const Eigen::Vector2d across(-along.y(), along.x());
+  const double reach_along_m = 0.5 * model.length_m + model.surface_thickness_m;
+  const double reach_across_m = 0.5 * model.width_m + model.surface_thickness_m;
+  Eigen::Vector2d lowest = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector2d highest = -lowest;
+  for (const Eigen::Vector2d& p : points_map) {
+    const Eigen::Vector2d offset((p - centre).dot(along), (p - centre).dot(across));
+    if (std::abs(offset.x()) > reach_along_m || std::abs(offset.y()) > reach_across_m) continue;
+    lowest = lowest.cwiseMin(offset);
+    highest = highest.cwiseMax(offset);
+  }
+  // With no point on the rectangle the span is nil and the slack the whole side.
+  const Eigen::Vector2d span = (highest - lowest).cwiseMax(0.0);
+  const Eigen::Vector2d slack =
+      (Eigen::Vector2d(model.length_m, model.width_m) - span).cwiseMax(0.0);
+  const double floor_variance = position_sigma_m * position_sigma_m;
+  // A uniform distribution of width s has variance s^2 / 12.
+  const Eigen::Vector2d variance = slack.cwiseProduct(slack) / 12.0 + Eigen::Vector2d::Constant(floor_variance);
+  Eigen::Matrix2d rotation;
+  rotation.col(0) = along;
+  rotation.col(1) = across;
+  return rotation * variance.asDiagonal() * rotation.transpose();
+}
+
 }  // namespace rackscan::vehicle_detection

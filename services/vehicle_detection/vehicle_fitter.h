@@ -65,6 +65,15 @@ Pose2 CentreOfFeasibleSlide(const Pose2& fitted_map, const std::vector<Eigen::Ve
                             const VirtualScan& scan, const Pose2& map_from_vehicle,
                             const MeasurementModelOptions& model, const DifferencingOptions& differencing);
 
+// The covariance of a fitted rectangle's centre taken as a position measurement, map frame: `position_sigma_m`
+// on both axes, plus along each of the rectangle's axes the variance of a uniform slack, the model's side less
+// the span of the points on the rectangle along that axis. A vehicle shorter than the model (a cart under the
+// forklift-sized rectangle) is explained as well anywhere along that slack, so its fit slides along it from
+// scan to scan; seen over its whole length, the slack is nil. `points_map` are the evidence points around the
+// rectangle (those farther than surface_thickness_m outside it are ignored).
+Eigen::Matrix2d FittedCentreCovariance(const Pose2& fitted_map, const std::vector<Eigen::Vector2d>& points_map,
+                                       const MeasurementModelOptions& model, double position_sigma_m);
+
 // Centroid and principal-axis yaw (modulo pi) of the points; identity for an empty set.
 Pose2 CentroidAndPrincipalAxis(const std::vector<Eigen::Vector2d>& points_map);
 

@@ -120,6 +120,40 @@ TEST(VehicleFitterTest, CentreOfFeasibleSlideKeepsAWholeVehicleWhereItWasFitted)
   EXPECT_NEAR(slid.x_m, truth.x_m, 0.1);
 }
 
+// A cart's 1.2 x 0.8 m outline under the 2.4 x 1.1 m model rotated by 90 degrees: the slack is 2.4 - 0.8 m along
+// the rectangle's length (map y) and 1.1 - 1.2 m, nil, across it (map x). Points beyond the rectangle are no
+// part of the measurement. Seen whole, a forklift-sized outline leaves only the fit's own noise.
+TEST(VehicleFitterTest, FittedCentreCovarianceHoldsTheSlackThePointsLeaveAlongEachAxis) {
+  const MeasurementModelOptions model = WarehouseForkliftOptions().model;
+  const double sigma_m = 0.15;
+  auto outline = [](double length_m, double width_m) {
+    std::vector<Eigen::Vector2d> points;
+    for (int i = 0; i <= 10; ++i) {
+      const double t = i / 10.0;
+      points.push_back({(t - 0.5) * length_m, -0.5 * width_m});
+      points.push_back({(t - 0.5) * length_m, 0.5 * width_m});
+      points.push_back({-0.5 * length_m, (t - 0.5) * width_m});
+      points.push_back({0.5 * length_m, (t - 0.5) * width_m});
+    }
+    return points;
+  };
+  std::vector<Eigen::Vector2d> cart = outline(1.2, 0.8);
+  cart.push_back({0.0, 5.0});  // a rack upright 5 m away
+  const Eigen::Matrix2d across_the_cart = FittedCentreCovariance(Pose2{0.0, 0.0, 0.5 * M_PI}, cart, model, sigma_m);
+  const double slack_m = model.length_m - 0.8;
+  EXPECT_NEAR(across_the_cart(1, 1), sigma_m * sigma_m + slack_m * slack_m / 12.0, 1e-9);
+  EXPECT_NEAR(across_the_cart(0, 0), sigma_m * sigma_m, 1e-9);
+  EXPECT_NEAR(across_the_cart(0, 1), 0.0, 1e-9);
+
+  const Eigen::Matrix2d forklift =
+      FittedCentreCovariance(Pose2{0.0, 0.0, 0.0}, outline(model.length_m, model.width_m), model, sigma_m);
+  EXPECT_TRUE(forklift.isApprox(Eigen::Matrix2d::Identity() * sigma_m * sigma_m, 1e-9));
+
+  const Eigen::Matrix2d nothing_seen = FittedCentreCovariance(Pose2{}, {}, model, sigma_m);
+  EXPECT_NEAR(nothing_seen(0, 0), sigma_m * sigma_m + model.length_m * model.length_m / 12.0, 1e-9);
+  EXPECT_NEAR(nothing_seen(1, 1), sigma_m * sigma_m + model.width_m * model.width_m / 12.0, 1e-9);
+}
+
 TEST(VehicleFitterTest, CentroidAndPrincipalAxisFollowAnElongatedCloud) {
   std::vector<Eigen::Vector2d> points;
   for (int i = -10; i <= 10; ++i) points.push_back(Pose2{2.0, 1.0, 0.3}.Apply({0.2 * i, (i % 2) * 0.05}));
