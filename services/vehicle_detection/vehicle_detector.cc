@@ -35,6 +35,13 @@ constexpr double kSlowExplainedMarginM = 1.4;
 constexpr int64_t kSlowDifferenceEveryScans = 2;
 // Most scans kept for the reference search (bounds memory at high scan rates).
 constexpr size_t kMaxHistoryScans = 32;
+// At most this many dynamic candidates are fitted per scan (each costs 2-5 ms: the fit, its rotated
+// alternative and one or two velocity searches). The simulated warehouse gives a few per scan; a scan of
+// hundreds of moved pillars gave 1000 fits and 3.7 s, and one such request held the detector for minutes.
+constexpr int kMaxCandidateFitsPerScan = 64;
+// Poses farther than this from the map origin on some axis are refused, metres: no map frame in use spans more
+// (UTM northings stay below 1e7 m).
+constexpr double kMaxAbsPoseCoordinateM = 1e7;
 // A velocity more than this off the fitted length axis counts as sideways, radians.
 constexpr double kSidewaysMotionRad = 30.0 * M_PI / 180.0;
 // A fit rotated by 90 degrees that scores at least this share of the best is a second hypothesis.
@@ -196,6 +203,12 @@ absl::Status VehicleDetector::ValidateScan(const PointCloud& cloud, const Rigid3
   }
   if (!map_from_vehicle.matrix().allFinite()) {
     return absl::InvalidArgumentError("map_from_vehicle has a NaN or infinite entry");
+  }
+  if (map_from_vehicle.translation().cwiseAbs().maxCoeff() > kMaxAbsPoseCoordinateM) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "map_from_vehicle puts the vehicle at (", map_from_vehicle.translation().x(), ", ",
+        map_from_vehicle.translation().y(), ", ", map_from_vehicle.translation().z(), ") m, farther than ",
+        kMaxAbsPoseCoordinateM, " m from the map origin on some axis; check the localisation"));
   }
   if (!std::isfinite(stamp_s)) return absl::InvalidArgumentError("the scan stamp is not finite");
   if (!history_.empty() && stamp_s <= history_.back()->stamp_s) {
@@ -530,6 +543,10 @@ void VehicleDetector::DetectCandidates(const Frame& previous, const Frame& curre
     }
     if (cluster_unoccupied < mo.min_newly_occupied_fraction * cluster.size()) {
       ++statistics->rejected_by_motion_evidence;
+      continue;
+    }
+    if (statistics->candidate_fits >= kMaxCandidateFitsPerScan) {
+      ++statistics->candidates_over_fit_limit;
       continue;
     }
     VehicleFit fit = fitter_.FitCluster(evidence, cluster, NextSeed());

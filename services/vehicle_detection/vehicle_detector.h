@@ -79,6 +79,7 @@ struct ScanStatistics {
   int newly_free_bins = 0;
   int newly_occluded_bins = 0;
   int candidate_fits = 0;            // Candidates fitted this scan.
+  int candidates_over_fit_limit = 0; // Candidates left unfitted: the scan had more than the detector fits.
   int rejected_by_motion_evidence = 0;
   int rejected_by_consistency = 0;
   int dropped_as_static = 0;         // Confirmed tracks dropped for lack of kept-up motion evidence.

@@ -1,5 +1,6 @@
 #include "services/vehicle_detection/vehicle_detector.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -323,10 +324,55 @@ TEST(VehicleDetectorTest, RejectsBadScansWithInvalidArgumentAndKeepsRunning) {
   EXPECT_EQ(detector->ProcessScan(good, Pose2{std::nan(""), 0.0, 0.0}, 1.0).status().code(),
             absl::StatusCode::kInvalidArgument);
 
+  const auto lost_status = detector->ProcessScan(good, Pose2{5e8, 0.0, 0.0}, 1.0).status();
+  EXPECT_EQ(lost_status.code(), absl::StatusCode::kInvalidArgument) << "a localisation glitch";
+  EXPECT_NE(lost_status.message().find("map_from_vehicle"), std::string::npos) << lost_status;
+
   ASSERT_TRUE(detector->ProcessScan(good, Pose2{}, 1.0).ok());
   EXPECT_EQ(detector->ProcessScan(good, Pose2{}, 1.0).status().code(), absl::StatusCode::kInvalidArgument)
       << "a repeated stamp";
   EXPECT_TRUE(detector->ProcessScan(good, Pose2{}, 1.1).ok());
+}
+
+// A pose that jumps by more than the virtual scan reaches between two scans (a relocalisation) leaves the
+// reference's bins out of range for every new bin: the differencing finds nothing, and nothing crashes. A
+// jump of 9e6 m put bin centres about 4.5e7 bins away; one of 5e8 m, before the pose bound, past INT_MAX.
+TEST(VehicleDetectorTest, APoseThatJumpsFarBetweenScansGivesNoVehicleAndNoCrash) {
+  auto detector = MakeDetector(WarehouseForkliftOptions());
+  SyntheticScene scene;
+  scene.boxes.push_back(SyntheticBox{Pose2{6.0, 0.0, 0.0}, 2.4, 1.1, 2.0, 0.0});
+  const PointCloud scan = SimulateScan(scene, Pose2{}, {LidarSpec()}, 5);
+  for (int k = 0; k < 4; ++k) {
+    const Pose2 ego{k < 2 ? 0.0 : 9e6, 0.0, 0.0};
+    absl::StatusOr<DetectionResult> result = detector->ProcessScan(scan, ego, 1.0 + 0.3 * k);
+    ASSERT_TRUE(result.ok()) << result.status();
+    EXPECT_TRUE(result->vehicles.empty());
+  }
+}
+
+// A field of pillars all around the vehicle, all moving at 1.5 m/s, makes more dynamic candidates than the
+// detector fits in one scan: it fits the first 64 and counts the rest, so a scan's work stays bounded.
+TEST(VehicleDetectorTest, FitsAtMostSixtyFourCandidatesPerScan) {
+  auto detector = MakeDetector(WarehouseForkliftOptions());
+  std::vector<MovingBox> pillars;
+  for (int row = -7; row <= 7; ++row) {
+    for (int column = -7; column <= 7; ++column) {
+      if (std::abs(row) < 2 && std::abs(column) < 2) continue;
+      pillars.push_back({SyntheticBox{Pose2{1.4 * row, 1.4 * column, 0.0}, 0.5, 0.5, 1.5, 0.0},
+                         Eigen::Vector2d(1.5, 0.0)});
+    }
+  }
+  const std::vector<DetectionResult> results =
+      RunScans(detector.get(), pillars, 4, Pose2{}, Eigen::Vector2d::Zero(), 61);
+  ASSERT_EQ(results.size(), 4u);
+  int most_fits = 0;
+  int left_unfitted = 0;
+  for (const DetectionResult& result : results) {
+    most_fits = std::max(most_fits, result.statistics.candidate_fits);
+    left_unfitted += result.statistics.candidates_over_fit_limit;
+  }
+  EXPECT_EQ(most_fits, 64);
+  EXPECT_GT(left_unfitted, 0);
 }
 
 TEST(VehicleDetectorTest, RejectsScansWithMorePointsThanTheLimit) {

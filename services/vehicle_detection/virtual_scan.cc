@@ -67,8 +67,10 @@ Eigen::Vector2d VirtualScan::BinCenter(int segment, int bin) const {
 
 bool VirtualScan::Locate(const Eigen::Vector2d& point_vehicle_m, int* segment, int* bin) const {
   const double range = point_vehicle_m.norm();
-  const int b = static_cast<int>(range / options_.bin_size_m);
-  if (b >= options_.num_bins) return false;
+  // Tested before the conversion to int, which is undefined for ranges beyond INT_MAX bins (a pose that jumps
+  // by 4e8 m put a bin centre there) and for NaN.
+  if (!(range < options_.num_bins * options_.bin_size_m)) return false;
+  const int b = std::min(static_cast<int>(range / options_.bin_size_m), options_.num_bins - 1);
   *segment = SegmentOf(FastAtan2(static_cast<float>(point_vehicle_m.y()), static_cast<float>(point_vehicle_m.x())));
   *bin = b;
   return true;

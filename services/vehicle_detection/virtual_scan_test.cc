@@ -1,6 +1,7 @@
 #include "services/vehicle_detection/virtual_scan.h"
 
 #include <cmath>
+#include <limits>
 
 #include "gtest/gtest.h"
 #include "services/vehicle_detection/scan_differencing.h"
@@ -162,6 +163,24 @@ TEST(VirtualScanTest, BuildingIntoARecycledScanGivesTheSameScanAsBuildingAfresh)
     }
   }
   EXPECT_EQ(differing_bins, 0);
+}
+
+// Points beyond the last bin, however far, and NaN are outside the scan. A range over INT_MAX bins (4.3e8 m)
+// once became a negative bin and read far before the bins.
+TEST(VirtualScanTest, LocatesNothingBeyondTheLastBinNorAtNaN) {
+  const VirtualScanOptions options;
+  Products p = HandMade({{10.05, 0.0025}});
+  const VirtualScan scan = *VirtualScan::Build(p.cloud, p.ground, p.objects, options);
+  const double reach_m = options.num_bins * options.bin_size_m;
+  int segment = -1;
+  int bin = -1;
+  ASSERT_TRUE(scan.Locate(Eigen::Vector2d(reach_m - 0.01, 0.0), &segment, &bin));
+  EXPECT_EQ(bin, options.num_bins - 1);
+  for (const double x : {reach_m, 1e9, 1e12, std::numeric_limits<double>::infinity(),
+                         std::numeric_limits<double>::quiet_NaN()}) {
+    EXPECT_FALSE(scan.Locate(Eigen::Vector2d(x, 0.0), &segment, &bin)) << x;
+    EXPECT_EQ(scan.StateAt(Eigen::Vector2d(x, 0.0)), BinState::kUnknown) << x;
+  }
 }
 
 TEST(VirtualScanTest, RejectsMalformedOptions) {

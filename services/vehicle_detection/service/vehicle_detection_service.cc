@@ -211,19 +211,27 @@ void VehicleDetectionService::OnFrame(const v1::Frame& frame) {
   absl::StatusOr<DetectionResult> result;
   {
     std::lock_guard<std::mutex> lock(detectors_mutex_);
-    std::unique_ptr<VehicleDetector>& detector = detectors_[frame.vehicle_id()];
-    if (detector == nullptr) {
+    VehicleState& vehicle = detectors_[frame.vehicle_id()];
+    if (vehicle.detector == nullptr) {
       absl::StatusOr<std::unique_ptr<VehicleDetector>> created = VehicleDetector::Create(detector_options_);
       if (!created.ok()) {
         spdlog::error("cannot create a detector for {}: {}", frame.vehicle_id(), created.status().ToString());
         detectors_.erase(frame.vehicle_id());
         return;
       }
-      detector = *std::move(created);
+      vehicle.detector = *std::move(created);
       spdlog::info("detecting vehicles around {}", frame.vehicle_id());
+    } else if (scan->stamp_ns < vehicle.last_stamp_ns) {
+      // A restarted source, a replay or a clock step: the detector would refuse every scan until the stamps
+      // passed the old ones. A repeated stamp is a duplicate and is refused as such.
+      spdlog::warn("scans of {} went back in time from {} s to {} s; detection starts afresh", frame.vehicle_id(),
+                   static_cast<double>(vehicle.last_stamp_ns) * kSecondsPerNanosecond,
+                   static_cast<double>(scan->stamp_ns) * kSecondsPerNanosecond);
+      vehicle.detector->Reset();
     }
-    result = detector->ProcessScan(scan->cloud, scan->map_from_vehicle,
-                                   static_cast<double>(scan->stamp_ns) * kSecondsPerNanosecond);
+    result = vehicle.detector->ProcessScan(scan->cloud, scan->map_from_vehicle,
+                                           static_cast<double>(scan->stamp_ns) * kSecondsPerNanosecond);
+    if (result.ok()) vehicle.last_stamp_ns = scan->stamp_ns;
   }
   if (!result.ok()) {
     ++frames_rejected_;

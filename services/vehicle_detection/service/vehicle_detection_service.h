@@ -92,8 +92,12 @@ class VehicleDetectionService final : public v1::VehicleDetectionService::Servic
   std::atomic<uint64_t> frames_processed_{0};
   std::atomic<uint64_t> frames_rejected_{0};
 
+  struct VehicleState {
+    std::unique_ptr<VehicleDetector> detector;
+    int64_t last_stamp_ns = 0;  // of the last scan the detector accepted
+  };
   std::mutex detectors_mutex_;  // Guards detectors_ (OnFrame runs on one thread, but keep it safe).
-  std::map<std::string, std::unique_ptr<VehicleDetector>> detectors_;
+  std::map<std::string, VehicleState> detectors_;
 
   std::mutex streams_mutex_;
   std::condition_variable streams_changed_;

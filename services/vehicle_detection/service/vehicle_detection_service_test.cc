@@ -200,5 +200,19 @@ TEST(VehicleDetectionServiceTest, OnFrameRunsOneDetectorPerVehicleAndSkipsBadFra
   EXPECT_EQ(service->frames_rejected(), 1u);
 }
 
+// A source that restarts its clock (sensing restarted, a replay without restamping) is detected on at once
+// from its new stamps; before, every scan was refused until the stamps passed the old ones. A repeated stamp
+// is still refused.
+TEST(VehicleDetectionServiceTest, OnFrameStartsAfreshWhenAVehiclesStampsGoBackInTime) {
+  auto service = MakeService();
+  for (int k = 5; k < 8; ++k) service->OnFrame(ScanFrame(k));
+  service->OnFrame(ScanFrame(7));
+  EXPECT_EQ(service->frames_processed(), 3u);
+  EXPECT_EQ(service->frames_rejected(), 1u) << "a repeated stamp";
+  for (int k = 0; k < 3; ++k) service->OnFrame(ScanFrame(k));
+  EXPECT_EQ(service->frames_processed(), 6u);
+  EXPECT_EQ(service->frames_rejected(), 1u);
+}
+
 }  // namespace
 }  // namespace rackscan::vehicle_detection
