@@ -410,6 +410,7 @@ class WmsClient {
     static const std::map<v1::InventoryChange, std::string> kNames = {
         {v1::INVENTORY_CHANGE_ITEM_ADDED, "item_added"},
         {v1::INVENTORY_CHANGE_ITEM_UPDATED, "item_updated"},
+        {v1::INVENTORY_CHANGE_ITEM_REMOVED, "item_removed"},
         {v1::INVENTORY_CHANGE_UNCERTAIN_ADDED, "uncertain_added"},
         {v1::INVENTORY_CHANGE_UNCERTAIN_REMOVED, "uncertain_removed"},
         {v1::INVENTORY_CHANGE_SESSION_ENDED, "session_ended"}};

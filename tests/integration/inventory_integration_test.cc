@@ -42,13 +42,15 @@ class InventoryIntegrationTest : public ::testing::Test {
     sensing_address_ = ports->grpc_address;
   }
 
-  ServerPorts StartInventory(const std::string& listen = "127.0.0.1:0") {
+  // `extra_config`: more lines of the options text.
+  ServerPorts StartInventory(const std::string& listen = "127.0.0.1:0", const std::string& extra_config = "") {
     const std::string config = dir_ + "/inventory.pbtxt";
     std::ofstream(config) << "server { listen_address: \"" << listen << "\" ports_file: \"" << dir_
                           << "/inventory.ports\" shutdown_grace_s: 2 }\n"
                           << "sensing_address: \"" << sensing_address_ << "\"\n"
                           << "database_path: \"" << dir_ << "/inventory.db\"\n"
-                          << "detector: \"" << detector_ << "\"\n";
+                          << "detector: \"" << detector_ << "\"\n"
+                          << extra_config;
     std::remove((dir_ + "/inventory.ports").c_str());
     auto child = ChildProcess::Start(BinaryPath("rackscan-inventory-mapping"), {"--config", config},
                                      dir_ + "/inventory.log");
@@ -92,6 +94,18 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
     session = response.session();
     EXPECT_EQ(session.state(), v1::SESSION_STATE_OPEN);
     EXPECT_THAT(session.name(), HasSubstr("warehouses/test/sessions/"));
+  }
+  {
+    // A second session, even of another zone, would take the frames from the first while it stays open.
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::StartSessionRequest request;
+    request.set_parent("warehouses/test");
+    request.set_zone("B");
+    v1::StartSessionResponse response;
+    const grpc::Status status = stub_->StartSession(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::FAILED_PRECONDITION);
+    EXPECT_THAT(status.error_message(), HasSubstr(session.name()));
   }
   // The simulator drives its route and its frames go through sensing into the pipeline.
   std::string output;
@@ -221,6 +235,68 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
   inventory_->Signal(SIGTERM);
   EXPECT_EQ(inventory_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
   (void)first;
+}
+
+// With the simulator's layout imported and the builtin detector, the items a watcher is told of carry the
+// location the store gives them (until 2026-12-25 every watched item's location code was empty).
+TEST_F(InventoryIntegrationTest, WatchedItemsCarryTheirLayoutLocation) {
+  std::string output;
+  ASSERT_EQ(RunCommand(BinaryPath("rackscan-sim"), {"--sensing", sensing_address_, "--duration_s", "0.1",
+                                                    "--warehouse", "small", "--seed", "9", "--layout_out",
+                                                    dir_ + "/layout.json"},
+                       &output),
+            0)
+      << output;
+  detector_ = "builtin";
+  StartInventory("127.0.0.1:0", "layout_path: \"" + dir_ + "/layout.json\"\nlayout_warehouse: \"warehouses/test\"\n");
+  v1::Session session;
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::StartSessionRequest request;
+    request.set_parent("warehouses/test");
+    v1::StartSessionResponse response;
+    ASSERT_TRUE(stub_->StartSession(&context, request, &response).ok());
+    session = response.session();
+  }
+  int item_changes = 0;
+  int located_item_changes = 0;
+  grpc::ClientContext watch_context;
+  watch_context.set_deadline(In(60));
+  v1::WatchInventoryRequest watch_request;
+  watch_request.set_session(session.name());
+  std::unique_ptr<grpc::ClientReader<v1::WatchInventoryResponse>> watch =
+      stub_->WatchInventory(&watch_context, watch_request);
+  watch->WaitForInitialMetadata();
+  std::thread watcher([&] {
+    v1::WatchInventoryResponse change;
+    while (watch->Read(&change)) {
+      if (change.change() != v1::INVENTORY_CHANGE_ITEM_ADDED && change.change() != v1::INVENTORY_CHANGE_ITEM_UPDATED) {
+        continue;
+      }
+      ++item_changes;
+      if (!change.item().location_code().empty()) ++located_item_changes;
+    }
+    (void)watch->Finish();
+  });
+  ASSERT_EQ(RunCommand(BinaryPath("rackscan-sim"), {"--sensing", sensing_address_, "--route", "--duration_s", "8",
+                                                    "--speed_factor", "2", "--warehouse", "small", "--seed", "9"},
+                       &output),
+            0)
+      << output;
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(20));
+    v1::EndSessionRequest request;
+    request.set_name(session.name());
+    v1::EndSessionResponse response;
+    ASSERT_TRUE(stub_->EndSession(&context, request, &response).ok());
+  }
+  watcher.join();
+  EXPECT_GT(item_changes, 0) << "the builtin detector counted nothing in 8 s of the route";
+  EXPECT_GT(located_item_changes, 0) << "of " << item_changes << " watched item changes";
+  inventory_->Signal(SIGTERM);
+  EXPECT_EQ(inventory_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
 }
 
 TEST_F(InventoryIntegrationTest, RefusesAForeignDatabaseWithoutTouchingIt) {

@@ -167,7 +167,9 @@ absl::Status InventoryMappingService::Activate(const SessionRecord& record) {
     if (absl::Status status = (*pipeline)->mutable_map()->Restore(*std::move(objects)); !status.ok()) return status;
   }
   std::optional<mapping::RackFaceCoverage> coverage;
+  std::optional<LocationIndex> locations;
   absl::StatusOr<WarehouseLayout> layout = store_->GetLayout(ParentOf(record.name));
+  if (layout.ok() && !layout->locations.empty()) locations.emplace(layout->locations);
   if (layout.ok() && !layout->racks.empty()) {
     std::vector<Cuboid> footprints;
     for (const LayoutRack& rack : layout->racks) footprints.push_back(rack.footprint);
@@ -179,7 +181,8 @@ absl::Status InventoryMappingService::Activate(const SessionRecord& record) {
   std::lock_guard<std::mutex> lock(session_mutex_);
   active_ = std::make_unique<ActiveSession>(ActiveSession{record, std::move(*pipeline), std::move(coverage),
                                                           FrameBatchWriter(store_.get(), record.name,
-                                                                           kMaxPendingFrameBatches)});
+                                                                           kMaxPendingFrameBatches),
+                                                          std::move(locations)});
   std::lock_guard<std::mutex> progress_lock(progress_mutex_);
   progress_ = Progress{record.name, 0, 0.0};
   return absl::OkStatus();
@@ -262,8 +265,23 @@ void InventoryMappingService::OnFrame(const v1::Frame& frame) {
     const bool added = std::find(result->update.added_ids.begin(), result->update.added_ids.end(), item.object_id) !=
                        result->update.added_ids.end();
     change.set_change(added ? v1::INVENTORY_CHANGE_ITEM_ADDED : v1::INVENTORY_CHANGE_ITEM_UPDATED);
-    *change.mutable_item() = ToProto(item);
+    ItemRecord located = item;
+    if (active_->locations.has_value()) {
+      if (const LayoutLocation* location = active_->locations->Find(item.cuboid.center_m)) {
+        located.location_code = location->location_code;
+        located.rack = location->rack;
+        located.zone = location->zone;
+      }
+    }
+    *change.mutable_item() = ToProto(located);
     change.mutable_item()->set_name(absl::StrCat(active_->record.name, "/items/", item.object_id));
+    change.set_counted_items(counted);
+    changes.push_back(std::move(change));
+  }
+  for (int64_t id : batch.delete_item_ids) {
+    v1::WatchInventoryResponse change;
+    change.set_change(v1::INVENTORY_CHANGE_ITEM_REMOVED);
+    change.mutable_item()->set_name(absl::StrCat(active_->record.name, "/items/", id));
     change.set_counted_items(counted);
     changes.push_back(std::move(change));
   }
@@ -306,6 +324,19 @@ grpc::Status InventoryMappingService::StartSession(grpc::ServerContext*, const v
                                                    v1::StartSessionResponse* response) {
   const std::vector<std::string> vehicles(request->vehicle_ids().begin(), request->vehicle_ids().end());
   std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
+  {
+    // One service maps one session: the frames go to it. Replacing it would stop mapping it while it stays
+    // open, and lose the frame batches the store had refused for a while.
+    std::lock_guard<std::mutex> lock(session_mutex_);
+    if (active_ != nullptr) {
+      return grpc::Status(grpc::FAILED_PRECONDITION,
+                          absl::StrCat("session ", active_->record.name,
+                                       active_->record.zone.empty() ? std::string()
+                                                                    : absl::StrCat(" (zone ", active_->record.zone, ")"),
+                                       " is being mapped; end it before starting another, this service maps one "
+                                       "session at a time"));
+    }
+  }
   absl::StatusOr<SessionRecord> record = store_->StartSession(request->parent(), request->zone(), vehicles);
   if (!record.ok()) return ToGrpcStatus(record.status());
   if (absl::Status status = Activate(*record); !status.ok()) {
@@ -339,10 +370,13 @@ grpc::Status InventoryMappingService::ListSessions(grpc::ServerContext*, const v
 grpc::Status InventoryMappingService::EndSession(grpc::ServerContext*, const v1::EndSessionRequest* request,
                                                  v1::EndSessionResponse* response) {
   std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
+  absl::StatusOr<SessionRecord> record;
   {
-    // What the store refused for a while goes in before the session ends; afterwards it would be refused.
+    // Held until the session is no longer mapped, so no frame batch can be kept in between and then lost.
     std::lock_guard<std::mutex> lock(session_mutex_);
-    if (active_ != nullptr && active_->record.name == request->name() && active_->writer.pending() > 0) {
+    const bool mapped = active_ != nullptr && active_->record.name == request->name();
+    // What the store refused for a while goes in before the session ends; afterwards it would be refused.
+    if (mapped && active_->writer.pending() > 0) {
       if (absl::Status flushed = active_->writer.Flush(); !flushed.ok()) {
         return grpc::Status(grpc::UNAVAILABLE,
                             absl::StrCat("session ", request->name(), " still has ", active_->writer.pending(),
@@ -350,12 +384,9 @@ grpc::Status InventoryMappingService::EndSession(grpc::ServerContext*, const v1:
                                          "); it stays open so that they are not lost; retry EndSession"));
       }
     }
-  }
-  absl::StatusOr<SessionRecord> record = store_->EndSession(request->name());
-  if (!record.ok()) return ToGrpcStatus(record.status());
-  {
-    std::lock_guard<std::mutex> lock(session_mutex_);
-    if (active_ != nullptr && active_->record.name == request->name()) active_.reset();
+    record = store_->EndSession(request->name());
+    if (!record.ok()) return ToGrpcStatus(record.status());
+    if (mapped) active_.reset();
   }
   v1::WatchInventoryResponse ended;
   ended.set_change(v1::INVENTORY_CHANGE_SESSION_ENDED);

@@ -23,6 +23,7 @@
 #include "services/inventory_mapping/pipeline/inventory_pipeline.h"
 #include "services/inventory_mapping/service/frame_batch_writer.h"
 #include "services/inventory_mapping/store/inventory_store.h"
+#include "services/inventory_mapping/store/warehouse_layout.h"
 
 namespace rackscan::inventory {
 
@@ -64,6 +65,9 @@ class InventoryMappingService final : public v1::InventoryMappingService::Servic
     std::unique_ptr<InventoryPipeline> pipeline;
     std::optional<mapping::RackFaceCoverage> coverage;  // empty without a layout for the warehouse
     FrameBatchWriter writer;                            // the session's batches, in order
+    // The layout's locations as the store assigns them, for the items WatchInventory reports (the store fills
+    // its own copy when it writes; a batch it refused for a while is written after it was watched).
+    std::optional<LocationIndex> locations;             // empty without a layout for the warehouse
   };
   // What GetSession and ListSessions report of the active session, kept apart from active_ so that they
   // do not wait for a frame being mapped.
