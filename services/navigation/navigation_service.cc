@@ -17,6 +17,9 @@ namespace {
 
 constexpr double kDefaultControlRateHz = 10.0;
 constexpr double kMaxControlRateHz = 100.0;
+// Most vehicles one navigation service drives; each has a controller and a thread following its moving
+// vehicles, so the fleet is bounded rather than grown by any id a client sends.
+constexpr size_t kMaxVehicles = 64;
 
 Mode ModeFromProto(v1::NavigationMode mode) {
   switch (mode) {
@@ -131,7 +134,14 @@ absl::StatusOr<VehicleController*> NavigationService::Controller(const std::stri
     std::lock_guard<std::mutex> lock(mutex_);
     auto it = controllers_.find(vehicle_id);
     if (it != controllers_.end()) return it->second.get();
-    if (!create) return absl::NotFoundError(absl::StrCat("navigation knows no vehicle '", vehicle_id, "'"));
+    if (!create) {
+      return absl::NotFoundError(absl::StrCat("navigation knows no vehicle '", vehicle_id,
+                                              "': it has sent no sensing frame and opened no command stream"));
+    }
+    if (controllers_.size() >= kMaxVehicles) {
+      return absl::ResourceExhaustedError(absl::StrCat("navigation already drives ", kMaxVehicles,
+                                                       " vehicles; vehicle '", vehicle_id, "' cannot be added"));
+    }
     policy_options.seed = options_.seed() + policies_created_++;
   }
   // The policy is loaded (a weights file read) without the lock, so the other vehicles' control cycles go on.
@@ -182,7 +192,7 @@ void NavigationService::Start() {
           explore_areas_ = std::move(areas);
         }
         (void)reader->Finish();
-        if (!stopping_) std::this_thread::sleep_for(backoff.Next());
+        SleepUnlessStopping(backoff.Next());
       }
     });
   }
@@ -241,7 +251,7 @@ void NavigationService::FollowDynamicVehicles(const std::string& vehicle_id,
     // The controller drops a list that gets no fresh report (VehicleControllerOptions::vehicle_report_timeout_s).
     spdlog::warn("{}: vehicle detection stream ended ({}); moving vehicles are unknown until it is back",
                  vehicle_id, finished.error_message());
-    std::this_thread::sleep_for(backoff.Next());
+    SleepUnlessStopping(backoff.Next());
   }
 }
 
@@ -330,7 +340,8 @@ grpc::Status NavigationService::Move(grpc::ServerContext*, const v1::MoveRequest
       default: spec.amount = MoveAmount::kNormal; break;
     }
   }
-  absl::StatusOr<VehicleController*> controller = Controller(request->vehicle_id(), true);
+  // A move is planned from the vehicle's pose: a vehicle navigation has not heard of has none.
+  absl::StatusOr<VehicleController*> controller = Controller(request->vehicle_id(), false);
   if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
                                             std::string(controller.status().message()));
   absl::StatusOr<std::vector<int>> actions = (*controller)->Move(spec);
@@ -358,9 +369,13 @@ grpc::Status NavigationService::Stop(grpc::ServerContext*, const v1::StopRequest
       response->add_stopped_vehicle_ids(id);
     }
   } else {
-    absl::StatusOr<VehicleController*> controller = Controller(request->vehicle_id(), true);
-    if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
-                                              std::string(controller.status().message()));
+    // An unknown id is refused, not made a new stopped vehicle: a mistyped id must not be told it stopped
+    // something while the real vehicle drives on.
+    absl::StatusOr<VehicleController*> controller = Controller(request->vehicle_id(), false);
+    if (!controller.ok()) {
+      return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
+                          absl::StrCat(controller.status().message(), "; nothing was stopped"));
+    }
     (*controller)->Stop(source);
     response->add_stopped_vehicle_ids(request->vehicle_id());
   }
@@ -398,8 +413,17 @@ NavigationService::ContextRegistration::~ContextRegistration() {
   service_->active_contexts_.erase(context_);
 }
 
+void NavigationService::SleepUnlessStopping(std::chrono::milliseconds duration) {
+  std::unique_lock<std::mutex> lock(stopping_mutex_);
+  stopping_changed_.wait_for(lock, duration, [this] { return stopping_.load(); });
+}
+
 void NavigationService::Shutdown() {
-  if (stopping_.exchange(true)) return;
+  {
+    std::lock_guard<std::mutex> lock(stopping_mutex_);
+    if (stopping_.exchange(true)) return;
+  }
+  stopping_changed_.notify_all();
   {
     std::lock_guard<std::mutex> lock(contexts_mutex_);
     for (grpc::ClientContext* context : active_contexts_) context->TryCancel();

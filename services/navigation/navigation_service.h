@@ -74,6 +74,11 @@ class NavigationService final : public v1::NavigationService::Service {
   // mutex_).
   std::vector<Cuboid> explore_areas_;
   std::atomic<bool> stopping_{false};
+  // Waits `duration`, or less when Shutdown begins: the input threads' reconnect backoff (up to seconds) must
+  // not hold up a shutdown.
+  void SleepUnlessStopping(std::chrono::milliseconds duration);
+  std::mutex stopping_mutex_;
+  std::condition_variable stopping_changed_;
   std::thread control_thread_;
   std::unique_ptr<FrameSubscriber> sensing_;
   std::vector<std::thread> input_threads_;

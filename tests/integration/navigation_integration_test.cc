@@ -148,6 +148,31 @@ TEST(NavigationIntegrationTest, MovesExploresAndStops) {
     ASSERT_TRUE(status(&after).ok());
     EXPECT_EQ(after.mode(), v1::NAVIGATION_MODE_STOPPED);
   }
+  {
+    // A stop or a move for a vehicle navigation has never heard of (a mistyped id) is NOT_FOUND, and does not
+    // make it a vehicle.
+    grpc::ClientContext stop_context;
+    stop_context.set_deadline(In(5));
+    v1::StopRequest stop;
+    stop.set_vehicle_id("agv-l");
+    v1::StopResponse stopped_nothing;
+    const grpc::Status refused_stop = stub->Stop(&stop_context, stop, &stopped_nothing);
+    EXPECT_EQ(refused_stop.error_code(), grpc::NOT_FOUND);
+    EXPECT_THAT(refused_stop.error_message(), ::testing::HasSubstr("nothing was stopped"));
+    grpc::ClientContext move_context;
+    move_context.set_deadline(In(5));
+    v1::MoveRequest move;
+    move.set_vehicle_id("agv-l");
+    move.set_direction(v1::MOVE_DIRECTION_FORWARD);
+    v1::MoveResponse moved_nothing;
+    EXPECT_EQ(stub->Move(&move_context, move, &moved_nothing).error_code(), grpc::NOT_FOUND);
+    grpc::ClientContext status_context;
+    status_context.set_deadline(In(5));
+    v1::GetStatusRequest request;
+    request.set_vehicle_id("agv-l");
+    v1::GetStatusResponse unknown;
+    EXPECT_EQ(stub->GetStatus(&status_context, request, &unknown).error_code(), grpc::NOT_FOUND);
+  }
 
   sim->Signal(SIGTERM);
   EXPECT_EQ(sim->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
