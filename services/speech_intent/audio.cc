@@ -102,6 +102,7 @@ absl::StatusOr<Audio16k> ParseWav(absl::Span<const uint8_t> bytes, WavFormat* fo
   int block_align = 0;
   const uint8_t* data = nullptr;
   size_t data_bytes = 0;
+  bool data_cut_by_end_of_file = false;
   size_t pos = kRiffHeaderBytes;
   while (pos + kChunkHeaderBytes <= bytes.size()) {
     const uint8_t* chunk = bytes.data() + pos;
@@ -130,6 +131,7 @@ absl::StatusOr<Audio16k> ParseWav(absl::Span<const uint8_t> bytes, WavFormat* fo
     } else if (std::memcmp(chunk, "data", 4) == 0) {
       data = bytes.data() + body;
       data_bytes = std::min<size_t>(chunk_size, available);
+      data_cut_by_end_of_file = chunk_size > available;
       break;
     }
     // Chunks are padded to an even size.
@@ -163,6 +165,11 @@ absl::StatusOr<Audio16k> ParseWav(absl::Span<const uint8_t> bytes, WavFormat* fo
     return absl::InvalidArgumentError(absl::StrCat("corrupt WAV: block align ", block_align, " does not match ",
                                                    fmt.channels, " channel(s) x ", fmt.bits_per_sample,
                                                    " bit = ", frame_bytes, " bytes"));
+  }
+  // A size left unset by a streaming writer runs past the end of the file: its last partial frame is dropped.
+  if (!data_cut_by_end_of_file && data_bytes % static_cast<size_t>(frame_bytes) != 0) {
+    return absl::InvalidArgumentError(absl::StrCat("corrupt WAV: the 'data' chunk holds ", data_bytes,
+                                                   " bytes, not a whole number of ", frame_bytes, "-byte frames"));
   }
   const size_t n_frames = data_bytes / static_cast<size_t>(frame_bytes);
   if (n_frames == 0) return absl::InvalidArgumentError("WAV audio is empty: the 'data' chunk holds no samples");

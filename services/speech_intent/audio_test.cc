@@ -223,6 +223,17 @@ TEST(ParseWavTest, AcceptsDataSizeThatOverrunsTheFileUpToTheLastWholeFrame) {
   EXPECT_EQ(audio->samples, (std::vector<int16_t>{10, 20}));
 }
 
+// A data chunk of 7 bytes of 16-bit mono, wholly in the file: corrupt, not silently cut (until 2026-12-25 it
+// gave 3 samples). Stereo with one odd sample pair is refused the same way.
+TEST(ParseWavTest, RejectsADataChunkThatIsNotAWholeNumberOfFrames) {
+  std::vector<uint8_t> seven = Int16Bytes({10, 20, 30});
+  seven.push_back(0);
+  ExpectInvalid(ParseWav(MakeWav({}, seven)), "not a whole number of 2-byte frames");
+  WavSpec stereo;
+  stereo.channels = 2;
+  ExpectInvalid(ParseWav(MakeWav(stereo, Int16Bytes({1, 2, 3, 4, 5}))), "not a whole number of 4-byte frames");
+}
+
 // 12 s of 8-bit audio at 4 kHz: refused by its duration, from the header.
 TEST(ParseWavTest, RejectsAudioLongerThanTheLimitByItsHeader) {
   WavSpec spec;

@@ -429,7 +429,9 @@ std::vector<std::string> IntentGrammar::NormalizeWords(absl::string_view text) {
       } else {
         words.push_back(w);
       }
-      const bool next_is_unit = unit.empty() && i + 1 < raw.size() && IsUnitAbbreviation(raw[i + 1]);
+      std::string next = i + 1 < raw.size() ? raw[i + 1] : std::string();
+      while (!next.empty() && next.back() == '.') next.pop_back();  // "3 m." ends a sentence
+      const bool next_is_unit = unit.empty() && IsUnitAbbreviation(next);
       if (!unit.empty() || next_is_unit) {
         const bool singular = w == "1" || w == "0.5" || w == ".5";
         words.push_back(singular ? "metre" : "metres");

@@ -82,6 +82,7 @@ TEST_F(IntentGrammarTest, MoveWithMetresInWordsAndDigits) {
   EXPECT_EQ(Parse("three meters forward"), "MOVE {direction=forward;metres=3}");
   EXPECT_EQ(Parse("move forward 2 m"), "MOVE {direction=forward;metres=2}");
   EXPECT_EQ(Parse("move forward 2m"), "MOVE {direction=forward;metres=2}");
+  EXPECT_EQ(Parse("go forward 3 m."), "MOVE {direction=forward;metres=3}");
   EXPECT_EQ(Parse("back 10 metres"), "MOVE {direction=backward;metres=10}");
   EXPECT_EQ(Parse("left half a metre"), "MOVE {direction=left;metres=0.5}");
   EXPECT_EQ(Parse("forward 1.5 metres"), "MOVE {direction=forward;metres=1.5}");

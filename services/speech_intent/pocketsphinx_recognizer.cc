@@ -17,6 +17,7 @@
 #include <ctime>
 #include <fstream>
 #include <limits>
+#include <mutex>
 #include <set>
 #include <sstream>
 #include <unistd.h>
@@ -85,6 +86,15 @@ double ThreadCpuSeconds() {
 }
 
 bool FileExists(const std::string& path) { return std::ifstream(path).good(); }
+
+// PocketSphinx logs through one process-wide file pointer. With `-logfn`, every ps_init opened the file anew,
+// swapped the pointer and closed the old file, which another recognizer could be writing to at that moment
+// (the service creates recognizers while others decode). So no recognizer passes `-logfn`; logging is
+// switched off once for the process, before the first decoder exists.
+void SilencePocketSphinxLog() {
+  static std::once_flag once;
+  std::call_once(once, [] { err_set_logfp(nullptr); });
+}
 
 class PocketSphinxRecognizer : public SpeechRecognizer {
  public:
@@ -175,8 +185,9 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
     }
 
     const std::string top_n = std::to_string(options_.top_n_gaussians);
+    SilencePocketSphinxLog();
     config_ = cmd_ln_init(nullptr, ps_args(), TRUE, "-hmm", hmm.c_str(), "-dict", dict_path, "-cmn", "batch",
-                          "-remove_silence", "no", "-topn", top_n.c_str(), "-logfn", "/dev/null", nullptr);
+                          "-remove_silence", "no", "-topn", top_n.c_str(), nullptr);
     if (config_ != nullptr && !options_.adapted_model_dir.empty()) {
       cmd_ln_set_str_r(config_, "-mean", means.c_str());
       cmd_ln_set_str_r(config_, "-var", variances.c_str());

@@ -2,16 +2,20 @@
 // typed and spoken commands (espeak-ng), a count session opened, queried and ended by voice commands,
 // navigation dispatch to an address where nothing listens, corrupt audio, and a push-to-talk stream.
 
+#include <signal.h>
+
 #include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <iterator>
+#include <thread>
 
 #include <gmock/gmock.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
 #include "rackscan/v1/inventory_mapping.grpc.pb.h"
+#include "rackscan/v1/navigation.grpc.pb.h"
 #include "rackscan/v1/speech_intent.grpc.pb.h"
 #include "services/speech_intent/audio.h"
 #include "tests/integration/test_process.h"
@@ -209,6 +213,88 @@ TEST_F(SpeechIntegrationTest, PushToTalkStreamYieldsTheSpokenCommand) {
   EXPECT_EQ(responses[0].result().intent().kind(), v1::INTENT_KIND_STOP);
   EXPECT_EQ(responses[0].result().transcript(), "stop");
   EXPECT_THAT(responses[0].result().outcome(), HasSubstr("dispatch not requested"));
+}
+
+// A navigation stand-in on loopback whose Move answers only after kSlowMoveMs, and whose Stop answers at once.
+class SlowMoveNavigation final : public v1::NavigationService::Service {
+ public:
+  static constexpr int kSlowMoveMs = 1500;
+  grpc::Status Move(grpc::ServerContext*, const v1::MoveRequest*, v1::MoveResponse*) override {
+    std::this_thread::sleep_for(std::chrono::milliseconds(kSlowMoveMs));
+    return grpc::Status::OK;
+  }
+  grpc::Status Stop(grpc::ServerContext*, const v1::StopRequest* request, v1::StopResponse* response) override {
+    response->add_stopped_vehicle_ids(request->vehicle_id());
+    return grpc::Status::OK;
+  }
+};
+
+// An open-microphone stream "hey forklift, go left ... hey forklift, stop" while navigation takes 1.5 s over
+// the Move: the STOP is answered (dispatched) before the Move's answer comes. Until 2026-12-25 the stream
+// dispatched in order on its reading thread, so the STOP waited for the Move.
+TEST(SpeechStreamDispatchTest, AStopIsDispatchedWithoutWaitingForTheCommandBeforeIt) {
+  const std::string dir = MakeTempDir("speech_stop");
+  SlowMoveNavigation navigation;
+  int port = 0;
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+  builder.RegisterService(&navigation);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  ASSERT_NE(server, nullptr);
+  const std::string config = dir + "/speech.pbtxt";
+  std::ofstream(config) << "server { listen_address: \"127.0.0.1:0\" ports_file: \"" << dir
+                        << "/speech.ports\" shutdown_grace_s: 2 }\n"
+                        << "navigation_address: \"127.0.0.1:" << port << "\"\n"
+                        << "dispatch_deadline_s: 5\n";
+  auto speech = ChildProcess::Start(BinaryPath("rackscan-speech-intent"), {"--config", config}, dir + "/speech.log");
+  ASSERT_TRUE(speech.ok()) << speech.status();
+  auto ports = WaitForPortsFile(dir + "/speech.ports", std::chrono::seconds(60));
+  ASSERT_TRUE(ports.ok()) << ports.status();
+  auto stub = v1::SpeechIntentService::NewStub(grpc::CreateChannel(ports->grpc_address, grpc::InsecureChannelCredentials()));
+
+  std::vector<int16_t> samples;
+  for (const std::string words : {"hey forklift, go left", "hey forklift, stop"}) {
+    const std::string path = dir + "/spoken.wav";
+    std::string output;
+    ASSERT_EQ(RunCommand("/usr/bin/espeak-ng", {"-w", path, words}, &output), 0) << output;
+    std::ifstream in(path, std::ios::binary);
+    const std::string wav((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    absl::StatusOr<speech::Audio16k> audio =
+        speech::ParseWav(absl::Span<const uint8_t>(reinterpret_cast<const uint8_t*>(wav.data()), wav.size()));
+    ASSERT_TRUE(audio.ok()) << audio.status();
+    samples.insert(samples.end(), audio->samples.begin(), audio->samples.end());
+    samples.insert(samples.end(), speech::kRecognizerSampleRateHz, 0);  // a second of silence after each
+  }
+  grpc::ClientContext context;
+  context.set_deadline(In(60));
+  auto stream = stub->StreamRecognize(&context);
+  for (size_t i = 0; i < samples.size(); i += kStreamChunkSamples) {
+    const size_t n = std::min<size_t>(kStreamChunkSamples, samples.size() - i);
+    v1::StreamRecognizeRequest request;
+    if (i == 0) {
+      request.set_vehicle_id("agv-1");
+      request.set_mode(v1::MICROPHONE_MODE_OPEN);
+      request.set_dispatch(true);
+    }
+    request.set_pcm_s16le_16k(std::string(reinterpret_cast<const char*>(samples.data() + i), n * sizeof(int16_t)));
+    ASSERT_TRUE(stream->Write(request));
+  }
+  stream->WritesDone();
+  std::vector<v1::IntentKind> order;
+  v1::StreamRecognizeResponse response;
+  while (stream->Read(&response)) {
+    order.push_back(response.result().intent().kind());
+    if (response.result().intent().kind() == v1::INTENT_KIND_STOP) {
+      EXPECT_TRUE(response.result().dispatched()) << response.result().outcome();
+    }
+  }
+  ASSERT_TRUE(stream->Finish().ok());
+  ASSERT_EQ(order.size(), 2u);
+  EXPECT_EQ(order[0], v1::INTENT_KIND_STOP) << "the STOP waited for the Move's answer";
+  EXPECT_EQ(order[1], v1::INTENT_KIND_MOVE);
+  speech->Signal(SIGTERM);
+  EXPECT_EQ(speech->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+  server->Shutdown();
 }
 
 }  // namespace

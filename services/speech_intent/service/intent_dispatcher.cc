@@ -49,14 +49,28 @@ std::string ModeName(v1::NavigationMode mode) { return v1::NavigationMode_Name(m
 
 }  // namespace
 
+namespace {
+// gRPC's default reconnect backoff grows to 120 s: a service that was down for a while was then called
+// "unreachable" for up to about 40 s after it came back (found in review, with a spoken STOP). Capped, a
+// channel tries again at least every second.
+constexpr int kMaxReconnectBackoffMs = 1000;
+constexpr int kMinReconnectBackoffMs = 200;
+
+std::shared_ptr<grpc::Channel> DispatchChannel(const std::string& address) {
+  grpc::ChannelArguments arguments;
+  arguments.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, kMaxReconnectBackoffMs);
+  arguments.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, kMinReconnectBackoffMs);
+  arguments.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, kMinReconnectBackoffMs);
+  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), arguments);
+}
+}  // namespace
+
 IntentDispatcher::IntentDispatcher(DispatcherOptions options) : options_(std::move(options)) {
   if (!options_.navigation_address.empty()) {
-    navigation_ = v1::NavigationService::NewStub(
-        grpc::CreateChannel(options_.navigation_address, grpc::InsecureChannelCredentials()));
+    navigation_ = v1::NavigationService::NewStub(DispatchChannel(options_.navigation_address));
   }
   if (!options_.inventory_mapping_address.empty()) {
-    inventory_ = v1::InventoryMappingService::NewStub(
-        grpc::CreateChannel(options_.inventory_mapping_address, grpc::InsecureChannelCredentials()));
+    inventory_ = v1::InventoryMappingService::NewStub(DispatchChannel(options_.inventory_mapping_address));
   }
 }
 
@@ -242,6 +256,9 @@ DispatchResult IntentDispatcher::Move(const Intent& intent, const std::string& v
 DispatchResult IntentDispatcher::Stop(const std::string& vehicle_id) const {
   grpc::ClientContext context;
   SetDeadline(&context, options_.deadline_s);
+  // A stop waits, within its deadline, for a connection navigation is still making, rather than failing at
+  // once: the other calls fail fast and say that the service is unreachable.
+  context.set_wait_for_ready(true);
   v1::StopRequest request;
   request.set_vehicle_id(vehicle_id);
   request.set_source("speech");

@@ -1,5 +1,10 @@
 #include "services/speech_intent/service/speech_intent_service.h"
 
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <mutex>
+#include <thread>
 #include <utility>
 
 #include <spdlog/spdlog.h>
@@ -275,33 +280,102 @@ grpc::Status SpeechIntentService::StreamRecognize(
       CommandListener::Create(endpointer, std::move(*recognizer));
   if (!listener.ok()) return ToGrpcStatus(listener.status());
 
+  // Answers go out from a dispatch thread, so that a slow call (a Move waiting out its deadline) does not stop
+  // the stream's audio from being recognised. A STOP does not queue behind it: it is dispatched from the
+  // reading thread at once, and the commands still queued are cancelled, so none of them moves the vehicle
+  // after the stop. Writes are serialised by write_mutex.
+  std::mutex write_mutex;
+  std::atomic<bool> client_gone{false};
+  const auto write = [&](const v1::StreamRecognizeResponse& response) {
+    std::lock_guard<std::mutex> lock(write_mutex);
+    if (!stream->Write(response)) client_gone = true;
+  };
+  std::mutex queue_mutex;
+  std::condition_variable queue_changed;
+  std::deque<StreamRecognition> queue;  // guarded by queue_mutex
+  bool no_more = false;                 // guarded by queue_mutex
+  std::thread answering([&] {
+    while (true) {
+      StreamRecognition next;
+      {
+        std::unique_lock<std::mutex> lock(queue_mutex);
+        queue_changed.wait(lock, [&] { return no_more || !queue.empty(); });
+        if (queue.empty()) return;
+        next = std::move(queue.front());
+        queue.pop_front();
+      }
+      v1::StreamRecognizeResponse response;
+      Answer(next.result, vehicle_id, dispatch, response.mutable_result());
+      write(response);
+    }
+  });
   const auto send = [&](const StreamRecognition& recognition) {
-    v1::StreamRecognizeResponse response;
-    Answer(recognition.result, vehicle_id, dispatch, response.mutable_result());
-    return stream->Write(response);
+    if (!(dispatch && recognition.result.intent.type == IntentType::kStop)) {
+      std::lock_guard<std::mutex> lock(queue_mutex);
+      queue.push_back(recognition);
+      queue_changed.notify_all();
+      return !client_gone;
+    }
+    std::deque<StreamRecognition> cancelled;
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex);
+      cancelled.swap(queue);
+    }
+    v1::StreamRecognizeResponse stop;
+    Answer(recognition.result, vehicle_id, dispatch, stop.mutable_result());
+    write(stop);
+    for (const StreamRecognition& command : cancelled) {
+      v1::StreamRecognizeResponse response;
+      Answer(command.result, vehicle_id, /*dispatch=*/false, response.mutable_result());
+      if (command.result.intent.type != IntentType::kNone) {
+        response.mutable_result()->set_outcome(absl::StrCat(IntentTypeName(command.result.intent.type),
+                                                            " not dispatched: a STOP heard after it came first"));
+      }
+      write(response);
+    }
+    return !client_gone;
+  };
+  const auto finish_answering = [&] {
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex);
+      no_more = true;
+    }
+    queue_changed.notify_all();
+    answering.join();
+  };
+  const auto fail = [&](const absl::Status& status) {
+    finish_answering();
+    return ToGrpcStatus(status);
   };
   int64_t message_index = 0;
   do {
-    if (shutting_down_ || context->IsCancelled()) return grpc::Status(grpc::CANCELLED, "speech service is shutting down");
+    if (shutting_down_ || context->IsCancelled()) {
+      finish_answering();
+      return grpc::Status(grpc::CANCELLED, "speech service is shutting down");
+    }
     if (!request.pcm_s16le_16k().empty()) {
       if (request.pcm_s16le_16k().size() % 2 != 0) {
-        return ToGrpcStatus(absl::InvalidArgumentError(
+        return fail(absl::InvalidArgumentError(
             absl::StrCat("StreamRecognize message ", message_index, ": pcm_s16le_16k has an odd number of bytes (",
                          request.pcm_s16le_16k().size(), "); send whole 16-bit samples")));
       }
       absl::StatusOr<Audio16k> chunk = ParseRawS16le(Bytes(request.pcm_s16le_16k()));
-      if (!chunk.ok()) return ToGrpcStatus(chunk.status());
+      if (!chunk.ok()) return fail(chunk.status());
       absl::StatusOr<std::vector<StreamRecognition>> results = (*listener)->Push(chunk->samples);
-      if (!results.ok()) return ToGrpcStatus(results.status());
+      if (!results.ok()) return fail(results.status());
       for (const StreamRecognition& r : *results) {
-        if (!send(r)) return grpc::Status::OK;  // The client went away.
+        if (!send(r)) {
+          finish_answering();
+          return grpc::Status::OK;  // The client went away.
+        }
       }
     }
     ++message_index;
   } while (stream->Read(&request));
   absl::StatusOr<std::optional<StreamRecognition>> last = (*listener)->Finish();
-  if (!last.ok()) return ToGrpcStatus(last.status());
+  if (!last.ok()) return fail(last.status());
   if (last->has_value()) send(**last);
+  finish_answering();
   return grpc::Status::OK;
 }
 
