@@ -378,6 +378,8 @@ grpc::Status InventoryMappingService::EndSession(grpc::ServerContext*, const v1:
     // What the store refused for a while goes in before the session ends; afterwards it would be refused.
     if (mapped && active_->writer.pending() > 0) {
       if (absl::Status flushed = active_->writer.Flush(); !flushed.ok()) {
+        // A batch the store refuses for good is dropped by the writer; only a passing refusal is worth a retry.
+        if (!absl::IsUnavailable(flushed) && !absl::IsResourceExhausted(flushed)) return ToGrpcStatus(flushed);
         return grpc::Status(grpc::UNAVAILABLE,
                             absl::StrCat("session ", request->name(), " still has ", active_->writer.pending(),
                                          " frame batch(es) the store refuses (", flushed.message(),
@@ -522,8 +524,11 @@ grpc::Status InventoryMappingService::RenderMap(grpc::ServerContext*, const v1::
   absl::StatusOr<SessionRecord> record = store_->GetSession(request->session());
   if (!record.ok()) return ToGrpcStatus(record.status());
   MapRenderInput input;
+  // A map without some of its parts would look like a map of fewer racks, boxes or areas: a read error fails
+  // the call.
   absl::StatusOr<WarehouseLayout> layout = store_->GetLayout(ParentOf(record->name));
-  if (layout.ok()) input.layout = std::move(*layout);
+  if (!layout.ok()) return ToGrpcStatus(layout.status());
+  input.layout = std::move(*layout);
   std::string token;
   do {
     absl::StatusOr<Page<ItemRecord>> page = store_->ListItems(record->name, "", 1000, token);
@@ -532,9 +537,11 @@ grpc::Status InventoryMappingService::RenderMap(grpc::ServerContext*, const v1::
     token = page->next_page_token;
   } while (!token.empty());
   absl::StatusOr<std::vector<UncertainAreaRecord>> areas = ListAllUncertainAreas(*store_, record->name);
-  if (areas.ok()) input.uncertain = std::move(*areas);
+  if (!areas.ok()) return ToGrpcStatus(areas.status());
+  input.uncertain = std::move(*areas);
   absl::StatusOr<std::vector<PoseSample>> poses = store_->GetTrajectories(record->name);
-  if (poses.ok()) input.poses = std::move(*poses);
+  if (!poses.ok()) return ToGrpcStatus(poses.status());
+  input.poses = std::move(*poses);
   absl::StatusOr<std::string> png =
       RenderMapPng(input, request->pixels_per_metre() == 0 ? kDefaultPixelsPerMetre : request->pixels_per_metre());
   if (!png.ok()) return ToGrpcStatus(png.status());
@@ -542,10 +549,11 @@ grpc::Status InventoryMappingService::RenderMap(grpc::ServerContext*, const v1::
   return grpc::Status::OK;
 }
 
-std::vector<v1::UncertainArea> InventoryMappingService::UncertainSnapshot(const std::string& session_name) {
-  std::vector<v1::UncertainArea> areas;
+absl::StatusOr<std::vector<v1::UncertainArea>> InventoryMappingService::UncertainSnapshot(
+    const std::string& session_name) {
   absl::StatusOr<std::vector<UncertainAreaRecord>> records = ListAllUncertainAreas(*store_, session_name);
-  if (!records.ok()) return areas;
+  if (!records.ok()) return records.status();
+  std::vector<v1::UncertainArea> areas;
   for (const UncertainAreaRecord& area : *records) areas.push_back(ToProto(area));
   return areas;
 }
@@ -573,7 +581,13 @@ grpc::Status InventoryMappingService::StreamUncertainAreas(grpc::ServerContext* 
     }
     v1::StreamUncertainAreasResponse response;
     if (!session.empty()) {
-      for (v1::UncertainArea& area : UncertainSnapshot(session)) *response.add_areas() = std::move(area);
+      absl::StatusOr<std::vector<v1::UncertainArea>> areas = UncertainSnapshot(session);
+      if (!areas.ok()) {
+        // Not sent as "no areas": navigation would stop looking at them. The next wake-up tries again.
+        spdlog::warn("cannot read the uncertain areas of {}: {}", session, areas.status().ToString());
+        continue;
+      }
+      for (v1::UncertainArea& area : *areas) *response.add_areas() = std::move(area);
     }
     if (!writer->Write(response)) break;
     sent_version = version;

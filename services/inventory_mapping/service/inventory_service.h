@@ -86,7 +86,7 @@ class InventoryMappingService final : public v1::InventoryMappingService::Servic
   absl::Status Activate(const SessionRecord& record);
   void OnFrame(const v1::Frame& frame);
   void Publish(const std::string& session, std::vector<v1::WatchInventoryResponse> changes);
-  std::vector<v1::UncertainArea> UncertainSnapshot(const std::string& session_name);
+  absl::StatusOr<std::vector<v1::UncertainArea>> UncertainSnapshot(const std::string& session_name);
 
   const v1::InventoryMappingOptions options_;
   std::unique_ptr<InventoryStore> store_;

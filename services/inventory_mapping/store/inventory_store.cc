@@ -37,6 +37,9 @@ constexpr int32_t kDefaultItemPageSize = 100;
 constexpr int kMaxReaderConnections = 64;
 constexpr size_t kMaxVehiclesPerSession = 256;
 constexpr double kMaxAbsCoordinateM = 1.0e5;
+// The longest side a layout location may have, metres: a storage slot or bay. The layout's location index
+// fills a 2 m grid over each location, and a location 20 km long exhausted the memory (found in review).
+constexpr double kMaxLocationSideM = 100.0;
 constexpr size_t kFloatsPerPoint = 3;
 
 using Binding = std::variant<int64_t, double, std::string>;
@@ -1004,6 +1007,7 @@ absl::StatusOr<size_t> InventoryStore::ImportLayout(absl::string_view parent, co
   }
   if (layout.locations.empty()) return absl::InvalidArgumentError("the layout has no locations");
   std::set<std::string> codes;
+  std::map<std::string, const LayoutLocation*> first_of_rack;  // counts are kept per rack, so one zone each
   for (const LayoutLocation& location : layout.locations) {
     if (!IsValidLocationCode(location.location_code) || !IsValidLocationCode(location.rack) ||
         !IsValidLocationCode(location.zone)) {
@@ -1012,8 +1016,20 @@ absl::StatusOr<size_t> InventoryStore::ImportLayout(absl::string_view parent, co
     }
     absl::Status status = CheckCuboidRecord(location.cuboid, location.location_code);
     if (!status.ok()) return status;
+    if (location.cuboid.size_m.maxCoeff() > kMaxLocationSideM) {
+      return absl::InvalidArgumentError(absl::StrCat("location '", location.location_code, "' is ",
+                                                     location.cuboid.size_m.maxCoeff(), " m long, more than the ",
+                                                     kMaxLocationSideM, " m a storage location may span"));
+    }
     if (!codes.insert(location.location_code).second) {
       return absl::InvalidArgumentError(absl::StrCat("location '", location.location_code, "' appears twice"));
+    }
+    auto [rack, added] = first_of_rack.emplace(location.rack, &location);
+    if (!added && rack->second->zone != location.zone) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "rack '", location.rack, "' is in zone '", rack->second->zone, "' at location '",
+          rack->second->location_code, "' and in zone '", location.zone, "' at location '", location.location_code,
+          "'; a rack belongs to one zone"));
     }
   }
   std::lock_guard<std::mutex> lock(write_mutex_);
@@ -1078,7 +1094,8 @@ absl::Status InventoryStore::ReassignLocationsLocked(const std::string& warehous
   std::vector<Move> moves;
   {
     absl::StatusOr<Statement> select = writer_->Prepare(
-        "SELECT i.session_key, i.object_id, i.cx, i.cy, i.cz, i.location_code FROM items i JOIN sessions s ON "
+        "SELECT i.session_key, i.object_id, i.cx, i.cy, i.cz, i.location_code, i.rack, i.zone FROM items i JOIN "
+        "sessions s ON "
         "s.session_key = i.session_key WHERE s.warehouse = ? AND s.state = 1");
     if (!select.ok()) return select.status();
     select->Bind(1, absl::string_view(warehouse));
@@ -1088,8 +1105,11 @@ absl::Status InventoryStore::ReassignLocationsLocked(const std::string& warehous
       if (!*row) break;
       const LayoutLocation* location =
           (*index)->Find(Eigen::Vector3d(select->ColumnDouble(2), select->ColumnDouble(3), select->ColumnDouble(4)));
-      const std::string current = select->ColumnText(5);
-      if ((location ? location->location_code : std::string()) != current) {
+      // A location can keep its code and move to another rack or zone.
+      const bool same = location ? location->location_code == select->ColumnText(5) &&
+                                       location->rack == select->ColumnText(6) && location->zone == select->ColumnText(7)
+                                 : select->ColumnText(5).empty();
+      if (!same) {
         moves.push_back({select->ColumnInt(0), select->ColumnInt(1), location});
       }
     }
@@ -1392,6 +1412,7 @@ absl::StatusOr<std::vector<Discrepancy>> InventoryStore::GetDiscrepancies(absl::
     if (!row.ok()) return row.status();
     if (!*row) break;
     const std::string code = counted->ColumnText(0);
+    if (!in_session_zone(code)) continue;  // no expectation was taken for it either
     Discrepancy& entry = by_code[code];
     entry.location_code = code;
     entry.counted = static_cast<uint64_t>(counted->ColumnInt(1));

@@ -410,6 +410,50 @@ TEST_F(InventoryStoreTest, ImportingALayoutLaterReassignsTheItemsOfOpenSessions)
   EXPECT_EQ(counts->counts[0].key, "A-01-1-0");
 }
 
+// A layout imported again that keeps a location's code but puts it in another rack and zone moves the items
+// there (until 2026-12-25 only a changed code moved them, and counts by rack or zone stayed on the old ones).
+TEST_F(InventoryStoreTest, ALocationThatKeepsItsCodeButChangesRackAndZoneMovesItsItems) {
+  ASSERT_TRUE(store_->ImportLayout(kWarehouse, TestLayout()).ok());
+  const std::string session = StartSession();
+  FrameBatch batch;
+  batch.upsert_items = {Item(1, Box(1.1, 5.0, 1.0), 0.9)};
+  ASSERT_TRUE(store_->ApplyFrameBatch(session, batch).ok());
+  WarehouseLayout moved = TestLayout();
+  for (LayoutLocation& location : moved.locations) {
+    if (location.rack == "A-01") {
+      location.rack = "C-01";
+      location.zone = "C";
+    }
+  }
+  moved.racks.push_back({"C-01", "C", moved.racks[0].footprint});
+  moved.racks.erase(moved.racks.begin());
+  ASSERT_TRUE(store_->ImportLayout(kWarehouse, moved).ok());
+  absl::StatusOr<CountResult> by_zone = store_->CountItems(session, GroupBy::kZone, "");
+  ASSERT_TRUE(by_zone.ok()) << by_zone.status();
+  ASSERT_EQ(by_zone->counts.size(), 1u);
+  EXPECT_EQ(by_zone->counts[0].key, "C");
+  absl::StatusOr<CountResult> in_rack = store_->CountItems(session, GroupBy::kNone, "rack=C-01");
+  ASSERT_TRUE(in_rack.ok()) << in_rack.status();
+  ASSERT_EQ(in_rack->counts.size(), 1u);
+  EXPECT_EQ(in_rack->counts[0].count, 1u);
+}
+
+// Counts are kept per rack, so a rack split over two zones is refused, and so is a location too long for the
+// layout's index (20 km exhausted the memory). Nothing is imported then.
+TEST_F(InventoryStoreTest, RefusesARackInTwoZonesAndALocationLongerThanAStorageBay) {
+  WarehouseLayout split = TestLayout();
+  split.locations[1].zone = "B";
+  absl::Status status = store_->ImportLayout(kWarehouse, split).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(status.message()), HasSubstr("rack 'A-01' is in zone 'A'"));
+  WarehouseLayout huge = TestLayout();
+  huge.locations[0].cuboid.size_m.x() = 2.0e4;
+  status = store_->ImportLayout(kWarehouse, huge).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(status.message()), HasSubstr("A-01-1-0"));
+  EXPECT_EQ(store_->GetLayout(kWarehouse)->locations.size(), 0u);
+}
+
 // Brute-force reference for CountItems over the test's own record of what is stored.
 struct Expected {
   std::string location, rack, zone;
@@ -522,6 +566,11 @@ TEST_F(InventoryStoreTest, MalformedFiltersAreInvalidArgumentsThatNameTheBadPart
       {"zone=A AND zone=B", "'zone' appears more than once"},
       {"min_confidence=1.5", "min_confidence=1.5"},
       {"min_confidence=high", "min_confidence=high"},
+      {"min_confidence=+0.5", "min_confidence=+0.5"},
+      {"min_confidence=0x0.8p0", "min_confidence=0x0.8p0"},
+      {"min_confidence=5e-1", "min_confidence=5e-1"},
+      {"min_confidence=0.5\t", "min_confidence=0.5"},
+      {"min_confidence=0.5.1", "min_confidence=0.5.1"},
       {"zone=A*B", "zone=A*B"},
       {"zone=A and rack=B", "zone=A and rack=B"},
       {"zone=", "zone needs a value"},
@@ -778,8 +827,19 @@ TEST_F(InventoryStoreTest, DiscrepanciesCompareCountsWithImportedOrGivenExpectat
   EXPECT_EQ((*discrepancies)[2].expected, 0u);
   EXPECT_EQ((*discrepancies)[2].counted, 1u);
 
+  // A session of zone A compares zone A only: the box counted in B is no discrepancy of it (until 2026-12-25
+  // it was reported with an expected count of 0).
+  ASSERT_TRUE(store_->EndSession(session).ok());
+  const std::string zone_a = StartSession("A");
+  ASSERT_TRUE(store_->ApplyFrameBatch(zone_a, batch).ok());
+  absl::StatusOr<std::vector<Discrepancy>> in_zone = store_->GetDiscrepancies(zone_a);
+  ASSERT_TRUE(in_zone.ok()) << in_zone.status();
+  ASSERT_EQ(in_zone->size(), 2u);
+  EXPECT_EQ((*in_zone)[0].location_code, "A-01-1-1");
+  EXPECT_EQ((*in_zone)[1].location_code, "A-02-1-0");
+
   absl::StatusOr<std::vector<Discrepancy>> given =
-      store_->GetDiscrepancies(session, "location_code,expected_count\nA-01-1-0,2\nA-01-1-1,1\nB-01-1-0,1\n");
+      store_->GetDiscrepancies(zone_a, "location_code,expected_count\nA-01-1-0,2\nA-01-1-1,1\nB-01-1-0,1\n");
   ASSERT_TRUE(given.ok()) << given.status();
   EXPECT_TRUE(given->empty());
   for (const char* bad : {"code,count\nA,1\n", "location_code,expected_count\nA-1,-2\n",

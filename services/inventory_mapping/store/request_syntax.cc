@@ -1,5 +1,6 @@
 #include "services/inventory_mapping/store/request_syntax.h"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -120,8 +121,11 @@ absl::StatusOr<ItemFilter> ParseItemFilter(absl::string_view filter) {
         return absl::InvalidArgumentError("filter key 'min_confidence' appears more than once");
       }
       double confidence = 0.0;
-      if (!absl::SimpleAtod(value, &confidence) || !std::isfinite(confidence) || confidence < 0.0 ||
-          confidence > 1.0 || absl::StrContains(value, ' ')) {
+      // Digits and one point only: SimpleAtod also takes white space, signs, exponents and hexadecimal.
+      const bool plain_decimal = !value.empty() && value.find_first_not_of("0123456789.") == absl::string_view::npos &&
+                                 std::count(value.begin(), value.end(), '.') <= 1;
+      if (!plain_decimal || !absl::SimpleAtod(value, &confidence) || !std::isfinite(confidence) || confidence < 0.0 ||
+          confidence > 1.0) {
         return absl::InvalidArgumentError(
             absl::StrCat("filter term '", term, "': min_confidence must be a number in [0, 1]"));
       }
