@@ -9,6 +9,9 @@ namespace rackscan::sensing {
 namespace {
 
 constexpr size_t kMaxVehicleIdLength = 63;
+// Poses farther than this from the map origin on some axis are malformed, metres: no map frame in use spans
+// more (UTM northings stay below 1e7 m). A localisation glitch of 5e8 m once crashed vehicle detection.
+constexpr double kMaxAbsPoseCoordinateM = 1e7;
 
 bool PositiveFinite(double value) { return std::isfinite(value) && value > 0; }
 
@@ -38,6 +41,12 @@ FrameVerdict ValidateFrame(const v1::Frame& frame, const FrameLimits& limits) {
   if (frame.has_pose()) {
     const absl::StatusOr<Rigid3> pose = FromProto(frame.pose().pose());
     if (!pose.ok()) return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_POSE, std::string(pose.status().message()));
+    if (pose->translation().cwiseAbs().maxCoeff() > kMaxAbsPoseCoordinateM) {
+      return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_POSE,
+                                  absl::StrCat("pose position (", pose->translation().x(), ", ", pose->translation().y(),
+                                               ", ", pose->translation().z(), ") m is farther than ",
+                                               kMaxAbsPoseCoordinateM, " m from the map origin on some axis"));
+    }
     if (!std::isfinite(frame.pose().position_sigma_m()) || frame.pose().position_sigma_m() < 0) {
       return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_POSE, "pose position_sigma_m must be finite and >= 0");
     }

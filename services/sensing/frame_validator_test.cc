@@ -69,6 +69,9 @@ TEST(FrameValidatorTest, RejectsBadPoseIdAndEmptyFrames) {
   v1::Frame frame = MakeTestFrame({});
   frame.mutable_pose()->mutable_pose()->mutable_rotation()->set_w(0);
   EXPECT_EQ(ValidateFrame(frame, FrameLimits()).rejection, v1::FRAME_REJECTION_MALFORMED_POSE);
+  frame = MakeTestFrame({});
+  frame.mutable_pose()->mutable_pose()->mutable_translation()->set_x(5e8);  // a localisation glitch
+  EXPECT_EQ(ValidateFrame(frame, FrameLimits()).rejection, v1::FRAME_REJECTION_MALFORMED_POSE);
 
   TestFrameSpec bad_id;
   bad_id.vehicle_id = "AGV 1";
