@@ -453,6 +453,12 @@ def needed_packages(binary):
         m = re.match(r"\s*(\S+) => (\S+)", line)
         if m:
             resolved[m.group(1)] = m.group(2)
+            continue
+        # The dynamic loader is listed by its path alone ("/lib64/ld-linux-x86-64.so.2 (0x...)"); a binary
+        # names it in DT_NEEDED when it uses the loader's own symbols (a thread's TLS, for one).
+        m = re.match(r"\s*(/\S+) \(0x", line)
+        if m:
+            resolved.setdefault(os.path.basename(m.group(1)), m.group(1))
     pkgs, unknown = set(), []
     for lib in needed:
         path = resolved.get(lib)
