@@ -337,7 +337,12 @@ grpc::Status NavigationService::Move(grpc::ServerContext*, const v1::MoveRequest
     switch (request->amount()) {
       case v1::MOVE_AMOUNT_LITTLE: spec.amount = MoveAmount::kLittle; break;
       case v1::MOVE_AMOUNT_LOT: spec.amount = MoveAmount::kLot; break;
-      default: spec.amount = MoveAmount::kNormal; break;
+      case v1::MOVE_AMOUNT_UNSPECIFIED:
+      case v1::MOVE_AMOUNT_NORMAL: spec.amount = MoveAmount::kNormal; break;
+      default:
+        return grpc::Status(grpc::INVALID_ARGUMENT,
+                            absl::StrCat("amount must be LITTLE, NORMAL or LOT (or unset); got ",
+                                         static_cast<int>(request->amount())));
     }
   }
   // A move is planned from the vehicle's pose: a vehicle navigation has not heard of has none.

@@ -166,6 +166,15 @@ TEST(NavigationIntegrationTest, MovesExploresAndStops) {
     move.set_direction(v1::MOVE_DIRECTION_FORWARD);
     v1::MoveResponse moved_nothing;
     EXPECT_EQ(stub->Move(&move_context, move, &moved_nothing).error_code(), grpc::NOT_FOUND);
+    grpc::ClientContext amount_context;
+    amount_context.set_deadline(In(5));
+    v1::MoveRequest odd_amount;
+    odd_amount.set_vehicle_id("agv-1");
+    odd_amount.set_direction(v1::MOVE_DIRECTION_FORWARD);
+    odd_amount.set_amount(static_cast<v1::MoveAmount>(99));
+    v1::MoveResponse not_planned;
+    EXPECT_EQ(stub->Move(&amount_context, odd_amount, &not_planned).error_code(), grpc::INVALID_ARGUMENT)
+        << "an amount outside the enum was driven as NORMAL";
     grpc::ClientContext status_context;
     status_context.set_deadline(In(5));
     v1::GetStatusRequest request;
