@@ -439,6 +439,16 @@ std::vector<std::string> IntentGrammar::NormalizeWords(absl::string_view text) {
       }
       continue;
     }
+    // Typed text only (the recogniser's words are the grammar's): "what's" and a zone given by its letter.
+    if (w == "whats") {
+      words.insert(words.end(), {"what", "is"});
+      continue;
+    }
+    if (w.size() == 1 && w[0] >= 'a' && w[0] <= 'f' && !words.empty() && words.back() == "zone") {
+      static constexpr const char* kZoneWords[] = {"alpha", "bravo", "charlie", "delta", "echo", "foxtrot"};
+      words.push_back(kZoneWords[w[0] - 'a']);
+      continue;
+    }
     words.push_back(w);
   }
   return words;

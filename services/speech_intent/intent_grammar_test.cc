@@ -62,6 +62,10 @@ TEST_F(IntentGrammarTest, StartCountWithAndWithoutZone) {
   EXPECT_EQ(Parse("Start counting in zone 3."), "START_COUNT {zone=3}");
   EXPECT_EQ(Parse("count the boxes in zone bravo"), "START_COUNT {zone=B}");
   EXPECT_EQ(Parse("count zone delta"), "START_COUNT {zone=D}");
+  EXPECT_EQ(Parse("count zone A"), "START_COUNT {zone=A}");
+  EXPECT_EQ(Parse("start counting in zone f"), "START_COUNT {zone=F}");
+  EXPECT_EQ(Parse("count zone g"), "NONE {}") << "zones run A to F";
+  EXPECT_EQ(Parse("what's the status"), "STATUS {}");
 }
 
 TEST_F(IntentGrammarTest, MoveWithAmounts) {
