@@ -69,6 +69,22 @@ void Endpointer::ProcessFrame(absl::Span<const int16_t> frame, std::vector<Utter
   floor_window_.emplace_back(frame_index_, energy);
   while (floor_window_.front().first <= frame_index_ - window_frames) floor_window_.pop_front();
   const bool speech = energy >= NoiseFloorDbfs() + options_.speech_margin_db && energy >= options_.min_speech_dbfs;
+  const size_t max_samples =
+      static_cast<size_t>(kRecognizerSampleRateHz) * static_cast<size_t>(options_.max_utterance_ms) / kMsPerS;
+  if (options_.mode == CaptureMode::kPushToTalk) {
+    // The button is the endpointer: all audio from the press to the release is the utterance.
+    if (!in_utterance_) {
+      in_utterance_ = true;
+      utterance_start_sample_ = frame_index_ * static_cast<int64_t>(frame_samples_);
+    }
+    utterance_.insert(utterance_.end(), frame.begin(), frame.end());
+    if (utterance_.size() >= max_samples) {
+      std::optional<Utterance> u = CloseUtterance();
+      if (u.has_value()) out->push_back(std::move(*u));
+    }
+    ++frame_index_;
+    return;
+  }
 
   const int onset_frames = MsToFrames(options_.onset_ms, options_.frame_ms);
   const size_t history_samples =
@@ -94,8 +110,7 @@ void Endpointer::ProcessFrame(absl::Span<const int16_t> frame, std::vector<Utter
     }
     const bool hangover_over = options_.mode == CaptureMode::kOpenMicrophone &&
                                frame_index_ - last_speech_frame_ >= MsToFrames(options_.hangover_ms, options_.frame_ms);
-    const bool too_long = utterance_.size() >= static_cast<size_t>(kRecognizerSampleRateHz) *
-                                                   static_cast<size_t>(options_.max_utterance_ms) / kMsPerS;
+    const bool too_long = utterance_.size() >= max_samples;
     if (hangover_over || too_long) {
       if (too_long) last_speech_frame_ = frame_index_;  // Keep everything up to the forced cut.
       std::optional<Utterance> u = CloseUtterance();
@@ -106,9 +121,15 @@ void Endpointer::ProcessFrame(absl::Span<const int16_t> frame, std::vector<Utter
 }
 
 std::optional<Utterance> Endpointer::CloseUtterance() {
-  const bool long_enough = speech_frames_ * options_.frame_ms >= options_.min_utterance_ms;
   std::optional<Utterance> result;
-  if (long_enough) {
+  if (options_.mode == CaptureMode::kPushToTalk && !utterance_.empty()) {
+    Utterance u;
+    u.audio.samples.assign(utterance_.begin(), utterance_.end());
+    u.start_s = static_cast<double>(utterance_start_sample_) / kRecognizerSampleRateHz;
+    u.end_s = u.start_s + u.audio.DurationS();
+    result = std::move(u);
+  } else if (options_.mode == CaptureMode::kOpenMicrophone &&
+             speech_frames_ * options_.frame_ms >= options_.min_utterance_ms) {
     const int64_t post_roll = static_cast<int64_t>(kRecognizerSampleRateHz) * options_.post_roll_ms / kMsPerS;
     const int64_t end_sample = (last_speech_frame_ + 1) * static_cast<int64_t>(frame_samples_) + post_roll;
     const size_t keep = static_cast<size_t>(
@@ -128,6 +149,14 @@ std::optional<Utterance> Endpointer::CloseUtterance() {
 }
 
 std::optional<Utterance> Endpointer::Flush() {
+  if (options_.mode == CaptureMode::kPushToTalk && !pending_.empty()) {
+    // The release's last partial frame belongs to the utterance too.
+    if (!in_utterance_) {
+      in_utterance_ = true;
+      utterance_start_sample_ = frame_index_ * static_cast<int64_t>(frame_samples_);
+    }
+    utterance_.insert(utterance_.end(), pending_.begin(), pending_.end());
+  }
   pending_.clear();
   if (!in_utterance_) {
     onset_run_ = 0;

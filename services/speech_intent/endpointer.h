@@ -6,9 +6,10 @@
 // The detector is energy based (not PocketSphinx's VAD, so that it can be tested on synthetic signals and
 // tuned on its own): the stream is cut into 10 ms frames, each frame's energy in dBFS is compared with a
 // noise floor (the minimum frame energy over the last `noise_window_s`), and a frame is speech when it is
-// `speech_margin_db` above that floor and above `min_speech_dbfs`. An utterance starts after `onset_ms` of
-// consecutive speech frames (with `pre_roll_ms` of audio kept before it) and, in open-microphone mode,
-// ends after `hangover_ms` of non-speech. In push-to-talk mode only the button release (Flush) ends it.
+// `speech_margin_db` above that floor and above `min_speech_dbfs`. In open-microphone mode an utterance
+// starts after `onset_ms` of consecutive speech frames (with `pre_roll_ms` of audio kept before it) and ends
+// after `hangover_ms` of non-speech. In push-to-talk mode the button is the endpointer: the utterance is all
+// the audio from the press to the release (Flush), and the energy test is not used.
 
 #include <cstdint>
 #include <deque>
@@ -22,8 +23,10 @@
 namespace rackscan::speech {
 
 enum class CaptureMode {
-  // The operator holds a button while speaking: everything from the first speech to the release is one
-  // utterance, pauses included.
+  // The operator holds a button while speaking: everything from the press to the release is one utterance,
+  // pauses and the silence around the words included (as a unary request's audio). Until 2026-12-25 the
+  // utterance began at the first frame the energy test took for speech and ended after the last, which in
+  // noise cut quiet word starts and ends and missed some commands altogether.
   kPushToTalk,
   // The microphone is always on: utterances are cut at pauses longer than the hangover.
   kOpenMicrophone,
@@ -64,8 +67,9 @@ class Endpointer {
   // microphone, or forced ends at max_utterance_ms in both modes).
   std::vector<Utterance> Push(absl::Span<const int16_t> chunk);
 
-  // End of stream or push-to-talk release: returns the utterance in progress, if it had at least
-  // min_utterance_ms of speech, and resets for the next stream (the noise floor is kept).
+  // End of stream or push-to-talk release: returns the utterance in progress (open microphone: if it had at
+  // least min_utterance_ms of speech; push-to-talk: if any audio came), and resets for the next stream (the
+  // noise floor is kept).
   std::optional<Utterance> Flush();
 
   // True while an utterance is open.

@@ -110,8 +110,24 @@ TEST(EndpointerTest, PushToTalkEndsOnlyAtRelease) {
   EXPECT_TRUE(ep.InSpeech());
   std::optional<Utterance> released = ep.Flush();
   ASSERT_TRUE(released.has_value());
-  EXPECT_NEAR(released->start_s, 0.3, 0.03);
-  EXPECT_NEAR(released->end_s, 2.3 + o.post_roll_ms / 1000.0, 0.03);  // Both bursts and the pause.
+  // The button is the endpointer: both bursts, the pause and the silence around them, to the last sample.
+  EXPECT_EQ(released->start_s, 0.0);
+  EXPECT_EQ(released->audio.samples, signal);
+}
+
+// A press in noise too loud for the energy test to find the words in still gives the recogniser all of it,
+// and a release in the middle of a 10 ms frame keeps that frame's samples.
+TEST(EndpointerTest, PushToTalkGivesEverythingPressedEvenWithoutSpeechFound) {
+  EndpointerOptions o;
+  o.mode = CaptureMode::kPushToTalk;
+  Endpointer ep(o);
+  const std::vector<int16_t> signal = SignalBuilder().Silence(0.7).Build();
+  const std::vector<int16_t> pressed(signal.begin(), signal.begin() + 11205);  // 700.3 ms
+  EXPECT_TRUE(RunInChunks(ep, pressed, 1600, /*flush=*/false).empty());
+  std::optional<Utterance> released = ep.Flush();
+  ASSERT_TRUE(released.has_value());
+  EXPECT_EQ(released->audio.samples, pressed);
+  EXPECT_FALSE(ep.Flush().has_value()) << "a release without a press gives nothing";
 }
 
 TEST(EndpointerTest, IgnoresSilenceAndClicksShorterThanMinUtterance) {

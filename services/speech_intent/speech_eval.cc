@@ -1,19 +1,25 @@
 // rackscan-eval speech --manifest FILE.tsv [--json] [--wake-phrase "hey forklift"] [--min-confidence 0.5]
 //     [--stop-min-confidence 0.3] [--model-dir DIR] [--adapted-model DIR|none] [--phone-loop-lw 0.5]
-//     [--top-n-gaussians 2] [--no-baseline] [--scores FILE.tsv]
+//     [--top-n-gaussians 2] [--no-baseline] [--scores FILE.tsv] [--stream]
 //
 // Scores the speech-command recognizer (adapted model, phone-loop rejection) and the plain-grammar PocketSphinx
 // baseline (the model as installed, no rejection) on a
 // manifest written by services/speech_intent/testdata/make_testset.sh. Prints intent_accuracy,
 // slot_accuracy, false_accept_rate and real_time_factor for both; with --json the last stdout line is one JSON
 // object. --scores writes one line per utterance (path, expected, got, confidence, hypothesis) for tuning.
+// --stream feeds each file, in 100 ms chunks, through the CommandListener that StreamRecognize runs (the
+// endpointer in front of the recognizer; push-to-talk, or open microphone with --wake-phrase) instead of
+// recognising the file whole; a file scores its first utterance heard as a command, else NONE.
 
+#include <algorithm>
 #include <fstream>
 #include <iostream>
 #include <limits>
 #include <memory>
+#include <optional>
 
 #include "nlohmann/json.hpp"
+#include "services/speech_intent/command_listener.h"
 #include "services/speech_intent/intent_grammar.h"
 #include "services/speech_intent/manifest_evaluation.h"
 #include "services/speech_intent/speech_recognizer.h"
@@ -21,6 +27,67 @@
 
 namespace rackscan::speech {
 namespace {
+
+constexpr size_t kStreamChunkSamples = 1600;  // 100 ms at 16 kHz, as a microphone client sends them.
+
+// A recognizer lent to a CommandListener that must not own it.
+class BorrowedRecognizer final : public SpeechRecognizer {
+ public:
+  explicit BorrowedRecognizer(SpeechRecognizer* recognizer) : recognizer_(recognizer) {}
+  absl::StatusOr<RecognitionResult> Recognize(const Audio16k& utterance) override {
+    return recognizer_->Recognize(utterance);
+  }
+  const std::string& Jsgf() const override { return recognizer_->Jsgf(); }
+
+ private:
+  SpeechRecognizer* recognizer_;
+};
+
+// Recognises a file the way the streaming RPC would: chunks through a fresh CommandListener. The result is the
+// first utterance heard as a command, else the last utterance's, else "no utterance endpointed"; its times
+// and the audio length are those of all utterances and of the whole file.
+class StreamedRecognizer final : public SpeechRecognizer {
+ public:
+  StreamedRecognizer(std::unique_ptr<SpeechRecognizer> recognizer, const EndpointerOptions& endpointer)
+      : recognizer_(std::move(recognizer)), endpointer_(endpointer) {}
+  absl::StatusOr<RecognitionResult> Recognize(const Audio16k& file) override {
+    absl::StatusOr<std::unique_ptr<CommandListener>> listener =
+        CommandListener::Create(endpointer_, std::make_unique<BorrowedRecognizer>(recognizer_.get()));
+    if (!listener.ok()) return listener.status();
+    std::vector<RecognitionResult> heard;
+    for (size_t i = 0; i < file.samples.size(); i += kStreamChunkSamples) {
+      const size_t n = std::min(kStreamChunkSamples, file.samples.size() - i);
+      absl::StatusOr<std::vector<StreamRecognition>> results =
+          (*listener)->Push(absl::Span<const int16_t>(file.samples.data() + i, n));
+      if (!results.ok()) return results.status();
+      for (StreamRecognition& r : *results) heard.push_back(std::move(r.result));
+    }
+    absl::StatusOr<std::optional<StreamRecognition>> last = (*listener)->Finish();
+    if (!last.ok()) return last.status();
+    if (last->has_value()) heard.push_back(std::move((*last)->result));
+    RecognitionResult chosen;
+    chosen.rejection_reason = "no utterance endpointed";
+    for (const RecognitionResult& r : heard) {
+      if (r.intent.type != IntentType::kNone) {
+        chosen = r;
+        break;
+      }
+      chosen = r;
+    }
+    chosen.audio_s = file.DurationS();
+    chosen.processing_s = chosen.processing_cpu_s = 0.0;
+    for (const RecognitionResult& r : heard) {
+      chosen.processing_s += r.processing_s;
+      chosen.processing_cpu_s += r.processing_cpu_s;
+    }
+    return chosen;
+  }
+  const std::string& Jsgf() const override { return recognizer_->Jsgf(); }
+
+ private:
+  std::unique_ptr<SpeechRecognizer> recognizer_;
+  EndpointerOptions endpointer_;
+};
 
 constexpr int kMaxErrorsListed = 20;
 
@@ -54,6 +121,7 @@ int RunSpeechEval(const eval::EvalArgs& args) {
   const bool json = args.GetBool("json");
   const bool no_baseline = args.GetBool("no-baseline");
   const std::string scores_path = args.GetString("scores", "");
+  const bool stream = args.GetBool("stream");
   RecognizerOptions options;
   options.model_dir = args.GetString("model-dir", options.model_dir);
   options.adapted_model_dir = args.GetString("adapted-model", options.adapted_model_dir);
@@ -110,8 +178,13 @@ int RunSpeechEval(const eval::EvalArgs& args) {
                  std::vector<ManifestOutcome>* outcomes) -> absl::StatusOr<ManifestScore> {
     absl::StatusOr<std::unique_ptr<SpeechRecognizer>> recognizer = CreatePocketSphinxRecognizer(o, shared_grammar);
     if (!recognizer.ok()) return recognizer.status();
-    std::cerr << "speech eval: " << label << " on " << entries->size() << " utterances\n";
-    return ScoreManifest(*entries, **recognizer, outcomes);
+    std::cerr << "speech eval: " << label << " on " << entries->size() << " utterances"
+              << (stream ? " (streamed)" : "") << "\n";
+    if (!stream) return ScoreManifest(*entries, **recognizer, outcomes);
+    EndpointerOptions endpointer;
+    endpointer.mode = o.wake_phrase.empty() ? CaptureMode::kPushToTalk : CaptureMode::kOpenMicrophone;
+    StreamedRecognizer streamed(std::move(*recognizer), endpointer);
+    return ScoreManifest(*entries, streamed, outcomes);
   };
 
   std::vector<ManifestOutcome> outcomes;
@@ -140,6 +213,8 @@ int RunSpeechEval(const eval::EvalArgs& args) {
   report["adapted_model_dir"] = options.adapted_model_dir.empty() ? kNoAdaptedModel : options.adapted_model_dir;
   report["phone_loop_language_weight"] = options.phone_loop_language_weight;
   report["top_n_gaussians"] = options.top_n_gaussians;
+  report["input"] = stream ? (options.wake_phrase.empty() ? "stream_push_to_talk" : "stream_open_microphone")
+                           : "whole_file";
   if (!no_baseline) {
     RecognizerOptions baseline = options;
     baseline.rejection = RejectionMethod::kNone;
