@@ -401,6 +401,9 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
       input.vehicle_from_camera = frame.base_from_camera;
       std::vector<detection::Detection> truth_boxes;
       std::vector<int32_t> truth_box_ids;  // parallel to truth_boxes
+      // Boxes in view but less than kVisibleForRecall visible: a detection of one is no false positive of
+      // the detector alone, nor is missing it a miss (until 2026-12-25 such detections were false positives).
+      std::vector<detection::Detection> partly_visible_boxes;
       std::vector<detection::TruthBox> oracle_input;
       for (const sim::VisibleBox& visible : frame.truth.visible_boxes) {
         const detection::Detection box{visible.x_min, visible.y_min, visible.x_max, visible.y_max, 1.0f, 0};
@@ -409,6 +412,8 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
           seen_boxes.insert(visible.box_id);
           truth_boxes.push_back(box);
           truth_box_ids.push_back(visible.box_id);
+        } else {
+          partly_visible_boxes.push_back(box);
         }
       }
       const auto detect_start = std::chrono::steady_clock::now();
@@ -461,7 +466,7 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
           }
         }
       }
-      const detection::MatchResult match = detection::MatchDetections(result->detections, truth_boxes, {}, kDetectorIou);
+      const detection::MatchResult match = detection::MatchDetections(result->detections, truth_boxes, partly_visible_boxes, kDetectorIou);
       alone.true_positives += match.true_positives;
       alone.false_positives += match.false_positives;
       alone.false_negatives += match.false_negatives;

@@ -180,7 +180,9 @@ int RunExploreEval(const eval::EvalArgs& args) {
                         {"face_segments", result->face_segments}});
   }
   int reached_90 = 0;
+  int reached_95 = 0;
   for (const auto& v : t90) reached_90 += v ? 1 : 0;
+  for (const auto& v : t95) reached_95 += v ? 1 : 0;
   nlohmann::json out = {{"seed", *seed},
                         {"world", world},
                         {"seeds", *seeds},
@@ -193,6 +195,7 @@ int RunExploreEval(const eval::EvalArgs& args) {
                         {"time_to_90_s", *seeds == 1 ? OptionalSeconds(t90[0]) : MeanOfReached(t90)},
                         {"time_to_95_s", *seeds == 1 ? OptionalSeconds(t95[0]) : MeanOfReached(t95)},
                         {"runs_reaching_90", reached_90},
+                        {"runs_reaching_95", reached_95},
                         {"collisions", collisions},
                         {"uncertain_resolved", resolved},
                         {"uncertain_total", uncertain_total},
