@@ -8,6 +8,7 @@
 // that must be rejected; slots `name=value;...` (empty or "-" for none). Relative WAV paths are relative to
 // the manifest's folder. Blank lines and lines starting with '#' are skipped.
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -37,16 +38,20 @@ struct ManifestScore {
   double audio_s = 0.0;
   double processing_s = 0.0;      // Wall clock.
   double processing_cpu_s = 0.0;  // CPU time of the recognising thread.
-  // Share of command lines with the right intent (0 when there are none).
-  double IntentAccuracy() const { return commands > 0 ? static_cast<double>(intents_correct) / commands : 0.0; }
-  double SlotAccuracy() const { return commands > 0 ? static_cast<double>(slots_correct) / commands : 0.0; }
-  double FalseAcceptRate() const {
-    return rejections_expected > 0 ? static_cast<double>(false_accepts) / rejections_expected : 0.0;
-  }
+  // Share of command lines with the right intent; empty when the manifest has no command line (and the false
+  // accept rate when it has no NONE line): a rate over nothing is no score.
+  std::optional<double> IntentAccuracy() const { return Share(intents_correct, commands); }
+  std::optional<double> SlotAccuracy() const { return Share(slots_correct, commands); }
+  std::optional<double> FalseAcceptRate() const { return Share(false_accepts, rejections_expected); }
   // Wall-clock processing time over audio time.
   double RealTimeFactor() const { return audio_s > 0.0 ? processing_s / audio_s : 0.0; }
   // CPU time over audio time: the real-time factor on an otherwise idle core.
   double CpuRealTimeFactor() const { return audio_s > 0.0 ? processing_cpu_s / audio_s : 0.0; }
+
+ private:
+  static std::optional<double> Share(int part, int whole) {
+    return whole > 0 ? std::optional<double>(static_cast<double>(part) / whole) : std::nullopt;
+  }
 };
 
 // One line's outcome, for error listings.

@@ -23,6 +23,7 @@
 #include "services/speech_intent/intent_grammar.h"
 #include "services/speech_intent/manifest_evaluation.h"
 #include "services/speech_intent/speech_recognizer.h"
+#include "tests/eval/eval_json.h"
 #include "tests/eval/eval_registry.h"
 
 namespace rackscan::speech {
@@ -95,9 +96,9 @@ nlohmann::json ScoreJson(const ManifestScore& s) {
   return {{"utterances", s.utterances},
           {"commands", s.commands},
           {"rejections_expected", s.rejections_expected},
-          {"intent_accuracy", s.IntentAccuracy()},
-          {"slot_accuracy", s.SlotAccuracy()},
-          {"false_accept_rate", s.FalseAcceptRate()},
+          {"intent_accuracy", eval::OrNull(s.IntentAccuracy())},
+          {"slot_accuracy", eval::OrNull(s.SlotAccuracy())},
+          {"false_accept_rate", eval::OrNull(s.FalseAcceptRate())},
           {"false_accepts", s.false_accepts},
           {"real_time_factor", s.RealTimeFactor()},
           {"cpu_real_time_factor", s.CpuRealTimeFactor()},

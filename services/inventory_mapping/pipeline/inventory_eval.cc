@@ -57,10 +57,19 @@
 #include "services/inventory_mapping/scoring/map_scoring.h"
 #include "services/navigation/sim_exploration.h"
 #include "services/simulator/simulator.h"
+#include "tests/eval/eval_json.h"
 #include "tests/eval/eval_registry.h"
 
 namespace rackscan::inventory {
 namespace {
+
+using eval::OrNull;
+using eval::Ratio;
+
+// A table cell: the number, or "-" for null.
+std::string Cell(const nlohmann::json& value) {
+  return value.is_null() ? std::string("-") : absl::StrCat(value.get<double>());
+}
 
 constexpr double kDetectorIou = 0.5;
 constexpr double kVisibleForRecall = 0.3;
@@ -554,13 +563,13 @@ EvalFigures RunInventoryEval(const EvalConfig& config) {
       {"true_positives", score.true_positives},
       {"false_positives", score.false_positives},
       {"double_counts", score.double_counts},
-      {"precision", score.Precision()},
-      {"recall", seen_boxes.empty() ? 0.0 : static_cast<double>(seen_and_counted) / seen_boxes.size()},
+      {"precision", OrNull(score.Precision())},
+      {"recall", Ratio(seen_and_counted, seen_boxes.size())},
       {"uncertain_true", score.uncertain_true},
       {"uncertain_false", score.uncertain_false},
-      {"detector_alone_precision", alone.Precision()},
-      {"detector_alone_recall", alone.Recall()},
-      {"mean_position_error_m", score.MeanPositionErrorM()},
+      {"detector_alone_precision", Ratio(alone.true_positives, alone.true_positives + alone.false_positives)},
+      {"detector_alone_recall", Ratio(alone.true_positives, alone.true_positives + alone.false_negatives)},
+      {"mean_position_error_m", OrNull(score.MeanPositionErrorM())},
       {"ms_per_frame_map", map_ms_total / frames},
       {"ms_per_frame_detector", detector_ms_total / frames},
       {"wall_seconds", wall_s},
@@ -684,16 +693,16 @@ int RunTable1(const eval::EvalArgs& args) {
       return 1;
     }
     if (first) {
-      markdown += absl::StrCat("| Detector alone | ", figures.json["detector_alone_precision"].get<double>(), " | ",
-                               figures.json["detector_alone_recall"].get<double>(), " | - |\n");
+      markdown += absl::StrCat("| Detector alone | ", Cell(figures.json["detector_alone_precision"]), " | ",
+                               Cell(figures.json["detector_alone_recall"]), " | - |\n");
       table.push_back({{"row", "detector_alone"},
                        {"precision", figures.json["detector_alone_precision"]},
                        {"recall", figures.json["detector_alone_recall"]}});
       first = false;
     }
     const std::string name = absl::StrCat("Tt=", row.tt, ", Td=", row.td, ", Tp=", row.tp[0] == 'h' ? "H" : "L");
-    markdown += absl::StrCat("| ", name, " | ", figures.json["precision"].get<double>(), " | ",
-                             figures.json["recall"].get<double>(), " | ", figures.json["uncertain_true"].get<int>(),
+    markdown += absl::StrCat("| ", name, " | ", Cell(figures.json["precision"]), " | ",
+                             Cell(figures.json["recall"]), " | ", figures.json["uncertain_true"].get<int>(),
                              "/", figures.json["uncertain_false"].get<int>(), " |\n");
     nlohmann::json entry = figures.json;
     entry["row"] = name;

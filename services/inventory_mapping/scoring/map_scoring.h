@@ -14,6 +14,7 @@
 // would be true positives if counted).
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "common/geometry.h"
@@ -37,8 +38,13 @@ struct MapScore {
   std::vector<int> truth_of_counted;
   std::vector<int> claimed_truth_of_double_count;
 
-  double Precision() const { return counted > 0 ? static_cast<double>(true_positives) / counted : 0.0; }
-  double MeanPositionErrorM() const { return true_positives > 0 ? position_error_sum_m / true_positives : 0.0; }
+  // Undefined (empty) for an empty map and without true positives: neither is a score of 0.
+  std::optional<double> Precision() const {
+    return counted > 0 ? std::optional<double>(static_cast<double>(true_positives) / counted) : std::nullopt;
+  }
+  std::optional<double> MeanPositionErrorM() const {
+    return true_positives > 0 ? std::optional<double>(position_error_sum_m / true_positives) : std::nullopt;
+  }
 };
 
 // `truth` in the world frame, z at the box centre. Deterministic: the same input gives the same matching.

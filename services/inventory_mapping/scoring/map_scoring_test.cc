@@ -26,8 +26,8 @@ TEST(MapScoringTest, MatchesOneToOneAndCallsTheFartherDuplicateADoubleCount) {
   EXPECT_EQ(score.double_counts, 1);  // the box 0.1 m off, beside the one 0.05 m off; (9, 9) is far from all
   EXPECT_EQ(score.uncertain_true, 1);
   EXPECT_EQ(score.uncertain_false, 1);  // on a box already counted
-  EXPECT_DOUBLE_EQ(score.Precision(), 0.5);
-  EXPECT_NEAR(score.MeanPositionErrorM(), (0.05 + 0.2) / 2, 1e-9);
+  EXPECT_DOUBLE_EQ(score.Precision().value(), 0.5);
+  EXPECT_NEAR(score.MeanPositionErrorM().value(), (0.05 + 0.2) / 2, 1e-9);
   EXPECT_EQ(score.matched, (std::vector<bool>{true, true, false}));
   EXPECT_EQ(score.truth_of_counted, (std::vector<int>{-1, 0, 1, -1}));
   EXPECT_EQ(score.claimed_truth_of_double_count, (std::vector<int>{0, -1, -1, -1}));
@@ -41,7 +41,7 @@ TEST(MapScoringTest, TheMatchingWithTheMostPairsWinsOverOneThatStartsFromTheMost
   EXPECT_EQ(score.true_positives, 2);
   EXPECT_EQ(score.double_counts, 0);
   EXPECT_EQ(score.truth_of_counted, (std::vector<int>{1, 0}));
-  EXPECT_NEAR(score.MeanPositionErrorM(), (0.25 + 0.1) / 2, 1e-9);
+  EXPECT_NEAR(score.MeanPositionErrorM().value(), (0.25 + 0.1) / 2, 1e-9);
 }
 
 // Among matchings with as many pairs, the one with the least summed distance: the confident box 0.22 m from
@@ -60,13 +60,15 @@ TEST(MapScoringTest, BoxesAtOtherHeightsOrBeyondTheRadiusDoNotMatch) {
   EXPECT_EQ(score.false_positives, 2);
   EXPECT_EQ(score.double_counts, 0);
   EXPECT_EQ(score.Precision(), 0.0);
+  EXPECT_FALSE(score.MeanPositionErrorM().has_value()) << "no true positive, no position error";
 }
 
-TEST(MapScoringTest, AnEmptyMapScoresZero) {
+// An empty map has no precision and no position error, rather than a perfect or a zero one.
+TEST(MapScoringTest, AnEmptyMapHasNoPrecision) {
   const MapScore score = ScoreMap({}, {}, {Box(0, 0, 0.5)});
   EXPECT_EQ(score.counted, 0);
-  EXPECT_EQ(score.Precision(), 0.0);
-  EXPECT_EQ(score.MeanPositionErrorM(), 0.0);
+  EXPECT_FALSE(score.Precision().has_value());
+  EXPECT_FALSE(score.MeanPositionErrorM().has_value());
 }
 
 }  // namespace

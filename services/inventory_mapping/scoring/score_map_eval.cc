@@ -22,6 +22,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "services/inventory_mapping/scoring/map_scoring.h"
+#include "tests/eval/eval_json.h"
 #include "tests/eval/eval_registry.h"
 
 namespace rackscan::scoring {
@@ -168,12 +169,12 @@ int RunScoreMap(const eval::EvalArgs& args) {
       {"true_positives", score.true_positives},
       {"false_positives", score.false_positives},
       {"double_counts", score.double_counts},
-      {"precision", score.Precision()},
-      {"recall", truth_boxes == 0 ? 0.0 : static_cast<double>(score.true_positives) / truth_boxes},
+      {"precision", eval::OrNull(score.Precision())},
+      {"recall", eval::Ratio(score.true_positives, truth_boxes)},
       {"uncertain_areas", inventory->uncertain.size()},
       {"uncertain_true", score.uncertain_true},
       {"uncertain_false", score.uncertain_false},
-      {"mean_position_error_m", score.MeanPositionErrorM()},
+      {"mean_position_error_m", eval::OrNull(score.MeanPositionErrorM())},
       {"per_rack", per_rack},
   };
   std::cout << (json ? result.dump() : result.dump(2)) << "\n";
