@@ -29,6 +29,7 @@
 #include "services/simulator/simulator.h"
 #include "services/vehicle_detection/options.h"
 #include "services/vehicle_detection/vehicle_detector.h"
+#include "tests/eval/eval_json.h"
 #include "tests/eval/eval_registry.h"
 
 namespace rackscan::vehicle_detection {
@@ -255,9 +256,13 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   nlohmann::json false_positive_details = nlohmann::json::array();
   nlohmann::json miss_details = nlohmann::json::array();
   nlohmann::json true_positive_details = nlohmann::json::array();
+  // The simulator gives agv-1 a lidar frame every step; steps without one beyond this mean it gives none.
+  constexpr int kMaxStepsWithoutAScan = 100;
+  int steps_without_a_scan = 0;
   while (processed < *scans) {
     absl::StatusOr<std::vector<sim::SensorFrame>> frames = (*simulator)->Step(kScanPeriodS);
     if (!frames.ok()) return Fail(frames.status());
+    const int processed_before = processed;
     for (const sim::SensorFrame& frame : *frames) {
       if (frame.vehicle_id != kAgvId || !frame.has_lidar || processed >= *scans) continue;
       const auto start = std::chrono::steady_clock::now();
@@ -397,12 +402,14 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
         }
       }
     }
+    steps_without_a_scan = processed > processed_before ? 0 : steps_without_a_scan + 1;
+    if (steps_without_a_scan > kMaxStepsWithoutAScan) {
+      return Fail(absl::InternalError(absl::StrCat("the simulator gave ", kAgvId, " no lidar scan in ",
+                                                   kMaxStepsWithoutAScan, " steps (", processed, " scans so far)")));
+    }
   }
 
-  auto ratio = [](double numerator, double denominator) -> nlohmann::json {
-    if (denominator <= 0) return nullptr;
-    return numerator / denominator;
-  };
+  const auto ratio = eval::Ratio;
   auto rms = [](double sum_sq, int count) -> nlohmann::json {
     if (count <= 0) return nullptr;
     return std::sqrt(sum_sq / count);
