@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
 #include "nlohmann/json.hpp"
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
