@@ -25,6 +25,11 @@ set(RACKSCAN_WARNINGS -Wall -Wextra -Werror)
 
 # Where the tests find the public test data (read in place, never copied into the repo).
 set(RACKSCAN_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Public test data")
+if(NOT EXISTS "${RACKSCAN_SHARED_DATA_DIR}")
+  message(WARNING "RACKSCAN_SHARED_DATA_DIR (${RACKSCAN_SHARED_DATA_DIR}) does not exist: the tests that read the "
+                  "public test data (KITTI labels, the YOLO model, tracking references) will fail; set it to the "
+                  "folder that holds them")
+endif()
 
 enable_testing()
 # Dependencies, all from Debian 12 (deploy/install_deps.sh). PCL and Torch are found here but linked only by

@@ -19,6 +19,7 @@ services:
     image: rackscan-sensing:latest
     ports: ["127.0.0.1:50051:50051", "127.0.0.1:9151:9151"]
     read_only: true
+    tmpfs: [/tmp]
     cap_drop: [ALL]
     security_opt: ["no-new-privileges:true"]
     stop_grace_period: 10s
@@ -32,6 +33,7 @@ services:
     image: rackscan-vehicle-detection:latest
     ports: ["127.0.0.1:50052:50052", "127.0.0.1:9152:9152"]
     read_only: true
+    tmpfs: [/tmp]
     cap_drop: [ALL]
     security_opt: ["no-new-privileges:true"]
     stop_grace_period: 10s
@@ -47,6 +49,7 @@ services:
     image: rackscan-inventory-mapping:latest
     ports: ["127.0.0.1:50053:50053", "127.0.0.1:9153:9153"]
     read_only: true
+    tmpfs: [/tmp]
     cap_drop: [ALL]
     security_opt: ["no-new-privileges:true"]
     stop_grace_period: 15s
@@ -82,6 +85,7 @@ services:
     image: rackscan-speech-intent:latest
     ports: ["127.0.0.1:50055:50055", "127.0.0.1:9155:9155"]
     read_only: true
+    tmpfs: [/tmp]
     cap_drop: [ALL]
     security_opt: ["no-new-privileges:true"]
     stop_grace_period: 10s
@@ -98,6 +102,7 @@ services:
     image: rackscan-sim:latest
     command: ["--warehouse", "medium", "--vehicles", "1", "--seed", "1"]
     read_only: true
+    tmpfs: [/tmp]
     cap_drop: [ALL]
     security_opt: ["no-new-privileges:true"]
     stop_grace_period: 10s

@@ -21,7 +21,8 @@ agvs="${DEMO_AGVS:-1}"
 seed="${DEMO_SEED:-7}"
 run="$out/run"
 mkdir -p "$out" "$run"
-rm -f "$out/inventory.db" "$out/inventory.db-wal" "$out/inventory.db-shm" "$run"/*.ports
+rm -f "$out/inventory.db" "$out/inventory.db-wal" "$out/inventory.db-shm" "$run"/*.ports "$run/layout.json" \
+  "$run/truth.json"
 
 for binary in rackscan-sensing rackscan-sim rackscan-inventory-mapping rackscan-vehicle-detection \
               rackscan-navigation rackscan-speech-intent rackscan-wms rackscan-operator rackscan-eval rackscan-probe; do
@@ -29,9 +30,21 @@ for binary in rackscan-sensing rackscan-sim rackscan-inventory-mapping rackscan-
 done
 
 pids=()
-stop_all() {
+stop_all() {  # SIGTERM to each, newest first; one still running 15 s later gets SIGKILL
   for (( i=${#pids[@]}-1; i>=0; i-- )); do kill -TERM "${pids[i]}" 2>/dev/null || true; done
-  for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+  for _ in $(seq 1 150); do
+    alive=0
+    for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
+    [ "$alive" -eq 0 ] && break
+    sleep 0.1
+  done
+  for pid in "${pids[@]}"; do
+    if kill -0 "$pid" 2>/dev/null; then
+      echo "demo: process $pid did not stop on SIGTERM within 15 s; killing it" >&2
+      kill -KILL "$pid" 2>/dev/null || true
+    fi
+    wait "$pid" 2>/dev/null || true
+  done
 }
 trap stop_all EXIT
 
@@ -63,6 +76,7 @@ navigation=$(address_of "$run/navigation.ports")
   --warehouse "$warehouse" --layout_out "$run/layout.json" --truth_out "$run/truth.json" > "$run/sim.log" 2>&1 &
 pids+=($!)
 for _ in $(seq 1 300); do [ -s "$run/layout.json" ] && break; sleep 0.1; done
+[ -s "$run/layout.json" ] || { echo "demo: the simulator wrote no $run/layout.json in 30 s; see $run/sim.log" >&2; exit 1; }
 
 cat > "$run/inventory.pbtxt" <<CONFIG
 server { listen_address: "127.0.0.1:0" ports_file: "$run/inventory.ports" }

@@ -51,4 +51,6 @@ fi
 deploy_dir="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 if [ "${RACKSCAN_SKIP_NPM:-0}" != 1 ] && command -v npm >/dev/null 2>&1 && [ ! -x "$deploy_dir/node_modules/.bin/buf" ]; then
   (cd "$deploy_dir" && npm ci --no-audit --no-fund --loglevel=error) || echo "install_deps: npm ci failed; proto lint disabled"
+elif [ "${RACKSCAN_SKIP_NPM:-0}" != 1 ] && ! command -v npm >/dev/null 2>&1; then
+  echo "install_deps: no npm on this machine; buf is not installed and the proto lint test is not registered"
 fi

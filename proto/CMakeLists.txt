@@ -76,4 +76,7 @@ find_program(BUF_PROGRAM buf HINTS ${CMAKE_SOURCE_DIR}/deploy/node_modules/.bin)
 if(BUF_PROGRAM)
   add_test(NAME proto_buf_lint COMMAND ${BUF_PROGRAM} lint WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(proto_buf_lint PROPERTIES LABELS unit)
+else()
+  message(WARNING "buf was not found (deploy/install_deps.sh installs it with npm, which this machine lacks): "
+                  "the proto_buf_lint test is not registered and the contracts are not linted")
 endif()

@@ -5,7 +5,7 @@
 #
 # Targets: sensing, vehicle-detection, inventory-mapping, navigation, speech-intent, sim.
 # Runtime package lists: the Debian packages that own each binary's direct DT_NEEDED libraries, derived with
-# deploy/docker/derive_runtime_packages.sh from the binaries built by the build stage (see deploy/README.md);
+# `tests/deploy/check_deploy.py runtime-libs` (ctest deploy_runtime-libs) from the binaries of the build stage;
 # apt pulls their own dependencies. libc6 and libgcc-s1 are already in debian:12-slim. Every runtime stage
 # re-checks with ldd that no library is missing, so a stale list fails the image build instead of the container.
 
@@ -54,8 +54,7 @@ ENTRYPOINT ["rackscan-sensing", "--config", "/etc/rackscan/sensing.pbtxt", "--li
 FROM runtime-base AS vehicle-detection
 RUN apt-get update -q \
  && apt-get install -y -q --no-install-recommends libabsl20220623 libgrpc++1.51 libgrpc29 libprotobuf32 \
-      libspdlog1.10 libfmt9 libcpp-httplib0.11 libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 \
-      libpcl-common1.13 libpcl-filters1.13 libpcl-segmentation1.13 \
+      libspdlog1.10 libfmt9 libcpp-httplib0.11 \
  && rm -rf /var/lib/apt/lists/*
 COPY --from=build /src/build/bin/rackscan-vehicle-detection /usr/local/bin/rackscan-vehicle-detection
 COPY --from=build /src/deploy/config/vehicle_detection.pbtxt /etc/rackscan/vehicle_detection.pbtxt

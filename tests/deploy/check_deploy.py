@@ -185,6 +185,10 @@ def check_compose(root, c):
                 c.check(dep in services, f"compose {name} depends on unknown service {dep}")
                 c.check((spec or {}).get("condition") == "service_healthy",
                         f"compose {name} -> {dep} is not condition: service_healthy")
+        # A read-only root needs a writable /tmp: the speech recognizer writes its dictionary there, SQLite its
+        # temporary files. Without it speech-intent reported SERVING and failed every audio request.
+        if svc.get("read_only"):
+            c.check("/tmp" in (svc.get("tmpfs") or []), f"compose service {name} is read_only without tmpfs: [/tmp]")
         build = svc.get("build") or {}
         c.check(build.get("target") == name, f"compose {name} builds target {build.get('target')}, expected {name}")
         c.check(os.path.isfile(os.path.join(root, "deploy", build.get("context", "."), build.get("dockerfile", ""))),

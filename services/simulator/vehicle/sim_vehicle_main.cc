@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -147,10 +148,18 @@ int Run() {
                                    std::pair{absl::GetFlag(FLAGS_truth_out),
                                              GroundTruthToJson((*simulator)->warehouse())}}) {
     if (path.empty()) continue;
-    std::ofstream file(path);
-    file << json.dump(1) << "\n";
-    if (!file) {
-      std::cerr << "rackscan-sim: cannot write '" << path << "'\n";
+    // Written beside and renamed into place, so a reader waiting for the file never sees half of it.
+    const std::string partial = path + ".partial";
+    {
+      std::ofstream file(partial);
+      file << json.dump(1) << "\n";
+      if (!file) {
+        std::cerr << "rackscan-sim: cannot write '" << partial << "'\n";
+        return 1;
+      }
+    }
+    if (std::rename(partial.c_str(), path.c_str()) != 0) {
+      std::cerr << "rackscan-sim: cannot rename '" << partial << "' to '" << path << "'\n";
       return 1;
     }
   }
