@@ -112,6 +112,9 @@ absl::Status ServerBootstrap::Start() {
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   builder.AddListeningPort(options_.listen_address(), grpc::InsecureServerCredentials(), &grpc_port_);
+  // gRPC sets SO_REUSEPORT on Linux by default: a second instance would bind the same port and the kernel
+  // would share the clients between the two (two sensing hubs, each with part of the fleet).
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.SetMaxReceiveMessageSize(options_.max_message_bytes());
   builder.SetMaxSendMessageSize(options_.max_message_bytes());
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, static_cast<int>(options_.keepalive_time_s() * 1000));

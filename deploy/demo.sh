@@ -119,7 +119,7 @@ say() {  # $1 = words, $2 = the intent expected; speaks through espeak-ng, types
     fi
     echo "demo: the spoken '$1' was not recognised as $2; typing it instead"
   fi
-  "${operator[@]}" say --text "$1"
+  "${operator[@]}" say --text "$1" || echo "demo: '$1' was not carried out (see the outcome above)"
 }
 sleep 2
 say "start counting" start_count

@@ -165,7 +165,9 @@ class OperatorClient {
                 << "\n"
                 << "outcome:    " << response.outcome() << (response.dispatched() ? "" : " (not dispatched)") << "\n";
     }
-    return cli::kExitOk;
+    // A command that was not carried out (not understood, or its dispatch failed) is no success: a script's
+    // `say --text stop || alarm` must raise the alarm.
+    return response.dispatched() ? cli::kExitOk : cli::kExitOther;
   }
 
   int Mode(const ParsedArgs& args) {

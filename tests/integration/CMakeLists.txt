@@ -50,7 +50,7 @@ rackscan_add_test(speech_integration_test
   SOURCES speech_integration_test.cc
   DEPS rackscan_test_process rackscan_proto rackscan_speech
   LABEL integration TIMEOUT 300)
-add_dependencies(speech_integration_test rackscan-speech-intent rackscan-inventory-mapping)
+add_dependencies(speech_integration_test rackscan-speech-intent rackscan-inventory-mapping rackscan-operator)
 
 rackscan_add_test(navigation_integration_test
   SOURCES navigation_integration_test.cc

@@ -92,6 +92,17 @@ TEST_F(BootstrapServerTest, MetricsEndpointCountsHealthChecks) {
   EXPECT_THAT(result->body, HasSubstr("rackscan_rpc_latency_seconds_bucket"));
 }
 
+// A second server on a port in use is refused at start (gRPC's default SO_REUSEPORT let it share the port).
+TEST_F(BootstrapServerTest, ASecondServerOnAPortInUseIsRefused) {
+  const std::string config = dir_ + "/second.pbtxt";
+  std::ofstream(config) << "server { listen_address: \"" << ports_.grpc_address << "\" shutdown_grace_s: 1 }\n";
+  std::string output;
+  const int exit_code =
+      RunCommand(BinaryPath("rackscan-bootstrap-test-server"), {"--config", config}, &output);
+  EXPECT_NE(exit_code, 0) << output;
+  EXPECT_THAT(output, HasSubstr("cannot listen"));
+}
+
 TEST_F(BootstrapServerTest, SigtermExitsCleanlyWithinTheGracePeriod) {
   server_->Signal(SIGTERM);
   // Grace is 2 s; allow scheduling slack on a loaded machine.

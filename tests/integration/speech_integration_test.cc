@@ -66,6 +66,7 @@ class SpeechIntegrationTest : public ::testing::Test {
     speech_.emplace(std::move(*speech));
     auto speech_ports = WaitForPortsFile(dir_ + "/speech.ports", std::chrono::seconds(60));
     ASSERT_TRUE(speech_ports.ok()) << speech_ports.status();
+    speech_address_ = speech_ports->grpc_address;
     stub_ = v1::SpeechIntentService::NewStub(
         grpc::CreateChannel(speech_ports->grpc_address, grpc::InsecureChannelCredentials()));
   }
@@ -107,6 +108,7 @@ class SpeechIntegrationTest : public ::testing::Test {
   }
 
   std::string dir_;
+  std::string speech_address_;
   std::optional<ChildProcess> inventory_;
   std::optional<ChildProcess> speech_;
   std::unique_ptr<v1::InventoryMappingService::Stub> inventory_stub_;
@@ -153,6 +155,17 @@ TEST_F(SpeechIntegrationTest, SpokenStopIsRecognisedAndUnreachableNavigationIsEx
   EXPECT_EQ(response.transcript(), "stop");
   EXPECT_FALSE(response.dispatched());
   EXPECT_THAT(response.outcome(), HasSubstr(std::string("navigation at ") + kDeadNavigationAddress));
+}
+
+// The operator client says so in its exit code when a command it sent was not carried out: a STOP that
+// cannot reach navigation is exit 1, not 0.
+TEST_F(SpeechIntegrationTest, TheOperatorClientFailsWhenTheStopIsNotDispatched) {
+  std::string output;
+  EXPECT_EQ(RunCommand(BinaryPath("rackscan-operator"),
+                       {"--speech", speech_address_, "--vehicle", "agv-1", "say", "--text", "stop"}, &output),
+            1)
+      << output;
+  EXPECT_THAT(output, HasSubstr("not dispatched"));
 }
 
 TEST_F(SpeechIntegrationTest, CorruptAudioIsInvalidArgumentAndTheServiceKeepsAnswering) {
