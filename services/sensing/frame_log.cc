@@ -1,6 +1,12 @@
 #include "services/sensing/frame_log.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstring>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 
@@ -19,13 +25,79 @@ uint32_t GetUint32Le(const unsigned char* in) {
 
 }  // namespace
 
-absl::StatusOr<FrameLogWriter> FrameLogWriter::Create(const std::string& path) {
+namespace {
+
+// The byte length of the whole records at the start of the log open on `fd`, `size` bytes long (magic
+// included): where a torn tail begins, or `size`. -1 when the file does not start with the magic.
+int64_t ReadableLength(int fd, int64_t size) {
+  char magic[kMagicBytes];
+  if (size < static_cast<int64_t>(kMagicBytes) ||
+      ::pread(fd, magic, kMagicBytes, 0) != static_cast<ssize_t>(kMagicBytes) ||
+      std::memcmp(magic, kFrameLogMagic, kMagicBytes) != 0) {
+    return -1;
+  }
+  int64_t good = static_cast<int64_t>(kMagicBytes);
+  while (good + 4 <= size) {
+    unsigned char length_bytes[4];
+    if (::pread(fd, length_bytes, sizeof(length_bytes), good) != 4) break;
+    const uint32_t length = GetUint32Le(length_bytes);
+    if (length > kMaxFrameLogRecordBytes || good + 4 + static_cast<int64_t>(length) > size) break;
+    good += 4 + static_cast<int64_t>(length);
+  }
+  return good;
+}
+
+}  // namespace
+
+absl::StatusOr<FrameLogWriter> FrameLogWriter::Create(const std::string& path) { return Open(path, false); }
+
+absl::StatusOr<FrameLogWriter> FrameLogWriter::OpenForAppend(const std::string& path) { return Open(path, true); }
+
+absl::StatusOr<FrameLogWriter> FrameLogWriter::Open(const std::string& path, bool append) {
   FrameLogWriter writer(path);
-  writer.file_.open(path, std::ios::binary | std::ios::trunc);
-  if (!writer.file_) return absl::UnavailableError(absl::StrCat("cannot create frame log '", path, "'"));
-  writer.file_.write(kFrameLogMagic, kMagicBytes);
+  writer.lock_fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (writer.lock_fd_ < 0) {
+    return absl::UnavailableError(absl::StrCat("cannot create frame log '", path, "': ", std::strerror(errno)));
+  }
+  if (::flock(writer.lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("frame log '", path, "' is being written by another process; give each its own file"));
+  }
+  const off_t size = ::lseek(writer.lock_fd_, 0, SEEK_END);
+  int64_t keep = 0;
+  if (append && size > 0) {
+    keep = ReadableLength(writer.lock_fd_, size);
+    if (keep < 0) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("'", path, "' is not a rackscan frame log (no RSCNLOG1 magic); it was left as it is"));
+    }
+  }
+  if (::ftruncate(writer.lock_fd_, keep) != 0) {
+    return absl::UnavailableError(absl::StrCat("cannot truncate frame log '", path, "': ", std::strerror(errno)));
+  }
+  writer.file_.open(path, std::ios::binary | std::ios::app);
+  if (!writer.file_) return absl::UnavailableError(absl::StrCat("cannot open frame log '", path, "'"));
+  if (keep == 0) writer.file_.write(kFrameLogMagic, kMagicBytes);
   if (!writer.file_) return absl::UnavailableError(absl::StrCat("cannot write frame log '", path, "'"));
   return writer;
+}
+
+FrameLogWriter::FrameLogWriter(FrameLogWriter&& other) noexcept
+    : path_(std::move(other.path_)), lock_fd_(std::exchange(other.lock_fd_, -1)), file_(std::move(other.file_)) {}
+
+FrameLogWriter& FrameLogWriter::operator=(FrameLogWriter&& other) noexcept {
+  if (this != &other) {
+    if (lock_fd_ >= 0) ::close(lock_fd_);
+    path_ = std::move(other.path_);
+    lock_fd_ = std::exchange(other.lock_fd_, -1);
+    file_ = std::move(other.file_);
+  }
+  return *this;
+}
+
+FrameLogWriter::~FrameLogWriter() {
+  if (file_.is_open()) file_.flush();
+  if (lock_fd_ >= 0) ::close(lock_fd_);
 }
 
 absl::Status FrameLogWriter::Append(const v1::Frame& frame) {

@@ -19,16 +19,29 @@ namespace rackscan::sensing {
 inline constexpr char kFrameLogMagic[] = "RSCNLOG1";
 inline constexpr uint32_t kMaxFrameLogRecordBytes = 256u * 1024u * 1024u;
 
+// One writer per file: the file is locked (flock) for as long as the writer lives, and a second writer of it,
+// in this process or another, is refused with FAILED_PRECONDITION.
 class FrameLogWriter {
  public:
-  // Creates or truncates `path` and writes the magic.
+  // Creates or truncates `path` and writes the magic (a new log, as rackscan-import writes).
   static absl::StatusOr<FrameLogWriter> Create(const std::string& path);
+  // Opens `path` to append to it (a recording that goes on across restarts): a missing or empty file gets the
+  // magic; a torn last record, left by a crash, is cut off so that what is appended stays readable; a file
+  // that is not a frame log is refused with FAILED_PRECONDITION and left as it is.
+  static absl::StatusOr<FrameLogWriter> OpenForAppend(const std::string& path);
+  FrameLogWriter(FrameLogWriter&& other) noexcept;
+  FrameLogWriter& operator=(FrameLogWriter&& other) noexcept;
+  FrameLogWriter(const FrameLogWriter&) = delete;
+  FrameLogWriter& operator=(const FrameLogWriter&) = delete;
+  ~FrameLogWriter();
   absl::Status Append(const v1::Frame& frame);
   absl::Status Flush();
 
  private:
   explicit FrameLogWriter(std::string path) : path_(std::move(path)) {}
+  static absl::StatusOr<FrameLogWriter> Open(const std::string& path, bool append);
   std::string path_;
+  int lock_fd_ = -1;  // holds the flock
   std::ofstream file_;
 };
 

@@ -1,5 +1,6 @@
 #include "services/sensing/frame_log.h"
 
+#include <cstdio>
 #include <fstream>
 
 #include <google/protobuf/util/message_differencer.h>
@@ -39,6 +40,54 @@ TEST(FrameLogTest, RoundTripsFramesExactly) {
   auto end = reader->Next();
   ASSERT_TRUE(end.ok());
   EXPECT_FALSE(end->has_value());
+}
+
+int CountFrames(const std::string& path) {
+  auto reader = FrameLogReader::Open(path);
+  EXPECT_TRUE(reader.ok()) << reader.status();
+  int frames = 0;
+  while (true) {
+    auto frame = reader->Next();
+    EXPECT_TRUE(frame.ok()) << frame.status();
+    if (!frame.ok() || !frame->has_value()) return frames;
+    ++frames;
+  }
+}
+
+// A recording goes on across restarts: reopening appends, a torn tail left by a crash is cut first, a second
+// writer of the file is refused while the first lives, and a file that is no frame log is left untouched.
+// Until 2026-12-25 every start of sensing with record_path truncated the recording.
+TEST(FrameLogTest, ARecordingIsAppendedToAcrossRestartsAndHasOneWriter) {
+  const std::string path = TempPath("recording.rscnlog");
+  std::remove(path.c_str());
+  {
+    auto writer = FrameLogWriter::OpenForAppend(path);
+    ASSERT_TRUE(writer.ok()) << writer.status();
+    ASSERT_TRUE(writer->Append(MakeTestFrame({})).ok());
+    ASSERT_TRUE(writer->Append(MakeTestFrame({})).ok());
+    ASSERT_TRUE(writer->Flush().ok());
+    auto second = FrameLogWriter::OpenForAppend(path);
+    EXPECT_EQ(second.status().code(), absl::StatusCode::kFailedPrecondition) << second.status();
+    EXPECT_EQ(FrameLogWriter::Create(path).status().code(), absl::StatusCode::kFailedPrecondition);
+  }
+  EXPECT_EQ(CountFrames(path), 2);
+  {
+    std::ofstream torn(path, std::ios::binary | std::ios::app);
+    torn << std::string("\x40\x00\x00\x00half", 8);  // a record of 64 bytes cut after 4
+  }
+  {
+    auto writer = FrameLogWriter::OpenForAppend(path);
+    ASSERT_TRUE(writer.ok()) << writer.status();
+    ASSERT_TRUE(writer->Append(MakeTestFrame({})).ok());
+  }
+  EXPECT_EQ(CountFrames(path), 3);
+
+  const std::string foreign = TempPath("foreign.bin");
+  std::ofstream(foreign, std::ios::binary | std::ios::trunc) << "somebody else's data";
+  EXPECT_EQ(FrameLogWriter::OpenForAppend(foreign).status().code(), absl::StatusCode::kFailedPrecondition);
+  std::ifstream in(foreign, std::ios::binary);
+  EXPECT_EQ(std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()),
+            "somebody else's data");
 }
 
 TEST(FrameLogTest, TornLastRecordIsDataLossAfterTheGoodOnes) {

@@ -64,7 +64,7 @@ absl::StatusOr<std::unique_ptr<SensingService>> SensingService::Create(const v1:
                                                                        FrameHub* hub) {
   std::unique_ptr<SensingService> service(new SensingService(hub));
   if (!options.record_path().empty()) {
-    absl::StatusOr<FrameLogWriter> writer = FrameLogWriter::Create(options.record_path());
+    absl::StatusOr<FrameLogWriter> writer = FrameLogWriter::OpenForAppend(options.record_path());
     if (!writer.ok()) return writer.status();
     service->log_.emplace(std::move(*writer));
   }
