@@ -36,8 +36,13 @@ std::map<int, fs::path> NumberedFiles(const fs::path& dir, const std::string& ex
   if (!fs::is_directory(dir, error)) return files;
   for (const auto& entry : fs::directory_iterator(dir, error)) {
     if (entry.path().extension() != ext) continue;
+    // Frame numbers: digits only ("0000000042"); "-5" or "+5" is no KITTI frame.
+    const std::string stem = entry.path().stem().string();
     int index = 0;
-    if (absl::SimpleAtoi(entry.path().stem().string(), &index)) files[index] = entry.path();
+    if (!stem.empty() && std::all_of(stem.begin(), stem.end(), [](char c) { return c >= '0' && c <= '9'; }) &&
+        absl::SimpleAtoi(stem, &index)) {
+      files[index] = entry.path();
+    }
   }
   return files;
 }
@@ -95,20 +100,35 @@ absl::StatusOr<std::vector<v1::Frame>> ImportKittiRaw(const std::string& sequenc
                                                    "' has no velodyne_points/data, image_02/data or oxts/data files"));
   }
   std::vector<int64_t> stamps;
+  std::string stamps_from;
   for (const char* stamp_file : {"velodyne_points/timestamps.txt", "image_02/timestamps.txt", "oxts/timestamps.txt"}) {
     std::ifstream file(root / stamp_file);
     std::string line;
+    int line_number = 0;
     while (file && std::getline(file, line)) {
-      if (line.empty()) continue;
+      ++line_number;
+      // Line k is frame k's stamp: a blank line would give every later frame its neighbour's.
+      if (line.empty()) {
+        return absl::InvalidArgumentError(absl::StrCat((root / stamp_file).string(), ":", line_number,
+                                                       ": blank line; line k must hold frame k's timestamp"));
+      }
       absl::StatusOr<int64_t> stamp = ParseKittiTimestamp(line);
       if (!stamp.ok()) return stamp.status();
       stamps.push_back(*stamp);
     }
-    if (!stamps.empty()) break;
+    if (!stamps.empty()) {
+      stamps_from = (root / stamp_file).string();
+      break;
+    }
   }
   std::set<int> indices;
   for (const auto* files : {&clouds, &images, &oxts}) {
     for (const auto& [index, path] : *files) indices.insert(index);
+  }
+  // Real stamps and the 10 Hz made-up ones must not mix: frames past the file's end would get 1970 stamps.
+  if (!stamps.empty() && !indices.empty() && *indices.rbegin() >= static_cast<int>(stamps.size())) {
+    return absl::InvalidArgumentError(absl::StrCat(stamps_from, " has ", stamps.size(), " timestamps, but there are ",
+                                                   "data files up to frame ", *indices.rbegin()));
   }
   std::vector<v1::Frame> frames;
   double mercator_scale = 0.0;
@@ -244,13 +264,19 @@ absl::StatusOr<PointCloud> ReadPcd(const std::string& path) {
   if (!where.count("x") || !where.count("y") || !where.count("z")) {
     return absl::InvalidArgumentError(absl::StrCat(path, ": PCD has no x, y, z fields"));
   }
+  // The header's POINTS is believed only as far as the data can hold it: each point takes its record's bytes
+  // (binary) or at least two characters per value (ascii). A header of 4e12 points once aborted the import.
+  const size_t data_bytes = bytes->size() - offset;
+  const size_t min_point_bytes = data_kind == "binary" ? byte_offset : 2 * value_index;
+  if (points < 0 || min_point_bytes == 0 || static_cast<uint64_t>(points) > data_bytes / min_point_bytes) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": the header declares ", points, " points, but its ",
+                                                   data_bytes, " bytes of ", data_kind, " data hold at most ",
+                                                   min_point_bytes > 0 ? data_bytes / min_point_bytes : 0));
+  }
   PointCloud cloud;
   cloud.frame = "lidar";
   cloud.points.resize(points);
   if (data_kind == "binary") {
-    if (bytes->size() - offset < static_cast<size_t>(points) * byte_offset) {
-      return absl::InvalidArgumentError(absl::StrCat(path, ": binary data is shorter than ", points, " points"));
-    }
     for (int64_t p = 0; p < points; ++p) {
       const char* record = bytes->data() + offset + p * byte_offset;
       float* out[4] = {&cloud.points[p].x, &cloud.points[p].y, &cloud.points[p].z, &cloud.points[p].intensity};

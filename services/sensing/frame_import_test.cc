@@ -81,8 +81,47 @@ TEST(FrameImportTest, ReadsAsciiAndBinaryPcdAndRefusesCompressed) {
 
   std::ofstream(dir / "c.pcd") << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA binary_compressed\n";
   EXPECT_EQ(ReadPcd((dir / "c.pcd").string()).status().code(), absl::StatusCode::kUnimplemented);
-  std::ofstream(dir / "d.pcd") << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 3\nDATA ascii\n1 2 3\n";
-  EXPECT_THAT(ReadPcd((dir / "d.pcd").string()).status().message(), HasSubstr("ends after 1"));
+  std::ofstream(dir / "d.pcd") << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 2\nDATA ascii\n1 2 3\n     \n";
+  EXPECT_THAT(ReadPcd((dir / "d.pcd").string()).status().message(), HasSubstr("point 1 has too few values"));
+  // A header that declares more points than the data can hold is refused before anything is allocated
+  // (4e12 points once aborted the import with bad_alloc).
+  std::ofstream(dir / "e.pcd") << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 4000000000000\nDATA ascii\n1 2 3\n";
+  const absl::Status huge = ReadPcd((dir / "e.pcd").string()).status();
+  EXPECT_EQ(huge.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(huge.message(), HasSubstr("declares 4000000000000 points"));
+  std::ofstream(dir / "f.pcd", std::ios::binary) << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 2\nDATA binary\n"
+                                                 << std::string(12, '\0');
+  EXPECT_THAT(ReadPcd((dir / "f.pcd").string()).status().message(), HasSubstr("hold at most 1"));
+}
+
+// A timestamps file shorter than the data, or with a blank line, is refused: frames past its end would get
+// made-up 1970 stamps among real ones, and a blank line would shift every later stamp onto the wrong frame.
+// A file name that is no frame number ("-000000005") is no frame.
+TEST(FrameImportTest, RefusesKittiTimestampsThatDoNotCoverEveryFrame) {
+  const fs::path root = FreshDir("kitti_short_stamps");
+  fs::create_directories(root / "velodyne_points/data");
+  for (int i = 0; i < 3; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%010d", i);
+    const float points[4] = {1, 2, 3, 0.5f};
+    std::ofstream(root / "velodyne_points/data" / (std::string(name) + ".bin"), std::ios::binary)
+        .write(reinterpret_cast<const char*>(points), sizeof(points));
+  }
+  std::ofstream(root / "velodyne_points/data" / "-000000005.bin", std::ios::binary) << std::string(16, '\0');
+  std::ofstream(root / "velodyne_points/timestamps.txt")
+      << "2011-09-26 13:02:25.964389445\n2011-09-26 13:02:26.064389445\n";
+  absl::Status status = ImportKittiRaw(root.string(), "kitti", 0).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(status.message(), HasSubstr("has 2 timestamps, but there are data files up to frame 2"));
+  std::ofstream(root / "velodyne_points/timestamps.txt")
+      << "2011-09-26 13:02:25.964389445\n\n2011-09-26 13:02:26.064389445\n2011-09-26 13:02:26.164389445\n";
+  status = ImportKittiRaw(root.string(), "kitti", 0).status();
+  EXPECT_THAT(status.message(), HasSubstr(":2: blank line"));
+  std::ofstream(root / "velodyne_points/timestamps.txt")
+      << "2011-09-26 13:02:25.964389445\n2011-09-26 13:02:26.064389445\n2011-09-26 13:02:26.164389445\n";
+  absl::StatusOr<std::vector<v1::Frame>> frames = ImportKittiRaw(root.string(), "kitti", 0);
+  ASSERT_TRUE(frames.ok()) << frames.status();
+  EXPECT_EQ(frames->size(), 3u) << "the negative name is no frame";
 }
 
 TEST(FrameImportTest, ReadsImageSequenceWithPoses) {

@@ -55,8 +55,10 @@ int main(int argc, char** argv) {
     }
     if (!absl::GetFlag(FLAGS_vehicle).empty()) frame.set_vehicle_id(absl::GetFlag(FLAGS_vehicle));
     if (absl::GetFlag(FLAGS_restamp)) {
-      frame.set_stamp_ns(now_ns + offset_ns);
-      if (frame.has_pose()) frame.mutable_pose()->set_stamp_ns(now_ns + offset_ns);
+      // Every stamp moves by the same shift, so a pose measured 50 ms before its frame stays 50 ms before it.
+      const int64_t shift_ns = now_ns + offset_ns - frame.stamp_ns();
+      frame.set_stamp_ns(frame.stamp_ns() + shift_ns);
+      if (frame.has_pose()) frame.mutable_pose()->set_stamp_ns(frame.pose().stamp_ns() + shift_ns);
     }
     const absl::Status status =
         publisher.Publish(frame, std::chrono::system_clock::now() + std::chrono::seconds(10));

@@ -108,6 +108,13 @@ grpc::Status SensingService::PublishFrames(
 
 grpc::Status SensingService::Subscribe(grpc::ServerContext* context, const v1::SubscribeRequest* request,
                                        grpc::ServerWriter<v1::SubscribeResponse>* writer) {
+  for (int channel : request->channels()) {
+    if (channel != v1::CHANNEL_POSE && channel != v1::CHANNEL_IMAGE && channel != v1::CHANNEL_CLOUD) {
+      // Such a subscription would be accepted and never deliver a frame.
+      return grpc::Status(grpc::INVALID_ARGUMENT,
+                          absl::StrCat("channels: ", channel, " is not POSE, IMAGE or CLOUD (leave it empty for all)"));
+    }
+  }
   absl::StatusOr<std::shared_ptr<Subscription>> subscription = hub_->Subscribe(
       request->vehicle_id(), ChannelMask::FromProto(request->channels()), request->queue_frames());
   if (!subscription.ok()) return ToGrpcStatus(subscription.status());

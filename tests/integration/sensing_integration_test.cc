@@ -239,6 +239,17 @@ TEST_F(SensingIntegrationTest, MalformedFramesAreRejectedOnALiveStreamAndErrorsH
     EXPECT_EQ(stub->ListVehicles(&context, request, &response).error_code(), grpc::INVALID_ARGUMENT);
   }
   {
+    // A subscription to no known channel would never deliver a frame.
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::SubscribeRequest request;
+    request.add_channels(v1::CHANNEL_UNSPECIFIED);
+    auto reader = stub->Subscribe(&context, request);
+    v1::SubscribeResponse response;
+    EXPECT_FALSE(reader->Read(&response));
+    EXPECT_EQ(reader->Finish().error_code(), grpc::INVALID_ARGUMENT);
+  }
+  {
     grpc::ClientContext context;
     context.set_deadline(In(5));
     v1::ListVehiclesResponse response;
