@@ -17,6 +17,16 @@ namespace rackscan {
 // A rigid 3D transform target <- source, e.g. map_from_vehicle maps vehicle-frame points into the map.
 using Rigid3 = Eigen::Isometry3d;
 
+// True when `transform` is finite and rigid: an orthonormal rotation of determinant 1 within `tolerance` (poses
+// often come through float32 messages) and a last row of (0, 0, 0, 1).
+inline bool IsFiniteRigid(const Rigid3& transform, double tolerance = 1e-4) {
+  if (!transform.matrix().allFinite()) return false;
+  const Eigen::Matrix3d rotation = transform.linear();
+  const double orthogonality_error = (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).norm();
+  return orthogonality_error < tolerance && std::abs(rotation.determinant() - 1.0) < tolerance &&
+         transform.matrix().row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1));
+}
+
 // Wraps an angle to (-pi, pi].
 inline double WrapAngleRad(double angle_rad) {
   angle_rad = std::fmod(angle_rad + M_PI, 2.0 * M_PI);

@@ -221,6 +221,7 @@ void NavigationService::Start() {
   }
 }
 
+
 void NavigationService::FollowDynamicVehicles(const std::string& vehicle_id,
                                               const std::shared_ptr<grpc::Channel>& channel) {
   auto stub = v1::VehicleDetectionService::NewStub(channel);
@@ -236,12 +237,16 @@ void NavigationService::FollowDynamicVehicles(const std::string& vehicle_id,
       backoff.Reset();
       std::vector<DynamicVehicleEstimate> vehicles;
       for (const v1::DynamicVehicle& vehicle : response.vehicles()) {
-        DynamicVehicleEstimate estimate;
-        estimate.position_world = Eigen::Vector2d(vehicle.pose().x_m(), vehicle.pose().y_m());
-        estimate.velocity_world = Eigen::Vector2d(vehicle.velocity_mps().x(), vehicle.velocity_mps().y());
-        estimate.length_m = vehicle.length_m();
-        estimate.width_m = vehicle.width_m();
-        vehicles.push_back(estimate);
+        absl::StatusOr<DynamicVehicleEstimate> estimate = MakeDynamicVehicleEstimate(
+            Eigen::Vector2d(vehicle.pose().x_m(), vehicle.pose().y_m()),
+            Eigen::Vector2d(vehicle.velocity_mps().x(), vehicle.velocity_mps().y()), vehicle.length_m(),
+            vehicle.width_m());
+        if (!estimate.ok()) {
+          spdlog::warn("{}: vehicle detection reported track {}: {}; it is left out", vehicle_id, vehicle.track_id(),
+                       std::string(estimate.status().message()));
+          continue;
+        }
+        vehicles.push_back(*estimate);
       }
       absl::StatusOr<VehicleController*> controller = Controller(vehicle_id, false);
       if (controller.ok()) (*controller)->UpdateDynamicVehicles(vehicles, NowS());

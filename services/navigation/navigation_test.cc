@@ -1,3 +1,6 @@
+#include <cmath>
+#include <limits>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -62,6 +65,8 @@ TEST(SafetyMonitorTest, StopsForAnObstacleAheadButNotBesideOrBehind) {
   EXPECT_EQ(safety.Check(forward, Pose2(), {Eigen::Vector3f(-2.0f, 0.0f, 1.0f)}, {}).verdict, SafetyVerdict::kClear);
   // Floor returns are not obstacles.
   EXPECT_EQ(safety.Check(forward, Pose2(), {Eigen::Vector3f(1.7f, 0.0f, 0.02f)}, {}).verdict, SafetyVerdict::kClear);
+  // A wall taller than the obstacle band: its cells' tops sit at the band's upper edge (2.3 m).
+  EXPECT_EQ(safety.Check(forward, Pose2(), {Eigen::Vector3f(1.7f, 0.0f, 2.28f)}, {}).verdict, SafetyVerdict::kStop);
   // Reversing checks behind.
   const int backward = static_cast<int>(DiscreteAction::kBackwardStraight);
   EXPECT_EQ(safety.Check(backward, Pose2(), {Eigen::Vector3f(-0.9f, 0.0f, 1.0f)}, {}).verdict, SafetyVerdict::kStop);
@@ -89,6 +94,23 @@ TEST(SafetyMonitorTest, FastActionIsSlowedBeforeItIsStopped) {
   const SafetyDecision decision = safety.Check(fast, Pose2(), {Eigen::Vector3f(x, 0.0f, 1.0f)}, {});
   EXPECT_EQ(decision.verdict, SafetyVerdict::kSlow);
   EXPECT_EQ(decision.action, static_cast<int>(DiscreteAction::kForwardStraight));
+}
+
+// A report the check cannot place is refused rather than passed by as if the vehicle were not there, and a
+// report without a size keeps the default body: a forklift 1.0 m ahead of the bumper's line, reported as a
+// point, would have let the AGV drive into its side.
+TEST(SafetyMonitorTest, AVehicleReportWithoutAPlaceIsRefusedAndWithoutASizeKeepsTheDefaultBody) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(MakeDynamicVehicleEstimate(Eigen::Vector2d(nan, 0.0), Eigen::Vector2d::Zero(), 2.0, 1.0).ok());
+  EXPECT_FALSE(MakeDynamicVehicleEstimate(Eigen::Vector2d(3.0, 0.0), Eigen::Vector2d(INFINITY, 0.0), 2.0, 1.0).ok());
+  absl::StatusOr<DynamicVehicleEstimate> unsized =
+      MakeDynamicVehicleEstimate(Eigen::Vector2d(2.4, 0.0), Eigen::Vector2d::Zero(), 0.0, nan);
+  ASSERT_TRUE(unsized.ok()) << unsized.status();
+  EXPECT_EQ(unsized->length_m, DynamicVehicleEstimate().length_m);
+  EXPECT_EQ(unsized->width_m, DynamicVehicleEstimate().width_m);
+  const SafetyMonitor safety{SafetyOptions(), Model()};
+  const int forward = static_cast<int>(DiscreteAction::kForwardStraight);
+  EXPECT_EQ(safety.Check(forward, Pose2(), {}, {*unsized}).verdict, SafetyVerdict::kStop);
 }
 
 TEST(SafetyMonitorTest, AVehicleCrossingThePathStopsTheAgv) {

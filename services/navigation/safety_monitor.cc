@@ -66,7 +66,7 @@ double SafetyMonitor::ClearanceM(const kinematics::DriveCommand& command, double
     }
   };
   for (const Eigen::Vector3f& point : obstacles_vehicle) {
-    if (point.z() < options_.min_height_m || point.z() > options_.max_height_m) continue;
+    if (point.z() < options_.min_height_m) continue;
     sweep(Eigen::Vector2d(point.x(), point.y()), 0.0, "an obstacle");
   }
   const Pose2 vehicle_from_world = world_from_vehicle.Inverse();
@@ -124,6 +124,21 @@ std::array<bool, kinematics::kNumDiscreteActions> SafetyMonitor::AllowedActions(
     allowed[action] = Check(action, world_from_vehicle, obstacles_vehicle, vehicles).action >= 0;
   }
   return allowed;
+}
+
+absl::StatusOr<DynamicVehicleEstimate> MakeDynamicVehicleEstimate(const Eigen::Vector2d& position_world,
+                                                                  const Eigen::Vector2d& velocity_world,
+                                                                  double length_m, double width_m) {
+  if (!position_world.allFinite() || !velocity_world.allFinite()) {
+    return absl::InvalidArgumentError("a vehicle with a non-finite position or velocity");
+  }
+  DynamicVehicleEstimate estimate;
+  estimate.position_world = position_world;
+  estimate.velocity_world = velocity_world;
+  const auto usable = [](double side_m) { return std::isfinite(side_m) && side_m > 0.0; };
+  if (usable(length_m)) estimate.length_m = length_m;
+  if (usable(width_m)) estimate.width_m = width_m;
+  return estimate;
 }
 
 }  // namespace rackscan::navigation

@@ -18,6 +18,8 @@
 
 #include <Eigen/Core>
 
+#include "absl/status/statusor.h"
+
 #include "common/geometry.h"
 #include "common/kinematics/bicycle_model.h"
 
@@ -33,9 +35,13 @@ struct SafetyOptions {
   double deceleration_mps2 = 0.8;
   double slow_factor = 2.0;
   double prediction_horizon_s = 2.0;
-  // Obstacle points between these heights count, metres (base_link z).
+  // An obstacle point is the top of its cell's column of returns (ThinObstaclePoints, obstacle_memory.h: the
+  // highest return of a 0.1 m cell within the obstacle band); it counts when that top reaches this height,
+  // metres (base_link z). A column is not dropped for its top being high: a wall's top point sits at the band's
+  // upper edge while the wall stands from the floor. Until 2026-12-25 points above 2.2 m were dropped, and with
+  // the band reaching 2.3 m every wall, rack and column taller than that was invisible to the check (found in
+  // review: a manual move drove into a 5 m wall).
   double min_height_m = 0.1;
-  double max_height_m = 2.2;
 };
 
 struct DynamicVehicleEstimate {
@@ -46,6 +52,13 @@ struct DynamicVehicleEstimate {
   // No longer reported, kept where it stopped (stopped_vehicle_memory.h).
   bool held = false;
 };
+
+// A reported vehicle as the check takes it. INVALID_ARGUMENT for a position or velocity that is not finite:
+// every comparison with it would be false and the check would pass the vehicle by. A size not given (0),
+// negative or not finite keeps the default body, since a point would let the AGV drive into its side.
+absl::StatusOr<DynamicVehicleEstimate> MakeDynamicVehicleEstimate(const Eigen::Vector2d& position_world,
+                                                                  const Eigen::Vector2d& velocity_world,
+                                                                  double length_m, double width_m);
 
 enum class SafetyVerdict { kClear, kSlow, kStop };
 

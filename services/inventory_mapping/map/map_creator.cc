@@ -38,13 +38,7 @@ constexpr double kTinySquaredNorm = 1e-18;
 
 using CloudXYZ = pcl::PointCloud<pcl::PointXYZ>;
 
-bool IsRigid(const Rigid3& transform) {
-  if (!transform.matrix().allFinite()) return false;
-  const Eigen::Matrix3d rotation = transform.linear();
-  const double orthogonality_error = (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).norm();
-  return orthogonality_error < kRigidTolerance && std::abs(rotation.determinant() - 1.0) < kRigidTolerance &&
-         transform.matrix().row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1));
-}
+bool IsRigid(const Rigid3& transform) { return IsFiniteRigid(transform, kRigidTolerance); }
 
 // ---- Floor-plane geometry of yaw-only cuboids --------------------------------------------------------
 
