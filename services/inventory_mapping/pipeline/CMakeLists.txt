@@ -12,3 +12,5 @@ rackscan_add_eval(rackscan_inventory_eval
 rackscan_add_test(inventory_eval_test SOURCES inventory_eval_test.cc DEPS rackscan_eval_process nlohmann_json::nlohmann_json
   LABEL eval)
 add_dependencies(inventory_eval_test rackscan-eval)
+
+rackscan_add_test(inventory_pipeline_test SOURCES inventory_pipeline_test.cc DEPS rackscan_inventory_pipeline)

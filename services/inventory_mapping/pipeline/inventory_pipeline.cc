@@ -35,6 +35,27 @@ absl::StatusOr<PipelineResult> InventoryPipeline::Process(const PipelineFrame& f
                                                          const std::vector<detection::Detection>* detections) {
   if (frame.bgr.empty()) return absl::InvalidArgumentError("frame has no image");
   if (frame.vehicle_id.empty()) return absl::InvalidArgumentError("frame has no vehicle id");
+  // Everything that can refuse the frame is checked before the tracker sees it: a refused frame must leave no
+  // trace (a track born in it was confirmed by the next frame).
+  if (frame.bgr.cols != frame.intrinsics.width_px || frame.bgr.rows != frame.intrinsics.height_px) {
+    return absl::InvalidArgumentError(absl::StrCat("the image is ", frame.bgr.cols, " x ", frame.bgr.rows,
+                                                   " pixels, the camera model ", frame.intrinsics.width_px, " x ",
+                                                   frame.intrinsics.height_px));
+  }
+  if (!IsFiniteRigid(frame.world_from_vehicle) || !IsFiniteRigid(frame.vehicle_from_camera)) {
+    return absl::InvalidArgumentError("world_from_vehicle and vehicle_from_camera must be finite rigid transforms");
+  }
+  VehicleState& vehicle = vehicles_[frame.vehicle_id];
+  if (vehicle.frames > 0 && frame.stamp_ns <= vehicle.last_stamp_ns) {
+    return absl::InvalidArgumentError(absl::StrCat("frame of ", frame.vehicle_id, " at ", frame.stamp_ns,
+                                                   " ns is not after its previous one at ", vehicle.last_stamp_ns,
+                                                   " ns; frames must come in time order"));
+  }
+  depth::LidarDepthOptions depth_options = options_.depth;
+  depth_options.list_visible_returns = options_.track_cloud == TrackCloudSource::kVisibleReturns;
+  absl::StatusOr<std::unique_ptr<depth::LidarDepthProjector>> projector =
+      depth::LidarDepthProjector::Create(frame.intrinsics, frame.vehicle_from_camera.inverse(), depth_options);
+  if (!projector.ok()) return projector.status();
   PipelineResult result;
   if (detections != nullptr) {
     result.detections = *detections;
@@ -47,7 +68,8 @@ absl::StatusOr<PipelineResult> InventoryPipeline::Process(const PipelineFrame& f
   const auto start = std::chrono::steady_clock::now();
 
   // Tracker (Tt), one per vehicle: ids are per vehicle, the map creator keys them by (vehicle, id).
-  VehicleState& vehicle = vehicles_[frame.vehicle_id];
+  ++vehicle.frames;
+  vehicle.last_stamp_ns = frame.stamp_ns;
   const double tt = options_.map.tracking_threshold;
   if (tt > 0 && vehicle.tracker == nullptr) {
     tracking::ByteTrackerOptions tracker_options = options_.tracker;
@@ -85,11 +107,6 @@ absl::StatusOr<PipelineResult> InventoryPipeline::Process(const PipelineFrame& f
   }
 
   // Depth from lidar, then one observation per track.
-  depth::LidarDepthOptions depth_options = options_.depth;
-  depth_options.list_visible_returns = options_.track_cloud == TrackCloudSource::kVisibleReturns;
-  absl::StatusOr<std::unique_ptr<depth::LidarDepthProjector>> projector =
-      depth::LidarDepthProjector::Create(frame.intrinsics, frame.vehicle_from_camera.inverse(), depth_options);
-  if (!projector.ok()) return projector.status();
   mapping::FrameObservation observation;
   observation.vehicle_id = frame.vehicle_id;
   observation.stamp_ns = frame.stamp_ns;

@@ -76,7 +76,9 @@ class InventoryPipeline {
                                                                    std::unique_ptr<detection::BoxDetector> detector);
 
   // Runs the whole of Algorithm 1 for one frame. `detections`, when given, replace the detector's output.
-  // INVALID_ARGUMENT for an empty image, an unknown vehicle id format or bad camera parameters.
+  // INVALID_ARGUMENT for an empty image, an unknown vehicle id format, bad camera parameters (an image of another
+  // size than the camera model's), a pose that is no finite rigid transform, or a frame not after the vehicle's
+  // previous one; a refused frame changes nothing, the tracker included.
   absl::StatusOr<PipelineResult> Process(const PipelineFrame& frame,
                                          const std::vector<detection::Detection>* detections = nullptr);
 
@@ -94,6 +96,8 @@ class InventoryPipeline {
   struct VehicleState {
     std::unique_ptr<tracking::ByteTracker> tracker;  // null when Tt = 0
     int64_t next_untracked_id = 1;
+    int64_t frames = 0;         // frames of the vehicle processed
+    int64_t last_stamp_ns = 0;  // of the last of them
   };
 
   PipelineOptions options_;

@@ -1,0 +1,60 @@
+#include "services/inventory_mapping/pipeline/inventory_pipeline.h"
+
+#include <limits>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+namespace rackscan::inventory {
+namespace {
+
+PipelineFrame Frame(int64_t stamp_ns) {
+  PipelineFrame frame;
+  frame.vehicle_id = "agv-1";
+  frame.stamp_ns = stamp_ns;
+  frame.bgr = cv::Mat(480, 640, CV_8UC3, cv::Scalar(90, 90, 90));  // the default camera model's size
+  return frame;
+}
+
+std::unique_ptr<InventoryPipeline> MakePipeline() {
+  PipelineOptions options;
+  options.map.tracking_threshold = 0.3;
+  absl::StatusOr<std::unique_ptr<InventoryPipeline>> pipeline = InventoryPipeline::Create(options, nullptr);
+  EXPECT_TRUE(pipeline.ok()) << pipeline.status();
+  return std::move(*pipeline);
+}
+
+const std::vector<detection::Detection> kOneBox = {{200.0f, 150.0f, 300.0f, 250.0f, 0.9f, 0}};
+
+// An image of another size than the camera model's, a pose that is no rigid transform and a frame not after
+// its vehicle's previous one are refused, and a refused frame leaves no trace: the tracker of a pipeline that
+// saw it gives the same tracks afterwards as one that never did (until 2026-12-25 a track born in a refused
+// frame was confirmed by the next one).
+TEST(InventoryPipelineTest, RefusedFramesChangeNothing) {
+  std::unique_ptr<InventoryPipeline> refused = MakePipeline();
+  std::unique_ptr<InventoryPipeline> clean = MakePipeline();
+  ASSERT_TRUE(refused->Process(Frame(1000), &kOneBox).ok());
+  ASSERT_TRUE(clean->Process(Frame(1000), &kOneBox).ok());
+
+  PipelineFrame small = Frame(2000);
+  small.bgr = cv::Mat(240, 320, CV_8UC3, cv::Scalar(90, 90, 90));
+  EXPECT_EQ(refused->Process(small, &kOneBox).status().code(), absl::StatusCode::kInvalidArgument);
+  PipelineFrame lost = Frame(2000);
+  lost.world_from_vehicle.translation().x() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(refused->Process(lost, &kOneBox).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(refused->Process(Frame(500), &kOneBox).status().code(), absl::StatusCode::kInvalidArgument)
+      << "an older frame of the same vehicle";
+
+  absl::StatusOr<PipelineResult> after_refusals = refused->Process(Frame(3000), &kOneBox);
+  absl::StatusOr<PipelineResult> without = clean->Process(Frame(3000), &kOneBox);
+  ASSERT_TRUE(after_refusals.ok()) << after_refusals.status();
+  ASSERT_TRUE(without.ok()) << without.status();
+  ASSERT_EQ(after_refusals->tracks.size(), without->tracks.size());
+  for (size_t i = 0; i < without->tracks.size(); ++i) {
+    EXPECT_EQ(after_refusals->tracks[i].id, without->tracks[i].id);
+    EXPECT_EQ(after_refusals->tracks[i].start_frame, without->tracks[i].start_frame);
+  }
+}
+
+}  // namespace
+}  // namespace rackscan::inventory
