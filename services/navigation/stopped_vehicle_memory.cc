@@ -8,10 +8,13 @@
 namespace rackscan::navigation {
 namespace {
 
-bool AnyWithin(const std::vector<DynamicVehicleEstimate>& vehicles, const Eigen::Vector2d& position,
-               double distance_m) {
+// Whether one of `vehicles` can be the vehicle at `position` tracked on: within distance_m and no faster than
+// max_speed_mps. A vehicle that stands, or has just started again, cannot be fast; one passing by at speed is
+// another vehicle, and must neither release a held vehicle nor keep a lost one from being held.
+bool AnyRematch(const std::vector<DynamicVehicleEstimate>& vehicles, const Eigen::Vector2d& position,
+                double distance_m, double max_speed_mps) {
   return std::any_of(vehicles.begin(), vehicles.end(), [&](const DynamicVehicleEstimate& v) {
-    return (v.position_world - position).norm() <= distance_m;
+    return (v.position_world - position).norm() <= distance_m && v.velocity_world.norm() <= max_speed_mps;
   });
 }
 
@@ -35,7 +38,7 @@ std::vector<DynamicVehicleEstimate> StoppedVehicleMemory::Update(const std::vect
   const double distance_m = options_.rematch_distance_m;
   for (const DynamicVehicleEstimate& lost : previous_) {
     if (lost.velocity_world.norm() > options_.max_stopping_speed_mps ||
-        AnyWithin(reported, lost.position_world, distance_m)) {
+        AnyRematch(reported, lost.position_world, distance_m, options_.max_stopping_speed_mps)) {
       continue;
     }
     ReleaseIf([&](const HeldVehicle& h) {
@@ -47,7 +50,8 @@ std::vector<DynamicVehicleEstimate> StoppedVehicleMemory::Update(const std::vect
     held_.push_back(h);
   }
   ReleaseIf([&](const HeldVehicle& h) {
-    return now_s - h.last_reported_s > options_.hold_s || AnyWithin(reported, h.vehicle.position_world, distance_m);
+    return now_s - h.last_reported_s > options_.hold_s ||
+           AnyRematch(reported, h.vehicle.position_world, distance_m, options_.max_stopping_speed_mps);
   });
   previous_ = reported;
   previous_s_ = now_s;

@@ -14,8 +14,11 @@
 // - a vehicle of the previous update that none reported now lies within rematch_distance_m of, and whose
 //   speed was at most max_stopping_speed_mps, is held: kept where it was last reported, with zero velocity;
 //   of two such lost within rematch_distance_m of each other (two tracks of one vehicle) the later is held;
-// - a held vehicle is released when a reported vehicle lies within rematch_distance_m of it (it is tracked
-//   again) or hold_s after it was last reported.
+// - a held vehicle is released when a reported vehicle no faster than max_stopping_speed_mps lies within
+//   rematch_distance_m of it (it is tracked again; a vehicle that has just started again is slow, one passing
+//   at speed is another vehicle) or hold_s after it was last reported. The same test decides whether a lost
+//   vehicle is still reported. Until 2026-12-25 any vehicle within the distance counted, and a forklift
+//   passing a standing one released it (found in review).
 // Vehicles lost at a higher speed drove on out of sight and are not held.
 //
 // Units: metres, seconds, m/s; positions in the world frame. Thread-compatible.

@@ -52,6 +52,20 @@ TEST(StoppedVehicleMemoryTest, AHeldVehicleTrackedAgainIsReleased) {
   EXPECT_EQ(memory.held(), 0u);
 }
 
+// Forklift A brakes and stands; B passes it at 2 m/s, 1.8 m away, and drives out of sight. A stays held.
+TEST(StoppedVehicleMemoryTest, AVehiclePassingAtSpeedDoesNotReleaseAHeldOne) {
+  StoppedVehicleMemory memory{StoppedVehicleMemoryOptions()};
+  memory.Update({VehicleAt(5.0, 0.0, 0.5, 0.0)}, 0.0);
+  ASSERT_THAT(memory.Update({}, 0.1), SizeIs(1));
+  const std::vector<DynamicVehicleEstimate> passing = memory.Update({VehicleAt(5.0, 1.8, 2.0, 0.0)}, 0.2);
+  EXPECT_THAT(passing, SizeIs(2));
+  EXPECT_EQ(memory.held(), 1u);
+  const std::vector<DynamicVehicleEstimate> after = memory.Update({}, 0.3);
+  ASSERT_THAT(after, SizeIs(1));
+  EXPECT_TRUE(after[0].held);
+  EXPECT_EQ(after[0].position_world, Eigen::Vector2d(5.0, 0.0));
+}
+
 TEST(StoppedVehicleMemoryTest, AVehicleStillReportedNearbyIsNotHeld) {
   StoppedVehicleMemory memory{StoppedVehicleMemoryOptions()};
   memory.Update({VehicleAt(5.0, 2.0, 0.4, 0.0)}, 0.0);
