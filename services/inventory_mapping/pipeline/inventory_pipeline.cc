@@ -51,11 +51,15 @@ absl::StatusOr<PipelineResult> InventoryPipeline::Process(const PipelineFrame& f
                                                    " ns is not after its previous one at ", vehicle.last_stamp_ns,
                                                    " ns; frames must come in time order"));
   }
+  // The projector checks the camera model; it is made before the detector runs, and its time is counted in
+  // map_ms with the rest of the depth step.
+  const auto projector_start = std::chrono::steady_clock::now();
   depth::LidarDepthOptions depth_options = options_.depth;
   depth_options.list_visible_returns = options_.track_cloud == TrackCloudSource::kVisibleReturns;
   absl::StatusOr<std::unique_ptr<depth::LidarDepthProjector>> projector =
       depth::LidarDepthProjector::Create(frame.intrinsics, frame.vehicle_from_camera.inverse(), depth_options);
   if (!projector.ok()) return projector.status();
+  const auto projector_time = std::chrono::steady_clock::now() - projector_start;
   PipelineResult result;
   if (detections != nullptr) {
     result.detections = *detections;
@@ -142,7 +146,8 @@ absl::StatusOr<PipelineResult> InventoryPipeline::Process(const PipelineFrame& f
   absl::StatusOr<mapping::MapUpdate> update = map_->Update(observation);
   if (!update.ok()) return update.status();
   result.update = std::move(*update);
-  result.map_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  result.map_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start + projector_time).count();
   return result;
 }
 
