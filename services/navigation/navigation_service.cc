@@ -152,6 +152,10 @@ absl::StatusOr<VehicleController*> NavigationService::Controller(const std::stri
   std::lock_guard<std::mutex> lock(mutex_);
   auto it = controllers_.find(vehicle_id);
   if (it != controllers_.end()) return it->second.get();  // another call created it meanwhile
+  if (controllers_.size() >= kMaxVehicles) {  // others were added while the policy loaded
+    return absl::ResourceExhaustedError(absl::StrCat("navigation already drives ", kMaxVehicles,
+                                                     " vehicles; vehicle '", vehicle_id, "' cannot be added"));
+  }
   auto controller = std::make_unique<VehicleController>(vehicle_id, ControllerOptions(), &planner_, &safety_,
                                                         std::move(*policy));
   VehicleController* raw = controller.get();
@@ -220,7 +224,6 @@ void NavigationService::Start() {
     });
   }
 }
-
 
 void NavigationService::FollowDynamicVehicles(const std::string& vehicle_id,
                                               const std::shared_ptr<grpc::Channel>& channel) {
