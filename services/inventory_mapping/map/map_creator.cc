@@ -399,7 +399,7 @@ class MapCreator::Impl {
       : options_(std::move(options)), options_status_(ValidateMapCreatorOptions(options_)) {}
 
   absl::StatusOr<MapUpdate> Update(const FrameObservation& frame);
-  absl::Status Restore(std::vector<MapObject> objects);
+  absl::Status Restore(std::vector<MapObject> objects, const NextMapIds& next_ids);
 
   const std::vector<MapObject>& objects() const { return objects_; }
   const MapObject* FindObject(int64_t id) const {
@@ -1033,7 +1033,11 @@ absl::StatusOr<MapUpdate> MapCreator::Impl::Update(const FrameObservation& frame
   return update;
 }
 
-absl::Status MapCreator::Impl::Restore(std::vector<MapObject> objects) {
+absl::Status MapCreator::Impl::Restore(std::vector<MapObject> objects, const NextMapIds& next_ids) {
+  if (next_ids.certain < 1 || next_ids.uncertain < 1) {
+    return absl::InvalidArgumentError(absl::StrCat("next map ids must be at least 1; got ", next_ids.certain,
+                                                   " (certain) and ", next_ids.uncertain, " (uncertain)"));
+  }
   std::set<int64_t> ids;
   int64_t max_certain = 0;
   int64_t max_uncertain = 0;
@@ -1071,8 +1075,8 @@ absl::Status MapCreator::Impl::Restore(std::vector<MapObject> objects) {
     }
     for (const TrackKey& key : object.tracks) (object.certain() ? certain_owner_ : uncertain_owner_)[key] = object.id;
   }
-  next_certain_id_ = max_certain + 1;
-  next_uncertain_id_ = max_uncertain + 1;
+  next_certain_id_ = std::max(max_certain + 1, next_ids.certain);
+  next_uncertain_id_ = std::max(max_uncertain + 1, next_ids.uncertain);
   return absl::OkStatus();
 }
 
@@ -1091,7 +1095,9 @@ absl::StatusOr<std::unique_ptr<MapCreator>> MapCreator::Create(MapCreatorOptions
 }
 
 absl::StatusOr<MapUpdate> MapCreator::Update(const FrameObservation& frame) { return impl_->Update(frame); }
-absl::Status MapCreator::Restore(std::vector<MapObject> objects) { return impl_->Restore(std::move(objects)); }
+absl::Status MapCreator::Restore(std::vector<MapObject> objects, const NextMapIds& next_ids) {
+  return impl_->Restore(std::move(objects), next_ids);
+}
 const std::vector<MapObject>& MapCreator::objects() const { return impl_->objects(); }
 const MapObject* MapCreator::FindObject(int64_t id) const { return impl_->FindObject(id); }
 int64_t MapCreator::certain_count() const { return impl_->certain_count(); }

@@ -184,6 +184,12 @@ struct MapUpdate {
 // Thread-compatible: one caller at a time (the service serializes calls). A fleet of vehicles feeds one
 // MapCreator; tracks are keyed by (vehicle_id, track_id), so no box is counted twice across vehicles or
 // revisits as long as the detections of it overlap (see MapCreatorOptions::overlap_threshold).
+// The smallest id magnitudes a map may give its next certain and its next uncertain object.
+struct NextMapIds {
+  int64_t certain = 1;
+  int64_t uncertain = 1;
+};
+
 class MapCreator {
  public:
   // Invalid options do not fail here: every Update() then returns their INVALID_ARGUMENT. Use Create() to
@@ -204,9 +210,10 @@ class MapCreator {
   absl::StatusOr<MapUpdate> Update(const FrameObservation& frame);
 
   // Replaces the map with objects restored from storage (e.g. after a restart), keeping their ids; new ids
-  // continue after the largest magnitudes. INVALID_ARGUMENT (map unchanged) for a zero or duplicate id, an id
-  // whose sign does not match its kind, or non-finite geometry.
-  absl::Status Restore(std::vector<MapObject> objects);
+  // continue after the largest magnitudes, and at `next_ids` or later (the ids of objects deleted before the
+  // restart are not given again). INVALID_ARGUMENT (map unchanged) for a zero or duplicate id, an id whose sign
+  // does not match its kind, non-finite geometry, or a next id below 1.
+  absl::Status Restore(std::vector<MapObject> objects, const NextMapIds& next_ids = {});
 
   // Certain and uncertain objects, in creation order. Invalidated by the next Update() or Restore().
   const std::vector<MapObject>& objects() const;

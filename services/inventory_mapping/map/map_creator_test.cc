@@ -839,6 +839,22 @@ TEST(MapCreatorTest, RestoredMapKeepsItsObjectsAndMergesIntoThem) {
   EXPECT_EQ(restored.certain_count(), 2);
 }
 
+TEST(MapCreatorTest, RestoredMapGivesNoNewObjectTheIdOfADeletedOne) {
+  MapCreatorOptions options;
+  options.detection_threshold = 0.5;
+  MapCreator restored(options);
+  // Stored before the restart: the session's items went up to 7 and its areas to -4, all since deleted.
+  ASSERT_TRUE(restored.Restore({}, NextMapIds{8, 5}).ok());
+  Feeder feeder(&restored, {Box(4.0, 0.0, 0.5, 0.5, 0.6, 0.4), Box(4.0, 6.0, 0.5, 0.5, 0.6, 0.4)});
+  MapUpdate update = feeder.See("agv1", CameraAt(1.5, 0.0), {0}, {1}, 0.3f);  // under Td: uncertain
+  EXPECT_THAT(update.added_ids, ElementsAre(-5));
+  update = feeder.See("agv1", CameraAt(1.5, 6.0), {1}, {2}, 0.9f);
+  EXPECT_THAT(update.added_ids, ElementsAre(8));
+
+  EXPECT_EQ(restored.Restore({}, NextMapIds{0, 1}).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(restored.certain_count(), 1);
+}
+
 TEST(CuboidOverlapVolumeTest, MeasuresIdenticalRotatedAndDisjointBoxes) {
   const Cuboid unit = Box(0.0, 0.0, 0.0, 1.0, 1.0, 1.0);
   EXPECT_NEAR(CuboidOverlapVolume(unit, unit), 1.0, 1e-9);

@@ -163,8 +163,11 @@ absl::Status InventoryMappingService::Activate(const SessionRecord& record) {
   // Restore the map of a resumed session so revisits merge instead of counting again.
   absl::StatusOr<std::vector<mapping::MapObject>> objects = LoadSessionMap(*store_, record.name);
   if (!objects.ok()) return objects.status();
-  if (!objects->empty()) {
-    if (absl::Status status = (*pipeline)->mutable_map()->Restore(*std::move(objects)); !status.ok()) return status;
+  // Also with no object left: the ids of deleted objects are not given again.
+  if (absl::Status status = (*pipeline)->mutable_map()->Restore(
+          *std::move(objects), mapping::NextMapIds{record.next_item_id, record.next_area_id});
+      !status.ok()) {
+    return status;
   }
   std::optional<mapping::RackFaceCoverage> coverage;
   std::optional<LocationIndex> locations;

@@ -268,6 +268,18 @@ DROP INDEX rack_band_counts_by_zone;
 CREATE INDEX rack_band_counts_by_zone_band ON rack_band_counts (session_key, zone, band, rack, n);
 )sql";
 
+// The smallest id magnitudes a new item and a new uncertain area of the session may take: one more than any
+// written to it, also of objects deleted since, so that after a restart the map creator never gives a new
+// object the id of one that clients saw (MapCreator::Restore). Set from the rows left for older files.
+constexpr char kSchemaV5[] = R"sql(
+ALTER TABLE sessions ADD COLUMN next_item_id INTEGER NOT NULL DEFAULT 1;
+ALTER TABLE sessions ADD COLUMN next_area_id INTEGER NOT NULL DEFAULT 1;
+UPDATE sessions SET
+  next_item_id = 1 + COALESCE((SELECT MAX(ABS(object_id)) FROM items WHERE items.session_key = sessions.session_key), 0),
+  next_area_id = 1 + COALESCE((SELECT MAX(ABS(area_id)) FROM uncertain_areas
+                               WHERE uncertain_areas.session_key = sessions.session_key), 0);
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& Migrations() {
@@ -276,6 +288,7 @@ const std::vector<Migration>& Migrations() {
       {2, kSchemaV2},
       {3, kSchemaV3},
       {4, kSchemaV4},
+      {5, kSchemaV5},
   };
   return *kMigrations;
 }

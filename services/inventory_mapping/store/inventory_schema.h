@@ -19,7 +19,7 @@
 namespace rackscan::inventory {
 
 inline constexpr char kSchemaApplication[] = "rackscan.inventory";
-inline constexpr int kCurrentSchemaVersion = 4;
+inline constexpr int kCurrentSchemaVersion = 5;
 // PRAGMA application_id ("RSCI"), so `file` and other tools can tell the database apart.
 inline constexpr int kSqliteApplicationId = 0x52534349;
 

@@ -233,10 +233,35 @@ absl::Status CheckVehicleId(absl::string_view vehicle_id, absl::string_view what
   return absl::OkStatus();
 }
 
+// Ids of items and uncertain areas lie within +-kMaxIdMagnitude, so that one more than a magnitude (the
+// session's next id, schema v5) cannot overflow.
+constexpr int64_t kMaxIdMagnitude = int64_t{1} << 62;
+
+absl::Status CheckId(int64_t id, absl::string_view what) {
+  if (id > kMaxIdMagnitude || id < -kMaxIdMagnitude) {
+    return absl::InvalidArgumentError(absl::StrCat(what, " ", id, ": ids must lie within +-2^62"));
+  }
+  return absl::OkStatus();
+}
+
+// The larger of `next` and one more than the largest id magnitude among `records`.
+template <typename Range, typename IdOf>
+int64_t NextIdAfter(const Range& records, IdOf id_of, int64_t next) {
+  for (const auto& record : records) next = std::max(next, std::abs(id_of(record)) + 1);
+  return next;
+}
+
 absl::Status ValidateBatch(const FrameBatch& batch) {
+  for (int64_t id : batch.delete_item_ids) {
+    if (absl::Status status = CheckId(id, "deleted item"); !status.ok()) return status;
+  }
+  for (int64_t id : batch.delete_uncertain_area_ids) {
+    if (absl::Status status = CheckId(id, "deleted uncertain area"); !status.ok()) return status;
+  }
   for (const ItemRecord& item : batch.upsert_items) {
     const std::string what = absl::StrCat("item ", item.object_id);
-    absl::Status status = CheckCuboidRecord(item.cuboid, what);
+    absl::Status status = CheckId(item.object_id, "item");
+    if (status.ok()) status = CheckCuboidRecord(item.cuboid, what);
     if (status.ok()) status = CheckConfidence(item.confidence, what);
     if (status.ok()) status = CheckVehicleId(item.vehicle_id, what, /*allow_empty=*/true);
     if (!status.ok()) return status;
@@ -246,7 +271,8 @@ absl::Status ValidateBatch(const FrameBatch& batch) {
   }
   for (const UncertainAreaRecord& area : batch.upsert_uncertain_areas) {
     const std::string what = absl::StrCat("uncertain area ", area.area_id);
-    absl::Status status = CheckCuboidRecord(area.cuboid, what);
+    absl::Status status = CheckId(area.area_id, "uncertain area");
+    if (status.ok()) status = CheckCuboidRecord(area.cuboid, what);
     if (status.ok()) status = CheckConfidence(area.confidence, what);
     if (status.ok()) status = CheckVehicleId(area.vehicle_id, what, /*allow_empty=*/true);
     if (!status.ok()) return status;
@@ -608,8 +634,8 @@ absl::StatusOr<InventoryStore::SessionKey> InventoryStore::LookUpSession(SqliteC
 
 absl::StatusOr<SessionRecord> InventoryStore::ReadSession(SqliteConnection& connection, int64_t session_key) {
   absl::StatusOr<Statement> statement = connection.Prepare(
-      "SELECT warehouse, session_id, zone, state, start_ns, end_ns, counted_items, uncertain_areas FROM sessions "
-      "WHERE session_key = ?");
+      "SELECT warehouse, session_id, zone, state, start_ns, end_ns, counted_items, uncertain_areas, next_item_id, "
+      "next_area_id FROM sessions WHERE session_key = ?");
   if (!statement.ok()) return statement.status();
   statement->Bind(1, session_key);
   absl::StatusOr<bool> row = statement->Step();
@@ -625,6 +651,8 @@ absl::StatusOr<SessionRecord> InventoryStore::ReadSession(SqliteConnection& conn
   if (!statement->ColumnIsNull(5)) record.end_time = absl::FromUnixNanos(statement->ColumnInt(5));
   record.counted_items = static_cast<uint64_t>(std::max<int64_t>(0, statement->ColumnInt(6)));
   record.uncertain_areas = static_cast<uint64_t>(std::max<int64_t>(0, statement->ColumnInt(7)));
+  record.next_item_id = statement->ColumnInt(8);
+  record.next_area_id = statement->ColumnInt(9);
   absl::StatusOr<Statement> vehicles =
       connection.Prepare("SELECT vehicle_id FROM session_vehicles WHERE session_key = ? ORDER BY vehicle_id");
   if (!vehicles.ok()) return vehicles.status();
@@ -934,6 +962,22 @@ absl::Status InventoryStore::ApplyBatchLocked(const SessionKey& session, const F
       status = remove->Run();
       if (!status.ok()) return status;
     }
+  }
+  const auto identity = [](int64_t id) { return id; };
+  const int64_t next_item_id = NextIdAfter(
+      batch.upsert_items, [](const ItemRecord& item) { return item.object_id; },
+      NextIdAfter(batch.delete_item_ids, identity, 1));
+  const int64_t next_area_id = NextIdAfter(
+      batch.upsert_uncertain_areas, [](const UncertainAreaRecord& area) { return area.area_id; },
+      NextIdAfter(batch.delete_uncertain_area_ids, identity, 1));
+  if (next_item_id > 1 || next_area_id > 1) {
+    absl::StatusOr<Statement> advance = writer_->Prepare(
+        "UPDATE sessions SET next_item_id = MAX(next_item_id, ?), next_area_id = MAX(next_area_id, ?) "
+        "WHERE session_key = ?");
+    if (!advance.ok()) return advance.status();
+    advance->Bind(1, next_item_id).Bind(2, next_area_id).Bind(3, session.key);
+    status = advance->Run();
+    if (!status.ok()) return status;
   }
   if (!batch.object_points.empty()) {
     absl::StatusOr<Statement> exists = writer_->Prepare("SELECT 1 FROM items WHERE session_key = ? AND object_id = ?");

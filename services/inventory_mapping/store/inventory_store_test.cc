@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <fstream>
 #include <map>
 #include <random>
@@ -190,6 +191,9 @@ TEST(InventoryStoreOpenTest, MigratesAVersionOneDatabaseAndBackfillsTheCounts) {
   ASSERT_TRUE(session.ok()) << session.status();
   EXPECT_EQ(session->counted_items, 3u);
   EXPECT_EQ(session->uncertain_areas, 1u);
+  // The next ids (v5) are set from the rows there: items 1..3, area -1.
+  EXPECT_EQ(session->next_item_id, 4);
+  EXPECT_EQ(session->next_area_id, 2);
   absl::StatusOr<CountResult> by_zone = (*store)->CountItems(session->name, GroupBy::kZone, "");
   ASSERT_TRUE(by_zone.ok()) << by_zone.status();
   ASSERT_EQ(by_zone->counts.size(), 2u);
@@ -898,6 +902,50 @@ TEST_F(InventoryStoreTest, ReopeningResumesTheOpenSession) {
   EXPECT_EQ((*open)[0].counted_items, 1u);
   batch.upsert_items = {Item(2, Box(3, 5, 1), 0.9)};
   EXPECT_TRUE((*reopened)->ApplyFrameBatch(session, batch).ok());
+}
+
+TEST_F(InventoryStoreTest, TheNextIdsOutliveTheDeletedItemsAndAreasAndAReopening) {
+  const std::string session = StartSession("A");
+  EXPECT_EQ(store_->GetSession(session)->next_item_id, 1);
+  FrameBatch batch;
+  batch.upsert_items = {Item(1, Box(1, 5, 1), 0.9), Item(6, Box(3, 5, 1), 0.9)};
+  UncertainAreaRecord area;
+  area.area_id = -3;
+  batch.upsert_uncertain_areas = {area};
+  ASSERT_TRUE(store_->ApplyFrameBatch(session, batch).ok());
+  FrameBatch removal;
+  removal.delete_item_ids = {6};
+  removal.delete_uncertain_area_ids = {-3};
+  ASSERT_TRUE(store_->ApplyFrameBatch(session, removal).ok());
+  absl::StatusOr<SessionRecord> record = store_->GetSession(session);
+  ASSERT_TRUE(record.ok()) << record.status();
+  EXPECT_EQ(record->counted_items, 1u);
+  EXPECT_EQ(record->next_item_id, 7);
+  EXPECT_EQ(record->next_area_id, 4);
+  // A later batch with smaller ids does not move them back.
+  FrameBatch update;
+  update.upsert_items = {Item(1, Box(1, 5, 1), 0.8)};
+  ASSERT_TRUE(store_->ApplyFrameBatch(session, update).ok());
+
+  store_.reset();
+  absl::StatusOr<std::unique_ptr<InventoryStore>> reopened = InventoryStore::Open(path_);
+  ASSERT_TRUE(reopened.ok()) << reopened.status();
+  record = (*reopened)->GetSession(session);
+  ASSERT_TRUE(record.ok()) << record.status();
+  EXPECT_EQ(record->next_item_id, 7);
+  EXPECT_EQ(record->next_area_id, 4);
+
+  FrameBatch huge;
+  huge.upsert_items = {Item(int64_t{1} << 62, Box(1, 5, 1), 0.9)};
+  EXPECT_TRUE((*reopened)->ApplyFrameBatch(session, huge).ok());
+  huge.upsert_items = {Item((int64_t{1} << 62) + 1, Box(1, 5, 1), 0.9)};
+  absl::Status refused = (*reopened)->ApplyFrameBatch(session, huge);
+  EXPECT_EQ(refused.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(refused.message(), HasSubstr("2^62"));
+  FrameBatch lowest;
+  lowest.delete_uncertain_area_ids = {std::numeric_limits<int64_t>::min()};
+  EXPECT_EQ((*reopened)->ApplyFrameBatch(session, lowest).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ((*reopened)->GetSession(session)->next_item_id, (int64_t{1} << 62) + 1);
 }
 
 constexpr int kItemsPerKillBatch = 10;

@@ -37,6 +37,10 @@ struct SessionRecord {
   uint64_t counted_items = 0;
   uint64_t uncertain_areas = 0;
   std::vector<std::string> vehicle_ids;
+  // One more than the largest id magnitude of any item, and of any uncertain area, ever written to the session
+  // (deleted ones included): the smallest a new one may take, so that no id names two objects.
+  int64_t next_item_id = 1;
+  int64_t next_area_id = 1;
 };
 
 // A counted object of the map (a certain map object; the map creator's positive ids).
