@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 
 namespace rackscan::sensing {
 namespace {
@@ -26,6 +27,15 @@ ChannelMask ChannelMask::FromProto(const google::protobuf::RepeatedField<int>& c
 bool HasAnyChannel(const v1::Frame& frame, ChannelMask channels) {
   return (channels.pose && frame.has_pose()) || (channels.image && frame.has_image()) ||
          (channels.cloud && frame.has_cloud());
+}
+
+// "pose, image" for a mask of those two.
+std::string ChannelNames(ChannelMask channels) {
+  std::vector<absl::string_view> names;
+  if (channels.pose) names.push_back("pose");
+  if (channels.image) names.push_back("image");
+  if (channels.cloud) names.push_back("cloud");
+  return absl::StrJoin(names, ", ");
 }
 
 FramePtr StripFrame(const FramePtr& frame, ChannelMask channels) {
@@ -135,7 +145,9 @@ FrameVerdict FrameHub::Publish(v1::Frame frame) {
       vehicle.recent_arrivals.pop_front();
     }
     stored = std::make_shared<const v1::Frame>(std::move(frame));
-    vehicle.latest = stored;
+    if (stored->has_pose()) vehicle.latest_with_pose = stored;
+    if (stored->has_image()) vehicle.latest_with_image = stored;
+    if (stored->has_cloud()) vehicle.latest_with_cloud = stored;
     for (const auto& subscription : subscriptions_) {
       if (subscription->vehicle_id_.empty() || subscription->vehicle_id_ == stored->vehicle_id()) {
         receivers.push_back(subscription);
@@ -186,10 +198,21 @@ void FrameHub::Unsubscribe(const std::shared_ptr<Subscription>& subscription) {
 absl::StatusOr<FramePtr> FrameHub::Latest(const std::string& vehicle_id, ChannelMask channels) const {
   std::lock_guard<std::mutex> lock(mutex_);
   const auto it = vehicles_.find(vehicle_id);
-  if (it == vehicles_.end() || it->second.latest == nullptr) {
+  if (it == vehicles_.end() || it->second.accepted == 0) {
     return absl::NotFoundError(absl::StrCat("vehicle '", vehicle_id, "' has published no accepted frame"));
   }
-  return StripFrame(it->second.latest, channels);
+  const VehicleRecord& vehicle = it->second;
+  FramePtr newest;
+  for (const FramePtr& candidate : {channels.pose ? vehicle.latest_with_pose : nullptr,
+                                    channels.image ? vehicle.latest_with_image : nullptr,
+                                    channels.cloud ? vehicle.latest_with_cloud : nullptr}) {
+    if (candidate != nullptr && (newest == nullptr || candidate->stamp_ns() > newest->stamp_ns())) newest = candidate;
+  }
+  if (newest == nullptr) {
+    return absl::NotFoundError(absl::StrCat("vehicle '", vehicle_id, "' has published no frame with the ",
+                                            ChannelNames(channels), " channel(s) asked for"));
+  }
+  return StripFrame(newest, channels);
 }
 
 void FrameHub::SetConnected(const std::string& vehicle_id, bool connected) {

@@ -88,7 +88,9 @@ class FrameHub {
                                                           uint32_t queue_frames);
   void Unsubscribe(const std::shared_ptr<Subscription>& subscription);
 
-  // The newest accepted frame of a vehicle, stripped to `channels`; NOT_FOUND when there is none.
+  // The newest accepted frame of a vehicle that carries any of `channels`, stripped to them (the frames a
+  // subscription to those channels gets); NOT_FOUND when there is none. A vehicle that sends its camera and
+  // its lidars in separate frames still has its latest cloud found when its latest frame is an image.
   absl::StatusOr<FramePtr> Latest(const std::string& vehicle_id, ChannelMask channels) const;
 
   // Marks a publisher stream of the vehicle open or closed, for `connected`.
@@ -108,7 +110,10 @@ class FrameHub {
     uint64_t late = 0;
     uint64_t dropped = 0;
     int connections = 0;
-    FramePtr latest;
+    // The newest accepted frame carrying a pose, an image and a cloud (one frame may be all three).
+    FramePtr latest_with_pose;
+    FramePtr latest_with_image;
+    FramePtr latest_with_cloud;
     // Arrival times of the recent accepted frames, for the rate.
     std::deque<std::chrono::steady_clock::time_point> recent_arrivals;
   };

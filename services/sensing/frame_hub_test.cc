@@ -102,6 +102,36 @@ TEST(FrameHubTest, LatestAndFleetList) {
   EXPECT_EQ(vehicles[0].vehicle_id(), "agv-1");
 }
 
+TEST(FrameHubTest, LatestFindsTheNewestFrameWithTheChannelsAskedFor) {
+  FrameHub hub(FrameHubOptions{});
+  // The lidars' frame, then a camera frame without a cloud (a vehicle that sends them apart).
+  ASSERT_TRUE(hub.Publish(FrameAt(3)).accepted);
+  v1::Frame camera_only = FrameAt(5);
+  camera_only.clear_cloud();
+  camera_only.clear_lidars();
+  ASSERT_TRUE(hub.Publish(camera_only).accepted);
+  auto cloud = hub.Latest("agv-1", ChannelMask{false, false, true});
+  ASSERT_TRUE(cloud.ok()) << cloud.status();
+  EXPECT_EQ((*cloud)->stamp_ns(), 3);
+  EXPECT_TRUE((*cloud)->has_cloud());
+  auto image = hub.Latest("agv-1", ChannelMask{false, true, false});
+  ASSERT_TRUE(image.ok()) << image.status();
+  EXPECT_EQ((*image)->stamp_ns(), 5);
+  auto everything = hub.Latest("agv-1", ChannelMask());
+  ASSERT_TRUE(everything.ok()) << everything.status();
+  EXPECT_EQ((*everything)->stamp_ns(), 5);
+  EXPECT_FALSE((*everything)->has_cloud());
+
+  // A vehicle that never sent an image has none to give.
+  v1::Frame lidar_only = FrameAt(7, "agv-2");
+  lidar_only.clear_image();
+  lidar_only.clear_camera();
+  ASSERT_TRUE(hub.Publish(lidar_only).accepted);
+  auto none = hub.Latest("agv-2", ChannelMask{false, true, false});
+  EXPECT_EQ(none.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(none.status().message(), HasSubstr("image"));
+}
+
 TEST(FrameHubTest, RejectsAbsurdQueueAndWakesOnClose) {
   FrameHub hub({});
   EXPECT_EQ(hub.Subscribe("agv-1", ChannelMask(), 5000).status().code(), absl::StatusCode::kInvalidArgument);

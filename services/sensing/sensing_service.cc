@@ -22,6 +22,18 @@ constexpr int32_t kMaxPageSize = 1000;
 // How often a blocked Subscribe checks for cancellation and shutdown.
 constexpr auto kSubscriberPoll = std::chrono::milliseconds(100);
 
+// INVALID_ARGUMENT for a channel that is not POSE, IMAGE or CLOUD: a subscription to it would never deliver a
+// frame, and GetLatest would never find one.
+grpc::Status CheckChannels(const google::protobuf::RepeatedField<int>& channels) {
+  for (int channel : channels) {
+    if (channel != v1::CHANNEL_POSE && channel != v1::CHANNEL_IMAGE && channel != v1::CHANNEL_CLOUD) {
+      return grpc::Status(grpc::INVALID_ARGUMENT,
+                          absl::StrCat("channels: ", channel, " is not POSE, IMAGE or CLOUD (leave it empty for all)"));
+    }
+  }
+  return grpc::Status::OK;
+}
+
 }  // namespace
 
 absl::StatusOr<v1::SensingOptions> ResolveSensingOptions(v1::SensingOptions options) {
@@ -108,13 +120,7 @@ grpc::Status SensingService::PublishFrames(
 
 grpc::Status SensingService::Subscribe(grpc::ServerContext* context, const v1::SubscribeRequest* request,
                                        grpc::ServerWriter<v1::SubscribeResponse>* writer) {
-  for (int channel : request->channels()) {
-    if (channel != v1::CHANNEL_POSE && channel != v1::CHANNEL_IMAGE && channel != v1::CHANNEL_CLOUD) {
-      // Such a subscription would be accepted and never deliver a frame.
-      return grpc::Status(grpc::INVALID_ARGUMENT,
-                          absl::StrCat("channels: ", channel, " is not POSE, IMAGE or CLOUD (leave it empty for all)"));
-    }
-  }
+  if (grpc::Status channels = CheckChannels(request->channels()); !channels.ok()) return channels;
   absl::StatusOr<std::shared_ptr<Subscription>> subscription = hub_->Subscribe(
       request->vehicle_id(), ChannelMask::FromProto(request->channels()), request->queue_frames());
   if (!subscription.ok()) return ToGrpcStatus(subscription.status());
@@ -146,6 +152,7 @@ grpc::Status SensingService::GetLatest(grpc::ServerContext*, const v1::GetLatest
   if (!IsValidVehicleId(request->vehicle_id())) {
     return grpc::Status(grpc::INVALID_ARGUMENT, "vehicle_id must be 1..63 lowercase letters, digits or '-'");
   }
+  if (grpc::Status channels = CheckChannels(request->channels()); !channels.ok()) return channels;
   absl::StatusOr<FramePtr> frame = hub_->Latest(request->vehicle_id(), ChannelMask::FromProto(request->channels()));
   if (!frame.ok()) return ToGrpcStatus(frame.status());
   *response->mutable_frame() = **frame;

@@ -231,6 +231,18 @@ TEST_F(SensingIntegrationTest, MalformedFramesAreRejectedOnALiveStreamAndErrorsH
     EXPECT_EQ(stub->GetLatest(&context, request, &response).error_code(), grpc::NOT_FOUND);
   }
   {
+    // A channel that does not exist could never be found.
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::GetLatestRequest request;
+    request.set_vehicle_id("agv-1");
+    request.add_channels(static_cast<v1::Channel>(42));
+    v1::GetLatestResponse response;
+    const grpc::Status status = stub->GetLatest(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("42"));
+  }
+  {
     grpc::ClientContext context;
     context.set_deadline(In(5));
     v1::ListVehiclesRequest request;
