@@ -1,7 +1,7 @@
 # Integration tests: real binaries on loopback ports.
 rackscan_add_library(rackscan_test_process
   SOURCES test_process.cc
-  DEPS absl::status absl::statusor absl::strings)
+  DEPS absl::status absl::statusor absl::strings GTest::gtest)
 
 rackscan_add_executable(rackscan-bootstrap-test-server
   SOURCES bootstrap_test_server_main.cc

@@ -5,12 +5,16 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <random>
 #include <sstream>
 #include <thread>
+
+#include <gtest/gtest.h>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
@@ -18,6 +22,42 @@
 
 namespace rackscan::testing {
 namespace {
+
+// The directories MakeTempDir made in this test program.
+std::mutex& TempDirsMutex() {
+  static std::mutex* const mutex = new std::mutex;
+  return *mutex;
+}
+std::vector<std::string>& TempDirs() {
+  static std::vector<std::string>* const dirs = new std::vector<std::string>;
+  return *dirs;
+}
+
+// At the end of a test program that passed, removes every directory MakeTempDir made (the servers' logs,
+// databases and recordings); after a failure keeps them and says where they are.
+class TempDirCleaner : public ::testing::EmptyTestEventListener {
+  void OnTestProgramEnd(const ::testing::UnitTest& unit_test) override {
+    std::lock_guard<std::mutex> lock(TempDirsMutex());
+    for (const std::string& dir : TempDirs()) {
+      if (unit_test.Passed()) {
+        std::error_code ignored;
+        std::filesystem::remove_all(dir, ignored);
+      } else {
+        std::fprintf(stderr, "kept the logs and files of the failed run in %s\n", dir.c_str());
+      }
+    }
+  }
+};
+
+std::string TempRoot() {
+  const char* base = std::getenv("TEST_TMPDIR");
+  return base != nullptr ? base : "/tmp";
+}
+
+const bool kTempDirCleanerRegistered = [] {
+  ::testing::UnitTest::GetInstance()->listeners().Append(new TempDirCleaner);
+  return true;
+}();
 
 std::vector<char*> MakeArgv(const std::string& binary, const std::vector<std::string>& args) {
   std::vector<char*> argv;
@@ -41,11 +81,12 @@ std::string BinaryPath(const std::string& name) {
 }
 
 std::string MakeTempDir(const std::string& prefix) {
-  const char* base = std::getenv("TEST_TMPDIR");
-  std::string root = base != nullptr ? base : "/tmp";
-  std::string templ = absl::StrCat(root, "/", prefix, "-XXXXXX");
+  std::string templ = absl::StrCat(TempRoot(), "/", prefix, "-XXXXXX");
   char* made = mkdtemp(templ.data());
-  return made != nullptr ? std::string(made) : std::string();
+  if (made == nullptr) return std::string();
+  std::lock_guard<std::mutex> lock(TempDirsMutex());
+  TempDirs().push_back(made);
+  return std::string(made);
 }
 
 absl::StatusOr<ChildProcess> ChildProcess::Start(const std::string& binary, const std::vector<std::string>& args,
@@ -137,16 +178,22 @@ absl::StatusOr<ServerPorts> WaitForPortsFile(const std::string& path, std::chron
 }
 
 int RunCommand(const std::string& binary, const std::vector<std::string>& args, std::string* output) {
-  const std::string log = MakeTempDir("cmd") + "/out.txt";
+  // The output goes to the caller, so the log's directory is removed at once.
+  std::string dir_template = TempRoot() + "/cmd-XXXXXX";
+  const char* dir = mkdtemp(dir_template.data());
+  if (dir == nullptr) return -1;
+  const std::string log = absl::StrCat(dir, "/out.txt");
   auto child = ChildProcess::Start(binary, args, log);
-  if (!child.ok()) return -1;
-  const std::optional<int> code = child->WaitForExit(std::chrono::minutes(5));
+  std::optional<int> code;
+  if (child.ok()) code = child->WaitForExit(std::chrono::minutes(5));
   if (output != nullptr) {
     std::ifstream file(log);
     std::stringstream text;
     text << file.rdbuf();
     *output = text.str();
   }
+  std::error_code ignored;
+  std::filesystem::remove_all(dir, ignored);
   return code.value_or(-1);
 }
 

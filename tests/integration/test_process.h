@@ -17,7 +17,8 @@ namespace rackscan::testing {
 
 // build/bin/NAME, from RACKSCAN_BIN_DIR (set by ctest).
 std::string BinaryPath(const std::string& name);
-// A fresh, empty directory under the test's temp dir.
+// A fresh, empty directory under the test's temp dir ($TEST_TMPDIR or /tmp). Removed when the test program
+// passes; kept, and named on stderr, when it fails.
 std::string MakeTempDir(const std::string& prefix);
 
 struct ServerPorts {

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <opencv2/core.hpp>
 #include <string>
@@ -40,6 +41,12 @@ std::string ModelDir() {
   static const std::string* const kDir = [] {
     std::string templ = ::testing::TempDir() + "/rackscan_yolo_onnx_XXXXXX";
     if (mkdtemp(templ.data()) == nullptr) return new std::string();
+    // The generated models go when the test exits.
+    static std::string* const made = new std::string(templ);
+    std::atexit([] {
+      std::error_code ignored;
+      std::filesystem::remove_all(*made, ignored);
+    });
     const std::string command = std::string("'") + RACKSCAN_DETECTION_PYTHON3 + "' '" +
                                 RACKSCAN_DETECTION_TESTDATA_DIR + "/make_onnx_models.py' '" + templ + "'";
     if (std::system(command.c_str()) != 0) return new std::string();

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
+#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <random>
@@ -61,6 +62,12 @@ Fixture& SharedFixture() {
     std::string pattern = "/tmp/inventory_store_benchmark_XXXXXX";
     if (mkdtemp(pattern.data()) == nullptr) std::abort();
     f->dir = pattern;
+    // The 100k-item database is about 40 MB; it goes when the benchmark exits (the open store's files are
+    // unlinked under it, which SQLite tolerates at exit).
+    std::atexit([] {
+      std::error_code ignored;
+      std::filesystem::remove_all(SharedFixture().dir, ignored);
+    });
     InventoryStoreOptions options;
     // RACKSCAN_BENCH_READERS overrides the number of read-only connections (default: the store's default).
     if (const char* readers = std::getenv("RACKSCAN_BENCH_READERS")) options.reader_connections = std::atoi(readers);
