@@ -8,6 +8,7 @@
 #include <chrono>
 #include <fstream>
 #include <iterator>
+#include <mutex>
 #include <thread>
 
 #include <gmock/gmock.h>
@@ -228,86 +229,189 @@ TEST_F(SpeechIntegrationTest, PushToTalkStreamYieldsTheSpokenCommand) {
   EXPECT_THAT(responses[0].result().outcome(), HasSubstr("dispatch not requested"));
 }
 
-// A navigation stand-in on loopback whose Move answers only after kSlowMoveMs, and whose Stop answers at once.
+// A navigation stand-in on loopback whose Move answers only after kSlowMoveMs, and whose Stop and SetMode answer
+// at once. It logs every call as it arrives ("move", "stop", "mode") and a Move's end ("move done").
 class SlowMoveNavigation final : public v1::NavigationService::Service {
  public:
   static constexpr int kSlowMoveMs = 1500;
   grpc::Status Move(grpc::ServerContext*, const v1::MoveRequest*, v1::MoveResponse*) override {
+    Log("move");
     std::this_thread::sleep_for(std::chrono::milliseconds(kSlowMoveMs));
+    Log("move done");
     return grpc::Status::OK;
   }
   grpc::Status Stop(grpc::ServerContext*, const v1::StopRequest* request, v1::StopResponse* response) override {
+    Log("stop");
     response->add_stopped_vehicle_ids(request->vehicle_id());
     return grpc::Status::OK;
   }
+  grpc::Status SetMode(grpc::ServerContext*, const v1::SetModeRequest* request, v1::SetModeResponse* response) override {
+    Log("mode");
+    response->set_mode(request->mode());
+    return grpc::Status::OK;
+  }
+  std::vector<std::string> calls() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return calls_;
+  }
+
+ private:
+  void Log(const std::string& call) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    calls_.push_back(call);
+  }
+  std::mutex mutex_;
+  std::vector<std::string> calls_;
+};
+
+// rackscan-speech-intent dispatching to a SlowMoveNavigation on loopback.
+class SpeechStreamDispatchTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = MakeTempDir("speech_stop");
+    grpc::ServerBuilder builder;
+    int port = 0;
+    builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+    builder.RegisterService(&navigation_);
+    server_ = builder.BuildAndStart();
+    ASSERT_NE(server_, nullptr);
+    const std::string config = dir_ + "/speech.pbtxt";
+    std::ofstream(config) << "server { listen_address: \"127.0.0.1:0\" ports_file: \"" << dir_
+                          << "/speech.ports\" shutdown_grace_s: 5 }\n"
+                          << "navigation_address: \"127.0.0.1:" << port << "\"\n"
+                          << "dispatch_deadline_s: 5\n";
+    auto speech = ChildProcess::Start(BinaryPath("rackscan-speech-intent"), {"--config", config}, dir_ + "/speech.log");
+    ASSERT_TRUE(speech.ok()) << speech.status();
+    speech_.emplace(std::move(*speech));
+    auto ports = WaitForPortsFile(dir_ + "/speech.ports", std::chrono::seconds(60));
+    ASSERT_TRUE(ports.ok()) << ports.status();
+    stub_ = v1::SpeechIntentService::NewStub(grpc::CreateChannel(ports->grpc_address, grpc::InsecureChannelCredentials()));
+  }
+  void TearDown() override {
+    if (speech_.has_value()) {
+      speech_->Signal(SIGTERM);
+      (void)speech_->WaitForExit(std::chrono::seconds(15));
+    }
+    if (server_ != nullptr) server_->Shutdown();
+  }
+
+  // espeak-ng's rendering of each of `phrases` at 16 kHz, each followed by a second of silence.
+  std::vector<int16_t> Spoken(const std::vector<std::string>& phrases) {
+    std::vector<int16_t> samples;
+    for (const std::string& words : phrases) {
+      const std::string path = dir_ + "/spoken.wav";
+      std::string output;
+      EXPECT_EQ(RunCommand("/usr/bin/espeak-ng", {"-w", path, words}, &output), 0) << output;
+      std::ifstream in(path, std::ios::binary);
+      const std::string wav((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      absl::StatusOr<speech::Audio16k> audio =
+          speech::ParseWav(absl::Span<const uint8_t>(reinterpret_cast<const uint8_t*>(wav.data()), wav.size()));
+      EXPECT_TRUE(audio.ok()) << audio.status();
+      if (!audio.ok()) return {};
+      samples.insert(samples.end(), audio->samples.begin(), audio->samples.end());
+      samples.insert(samples.end(), speech::kRecognizerSampleRateHz, 0);
+    }
+    return samples;
+  }
+
+  // Writes `samples` in 100 ms chunks, the first chunk carrying the vehicle, `mode` and dispatch.
+  static bool WriteAll(grpc::ClientReaderWriter<v1::StreamRecognizeRequest, v1::StreamRecognizeResponse>* stream,
+                       const std::vector<int16_t>& samples, v1::MicrophoneMode mode) {
+    for (size_t i = 0; i < samples.size(); i += kStreamChunkSamples) {
+      const size_t n = std::min<size_t>(kStreamChunkSamples, samples.size() - i);
+      v1::StreamRecognizeRequest request;
+      if (i == 0) {
+        request.set_vehicle_id("agv-1");
+        request.set_mode(mode);
+        request.set_dispatch(true);
+      }
+      request.set_pcm_s16le_16k(std::string(reinterpret_cast<const char*>(samples.data() + i), n * sizeof(int16_t)));
+      if (!stream->Write(request)) return false;
+    }
+    return true;
+  }
+
+  std::string dir_;
+  SlowMoveNavigation navigation_;
+  std::unique_ptr<grpc::Server> server_;
+  std::optional<ChildProcess> speech_;
+  std::unique_ptr<v1::SpeechIntentService::Stub> stub_;
 };
 
 // An open-microphone stream "hey forklift, go left ... hey forklift, stop" while navigation takes 1.5 s over
-// the Move: the STOP is answered (dispatched) before the Move's answer comes. Until 2026-12-25 the stream
-// dispatched in order on its reading thread, so the STOP waited for the Move.
-TEST(SpeechStreamDispatchTest, AStopIsDispatchedWithoutWaitingForTheCommandBeforeIt) {
-  const std::string dir = MakeTempDir("speech_stop");
-  SlowMoveNavigation navigation;
-  int port = 0;
-  grpc::ServerBuilder builder;
-  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
-  builder.RegisterService(&navigation);
-  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
-  ASSERT_NE(server, nullptr);
-  const std::string config = dir + "/speech.pbtxt";
-  std::ofstream(config) << "server { listen_address: \"127.0.0.1:0\" ports_file: \"" << dir
-                        << "/speech.ports\" shutdown_grace_s: 2 }\n"
-                        << "navigation_address: \"127.0.0.1:" << port << "\"\n"
-                        << "dispatch_deadline_s: 5\n";
-  auto speech = ChildProcess::Start(BinaryPath("rackscan-speech-intent"), {"--config", config}, dir + "/speech.log");
-  ASSERT_TRUE(speech.ok()) << speech.status();
-  auto ports = WaitForPortsFile(dir + "/speech.ports", std::chrono::seconds(60));
-  ASSERT_TRUE(ports.ok()) << ports.status();
-  auto stub = v1::SpeechIntentService::NewStub(grpc::CreateChannel(ports->grpc_address, grpc::InsecureChannelCredentials()));
-
-  std::vector<int16_t> samples;
-  for (const std::string words : {"hey forklift, go left", "hey forklift, stop"}) {
-    const std::string path = dir + "/spoken.wav";
-    std::string output;
-    ASSERT_EQ(RunCommand("/usr/bin/espeak-ng", {"-w", path, words}, &output), 0) << output;
-    std::ifstream in(path, std::ios::binary);
-    const std::string wav((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    absl::StatusOr<speech::Audio16k> audio =
-        speech::ParseWav(absl::Span<const uint8_t>(reinterpret_cast<const uint8_t*>(wav.data()), wav.size()));
-    ASSERT_TRUE(audio.ok()) << audio.status();
-    samples.insert(samples.end(), audio->samples.begin(), audio->samples.end());
-    samples.insert(samples.end(), speech::kRecognizerSampleRateHz, 0);  // a second of silence after each
-  }
+// the Move: the STOP is answered (dispatched) before the Move's answer comes, and sent again once the Move has
+// returned, since navigation may apply the Move after the first STOP. Until 2026-12-25 the stream dispatched in
+// order on its reading thread, so the STOP waited for the Move; then, for a while, the STOP was sent only once.
+TEST_F(SpeechStreamDispatchTest, AStopIsDispatchedAtOnceAndAgainAfterTheCommandInFlight) {
+  const std::vector<int16_t> samples = Spoken({"hey forklift, go left", "hey forklift, stop"});
+  ASSERT_FALSE(samples.empty());
   grpc::ClientContext context;
   context.set_deadline(In(60));
-  auto stream = stub->StreamRecognize(&context);
-  for (size_t i = 0; i < samples.size(); i += kStreamChunkSamples) {
-    const size_t n = std::min<size_t>(kStreamChunkSamples, samples.size() - i);
-    v1::StreamRecognizeRequest request;
-    if (i == 0) {
-      request.set_vehicle_id("agv-1");
-      request.set_mode(v1::MICROPHONE_MODE_OPEN);
-      request.set_dispatch(true);
-    }
-    request.set_pcm_s16le_16k(std::string(reinterpret_cast<const char*>(samples.data() + i), n * sizeof(int16_t)));
-    ASSERT_TRUE(stream->Write(request));
-  }
+  auto stream = stub_->StreamRecognize(&context);
+  ASSERT_TRUE(WriteAll(stream.get(), samples, v1::MICROPHONE_MODE_OPEN));
   stream->WritesDone();
   std::vector<v1::IntentKind> order;
+  std::string move_outcome;
   v1::StreamRecognizeResponse response;
   while (stream->Read(&response)) {
     order.push_back(response.result().intent().kind());
     if (response.result().intent().kind() == v1::INTENT_KIND_STOP) {
       EXPECT_TRUE(response.result().dispatched()) << response.result().outcome();
     }
+    if (response.result().intent().kind() == v1::INTENT_KIND_MOVE) move_outcome = response.result().outcome();
   }
   ASSERT_TRUE(stream->Finish().ok());
   ASSERT_EQ(order.size(), 2u);
   EXPECT_EQ(order[0], v1::INTENT_KIND_STOP) << "the STOP waited for the Move's answer";
   EXPECT_EQ(order[1], v1::INTENT_KIND_MOVE);
-  speech->Signal(SIGTERM);
-  EXPECT_EQ(speech->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
-  server->Shutdown();
+  EXPECT_THAT(move_outcome, HasSubstr("stopped again"));
+  EXPECT_THAT(navigation_.calls(), ::testing::ElementsAre("move", "stop", "move done", "stop"));
+}
+
+// A push-to-talk stream whose client goes away before releasing the button: the command it held is never
+// dispatched. Until 2026-12-25 a cancelled stream recognised and dispatched its open utterance like a release.
+TEST_F(SpeechStreamDispatchTest, ACancelledStreamDispatchesNothing) {
+  const std::vector<int16_t> samples = Spoken({"go left"});
+  ASSERT_FALSE(samples.empty());
+  grpc::ClientContext context;
+  context.set_deadline(In(60));
+  auto stream = stub_->StreamRecognize(&context);
+  ASSERT_TRUE(WriteAll(stream.get(), samples, v1::MICROPHONE_MODE_PUSH_TO_TALK));
+  // Cancelled once the service has taken every chunk and waits for the next, as when a client crashes.
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  context.TryCancel();
+  EXPECT_EQ(stream->Finish().error_code(), grpc::CANCELLED);
+  // The service answers a typed command after it, so the stream's handler has finished by then.
+  grpc::ClientContext typed_context;
+  typed_context.set_deadline(In(30));
+  v1::RecognizeRequest typed;
+  typed.set_vehicle_id("agv-1");
+  typed.set_text("how many boxes");
+  v1::RecognizeResponse typed_response;
+  ASSERT_TRUE(stub_->Recognize(&typed_context, typed, &typed_response).ok());
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  EXPECT_THAT(navigation_.calls(), ::testing::IsEmpty());
+}
+
+// SIGTERM with an open-microphone stream waiting for its client's next chunk: the service cancels the stream
+// and exits well within its 5 s grace period. Until 2026-12-25 the stream held the shutdown for the whole grace
+// period and was then cut off by the server.
+TEST_F(SpeechStreamDispatchTest, ShutdownEndsAStreamWaitingForAudio) {
+  grpc::ClientContext context;
+  context.set_deadline(In(60));
+  auto stream = stub_->StreamRecognize(&context);
+  ASSERT_TRUE(WriteAll(stream.get(), std::vector<int16_t>(kStreamChunkSamples, 0), v1::MICROPHONE_MODE_OPEN));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the handler is waiting in Read()
+  const auto signalled = std::chrono::steady_clock::now();
+  speech_->Signal(SIGTERM);
+  v1::StreamRecognizeResponse response;
+  while (stream->Read(&response)) {
+  }
+  EXPECT_EQ(stream->Finish().error_code(), grpc::CANCELLED);
+  EXPECT_EQ(speech_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+  // Half the grace period: a shutdown that waited for the stream takes all of it.
+  EXPECT_LT(std::chrono::steady_clock::now() - signalled, std::chrono::milliseconds(2500));
+  speech_.reset();
 }
 
 }  // namespace

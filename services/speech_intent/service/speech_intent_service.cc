@@ -4,6 +4,8 @@
 #include <condition_variable>
 #include <deque>
 #include <mutex>
+#include <optional>
+#include <set>
 #include <thread>
 #include <utility>
 
@@ -262,9 +264,28 @@ grpc::Status SpeechIntentService::Recognize(grpc::ServerContext* /*context*/, co
   return grpc::Status::OK;
 }
 
+void SpeechIntentService::Shutdown() {
+  std::lock_guard<std::mutex> lock(streams_mutex_);
+  shutting_down_ = true;
+  for (grpc::ServerContext* context : open_streams_) context->TryCancel();
+}
+
 grpc::Status SpeechIntentService::StreamRecognize(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::StreamRecognizeResponse, v1::StreamRecognizeRequest>* stream) {
+  {
+    std::lock_guard<std::mutex> lock(streams_mutex_);
+    if (shutting_down_) return grpc::Status(grpc::UNAVAILABLE, "speech service is shutting down");
+    open_streams_.insert(context);
+  }
+  struct Unregister {
+    SpeechIntentService* service;
+    grpc::ServerContext* context;
+    ~Unregister() {
+      std::lock_guard<std::mutex> lock(service->streams_mutex_);
+      service->open_streams_.erase(context);
+    }
+  } unregister{this, context};
   v1::StreamRecognizeRequest request;
   if (!stream->Read(&request)) return grpc::Status::OK;  // The client closed without a first message.
   const std::string vehicle_id = request.vehicle_id();
@@ -294,18 +315,36 @@ grpc::Status SpeechIntentService::StreamRecognize(
   std::condition_variable queue_changed;
   std::deque<StreamRecognition> queue;  // guarded by queue_mutex
   bool no_more = false;                 // guarded by queue_mutex
+  bool abandoned = false;               // guarded by queue_mutex: drop what is queued, dispatch nothing more
+  bool command_in_flight = false;       // guarded by queue_mutex: the answering thread is dispatching one
+  std::optional<Intent> stop_in_flight;  // guarded by queue_mutex: a STOP sent while it was
   std::thread answering([&] {
     while (true) {
       StreamRecognition next;
       {
         std::unique_lock<std::mutex> lock(queue_mutex);
-        queue_changed.wait(lock, [&] { return no_more || !queue.empty(); });
-        if (queue.empty()) return;
+        queue_changed.wait(lock, [&] { return no_more || abandoned || !queue.empty(); });
+        if (abandoned || queue.empty()) return;
         next = std::move(queue.front());
         queue.pop_front();
+        command_in_flight = dispatch && next.result.intent.type != IntentType::kNone;
       }
       v1::StreamRecognizeResponse response;
       Answer(next.result, vehicle_id, dispatch, response.mutable_result());
+      std::optional<Intent> stop_again;
+      {
+        std::lock_guard<std::mutex> lock(queue_mutex);
+        command_in_flight = false;
+        stop_again.swap(stop_in_flight);
+      }
+      if (stop_again.has_value()) {
+        // Navigation may have applied this command after the STOP; the STOP must be the last word.
+        const DispatchResult stopped = dispatcher_.Dispatch(*stop_again, vehicle_id);
+        response.mutable_result()->set_outcome(
+            absl::StrCat(response.result().outcome(), "; then stopped again (a STOP was heard while it was sent): ",
+                         stopped.outcome));
+        spdlog::info("STOP for '{}' sent again after a command in flight -> {}", vehicle_id, stopped.outcome);
+      }
       write(response);
     }
   });
@@ -320,6 +359,7 @@ grpc::Status SpeechIntentService::StreamRecognize(
     {
       std::lock_guard<std::mutex> lock(queue_mutex);
       cancelled.swap(queue);
+      if (command_in_flight) stop_in_flight = recognition.result.intent;
     }
     v1::StreamRecognizeResponse stop;
     Answer(recognition.result, vehicle_id, dispatch, stop.mutable_result());
@@ -347,12 +387,20 @@ grpc::Status SpeechIntentService::StreamRecognize(
     finish_answering();
     return ToGrpcStatus(status);
   };
+  // The client cancelled or the service is shutting down: whatever is not dispatched yet never is.
+  const auto abandon = [&] {
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex);
+      abandoned = true;
+    }
+    queue_changed.notify_all();
+    answering.join();
+    if (shutting_down_) return grpc::Status(grpc::UNAVAILABLE, "speech service is shutting down");
+    return grpc::Status(grpc::CANCELLED, "the client cancelled the stream; nothing more was dispatched");
+  };
   int64_t message_index = 0;
   do {
-    if (shutting_down_ || context->IsCancelled()) {
-      finish_answering();
-      return grpc::Status(grpc::CANCELLED, "speech service is shutting down");
-    }
+    if (shutting_down_ || context->IsCancelled()) return abandon();
     if (!request.pcm_s16le_16k().empty()) {
       if (request.pcm_s16le_16k().size() % 2 != 0) {
         return fail(absl::InvalidArgumentError(
@@ -364,14 +412,13 @@ grpc::Status SpeechIntentService::StreamRecognize(
       absl::StatusOr<std::vector<StreamRecognition>> results = (*listener)->Push(chunk->samples);
       if (!results.ok()) return fail(results.status());
       for (const StreamRecognition& r : *results) {
-        if (!send(r)) {
-          finish_answering();
-          return grpc::Status::OK;  // The client went away.
-        }
+        if (!send(r)) return abandon();  // The client went away.
       }
     }
     ++message_index;
   } while (stream->Read(&request));
+  // Read() also ends on a cancellation, not only on the client's half-close.
+  if (shutting_down_ || context->IsCancelled()) return abandon();
   absl::StatusOr<std::optional<StreamRecognition>> last = (*listener)->Finish();
   if (!last.ok()) return fail(last.status());
   if (last->has_value()) send(**last);

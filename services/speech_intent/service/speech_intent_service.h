@@ -10,6 +10,7 @@
 #include <atomic>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -61,13 +62,17 @@ class SpeechIntentService final : public v1::SpeechIntentService::Service {
   // The first message sets vehicle, mode (UNSPECIFIED = push-to-talk) and dispatch; every message may carry
   // raw 16 kHz s16le samples (an even number of bytes, else INVALID_ARGUMENT). One response per endpointed
   // utterance, rejected ones included; the utterance still open when the client half-closes is recognised
-  // last. Ends on cancellation or Shutdown().
+  // last. A stream the client cancels, or that Shutdown() cancels, dispatches nothing more: its open
+  // utterance and the commands still queued are dropped. A STOP heard while a command is being sent to
+  // navigation is sent again once that call returns, so the vehicle ends stopped whichever call navigation
+  // applied last.
   grpc::Status StreamRecognize(
       grpc::ServerContext* context,
       grpc::ServerReaderWriter<v1::StreamRecognizeResponse, v1::StreamRecognizeRequest>* stream) override;
 
-  // Makes open streams end after their current message; call before the server's Shutdown.
-  void Shutdown() { shutting_down_ = true; }
+  // Cancels every open stream, also one waiting for its client's next message (the client sees CANCELLED); call
+  // before the server's Shutdown.
+  void Shutdown();
 
  private:
   SpeechIntentService(const v1::SpeechIntentOptions& options, std::shared_ptr<const IntentGrammar> grammar);
@@ -83,6 +88,8 @@ class SpeechIntentService final : public v1::SpeechIntentService::Service {
   RecognizerPool open_microphone_pool_;
   IntentDispatcher dispatcher_;
   std::atomic<bool> shutting_down_{false};
+  std::mutex streams_mutex_;
+  std::set<grpc::ServerContext*> open_streams_;  // guarded by streams_mutex_
 };
 
 }  // namespace rackscan::speech
