@@ -1,6 +1,7 @@
 // rackscan-eval speech --manifest FILE.tsv [--json] [--wake-phrase "hey forklift"] [--min-confidence 0.5]
 //     [--stop-min-confidence 0.3] [--model-dir DIR] [--adapted-model DIR|none] [--phone-loop-lw 0.5]
-//     [--top-n-gaussians 2] [--no-baseline] [--scores FILE.tsv] [--stream]
+//     [--top-n-gaussians 2] [--no-baseline] [--scores FILE.tsv] [--stream] [--speech-margin-db 10]
+//     [--onset-ms 50] [--hangover-ms 500] [--pre-roll-ms 200] [--post-roll-ms 200]
 //
 // Scores the speech-command recognizer (adapted model, phone-loop rejection) and the plain-grammar PocketSphinx
 // baseline (the model as installed, no rejection) on a
@@ -9,7 +10,8 @@
 // object. --scores writes one line per utterance (path, expected, got, confidence, hypothesis) for tuning.
 // --stream feeds each file, in 100 ms chunks, through the CommandListener that StreamRecognize runs (the
 // endpointer in front of the recognizer; push-to-talk, or open microphone with --wake-phrase) instead of
-// recognising the file whole; a file scores its first utterance heard as a command, else NONE.
+// recognising the file whole; a file scores its first utterance heard as a command, else NONE. The endpointer
+// flags set its options (endpointer.h; defaults the service's) for the streamed runs.
 
 #include <algorithm>
 #include <fstream>
@@ -140,8 +142,15 @@ int RunSpeechEval(const eval::EvalArgs& args) {
   }
   absl::StatusOr<double> stop_conf = args.GetDouble("stop-min-confidence", options.stop_min_confidence);
   absl::StatusOr<int64_t> top_n = args.GetInt("top-n-gaussians", options.top_n_gaussians);
+  const EndpointerOptions endpointer_defaults;
+  absl::StatusOr<double> speech_margin = args.GetDouble("speech-margin-db", endpointer_defaults.speech_margin_db);
+  absl::StatusOr<int64_t> onset = args.GetInt("onset-ms", endpointer_defaults.onset_ms);
+  absl::StatusOr<int64_t> hangover = args.GetInt("hangover-ms", endpointer_defaults.hangover_ms);
+  absl::StatusOr<int64_t> pre_roll = args.GetInt("pre-roll-ms", endpointer_defaults.pre_roll_ms);
+  absl::StatusOr<int64_t> post_roll = args.GetInt("post-roll-ms", endpointer_defaults.post_roll_ms);
   for (const absl::Status& s :
-       {min_conf.status(), stop_conf.status(), loop_lw.status(), top_n.status(), args.Finish()}) {
+       {min_conf.status(), stop_conf.status(), loop_lw.status(), top_n.status(), speech_margin.status(),
+        onset.status(), hangover.status(), pre_roll.status(), post_roll.status(), args.Finish()}) {
     if (!s.ok()) {
       std::cerr << "rackscan-eval speech: " << s.message() << "\n";
       return 2;
@@ -159,6 +168,21 @@ int RunSpeechEval(const eval::EvalArgs& args) {
   const bool fits_int = *top_n >= std::numeric_limits<int>::min() && *top_n <= std::numeric_limits<int>::max();
   options.top_n_gaussians = fits_int ? static_cast<int>(*top_n) : 0;
   if (absl::Status valid = ValidateRecognizerOptions(options); !valid.ok()) {
+    std::cerr << "rackscan-eval speech: " << valid.message() << "\n";
+    return 2;
+  }
+  EndpointerOptions endpointer = endpointer_defaults;
+  endpointer.mode = options.wake_phrase.empty() ? CaptureMode::kPushToTalk : CaptureMode::kOpenMicrophone;
+  endpointer.speech_margin_db = *speech_margin;
+  // Out-of-int values become -1, which the endpointer's own range check then refuses.
+  const auto as_ms = [](int64_t ms) {
+    return ms >= 0 && ms <= std::numeric_limits<int>::max() ? static_cast<int>(ms) : -1;
+  };
+  endpointer.onset_ms = as_ms(*onset);
+  endpointer.hangover_ms = as_ms(*hangover);
+  endpointer.pre_roll_ms = as_ms(*pre_roll);
+  endpointer.post_roll_ms = as_ms(*post_roll);
+  if (absl::Status valid = ValidateEndpointerOptions(endpointer); !valid.ok()) {
     std::cerr << "rackscan-eval speech: " << valid.message() << "\n";
     return 2;
   }
@@ -182,8 +206,6 @@ int RunSpeechEval(const eval::EvalArgs& args) {
     std::cerr << "speech eval: " << label << " on " << entries->size() << " utterances"
               << (stream ? " (streamed)" : "") << "\n";
     if (!stream) return ScoreManifest(*entries, **recognizer, outcomes);
-    EndpointerOptions endpointer;
-    endpointer.mode = o.wake_phrase.empty() ? CaptureMode::kPushToTalk : CaptureMode::kOpenMicrophone;
     StreamedRecognizer streamed(std::move(*recognizer), endpointer);
     return ScoreManifest(*entries, streamed, outcomes);
   };
