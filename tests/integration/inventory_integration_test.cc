@@ -299,6 +299,50 @@ TEST_F(InventoryIntegrationTest, WatchedItemsCarryTheirLayoutLocation) {
   EXPECT_EQ(inventory_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
 }
 
+// Streams that the shutdown ends say so: UNAVAILABLE, not OK, since the watched session is still open. Until
+// 2026-12-25 both ended OK, and `rackscan-wms watch` exited 0 as if the session had ended.
+TEST_F(InventoryIntegrationTest, StreamsEndedByTheShutdownAreUnavailable) {
+  StartInventory();
+  v1::Session session;
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::StartSessionRequest request;
+    request.set_parent("warehouses/test");
+    v1::StartSessionResponse response;
+    ASSERT_TRUE(stub_->StartSession(&context, request, &response).ok());
+    session = response.session();
+  }
+  grpc::ClientContext watch_context;
+  watch_context.set_deadline(In(30));
+  v1::WatchInventoryRequest watch_request;
+  watch_request.set_session(session.name());
+  std::unique_ptr<grpc::ClientReader<v1::WatchInventoryResponse>> watch =
+      stub_->WatchInventory(&watch_context, watch_request);
+  watch->WaitForInitialMetadata();
+  grpc::ClientContext areas_context;
+  areas_context.set_deadline(In(30));
+  v1::StreamUncertainAreasRequest areas_request;
+  areas_request.set_session(session.name());
+  std::unique_ptr<grpc::ClientReader<v1::StreamUncertainAreasResponse>> areas =
+      stub_->StreamUncertainAreas(&areas_context, areas_request);
+  v1::StreamUncertainAreasResponse first_areas;
+  ASSERT_TRUE(areas->Read(&first_areas));  // the stream is live: it sends the current areas first
+  inventory_->Signal(SIGTERM);
+  v1::WatchInventoryResponse change;
+  while (watch->Read(&change)) {
+  }
+  const grpc::Status watch_status = watch->Finish();
+  EXPECT_EQ(watch_status.error_code(), grpc::UNAVAILABLE);
+  EXPECT_THAT(watch_status.error_message(), HasSubstr("shutting down"));
+  while (areas->Read(&first_areas)) {
+  }
+  const grpc::Status areas_status = areas->Finish();
+  EXPECT_EQ(areas_status.error_code(), grpc::UNAVAILABLE);
+  EXPECT_THAT(areas_status.error_message(), HasSubstr("shutting down"));
+  EXPECT_EQ(inventory_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+}
+
 TEST_F(InventoryIntegrationTest, RefusesAForeignDatabaseWithoutTouchingIt) {
   const std::string database = dir_ + "/inventory.db";
   std::ofstream(database) << "this is somebody else's file, not a database";

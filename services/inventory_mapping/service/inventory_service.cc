@@ -27,6 +27,8 @@ constexpr double kDefaultTrackingThreshold = 0.3;
 constexpr double kDefaultDetectionThreshold = 0.5;
 constexpr double kDefaultPixelsPerMetre = 20.0;
 constexpr size_t kWatcherQueueLimit = 1024;
+// What a stream that the service's shutdown ends says (UNAVAILABLE: the client may retry after the restart).
+constexpr char kShuttingDownMessage[] = "inventory mapping is shutting down; reconnect when it is back";
 
 google::protobuf::Timestamp ToTimestamp(absl::Time time) {
   return google::protobuf::util::TimeUtil::NanosecondsToTimestamp(absl::ToUnixNanos(time));
@@ -504,6 +506,8 @@ grpc::Status InventoryMappingService::WatchInventory(grpc::ServerContext* contex
     }
   }
   unregister();
+  // Not OK: the session is still open, and a watcher told "done" would stop watching it.
+  if (stopping_ && !ended) return grpc::Status(grpc::UNAVAILABLE, kShuttingDownMessage);
   return grpc::Status::OK;
 }
 
@@ -595,6 +599,7 @@ grpc::Status InventoryMappingService::StreamUncertainAreas(grpc::ServerContext* 
     if (!writer->Write(response)) break;
     sent_version = version;
   }
+  if (stopping_) return grpc::Status(grpc::UNAVAILABLE, kShuttingDownMessage);
   return grpc::Status::OK;
 }
 
