@@ -15,6 +15,7 @@ rackscan_add_library(rackscan_common
 rackscan_add_library(rackscan_server
   SOURCES
     metrics.cc
+    open_streams.cc
     server_bootstrap.cc
     service_main.cc
     status_conversion.cc

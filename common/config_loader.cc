@@ -1,6 +1,7 @@
 #include "common/config_loader.h"
 
 #include <cctype>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <vector>
@@ -115,10 +116,20 @@ absl::Status ParseTextOptions(const std::string& text, const std::string& source
 }
 
 absl::Status LoadTextOptionsFile(const std::string& path, google::protobuf::Message* message) {
+  std::error_code error;
+  const std::filesystem::file_status status = std::filesystem::status(path, error);
+  if (error || !std::filesystem::exists(status)) {
+    return absl::NotFoundError(absl::StrCat("cannot read options file '", path, "': it does not exist"));
+  }
+  // A directory opens as a stream that reads nothing, which parsed as "all defaults".
+  if (!std::filesystem::is_regular_file(status)) {
+    return absl::InvalidArgumentError(absl::StrCat("options file '", path, "' is not a regular file"));
+  }
   std::ifstream file(path);
   if (!file) return absl::NotFoundError(absl::StrCat("cannot read options file '", path, "'"));
   std::stringstream text;
   text << file.rdbuf();
+  if (file.bad()) return absl::DataLossError(absl::StrCat("reading options file '", path, "' failed"));
   return ParseTextOptions(text.str(), path, message);
 }
 

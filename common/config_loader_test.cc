@@ -54,6 +54,15 @@ TEST(ConfigLoaderTest, MissingFileIsNotFound) {
   EXPECT_THAT(status.message(), HasSubstr("/nonexistent/rackscan.pbtxt"));
 }
 
+// Until 2026-12-25 a directory given as the options file read as empty text, and the service started on
+// its defaults.
+TEST(ConfigLoaderTest, ADirectoryIsNoOptionsFile) {
+  v1::BootstrapTestServerOptions options;
+  const absl::Status status = LoadTextOptionsFile(::testing::TempDir(), &options);
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(status.message(), HasSubstr("not a regular file"));
+}
+
 TEST(ConfigLoaderTest, LoadsFromDisk) {
   const std::string path = ::testing::TempDir() + "/config_loader_test.pbtxt";
   std::ofstream(path) << "server { ports_file: \"/tmp/p\" }\n";

@@ -17,4 +17,8 @@ void InitLogging(const std::string& service_name, const std::string& level) {
   spdlog::set_default_logger(logger);
 }
 
+bool IsLogLevelName(const std::string& level) {
+  return level == "off" || spdlog::level::from_str(level) != spdlog::level::off;
+}
+
 }  // namespace rackscan

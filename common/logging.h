@@ -15,6 +15,9 @@ namespace rackscan {
 // level falls back to info.
 void InitLogging(const std::string& service_name, const std::string& level = "info");
 
+// True for the level names InitLogging takes: trace, debug, info, warn, error (and off).
+bool IsLogLevelName(const std::string& level);
+
 }  // namespace rackscan
 
 #endif  // RACKSCAN_COMMON_LOGGING_H_

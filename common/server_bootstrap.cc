@@ -21,14 +21,12 @@ constexpr int32_t kDefaultMaxMessageBytes = 64 * 1024 * 1024;
 constexpr double kDefaultShutdownGraceS = 5.0;
 constexpr double kDefaultKeepaliveTimeS = 20.0;
 constexpr double kDefaultKeepaliveTimeoutS = 10.0;
+// The keepalive range accepted, seconds: a ping at most once a second (gRPC's clients are told to back off
+// below 5 s of the server's own pings anyway), an answer awaited at least 0.1 s, neither beyond a day.
+constexpr double kMinKeepaliveTimeS = 1.0;
+constexpr double kMinKeepaliveTimeoutS = 0.1;
+constexpr double kMaxKeepaliveS = 86400.0;
 constexpr auto kSignalPollInterval = std::chrono::milliseconds(100);
-
-bool IsHostPort(const std::string& address) {
-  const size_t colon = address.rfind(':');
-  int port = -1;
-  return colon != std::string::npos && colon > 0 && absl::SimpleAtoi(address.substr(colon + 1), &port) &&
-         port >= 0 && port <= 65535;
-}
 
 std::string HostOf(const std::string& address) {
   std::string host = address.substr(0, address.rfind(':'));
@@ -45,6 +43,13 @@ v1::ServerOptions WithServerDefaults(v1::ServerOptions options) {
   if (options.keepalive_time_s() == 0) options.set_keepalive_time_s(kDefaultKeepaliveTimeS);
   if (options.keepalive_timeout_s() == 0) options.set_keepalive_timeout_s(kDefaultKeepaliveTimeoutS);
   return options;
+}
+
+bool IsHostPort(const std::string& address) {
+  const size_t colon = address.rfind(':');
+  int port = -1;
+  return colon != std::string::npos && colon > 0 && absl::SimpleAtoi(address.substr(colon + 1), &port) &&
+         port >= 0 && port <= 65535;
 }
 
 absl::Status ValidateServerOptions(const v1::ServerOptions& options, const std::string& field_path) {
@@ -64,9 +69,17 @@ absl::Status ValidateServerOptions(const v1::ServerOptions& options, const std::
     return absl::InvalidArgumentError(
         absl::StrCat(field_path, ".shutdown_grace_s: ", options.shutdown_grace_s(), " must be in (0, 600] seconds"));
   }
-  if (!(options.keepalive_time_s() > 0) || !(options.keepalive_timeout_s() > 0)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(field_path, ".keepalive_time_s and keepalive_timeout_s must be positive seconds"));
+  // Milliseconds in an int for gRPC: a day fits, 1e12 s wrapped round to a ping every millisecond, and below a
+  // millisecond the value became 0 (a ping, or a dead connection, at once).
+  if (!(options.keepalive_time_s() >= kMinKeepaliveTimeS && options.keepalive_time_s() <= kMaxKeepaliveS)) {
+    return absl::InvalidArgumentError(absl::StrCat(field_path, ".keepalive_time_s: ", options.keepalive_time_s(),
+                                                   " must be in [", kMinKeepaliveTimeS, ", ", kMaxKeepaliveS,
+                                                   "] seconds"));
+  }
+  if (!(options.keepalive_timeout_s() >= kMinKeepaliveTimeoutS && options.keepalive_timeout_s() <= kMaxKeepaliveS)) {
+    return absl::InvalidArgumentError(absl::StrCat(field_path, ".keepalive_timeout_s: ", options.keepalive_timeout_s(),
+                                                   " must be in [", kMinKeepaliveTimeoutS, ", ", kMaxKeepaliveS,
+                                                   "] seconds"));
   }
   return absl::OkStatus();
 }
@@ -117,8 +130,9 @@ absl::Status ServerBootstrap::Start() {
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.SetMaxReceiveMessageSize(options_.max_message_bytes());
   builder.SetMaxSendMessageSize(options_.max_message_bytes());
-  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, static_cast<int>(options_.keepalive_time_s() * 1000));
-  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, static_cast<int>(options_.keepalive_timeout_s() * 1000));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, static_cast<int>(std::lround(options_.keepalive_time_s() * 1000)));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS,
+                             static_cast<int>(std::lround(options_.keepalive_timeout_s() * 1000)));
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
   // Clients may ping as often as every 5 s without being told to back off.
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 5000);

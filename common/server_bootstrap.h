@@ -30,6 +30,9 @@ v1::ServerOptions WithServerDefaults(v1::ServerOptions options);
 // INVALID_ARGUMENT naming the bad field, prefixed by `field_path` (e.g. "server").
 absl::Status ValidateServerOptions(const v1::ServerOptions& options, const std::string& field_path);
 
+// True for "host:port" with a port in 0..65535 (the form every address option takes).
+bool IsHostPort(const std::string& address);
+
 // For processes that are not servers (the simulator, tools) but stop the same way: true once SIGTERM or SIGINT
 // is pending (after BlockTerminationSignals), consuming it. Never blocks.
 bool TakePendingTerminationSignal();

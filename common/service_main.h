@@ -26,7 +26,8 @@ struct ServiceCommandLine {
   std::string log_level;
 };
 
-// Parses the flags above (absl flags; --help lists them) and returns them.
+// Parses the flags above (absl flags; --help lists them) and returns them. Exits with code 2, saying why, for
+// an argument that is no flag (an options file named without --config) and for an unknown log level.
 ServiceCommandLine ParseServiceCommandLine(int argc, char** argv, const std::string& usage);
 
 // Applies the command-line overrides to server options.

@@ -86,9 +86,11 @@ absl::StatusOr<std::unique_ptr<SensingService>> SensingService::Create(const v1:
 grpc::Status SensingService::PublishFrames(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::PublishFramesResponse, v1::PublishFramesRequest>* stream) {
+  const OpenStreams::Registration registration(&publishers_, context);
+  if (!registration.accepted()) return grpc::Status(grpc::UNAVAILABLE, "sensing is shutting down");
   std::set<std::string> vehicles_on_stream;
   v1::PublishFramesRequest request;
-  while (!context->IsCancelled() && stream->Read(&request)) {
+  while (!context->IsCancelled() && !shutting_down_ && stream->Read(&request)) {
     v1::Frame* frame = request.mutable_frame();
     v1::PublishFramesResponse ack;
     ack.set_vehicle_id(frame->vehicle_id());
@@ -184,6 +186,7 @@ grpc::Status SensingService::ListVehicles(grpc::ServerContext*, const v1::ListVe
 void SensingService::Shutdown() {
   shutting_down_ = true;
   hub_->CloseAll();
+  publishers_.CancelAll();
 }
 
 }  // namespace rackscan::sensing

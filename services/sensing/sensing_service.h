@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "absl/status/statusor.h"
+#include "common/open_streams.h"
 #include "rackscan/v1/sensing.grpc.pb.h"
 #include "rackscan/v1/sensing_options.pb.h"
 #include "services/sensing/frame_hub.h"
@@ -36,7 +37,8 @@ class SensingService final : public v1::SensingService::Service {
   grpc::Status ListVehicles(grpc::ServerContext* context, const v1::ListVehiclesRequest* request,
                             v1::ListVehiclesResponse* response) override;
 
-  // Ends every open Subscribe stream; call before the server's Shutdown.
+  // Ends every open Subscribe stream and cancels every PublishFrames stream (also one waiting for its next
+  // frame; the publisher sees CANCELLED and reconnects to the next instance); call before the server's Shutdown.
   void Shutdown();
 
  private:
@@ -44,6 +46,7 @@ class SensingService final : public v1::SensingService::Service {
 
   FrameHub* hub_;
   std::atomic<bool> shutting_down_{false};
+  OpenStreams publishers_;
   std::mutex log_mutex_;
   std::optional<FrameLogWriter> log_;
 };

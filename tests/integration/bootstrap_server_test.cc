@@ -103,6 +103,23 @@ TEST_F(BootstrapServerTest, ASecondServerOnAPortInUseIsRefused) {
   EXPECT_THAT(output, HasSubstr("cannot listen"));
 }
 
+// Until 2026-12-25 an options file named without --config was thrown away and the server started on its
+// defaults, a directory given as the file read as empty, and an unknown log level became info.
+TEST_F(BootstrapServerTest, CommandLinesThatWouldBeIgnoredAreRefused) {
+  const std::string config = dir_ + "/forgotten.pbtxt";
+  std::ofstream(config) << "server { listen_address: \"127.0.0.1:0\" shutdown_grace_s: 1 }\n";
+  std::string output;
+  EXPECT_EQ(RunCommand(BinaryPath("rackscan-bootstrap-test-server"), {config}, &output), 2) << output;
+  EXPECT_THAT(output, HasSubstr("--config"));
+  EXPECT_EQ(RunCommand(BinaryPath("rackscan-bootstrap-test-server"), {"--config", dir_}, &output), 2) << output;
+  EXPECT_THAT(output, HasSubstr("not a regular file"));
+  EXPECT_EQ(RunCommand(BinaryPath("rackscan-bootstrap-test-server"), {"--config", config, "--log_level", "verbose"},
+                       &output),
+            2)
+      << output;
+  EXPECT_THAT(output, HasSubstr("verbose"));
+}
+
 TEST_F(BootstrapServerTest, SigtermExitsCleanlyWithinTheGracePeriod) {
   server_->Signal(SIGTERM);
   // Grace is 2 s; allow scheduling slack on a loaded machine.

@@ -275,6 +275,32 @@ TEST_F(SensingIntegrationTest, MalformedFramesAreRejectedOnALiveStreamAndErrorsH
   EXPECT_EQ(RunCommand(BinaryPath("rackscan-probe"), {"--address", ports.grpc_address}), 0);
 }
 
+// SIGTERM while a vehicle publishes a frame every 100 ms: sensing cancels the publisher's stream and exits well
+// within its 2 s grace period. Until 2026-12-25 the stream held every shutdown for the whole grace period, and
+// frames were still taken after the subscribers had been closed.
+TEST_F(SensingIntegrationTest, ShutdownDoesNotWaitForAPublisher) {
+  const ServerPorts ports = StartSensing();
+  std::atomic<int> acks{0};
+  std::atomic<bool> stop{false};
+  FramePublisher publisher(ports.grpc_address, FastReconnect(), [&](const v1::PublishFramesResponse&) { ++acks; });
+  std::thread vehicle([&] {
+    for (int64_t stamp = 1; !stop; ++stamp) {
+      (void)publisher.Publish(Frame(stamp), In(1));
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  });
+  ASSERT_TRUE(WaitFor([&] { return acks.load() >= 3; }, std::chrono::seconds(10)));
+  const auto signalled = std::chrono::steady_clock::now();
+  sensing_->Signal(SIGTERM);
+  const std::optional<int> exit_code = sensing_->WaitForExit(std::chrono::seconds(15));
+  const auto took = std::chrono::steady_clock::now() - signalled;
+  stop = true;
+  vehicle.join();
+  EXPECT_EQ(exit_code.value_or(-1), 0);
+  // Half the grace period: a shutdown that waited for the stream takes all of it.
+  EXPECT_LT(took, std::chrono::milliseconds(1000));
+}
+
 TEST_F(SensingIntegrationTest, BadConfigStopsStartupAndNamesTheField) {
   const std::string config = dir_ + "/bad.pbtxt";
   std::ofstream(config) << "default_queue_frames: 99999\n";

@@ -6,13 +6,17 @@ rackscan_add_library(rackscan_warehouse_layout
   DEPS Eigen3::Eigen nlohmann_json::nlohmann_json absl::status absl::statusor absl::strings absl::str_format
        absl::time)
 
+# The inventory API's request grammar on its own (no SQLite), also for the speech service's warehouse option.
+rackscan_add_library(rackscan_request_syntax
+  SOURCES request_syntax.cc
+  DEPS absl::status absl::statusor absl::strings)
+
 rackscan_add_library(rackscan_inventory_store
   SOURCES
     inventory_schema.cc
     inventory_store.cc
-    request_syntax.cc
     sqlite_connection.cc
-  DEPS rackscan_warehouse_layout SQLite::SQLite3 Eigen3::Eigen nlohmann_json::nlohmann_json absl::status absl::statusor absl::strings
+  DEPS rackscan_request_syntax rackscan_warehouse_layout SQLite::SQLite3 Eigen3::Eigen nlohmann_json::nlohmann_json absl::status absl::statusor absl::strings
        absl::str_format absl::time)
 
 rackscan_add_test(inventory_store_test

@@ -5,7 +5,6 @@
 #include <deque>
 #include <mutex>
 #include <optional>
-#include <set>
 #include <thread>
 #include <utility>
 
@@ -15,6 +14,7 @@
 #include "absl/strings/str_cat.h"
 #include "common/server_bootstrap.h"
 #include "common/status_conversion.h"
+#include "services/inventory_mapping/store/request_syntax.h"
 #include "services/speech_intent/audio.h"
 #include "services/speech_intent/command_listener.h"
 
@@ -61,6 +61,17 @@ absl::StatusOr<v1::SpeechIntentOptions> ResolveSpeechIntentOptions(v1::SpeechInt
     options.set_phone_loop_language_weight(RecognizerOptions().phone_loop_language_weight);
   }
 
+  // Checked here, not at the first spoken command: a count command would fail on every call.
+  if (absl::StatusOr<std::string> warehouse = inventory::ParseWarehouseName(options.warehouse()); !warehouse.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("warehouse: ", warehouse.status().message()));
+  }
+  for (const auto& [field, address] : {std::pair<const char*, const std::string&>{"navigation_address",
+                                                                                    options.navigation_address()},
+                                       {"inventory_mapping_address", options.inventory_mapping_address()}}) {
+    if (!address.empty() && !IsHostPort(address)) {
+      return absl::InvalidArgumentError(absl::StrCat(field, ": '", address, "' must be host:port or empty"));
+    }
+  }
   if (!(options.dispatch_deadline_s() > 0 && options.dispatch_deadline_s() <= kMaxDispatchDeadlineS)) {
     return absl::InvalidArgumentError(absl::StrCat("dispatch_deadline_s must be in (0, ", kMaxDispatchDeadlineS,
                                                    "] seconds, got ", options.dispatch_deadline_s()));
@@ -265,27 +276,15 @@ grpc::Status SpeechIntentService::Recognize(grpc::ServerContext* /*context*/, co
 }
 
 void SpeechIntentService::Shutdown() {
-  std::lock_guard<std::mutex> lock(streams_mutex_);
   shutting_down_ = true;
-  for (grpc::ServerContext* context : open_streams_) context->TryCancel();
+  open_streams_.CancelAll();
 }
 
 grpc::Status SpeechIntentService::StreamRecognize(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::StreamRecognizeResponse, v1::StreamRecognizeRequest>* stream) {
-  {
-    std::lock_guard<std::mutex> lock(streams_mutex_);
-    if (shutting_down_) return grpc::Status(grpc::UNAVAILABLE, "speech service is shutting down");
-    open_streams_.insert(context);
-  }
-  struct Unregister {
-    SpeechIntentService* service;
-    grpc::ServerContext* context;
-    ~Unregister() {
-      std::lock_guard<std::mutex> lock(service->streams_mutex_);
-      service->open_streams_.erase(context);
-    }
-  } unregister{this, context};
+  const OpenStreams::Registration registration(&open_streams_, context);
+  if (!registration.accepted()) return grpc::Status(grpc::UNAVAILABLE, "speech service is shutting down");
   v1::StreamRecognizeRequest request;
   if (!stream->Read(&request)) return grpc::Status::OK;  // The client closed without a first message.
   const std::string vehicle_id = request.vehicle_id();

@@ -10,10 +10,10 @@
 #include <atomic>
 #include <memory>
 #include <mutex>
-#include <set>
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "common/open_streams.h"
 #include "rackscan/v1/speech_intent.grpc.pb.h"
 #include "rackscan/v1/speech_intent_options.pb.h"
 #include "services/speech_intent/intent_grammar.h"
@@ -88,8 +88,7 @@ class SpeechIntentService final : public v1::SpeechIntentService::Service {
   RecognizerPool open_microphone_pool_;
   IntentDispatcher dispatcher_;
   std::atomic<bool> shutting_down_{false};
-  std::mutex streams_mutex_;
-  std::set<grpc::ServerContext*> open_streams_;  // guarded by streams_mutex_
+  OpenStreams open_streams_;
 };
 
 }  // namespace rackscan::speech

@@ -54,6 +54,16 @@ TEST(ResolveSpeechIntentOptionsTest, RejectsOutOfRangeValuesNamingTheField) {
   EXPECT_THAT(ResolveSpeechIntentOptions(options).status().message(), HasSubstr("max_utterance_s must be in [8.4"));
   options.set_max_utterance_s(8.4);
   EXPECT_TRUE(ResolveSpeechIntentOptions(options).ok());
+  // Until 2026-12-25 these started the service and failed at every count command or call.
+  options = {};
+  options.set_warehouse("main");
+  EXPECT_THAT(ResolveSpeechIntentOptions(options).status().message(), HasSubstr("warehouse: 'main'"));
+  options = {};
+  options.set_navigation_address("not an address");
+  EXPECT_THAT(ResolveSpeechIntentOptions(options).status().message(), HasSubstr("navigation_address"));
+  options = {};
+  options.set_inventory_mapping_address("127.0.0.1");
+  EXPECT_THAT(ResolveSpeechIntentOptions(options).status().message(), HasSubstr("inventory_mapping_address"));
 }
 
 TEST(IntentDispatcherTest, ExplainsMissingAddressesInsteadOfFailing) {
