@@ -1,5 +1,6 @@
 #include "clients/cli_common/cli_common.h"
 
+#include <algorithm>
 #include <cmath>
 #include <ctime>
 
@@ -72,15 +73,19 @@ absl::StatusOr<ParsedArgs> ParseArgs(const std::vector<std::string>& args, const
 
 absl::StatusOr<double> ParsePositiveSeconds(const std::string& flag, const std::string& text) {
   double seconds = 0;
-  if (!absl::SimpleAtod(text, &seconds) || !std::isfinite(seconds) || seconds <= 0) {
-    return absl::InvalidArgumentError(absl::StrCat("--", flag, " must be a positive number of seconds, got '", text, "'"));
+  if (!absl::SimpleAtod(text, &seconds) || !std::isfinite(seconds) || seconds <= 0 || seconds > kMaxFlagSeconds) {
+    return absl::InvalidArgumentError(absl::StrCat("--", flag, " must be a number of seconds in (0, ", kMaxFlagSeconds,
+                                                   "], got '", text, "'"));
   }
   return seconds;
 }
 
 std::chrono::system_clock::time_point DeadlineIn(double seconds) {
+  // Saturated: 1e10 s overflowed the clock's nanoseconds into a time in the past, and a wait until then
+  // returned at once (`status --watch --interval_s 1e10` polled navigation thousands of times a second).
+  const double bounded_s = std::clamp(seconds, 0.0, kMaxFlagSeconds);
   return std::chrono::system_clock::now() +
-         std::chrono::duration_cast<std::chrono::system_clock::duration>(std::chrono::duration<double>(seconds));
+         std::chrono::duration_cast<std::chrono::system_clock::duration>(std::chrono::duration<double>(bounded_s));
 }
 
 std::string StatusCodeName(grpc::StatusCode code) {

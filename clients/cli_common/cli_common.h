@@ -53,10 +53,14 @@ struct ParsedArgs {
 absl::StatusOr<ParsedArgs> ParseArgs(const std::vector<std::string>& args, const std::set<std::string>& value_flags,
                                      const std::set<std::string>& boolean_flags, bool stop_at_positional);
 
-// A positive, finite number of seconds from text; INVALID_ARGUMENT otherwise.
+// The longest time a flag may give, seconds (about 11.6 days): every deadline and interval of the tools lies
+// within it, and far beyond it a time point overflows the system clock.
+inline constexpr double kMaxFlagSeconds = 1e6;
+
+// A number of seconds in (0, kMaxFlagSeconds] from text; INVALID_ARGUMENT otherwise.
 absl::StatusOr<double> ParsePositiveSeconds(const std::string& flag, const std::string& text);
 
-// `seconds` from now, for grpc::ClientContext::set_deadline.
+// `seconds` from now (clamped to 0..kMaxFlagSeconds), for grpc::ClientContext::set_deadline and waits.
 std::chrono::system_clock::time_point DeadlineIn(double seconds);
 
 // Where a client talks to: "navigation" at "127.0.0.1:50054", served by binary "rackscan-navigation".

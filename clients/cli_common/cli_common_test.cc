@@ -37,6 +37,15 @@ TEST(ParsePositiveSecondsTest, RejectsZeroNegativeNanAndText) {
   EXPECT_FALSE(ParsePositiveSeconds("deadline_s", "-1").ok());
   EXPECT_FALSE(ParsePositiveSeconds("deadline_s", "nan").ok());
   EXPECT_FALSE(ParsePositiveSeconds("deadline_s", "soon").ok());
+  // Until 2026-12-25 any finite value passed, and 1e10 s overflowed DeadlineIn into the past.
+  EXPECT_TRUE(ParsePositiveSeconds("interval_s", "1e6").ok());
+  EXPECT_THAT(ParsePositiveSeconds("interval_s", "1e10").status().message(), HasSubstr("--interval_s"));
+}
+
+TEST(DeadlineInTest, IsNeverInThePast) {
+  const auto now = std::chrono::system_clock::now();
+  EXPECT_GT(DeadlineIn(1e10), now + std::chrono::hours(24));
+  EXPECT_GE(DeadlineIn(-5), now);
 }
 
 TEST(ExitCodeForTest, MapsStatusCodesToTheDocumentedExitCodes) {

@@ -82,6 +82,46 @@ TEST_F(SimVehicleTest, PublishesValidFramesAndGroundTruth) {
   EXPECT_FALSE(json["boxes"].empty());
 }
 
+// Until 2026-12-25 `--vehicle AGV` ran and exited 0 while sensing refused every frame, and `--speed_factor
+// 1e-9` slept between steps for years, deaf to SIGTERM.
+TEST_F(SimVehicleTest, RefusesFlagsItCannotHonourAndFailsWhenSensingRefusesItsFrames) {
+  const ServerPorts ports = StartSensing("127.0.0.1:0");
+  std::string output;
+  EXPECT_EQ(RunCommand(BinaryPath("rackscan-sim"), {"--sensing", ports.grpc_address, "--vehicle", "AGV",
+                                                    "--warehouse", "small", "--duration_s", "0.2"},
+                       &output),
+            2)
+      << output;
+  EXPECT_THAT(output, ::testing::HasSubstr("AGV-1"));
+  EXPECT_EQ(RunCommand(BinaryPath("rackscan-sim"), {"--sensing", ports.grpc_address, "--speed_factor", "1e-9",
+                                                    "--warehouse", "small", "--duration_s", "0.2"},
+                       &output),
+            2)
+      << output;
+  EXPECT_THAT(output, ::testing::HasSubstr("--speed_factor"));
+  // Sensing of a fleet without agv-1 refuses every frame: the run has failed.
+  sensing_->Signal(SIGTERM);
+  ASSERT_EQ(sensing_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+  const std::string config = dir_ + "/fleet.pbtxt";
+  std::ofstream(config) << "fleet: \"agv-9\"\n";
+  const std::string ports_file = dir_ + "/fleet.ports";
+  auto fleet_sensing = ChildProcess::Start(BinaryPath("rackscan-sensing"),
+                                           {"--config", config, "--listen", "127.0.0.1:0", "--ports_file", ports_file},
+                                           dir_ + "/fleet_sensing.log");
+  ASSERT_TRUE(fleet_sensing.ok()) << fleet_sensing.status();
+  sensing_.emplace(std::move(*fleet_sensing));
+  auto fleet_ports = WaitForPortsFile(ports_file, std::chrono::seconds(20));
+  ASSERT_TRUE(fleet_ports.ok()) << fleet_ports.status();
+  EXPECT_EQ(RunCommand(BinaryPath("rackscan-sim"), {"--sensing", fleet_ports->grpc_address, "--speed_factor", "0",
+                                                    "--warehouse", "small", "--duration_s", "0.3"},
+                       &output),
+            1)
+      << output;
+  EXPECT_THAT(output, ::testing::HasSubstr("rejected by sensing"));
+  sensing_->Signal(SIGTERM);
+  EXPECT_EQ(sensing_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+}
+
 TEST_F(SimVehicleTest, KeepsPublishingAcrossASensingRestart) {
   ServerPorts ports = StartSensing("127.0.0.1:0");
   std::atomic<int> frames{0};

@@ -20,10 +20,12 @@
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
+#include "absl/strings/str_cat.h"
 #include "common/logging.h"
 #include "common/sensing_client.h"
 #include "common/server_bootstrap.h"
 #include "rackscan/v1/navigation.grpc.pb.h"
+#include "services/sensing/frame_validator.h"
 #include "services/simulator/simulator.h"
 #include "services/simulator/vehicle/sim_frame_converter.h"
 
@@ -34,7 +36,7 @@ ABSL_FLAG(int, vehicles, 1, "Number of AGVs sharing the world (1..8).");
 ABSL_FLAG(uint64_t, seed, 1, "World seed.");
 ABSL_FLAG(std::string, warehouse, "medium", "small, medium or large.");
 ABSL_FLAG(bool, route, false, "Drive the scripted aisle sweep whenever navigation gives no command.");
-ABSL_FLAG(double, speed_factor, 1.0, "Simulated seconds per wall second; 0 = as fast as possible.");
+ABSL_FLAG(double, speed_factor, 1.0, "Simulated seconds per wall second (0.01..1000); 0 = as fast as possible.");
 ABSL_FLAG(double, duration_s, 0.0, "Stop after this much simulated time; 0 = until SIGTERM.");
 ABSL_FLAG(std::string, layout_out, "", "Write the warehouse layout JSON (for WMS import) here.");
 ABSL_FLAG(std::string, truth_out, "", "Write the ground truth JSON (boxes, vehicle scripts) here.");
@@ -48,6 +50,9 @@ namespace {
 constexpr auto kCommandTimeout = std::chrono::milliseconds(500);
 constexpr double kFramePeriodS = 0.1;
 constexpr int kMaxVehicles = 8;
+// --speed_factor other than 0 (as fast as possible): simulated seconds per wall second.
+constexpr double kMinSpeedFactor = 0.01;
+constexpr double kMaxSpeedFactor = 1000.0;
 
 struct LatestCommand {
   v1::DriveCommand command;
@@ -119,10 +124,22 @@ class CommandFollower {
 int Run() {
   const int vehicles = absl::GetFlag(FLAGS_vehicles);
   const double speed_factor = absl::GetFlag(FLAGS_speed_factor);
-  if (vehicles < 1 || vehicles > kMaxVehicles || !(speed_factor >= 0) || !(absl::GetFlag(FLAGS_duration_s) >= 0)) {
-    std::cerr << "rackscan-sim: --vehicles must be 1.." << kMaxVehicles
-              << ", --speed_factor and --duration_s must be >= 0\n";
+  // Beyond these the wall-clock pacing overflows (1e-300) or sleeps for years between steps, during which
+  // SIGTERM waits (1e-9).
+  const bool paced_in_range = speed_factor == 0 || (speed_factor >= kMinSpeedFactor && speed_factor <= kMaxSpeedFactor);
+  if (vehicles < 1 || vehicles > kMaxVehicles || !paced_in_range || !(absl::GetFlag(FLAGS_duration_s) >= 0)) {
+    std::cerr << "rackscan-sim: --vehicles must be 1.." << kMaxVehicles << ", --speed_factor 0 or within ["
+              << kMinSpeedFactor << ", " << kMaxSpeedFactor << "], --duration_s >= 0\n";
     return 2;
+  }
+  // Sensing refuses every frame of an id it does not take; better to say so now than to publish into the void.
+  for (int n = 1; n <= vehicles; ++n) {
+    const std::string wire_id = absl::StrCat(absl::GetFlag(FLAGS_vehicle), "-", n);
+    if (!sensing::IsValidVehicleId(wire_id)) {
+      std::cerr << "rackscan-sim: --vehicle '" << absl::GetFlag(FLAGS_vehicle) << "' makes the vehicle id '" << wire_id
+                << "', which is not 1..63 lowercase letters, digits or '-'\n";
+      return 2;
+    }
   }
   const absl::StatusOr<WarehousePreset> preset = ParseWarehousePreset(absl::GetFlag(FLAGS_warehouse));
   if (!preset.ok()) {
@@ -237,10 +254,15 @@ int Run() {
                            std::chrono::duration<double>((*simulator)->time_s() / speed_factor)));
     }
   }
-  for (auto& [id, publisher] : publishers) (void)publisher->Close();
-  spdlog::info("stopped after {:.1f} simulated s, {} frames published, {} collisions", (*simulator)->time_s(),
-               published, (*simulator)->collisions().size());
-  return 0;
+  uint64_t rejected = 0;
+  for (auto& [id, publisher] : publishers) {
+    (void)publisher->Close();
+    rejected += publisher->rejected();
+  }
+  spdlog::info("stopped after {:.1f} simulated s, {} frames published, {} rejected by sensing, {} collisions",
+               (*simulator)->time_s(), published, rejected, (*simulator)->collisions().size());
+  // Frames sensing refused are frames nobody mapped: not a successful run.
+  return rejected == 0 ? 0 : 1;
 }
 
 }  // namespace
