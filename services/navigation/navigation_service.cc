@@ -59,6 +59,14 @@ int64_t WallNowNs() {
 absl::StatusOr<v1::NavigationOptions> ResolveNavigationOptions(v1::NavigationOptions options) {
   *options.mutable_server() = WithServerDefaults(options.server());
   if (absl::Status status = ValidateServerOptions(options.server(), "server"); !status.ok()) return status;
+  for (const auto& [field, address] :
+       {std::pair<const char*, const std::string&>{"sensing_address", options.sensing_address()},
+        {"vehicle_detection_address", options.vehicle_detection_address()},
+        {"inventory_mapping_address", options.inventory_mapping_address()}}) {
+    if (!address.empty() && !IsHostPort(address)) {
+      return absl::InvalidArgumentError(absl::StrCat(field, ": '", address, "' must be host:port or empty"));
+    }
+  }
   if (options.control_rate_hz() == 0) options.set_control_rate_hz(kDefaultControlRateHz);
   if (!(options.control_rate_hz() > 0 && options.control_rate_hz() <= kMaxControlRateHz)) {
     return absl::InvalidArgumentError(absl::StrCat("control_rate_hz: must be in (0, ", kMaxControlRateHz, "] Hz"));
@@ -166,7 +174,9 @@ absl::StatusOr<VehicleController*> NavigationService::Controller(const std::stri
 
 void NavigationService::Start() {
   control_thread_ = std::thread([this] { ControlLoop(); });
-  if (!options_.sensing_address().empty()) {
+  if (options_.sensing_address().empty()) {
+    spdlog::warn("no sensing_address: no pose or scan comes in, so no vehicle moves");
+  } else {
     FrameSubscriber::Options subscriber;
     subscriber.address = options_.sensing_address();
     subscriber.channels = {v1::CHANNEL_POSE, v1::CHANNEL_CLOUD};

@@ -42,6 +42,16 @@ TEST(NavigationIntegrationTest, AnUnknownObstacleSourceIsABadOption) {
   EXPECT_NE(log.find("obstacles: 'sonar' is not one of remembered, latest_scan"), std::string::npos) << log;
 }
 
+// Until 2026-12-25 an address that is no host:port started the service, which then retried it forever.
+TEST(NavigationIntegrationTest, AnAddressThatIsNoHostPortIsABadOption) {
+  const std::string dir = MakeTempDir("navigation_bad");
+  const std::string config = dir + "/navigation.pbtxt";
+  std::ofstream(config) << "server { listen_address: \"127.0.0.1:0\" }\nsensing_address: \"not an address\"\n";
+  std::string output;
+  EXPECT_EQ(RunCommand(BinaryPath("rackscan-navigation"), {"--config", config}, &output), 2) << output;
+  EXPECT_THAT(output, ::testing::HasSubstr("sensing_address: 'not an address' must be host:port"));
+}
+
 TEST(NavigationIntegrationTest, MovesExploresAndStops) {
   const std::string dir = MakeTempDir("navigation");
   auto sensing = ChildProcess::Start(BinaryPath("rackscan-sensing"),

@@ -30,3 +30,8 @@ rackscan_add_test(map_renderer_test
   SOURCES map_renderer_test.cc
   DEPS rackscan_inventory_service
   LABEL unit)
+
+rackscan_add_test(inventory_options_test
+  SOURCES inventory_options_test.cc
+  DEPS rackscan_inventory_service
+  LABEL unit)

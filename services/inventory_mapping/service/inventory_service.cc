@@ -91,10 +91,8 @@ absl::StatusOr<v1::InventoryMappingOptions> ResolveInventoryMappingOptions(v1::I
   if (absl::Status status = ValidateServerOptions(options.server(), "server"); !status.ok()) return status;
   if (options.database_path().empty()) options.set_database_path(kDefaultDatabase);
   if (options.detector().empty()) options.set_detector(kDefaultDetector);
-  if (options.tracking_threshold() == 0 && options.detection_threshold() == 0) {
-    options.set_tracking_threshold(kDefaultTrackingThreshold);
-  }
-  if (options.detection_threshold() == 0) options.set_detection_threshold(kDefaultDetectionThreshold);
+  if (!options.has_tracking_threshold()) options.set_tracking_threshold(kDefaultTrackingThreshold);
+  if (!options.has_detection_threshold()) options.set_detection_threshold(kDefaultDetectionThreshold);
   if (options.position_preset().empty()) options.set_position_preset("high");
   if (!(options.tracking_threshold() >= 0 && options.tracking_threshold() < 1)) {
     return absl::InvalidArgumentError("tracking_threshold: Tt must be in [0, 1); 0 runs without a tracker");
@@ -105,6 +103,10 @@ absl::StatusOr<v1::InventoryMappingOptions> ResolveInventoryMappingOptions(v1::I
   if (options.position_preset() != "high" && options.position_preset() != "low") {
     return absl::InvalidArgumentError(
         absl::StrCat("position_preset: '", options.position_preset(), "' must be high or low"));
+  }
+  if (!options.sensing_address().empty() && !IsHostPort(options.sensing_address())) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sensing_address: '", options.sensing_address(), "' must be host:port or empty"));
   }
   if (!options.layout_path().empty() && options.layout_warehouse().empty()) {
     return absl::InvalidArgumentError("layout_warehouse: required with layout_path, e.g. \"warehouses/main\"");
@@ -204,7 +206,10 @@ v1::Session InventoryMappingService::SessionWithProgress(const SessionRecord& re
 }
 
 void InventoryMappingService::Start() {
-  if (options_.sensing_address().empty()) return;
+  if (options_.sensing_address().empty()) {
+    spdlog::warn("no sensing_address: no frame will be mapped (sessions and queries still work)");
+    return;
+  }
   FrameSubscriber::Options subscriber;
   subscriber.address = options_.sensing_address();
   // Mapping is slower than the camera; only the newest frames matter, the rest are dropped and counted.

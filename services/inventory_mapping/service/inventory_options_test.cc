@@ -1,0 +1,42 @@
+// ResolveInventoryMappingOptions: the documented defaults, and a threshold given as 0 kept as 0.
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "google/protobuf/text_format.h"
+#include "services/inventory_mapping/service/inventory_service.h"
+
+namespace rackscan::inventory {
+namespace {
+
+using ::testing::HasSubstr;
+
+v1::InventoryMappingOptions Parse(const std::string& text) {
+  v1::InventoryMappingOptions options;
+  EXPECT_TRUE(google::protobuf::TextFormat::ParseFromString(text, &options)) << text;
+  return options;
+}
+
+TEST(ResolveInventoryMappingOptionsTest, FillsTheDocumentedDefaults) {
+  absl::StatusOr<v1::InventoryMappingOptions> resolved = ResolveInventoryMappingOptions(Parse(""));
+  ASSERT_TRUE(resolved.ok()) << resolved.status();
+  EXPECT_DOUBLE_EQ(resolved->tracking_threshold(), 0.3);
+  EXPECT_DOUBLE_EQ(resolved->detection_threshold(), 0.5);
+  EXPECT_EQ(resolved->position_preset(), "high");
+}
+
+// Until 2026-12-25 `tracking_threshold: 0` ("no tracker") alone was taken for "not given" and the tracker ran at
+// 0.3, and `detection_threshold: 0` silently became 0.5.
+TEST(ResolveInventoryMappingOptionsTest, AZeroGivenIsKeptOrRefusedNeverReplaced) {
+  absl::StatusOr<v1::InventoryMappingOptions> no_tracker =
+      ResolveInventoryMappingOptions(Parse("tracking_threshold: 0"));
+  ASSERT_TRUE(no_tracker.ok()) << no_tracker.status();
+  EXPECT_DOUBLE_EQ(no_tracker->tracking_threshold(), 0.0);
+  EXPECT_DOUBLE_EQ(no_tracker->detection_threshold(), 0.5);
+  const absl::Status zero_td = ResolveInventoryMappingOptions(Parse("detection_threshold: 0")).status();
+  EXPECT_EQ(zero_td.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(zero_td.message(), HasSubstr("detection_threshold"));
+}
+
+}  // namespace
+}  // namespace rackscan::inventory
