@@ -12,6 +12,21 @@ namespace {
 constexpr double kJitterFraction = 0.2;
 constexpr char kSubscribedMetadataKey[] = "rackscan-subscribed";
 
+// Keepalive on every sensing channel: a sensing that stopped answering (a stalled or SIGSTOPped process, a
+// dropped link) fails the stream within time + timeout, where a blocked Write() or Read() had waited forever
+// (found in review 2026-12-25: rackscan-sim, stuck in Write(), ignored SIGTERM for as long as sensing was
+// stopped). The server takes pings as often as every 5 s (ServerBootstrap).
+constexpr int kKeepaliveTimeMs = 10000;
+constexpr int kKeepaliveTimeoutMs = 5000;
+
+std::shared_ptr<grpc::Channel> CreateSensingChannel(const std::string& address) {
+  grpc::ChannelArguments arguments;
+  arguments.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, kKeepaliveTimeMs);
+  arguments.SetInt(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, kKeepaliveTimeoutMs);
+  arguments.SetInt(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), arguments);
+}
+
 }  // namespace
 
 Backoff::Backoff(const ReconnectOptions& options)
@@ -45,7 +60,7 @@ void FrameSubscriber::Stop() {
 
 void FrameSubscriber::Run() {
   Backoff backoff(options_.reconnect);
-  auto channel = grpc::CreateChannel(options_.address, grpc::InsecureChannelCredentials());
+  auto channel = CreateSensingChannel(options_.address);
   auto stub = v1::SensingService::NewStub(channel);
   v1::SubscribeRequest request;
   request.set_vehicle_id(options_.vehicle_id);
@@ -91,7 +106,7 @@ void FrameSubscriber::Run() {
 
 FramePublisher::FramePublisher(std::string address, ReconnectOptions reconnect, AckCallback on_ack)
     : address_(std::move(address)), on_ack_(std::move(on_ack)), backoff_(reconnect) {
-  channel_ = grpc::CreateChannel(address_, grpc::InsecureChannelCredentials());
+  channel_ = CreateSensingChannel(address_);
   stub_ = v1::SensingService::NewStub(channel_);
 }
 

@@ -122,6 +122,28 @@ TEST_F(SimVehicleTest, RefusesFlagsItCannotHonourAndFailsWhenSensingRefusesItsFr
   EXPECT_EQ(sensing_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
 }
 
+// Sensing stopped (SIGSTOP: the connection stays up, nothing answers) while the simulator publishes, then
+// SIGTERM to the simulator: its blocked write fails once the channel's keepalive goes unanswered (10 + 5 s), and
+// it exits. Until 2026-12-25 it stayed in Write() for as long as sensing was stopped (38 s and more in review).
+TEST_F(SimVehicleTest, ExitsOnSigtermWhileSensingIsStopped) {
+  const ServerPorts ports = StartSensing("127.0.0.1:0");
+  auto sim = ChildProcess::Start(BinaryPath("rackscan-sim"),
+                                 {"--sensing", ports.grpc_address, "--route", "--speed_factor", "0", "--warehouse",
+                                  "small", "--seed", "5"},
+                                 dir_ + "/sim.log");
+  ASSERT_TRUE(sim.ok()) << sim.status();
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // publishing
+  sensing_->Signal(SIGSTOP);
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // the frames fill the stream's window; Write() blocks
+  sim->Signal(SIGTERM);
+  const std::optional<int> exit_code = sim->WaitForExit(std::chrono::seconds(40));
+  sensing_->Signal(SIGCONT);
+  EXPECT_TRUE(exit_code.has_value()) << "rackscan-sim still runs 40 s after SIGTERM";
+  if (!exit_code.has_value()) sim->Signal(SIGKILL);
+  sensing_->Signal(SIGTERM);
+  EXPECT_EQ(sensing_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+}
+
 TEST_F(SimVehicleTest, KeepsPublishingAcrossASensingRestart) {
   ServerPorts ports = StartSensing("127.0.0.1:0");
   std::atomic<int> frames{0};
