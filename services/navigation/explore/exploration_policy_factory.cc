@@ -26,7 +26,9 @@ absl::StatusOr<std::unique_ptr<ExplorationPolicy>> CreateExplorationPolicy(const
   std::optional<ActionShieldOptions> shield;
   if (options.shield_rl_actions) shield = ActionShieldOptions{};
   absl::StatusOr<std::unique_ptr<ExplorationPolicy>> rl = CreateRlPolicy(path, options.seed, options.ego, shield);
-  if (absl::IsNotFound(rl.status())) {
+  // Only the shipped policy may be missing (a build without the trained file); a policy the options name must
+  // be there, or the vehicles would explore with another one than the operator chose.
+  if (absl::IsNotFound(rl.status()) && options.policy_path.empty()) {
     spdlog::warn("exploration: {}; falling back to the frontier policy", std::string(rl.status().message()));
     return CreateFrontierPolicy(frontier);
   }

@@ -4,6 +4,7 @@
 #include <fstream>
 #include <optional>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -77,13 +78,15 @@ TEST(ExplorationPolicyTest, TheShieldKeepsAnUntrainedNetworkFromColliding) {
   EXPECT_EQ(collisions[1], 0);
 }
 
-TEST(ExplorationPolicyTest, MissingPolicyFileFallsBackToFrontier) {
+// Until 2026-12-25 a policy file named in the options and missing fell back to the frontier policy with a
+// warning, so the vehicles explored with another policy than the one chosen.
+TEST(ExplorationPolicyTest, AMissingPolicyFileThatTheOptionsNameIsNotFound) {
   ExplorationPolicyOptions options;
   options.backend = "rl";
   options.policy_path = "/nonexistent/explore_policy.pt";
   absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateExplorationPolicy(options);
-  ASSERT_TRUE(policy.ok()) << policy.status();
-  EXPECT_EQ((*policy)->Name(), "frontier");
+  EXPECT_EQ(policy.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(std::string(policy.status().message()), ::testing::HasSubstr("/nonexistent/explore_policy.pt"));
 }
 
 TEST(ExplorationPolicyTest, MalformedPolicyFileIsInvalidArgument) {
