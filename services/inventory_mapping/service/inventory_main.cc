@@ -21,6 +21,8 @@ int main(int argc, char** argv) {
     spdlog::error("bad options: {}", options.status().ToString());
     return 2;
   }
+  spdlog::info("map thresholds: Tt {} Td {} Tp {}; detector {}", options->tracking_threshold(),
+               options->detection_threshold(), options->position_preset(), options->detector());
   auto service = rackscan::inventory::InventoryMappingService::Create(*options);
   if (!service.ok()) {
     spdlog::error("{}", service.status().ToString());

@@ -38,5 +38,15 @@ TEST(ResolveInventoryMappingOptionsTest, AZeroGivenIsKeptOrRefusedNeverReplaced)
   EXPECT_THAT(zero_td.message(), HasSubstr("detection_threshold"));
 }
 
+// Until 2026-12-25 a bad detector spec exited 1, after creating the database file, and an address that is no
+// host:port was retried forever.
+TEST(ResolveInventoryMappingOptionsTest, ABadDetectorSpecAndABadAddressAreBadOptions) {
+  const absl::Status detector = ResolveInventoryMappingOptions(Parse("detector: \"magic\"")).status();
+  EXPECT_EQ(detector.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(detector.message(), HasSubstr("detector: "));
+  const absl::Status address = ResolveInventoryMappingOptions(Parse("sensing_address: \"nowhere\"")).status();
+  EXPECT_THAT(address.message(), HasSubstr("sensing_address: 'nowhere'"));
+}
+
 }  // namespace
 }  // namespace rackscan::inventory

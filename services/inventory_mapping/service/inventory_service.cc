@@ -104,6 +104,10 @@ absl::StatusOr<v1::InventoryMappingOptions> ResolveInventoryMappingOptions(v1::I
     return absl::InvalidArgumentError(
         absl::StrCat("position_preset: '", options.position_preset(), "' must be high or low"));
   }
+  if (absl::StatusOr<detection::DetectorOptions> detector = detection::ParseDetectorSpec(options.detector());
+      !detector.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("detector: ", detector.status().message()));
+  }
   if (!options.sensing_address().empty() && !IsHostPort(options.sensing_address())) {
     return absl::InvalidArgumentError(
         absl::StrCat("sensing_address: '", options.sensing_address(), "' must be host:port or empty"));
@@ -116,6 +120,12 @@ absl::StatusOr<v1::InventoryMappingOptions> ResolveInventoryMappingOptions(v1::I
 
 absl::StatusOr<std::unique_ptr<InventoryMappingService>> InventoryMappingService::Create(
     const v1::InventoryMappingOptions& options) {
+  // The detector first, so that a bad one fails before a database file is created for nothing.
+  absl::StatusOr<detection::DetectorOptions> detector = detection::ParseDetectorSpec(options.detector());
+  if (!detector.ok()) return detector.status();
+  if (absl::StatusOr<std::unique_ptr<detection::BoxDetector>> probe = detection::CreateDetector(*detector); !probe.ok()) {
+    return probe.status();
+  }
   absl::StatusOr<std::unique_ptr<InventoryStore>> store = InventoryStore::Open(options.database_path());
   if (!store.ok()) return store.status();
   if (!options.layout_path().empty()) {
@@ -129,12 +139,6 @@ absl::StatusOr<std::unique_ptr<InventoryMappingService>> InventoryMappingService
     spdlog::info("imported {} locations into {}", *imported, options.layout_warehouse());
   }
   std::unique_ptr<InventoryMappingService> service(new InventoryMappingService(options, std::move(*store)));
-  // Fails early on a detector that cannot be built, rather than at the first session.
-  absl::StatusOr<detection::DetectorOptions> detector = detection::ParseDetectorSpec(options.detector());
-  if (!detector.ok()) return detector.status();
-  if (absl::StatusOr<std::unique_ptr<detection::BoxDetector>> probe = detection::CreateDetector(*detector); !probe.ok()) {
-    return probe.status();
-  }
   absl::StatusOr<std::vector<SessionRecord>> open = service->store_->ListOpenSessions();
   if (!open.ok()) return open.status();
   if (!open->empty()) {
