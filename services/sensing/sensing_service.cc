@@ -17,6 +17,11 @@ constexpr uint32_t kDefaultMaxImageSidePx = 4096;
 constexpr uint32_t kDefaultQueueFrames = 8;
 constexpr uint32_t kMaxQueueFrames = 1024;
 constexpr double kDefaultMaxAbsCoordinateM = 1000.0;
+// The largest limits the options may set: a coordinate bound of 1000 km, images of 16k x 16k, 16M points (256 MB
+// of cloud, four times the default message limit).
+constexpr double kMaxMaxAbsCoordinateM = 1e6;
+constexpr uint32_t kMaxMaxImageSidePx = 16384;
+constexpr uint32_t kMaxMaxPoints = uint32_t{1} << 24;
 constexpr int32_t kDefaultPageSize = 100;
 constexpr int32_t kMaxPageSize = 1000;
 // How often a blocked Subscribe checks for cancellation and shutdown.
@@ -48,8 +53,21 @@ absl::StatusOr<v1::SensingOptions> ResolveSensingOptions(v1::SensingOptions opti
     return absl::InvalidArgumentError(
         absl::StrCat("default_queue_frames: ", options.default_queue_frames(), " is above ", kMaxQueueFrames));
   }
-  if (!(options.max_abs_coordinate_m() > 0)) {
-    return absl::InvalidArgumentError("max_abs_coordinate_m: must be a positive number of metres");
+  if (!(options.max_abs_coordinate_m() > 0 && options.max_abs_coordinate_m() <= kMaxMaxAbsCoordinateM)) {
+    return absl::InvalidArgumentError(absl::StrCat("max_abs_coordinate_m: ", options.max_abs_coordinate_m(),
+                                                   " must be in (0, ", kMaxMaxAbsCoordinateM, "] metres"));
+  }
+  // Beyond these a frame passes the check only to have its decoding allocate gigabytes.
+  for (const auto& [field, side_px] : {std::pair<const char*, uint32_t>{"max_image_width", options.max_image_width()},
+                                       {"max_image_height", options.max_image_height()}}) {
+    if (side_px > kMaxMaxImageSidePx) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(field, ": ", side_px, " px is above ", kMaxMaxImageSidePx, " px"));
+    }
+  }
+  if (options.max_points() > kMaxMaxPoints) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_points: ", options.max_points(), " is above ", kMaxMaxPoints));
   }
   for (int i = 0; i < options.fleet_size(); ++i) {
     if (!IsValidVehicleId(options.fleet(i))) {

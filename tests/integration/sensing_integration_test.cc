@@ -310,6 +310,13 @@ TEST_F(SensingIntegrationTest, BadConfigStopsStartupAndNamesTheField) {
   std::ofstream(config) << "server { listen_adress: \"x\" }\n";
   EXPECT_EQ(RunCommand(BinaryPath("rackscan-sensing"), {"--config", config}, &output), 2);
   EXPECT_THAT(output, HasSubstr("listen_adress"));
+  // Until 2026-12-25 these were accepted: no coordinate bound at all, and images of 4294967295 px a side.
+  std::ofstream(config) << "max_abs_coordinate_m: inf\n";
+  EXPECT_EQ(RunCommand(BinaryPath("rackscan-sensing"), {"--config", config}, &output), 2);
+  EXPECT_THAT(output, HasSubstr("max_abs_coordinate_m"));
+  std::ofstream(config) << "max_image_width: 4294967295\n";
+  EXPECT_EQ(RunCommand(BinaryPath("rackscan-sensing"), {"--config", config}, &output), 2);
+  EXPECT_THAT(output, HasSubstr("max_image_width"));
 }
 
 }  // namespace
