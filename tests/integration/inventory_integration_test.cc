@@ -63,6 +63,18 @@ class InventoryIntegrationTest : public ::testing::Test {
     return *ports;
   }
 
+  // StartSession of the whole of warehouses/test, with a 10 s deadline.
+  grpc::Status StartWarehouseSession(v1::Session* session) {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::StartSessionRequest request;
+    request.set_parent("warehouses/test");
+    v1::StartSessionResponse response;
+    const grpc::Status status = stub_->StartSession(&context, request, &response);
+    *session = response.session();
+    return status;
+  }
+
   // GetSession with a 10 s deadline.
   grpc::Status GetSession(const std::string& name, v1::GetSessionResponse* response) {
     grpc::ClientContext context;
@@ -250,15 +262,7 @@ TEST_F(InventoryIntegrationTest, WatchedItemsCarryTheirLayoutLocation) {
   detector_ = "builtin";
   StartInventory("127.0.0.1:0", "layout_path: \"" + dir_ + "/layout.json\"\nlayout_warehouse: \"warehouses/test\"\n");
   v1::Session session;
-  {
-    grpc::ClientContext context;
-    context.set_deadline(In(10));
-    v1::StartSessionRequest request;
-    request.set_parent("warehouses/test");
-    v1::StartSessionResponse response;
-    ASSERT_TRUE(stub_->StartSession(&context, request, &response).ok());
-    session = response.session();
-  }
+  ASSERT_TRUE(StartWarehouseSession(&session).ok());
   int item_changes = 0;
   int located_item_changes = 0;
   grpc::ClientContext watch_context;
@@ -304,15 +308,7 @@ TEST_F(InventoryIntegrationTest, WatchedItemsCarryTheirLayoutLocation) {
 TEST_F(InventoryIntegrationTest, StreamsEndedByTheShutdownAreUnavailable) {
   StartInventory();
   v1::Session session;
-  {
-    grpc::ClientContext context;
-    context.set_deadline(In(10));
-    v1::StartSessionRequest request;
-    request.set_parent("warehouses/test");
-    v1::StartSessionResponse response;
-    ASSERT_TRUE(stub_->StartSession(&context, request, &response).ok());
-    session = response.session();
-  }
+  ASSERT_TRUE(StartWarehouseSession(&session).ok());
   grpc::ClientContext watch_context;
   watch_context.set_deadline(In(30));
   v1::WatchInventoryRequest watch_request;
