@@ -7,6 +7,7 @@
 #include <chrono>
 #include <fstream>
 #include <thread>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -34,10 +35,12 @@ class SimVehicleTest : public ::testing::Test {
  protected:
   void SetUp() override { dir_ = MakeTempDir("simvehicle"); }
 
-  ServerPorts StartSensing(const std::string& address) {
+  // Starts sensing on `address`, with `extra_args` (e.g. --config FILE) after the address flags.
+  ServerPorts StartSensing(const std::string& address, const std::vector<std::string>& extra_args = {}) {
     const std::string ports_file = dir_ + "/ports" + std::to_string(++starts_);
-    auto child = ChildProcess::Start(BinaryPath("rackscan-sensing"),
-                                     {"--listen", address, "--ports_file", ports_file}, dir_ + "/sensing.log");
+    std::vector<std::string> args = {"--listen", address, "--ports_file", ports_file};
+    args.insert(args.end(), extra_args.begin(), extra_args.end());
+    auto child = ChildProcess::Start(BinaryPath("rackscan-sensing"), args, dir_ + "/sensing.log");
     EXPECT_TRUE(child.ok());
     sensing_.emplace(std::move(*child));
     auto ports = WaitForPortsFile(ports_file, std::chrono::seconds(20));
@@ -104,15 +107,8 @@ TEST_F(SimVehicleTest, RefusesFlagsItCannotHonourAndFailsWhenSensingRefusesItsFr
   ASSERT_EQ(sensing_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
   const std::string config = dir_ + "/fleet.pbtxt";
   std::ofstream(config) << "fleet: \"agv-9\"\n";
-  const std::string ports_file = dir_ + "/fleet.ports";
-  auto fleet_sensing = ChildProcess::Start(BinaryPath("rackscan-sensing"),
-                                           {"--config", config, "--listen", "127.0.0.1:0", "--ports_file", ports_file},
-                                           dir_ + "/fleet_sensing.log");
-  ASSERT_TRUE(fleet_sensing.ok()) << fleet_sensing.status();
-  sensing_.emplace(std::move(*fleet_sensing));
-  auto fleet_ports = WaitForPortsFile(ports_file, std::chrono::seconds(20));
-  ASSERT_TRUE(fleet_ports.ok()) << fleet_ports.status();
-  EXPECT_EQ(RunCommand(BinaryPath("rackscan-sim"), {"--sensing", fleet_ports->grpc_address, "--speed_factor", "0",
+  const ServerPorts fleet_ports = StartSensing("127.0.0.1:0", {"--config", config});
+  EXPECT_EQ(RunCommand(BinaryPath("rackscan-sim"), {"--sensing", fleet_ports.grpc_address, "--speed_factor", "0",
                                                     "--warehouse", "small", "--duration_s", "0.3"},
                        &output),
             1)
