@@ -44,6 +44,10 @@ absl::StatusOr<v1::VehicleDetectionOptions> ResolveServiceOptions(v1::VehicleDet
   *options.mutable_server() = WithServerDefaults(options.server());
   if (absl::Status status = ValidateServerOptions(options.server(), "server"); !status.ok()) return status;
   if (options.sensing_address().empty()) options.set_sensing_address(kDefaultSensingAddress);
+  if (!IsHostPort(options.sensing_address())) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sensing_address: '", options.sensing_address(), "' must be host:port"));
+  }
   if (options.preset().empty()) options.set_preset(kDefaultPreset);
   if (options.virtual_scan().empty()) options.set_virtual_scan(kDefaultVirtualScan);
   if (options.stream_queue_scans() == 0) options.set_stream_queue_scans(kDefaultStreamQueueScans);

@@ -51,6 +51,11 @@ TEST(VehicleDetectionServiceTest, ResolvesDefaultsToTheWarehousePresetAndImprove
   absl::StatusOr<DetectorOptions> detector = ToDetectorOptions(*options);
   ASSERT_TRUE(detector.ok());
   EXPECT_DOUBLE_EQ(detector->model.length_m, WarehouseForkliftOptions().model.length_m);
+  // Until 2026-12-25 an address that is no host:port started the service, which retried it forever.
+  v1::VehicleDetectionOptions bad;
+  bad.set_sensing_address("not an address");
+  EXPECT_THAT(std::string(ResolveServiceOptions(bad).status().message()),
+              ::testing::HasSubstr("sensing_address: 'not an address'"));
 }
 
 TEST(VehicleDetectionServiceTest, ALayoutsRacksBecomeKeepOutZonesAndABadLayoutIsAClearError) {
