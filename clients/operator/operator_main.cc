@@ -92,13 +92,13 @@ std::string IntentName(v1::IntentKind kind) {
 
 class OperatorClient {
  public:
-  OperatorClient(const ParsedArgs& global, double deadline_s)
+  OperatorClient(const ParsedArgs& global, double deadline_s, bool json)
       : speech_{"speech intent", global.Get("speech", kDefaultSpeech), "rackscan-speech-intent"},
         navigation_{"navigation", global.Get("navigation", kDefaultNavigation), "rackscan-navigation"},
         inventory_{"inventory mapping", global.Get("inventory", kDefaultInventory), "rackscan-inventory-mapping"},
         vehicle_(global.Get("vehicle", kDefaultVehicle)),
         deadline_s_(deadline_s),
-        json_(global.Has("json")) {}
+        json_(json) {}
 
   int Run(const std::string& command, const ParsedArgs& args) {
     if (command == "say") return Say(args);
@@ -392,7 +392,10 @@ int Main(int argc, char** argv) {
   auto spec = Commands().find(command);
   if (spec == Commands().end()) return Usage(absl::StrCat("unknown subcommand '", command, "'"));
   const std::vector<std::string> rest(global->positionals.begin() + 1, global->positionals.end());
-  auto args = cli::ParseArgs(rest, spec->second.value_flags, spec->second.boolean_flags, /*stop_at_positional=*/false);
+  // --json also after the subcommand, as rackscan-wms takes it.
+  std::set<std::string> boolean_flags = spec->second.boolean_flags;
+  boolean_flags.insert("json");
+  auto args = cli::ParseArgs(rest, spec->second.value_flags, boolean_flags, /*stop_at_positional=*/false);
   if (!args.ok()) return Usage(absl::StrCat(command, ": ", args.status().message()));
   const bool takes_word = command == "mode" || command == "move";
   if (!takes_word && !args->positionals.empty()) {
@@ -408,7 +411,7 @@ int Main(int argc, char** argv) {
     if (!parsed.ok()) return Usage(std::string(parsed.status().message()));
     deadline_s = *parsed;
   }
-  OperatorClient client(*global, deadline_s);
+  OperatorClient client(*global, deadline_s, global->Has("json") || args->Has("json"));
   return client.Run(command, *args);
 }
 

@@ -210,6 +210,9 @@ TEST(ClientsNavigationTest, OperatorSetsExploreModeAndReadsItBackInStatus) {
   std::vector<std::string> json_args = {"--navigation", ports->grpc_address, "--json", "status"};
   ASSERT_EQ(RunCommand(BinaryPath("rackscan-operator"), json_args, &json_out), 0) << json_out;
   EXPECT_EQ(FirstJsonLine(json_out)["mode"], "explore") << json_out;
+  // --json after the subcommand too, as rackscan-wms takes it (until 2026-12-25 an unknown flag).
+  ASSERT_EQ(run({"status", "--json"}, &json_out), 0) << json_out;
+  EXPECT_EQ(FirstJsonLine(json_out)["mode"], "explore") << json_out;
   EXPECT_EQ(run({"move", "left", "--amount", "sideways"}, &out), 2) << out;
   ASSERT_EQ(run({"move", "forward", "--metres", "1"}, &out), 0) << out;
   EXPECT_THAT(out, HasSubstr("agv-1 moving forward"));
