@@ -451,6 +451,8 @@ void NavigationService::Shutdown() {
     std::lock_guard<std::mutex> lock(contexts_mutex_);
     for (grpc::ClientContext* context : active_contexts_) context->TryCancel();
   }
+  // Taken once so that no command stream is between testing stopping_ and waiting when the notification goes out.
+  { std::lock_guard<std::mutex> lock(mutex_); }
   ticked_.notify_all();
   if (control_thread_.joinable()) control_thread_.join();
   if (sensing_) sensing_->Stop();

@@ -225,6 +225,8 @@ void InventoryMappingService::Start() {
 void InventoryMappingService::Shutdown() {
   if (stopping_.exchange(true)) return;
   if (sensing_) sensing_->Stop();
+  // Taken once so that no stream is between testing stopping_ and waiting when the notification goes out.
+  { std::lock_guard<std::mutex> lock(watch_mutex_); }
   changed_.notify_all();
 }
 

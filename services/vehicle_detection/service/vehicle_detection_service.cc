@@ -6,6 +6,7 @@
 #include <sstream>
 #include <utility>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "common/cloud_codec.h"
 #include "common/proto_geometry.h"
@@ -120,6 +121,17 @@ absl::StatusOr<DetectorOptions> ToDetectorOptions(const v1::VehicleDetectionOpti
     detector.keep_out_zones = *std::move(zones);
   }
   if (absl::Status status = ValidateOptions(detector); !status.ok()) {
+    // The detector names its own fields; a person set the option that fills it.
+    constexpr std::pair<const char*, const char*> kOptionOfField[] = {
+        {"model.length_m", "vehicle_length_m"},
+        {"model.width_m", "vehicle_width_m"},
+        {"differencing.lidar_height_m", "lidar_height_m"},
+        {"motion.slow_difference_interval_s", "slow_difference_interval_s"}};
+    for (const auto& [field, option] : kOptionOfField) {
+      if (absl::StrContains(status.message(), field)) {
+        return absl::InvalidArgumentError(absl::StrCat(option, ": ", status.message()));
+      }
+    }
     return absl::InvalidArgumentError(absl::StrCat("detector options: ", status.message()));
   }
   return detector;

@@ -56,6 +56,11 @@ TEST(VehicleDetectionServiceTest, ResolvesDefaultsToTheWarehousePresetAndImprove
   bad.set_sensing_address("not an address");
   EXPECT_THAT(std::string(ResolveServiceOptions(bad).status().message()),
               ::testing::HasSubstr("sensing_address: 'not an address'"));
+  // The error names the option set, not only the detector field it fills (until 2026-12-25 only the latter).
+  v1::VehicleDetectionOptions negative;
+  negative.set_vehicle_length_m(-1);
+  EXPECT_THAT(std::string(ResolveServiceOptions(negative).status().message()),
+              ::testing::StartsWith("vehicle_length_m: "));
 }
 
 TEST(VehicleDetectionServiceTest, ALayoutsRacksBecomeKeepOutZonesAndABadLayoutIsAClearError) {
