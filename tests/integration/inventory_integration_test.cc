@@ -63,6 +63,14 @@ class InventoryIntegrationTest : public ::testing::Test {
     return *ports;
   }
 
+  // rackscan-sim drives the small warehouse's scripted route (seed 9) for `duration_s` simulated seconds at
+  // twice real time, its frames going through sensing; the exit code, with its output in `output`.
+  int DriveRoute(const std::string& duration_s, std::string* output) {
+    return RunCommand(BinaryPath("rackscan-sim"), {"--sensing", sensing_address_, "--route", "--duration_s", duration_s,
+                                                   "--speed_factor", "2", "--warehouse", "small", "--seed", "9"},
+                      output);
+  }
+
   // StartSession of the whole of warehouses/test, with a 10 s deadline.
   grpc::Status StartWarehouseSession(v1::Session* session) {
     grpc::ClientContext context;
@@ -121,11 +129,7 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
   }
   // The simulator drives its route and its frames go through sensing into the pipeline.
   std::string output;
-  ASSERT_EQ(RunCommand(BinaryPath("rackscan-sim"), {"--sensing", sensing_address_, "--route", "--duration_s", "2",
-                                                    "--speed_factor", "2", "--warehouse", "small", "--seed", "9"},
-                       &output),
-            0)
-      << output;
+  ASSERT_EQ(DriveRoute("2", &output), 0) << output;
   {
     grpc::ClientContext context;
     context.set_deadline(In(10));
@@ -283,11 +287,7 @@ TEST_F(InventoryIntegrationTest, WatchedItemsCarryTheirLayoutLocation) {
     }
     (void)watch->Finish();
   });
-  ASSERT_EQ(RunCommand(BinaryPath("rackscan-sim"), {"--sensing", sensing_address_, "--route", "--duration_s", "8",
-                                                    "--speed_factor", "2", "--warehouse", "small", "--seed", "9"},
-                       &output),
-            0)
-      << output;
+  ASSERT_EQ(DriveRoute("8", &output), 0) << output;
   {
     grpc::ClientContext context;
     context.set_deadline(In(20));
