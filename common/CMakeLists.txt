@@ -23,10 +23,13 @@ rackscan_add_library(rackscan_server
        absl::flags absl::flags_parse absl::flags_usage)
 target_include_directories(rackscan_server SYSTEM PUBLIC ${HTTPLIB_INCLUDE_DIRS})
 
+# The channel every rackscan client opens to a rackscan service.
+rackscan_add_library(rackscan_client_channel SOURCES client_channel.cc DEPS gRPC::grpc++)
+
 # Sensing clients with reconnect and backoff, for every consumer and publisher of frames.
 rackscan_add_library(rackscan_sensing_client
   SOURCES sensing_client.cc
-  DEPS rackscan_proto gRPC::grpc++ spdlog::spdlog absl::status absl::strings)
+  DEPS rackscan_client_channel rackscan_proto gRPC::grpc++ spdlog::spdlog absl::status absl::strings)
 
 rackscan_add_test(common_codec_test SOURCES cloud_codec_test.cc image_codec_test.cc proto_geometry_test.cc
   DEPS rackscan_common)

@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "common/client_channel.h"
 
 namespace rackscan {
 namespace {
@@ -15,16 +16,9 @@ constexpr char kSubscribedMetadataKey[] = "rackscan-subscribed";
 // Keepalive on every sensing channel: a sensing that stopped answering (a stalled or SIGSTOPped process, a
 // dropped link) fails the stream within time + timeout, where a blocked Write() or Read() had waited forever
 // (found in review 2026-12-25: rackscan-sim, stuck in Write(), ignored SIGTERM for as long as sensing was
-// stopped). The server takes pings as often as every 5 s (ServerBootstrap).
-constexpr int kKeepaliveTimeMs = 10000;
-constexpr int kKeepaliveTimeoutMs = 5000;
-
+// stopped).
 std::shared_ptr<grpc::Channel> CreateSensingChannel(const std::string& address) {
-  grpc::ChannelArguments arguments;
-  arguments.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, kKeepaliveTimeMs);
-  arguments.SetInt(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, kKeepaliveTimeoutMs);
-  arguments.SetInt(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
-  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), arguments);
+  return CreateClientChannel(address, ClientChannelOptions{.keepalive = true});
 }
 
 }  // namespace

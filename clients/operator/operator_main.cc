@@ -29,6 +29,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "clients/cli_common/cli_common.h"
+#include "common/client_channel.h"
 #include "rackscan/v1/inventory_mapping.grpc.pb.h"
 #include "rackscan/v1/navigation.grpc.pb.h"
 #include "rackscan/v1/speech_intent.grpc.pb.h"
@@ -113,7 +114,7 @@ class OperatorClient {
 
  private:
   static std::shared_ptr<grpc::Channel> Channel(const cli::Endpoint& endpoint) {
-    return grpc::CreateChannel(endpoint.address, grpc::InsecureChannelCredentials());
+    return CreateClientChannel(endpoint.address);
   }
   void Prepare(grpc::ClientContext* context) const { context->set_deadline(cli::DeadlineIn(deadline_s_)); }
   int Fail(const cli::Endpoint& endpoint, const grpc::Status& status) const {

@@ -10,6 +10,7 @@
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
+#include "common/client_channel.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 
 ABSL_FLAG(std::string, address, "", "host:port of the server to probe.");
@@ -25,7 +26,7 @@ int main(int argc, char** argv) {
     std::cerr << "rackscan-probe: --address HOST:PORT is required and --timeout_s must be positive\n";
     return 2;
   }
-  auto channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
+  auto channel = rackscan::CreateClientChannel(address);
   auto stub = grpc::health::v1::Health::NewStub(channel);
   grpc::ClientContext context;
   context.set_deadline(std::chrono::system_clock::now() +

@@ -27,6 +27,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "clients/cli_common/cli_common.h"
+#include "common/client_channel.h"
 #include "rackscan/v1/inventory_mapping.grpc.pb.h"
 
 namespace rackscan::wms {
@@ -129,7 +130,7 @@ class WmsClient {
         deadline_s_(deadline_s),
         json_(json_output),
         stub_(v1::InventoryMappingService::NewStub(
-            grpc::CreateChannel(endpoint_.address, grpc::InsecureChannelCredentials()))) {}
+            CreateClientChannel(endpoint_.address, {.keepalive = true}))) {}
 
   int Run(const std::string& command, const ParsedArgs& args) {
     if (command == "sessions") return Sessions(args);

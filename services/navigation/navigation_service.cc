@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "common/client_channel.h"
 #include "common/cloud_codec.h"
 #include "common/proto_geometry.h"
 #include "common/server_bootstrap.h"
@@ -187,7 +188,7 @@ void NavigationService::Start() {
   }
   if (!options_.inventory_mapping_address().empty()) {
     input_threads_.emplace_back([this, address = options_.inventory_mapping_address()] {
-      auto stub = v1::InventoryMappingService::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+      auto stub = v1::InventoryMappingService::NewStub(CreateClientChannel(address, {.keepalive = true}));
       Backoff backoff{ReconnectOptions()};
       while (!stopping_) {
         grpc::ClientContext context;
@@ -215,7 +216,7 @@ void NavigationService::Start() {
     // vehicle's list of moving vehicles stays as fresh as vehicle detection makes it. This thread starts a
     // follower for each vehicle navigation learns of.
     input_threads_.emplace_back([this, address = options_.vehicle_detection_address()] {
-      const std::shared_ptr<grpc::Channel> channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
+      const std::shared_ptr<grpc::Channel> channel = CreateClientChannel(address, {.keepalive = true});
       while (!stopping_) {
         std::vector<std::string> ids;
         {

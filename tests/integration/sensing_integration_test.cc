@@ -113,6 +113,35 @@ TEST_F(SensingIntegrationTest, SubscriberReconnectsAfterSensingRestarts) {
   subscriber.Stop();
 }
 
+// gRPC's clients take 4 MiB by default; sensing accepts frames far larger (max_points 524288, 64 MiB messages).
+// Before the subscribers' channels took any size, such a frame was acknowledged to its publisher and then ended
+// every subscriber's stream with "Received message larger than max".
+TEST_F(SensingIntegrationTest, AFrameOverFourMebibytesReachesItsSubscriber) {
+  const ServerPorts ports = StartSensing();
+  std::atomic<int64_t> last_stamp{0};
+  std::atomic<int> points{0};
+  FrameSubscriber::Options options;
+  options.address = ports.grpc_address;
+  options.reconnect = FastReconnect();
+  FrameSubscriber subscriber(options, [&](const v1::Frame& frame, uint64_t) {
+    points = static_cast<int>(frame.cloud().point_count());
+    last_stamp = frame.stamp_ns();
+  });
+  subscriber.Start();
+  ASSERT_TRUE(WaitFor([&] { return subscriber.connections() == 1; }, std::chrono::seconds(10)));
+  constexpr uint32_t kPoints = 300000;
+  const v1::Frame big = Frame(1, "agv-1", kPoints);
+  ASSERT_GT(big.ByteSizeLong(), size_t{4} << 20);
+  FramePublisher publisher(ports.grpc_address, FastReconnect());
+  ASSERT_TRUE(publisher.Publish(big, In(10)).ok());
+  ASSERT_TRUE(publisher.Close().ok());
+  EXPECT_EQ(publisher.rejected(), 0u);
+  ASSERT_TRUE(WaitFor([&] { return last_stamp == 1; }, std::chrono::seconds(10)));
+  EXPECT_EQ(points, static_cast<int>(kPoints));
+  EXPECT_EQ(subscriber.connections(), 1u);
+  subscriber.Stop();
+}
+
 TEST_F(SensingIntegrationTest, SlowSubscriberDropsButFastOneDoesNot) {
   const ServerPorts ports = StartSensing();
   std::atomic<uint64_t> fast_frames{0};

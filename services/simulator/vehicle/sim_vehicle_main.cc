@@ -21,6 +21,7 @@
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
 #include "absl/strings/str_cat.h"
+#include "common/client_channel.h"
 #include "common/logging.h"
 #include "common/sensing_client.h"
 #include "common/server_bootstrap.h"
@@ -65,7 +66,7 @@ class CommandFollower {
  public:
   CommandFollower(const std::string& address, std::string vehicle_id)
       : vehicle_id_(std::move(vehicle_id)),
-        stub_(v1::NavigationService::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()))) {
+        stub_(v1::NavigationService::NewStub(CreateClientChannel(address, {.keepalive = true}))) {
     thread_ = std::thread([this] { Run(); });
   }
   ~CommandFollower() {

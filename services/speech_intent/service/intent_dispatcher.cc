@@ -7,8 +7,9 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
-#include "common/status_conversion.h"
 #include "absl/strings/str_format.h"
+#include "common/client_channel.h"
+#include "common/status_conversion.h"
 
 namespace rackscan::speech {
 namespace {
@@ -51,17 +52,9 @@ std::string ModeName(v1::NavigationMode mode) { return v1::NavigationMode_Name(m
 
 namespace {
 // gRPC's default reconnect backoff grows to 120 s: a service that was down for a while was then called
-// "unreachable" for up to about 40 s after it came back (found in review, with a spoken STOP). Capped, a
-// channel tries again at least every second.
-constexpr int kMaxReconnectBackoffMs = 1000;
-constexpr int kMinReconnectBackoffMs = 200;
-
+// "unreachable" for up to about 40 s after it came back (found in review, with a spoken STOP).
 std::shared_ptr<grpc::Channel> DispatchChannel(const std::string& address) {
-  grpc::ChannelArguments arguments;
-  arguments.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, kMaxReconnectBackoffMs);
-  arguments.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, kMinReconnectBackoffMs);
-  arguments.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, kMinReconnectBackoffMs);
-  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), arguments);
+  return CreateClientChannel(address, ClientChannelOptions{.fast_reconnect = true});
 }
 }  // namespace
 
