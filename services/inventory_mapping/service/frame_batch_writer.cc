@@ -5,8 +5,9 @@
 namespace rackscan::inventory {
 namespace {
 
-// Refusals that can pass: the write lock held by another process, a full disk. Anything else (a batch the
-// store finds invalid, a session that ended) would refuse the batch again, so it is not kept.
+// Refusals that can pass: the write lock held by another process, a full disk, a failed read or write of the
+// file. Anything else (a batch the store finds invalid, a session that ended) would refuse the batch again, so
+// it is not kept.
 bool MayPass(const absl::Status& status) {
   return absl::IsUnavailable(status) || absl::IsResourceExhausted(status);
 }

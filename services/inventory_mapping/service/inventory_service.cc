@@ -225,6 +225,23 @@ void InventoryMappingService::Start() {
 void InventoryMappingService::Shutdown() {
   if (stopping_.exchange(true)) return;
   if (sensing_) sensing_->Stop();
+  {
+    // Batches the store refused for a while (its write lock held elsewhere, a full disk, an I/O error) get a
+    // last try; what it still refuses is lost with the process, and the log says how much (until 2026-12-25 they
+    // were lost without a word; found in review).
+    std::lock_guard<std::mutex> lock(session_mutex_);
+    if (active_ != nullptr && active_->writer.pending() > 0) {
+      const size_t kept = active_->writer.pending();
+      if (absl::Status flushed = active_->writer.Flush(); flushed.ok()) {
+        spdlog::info("stored the {} kept frame batch(es) of session {} before shutting down", kept,
+                     active_->record.name);
+      } else {
+        spdlog::error("shutting down with {} frame batch(es) of session {} that the store refuses ({}): they are "
+                      "lost; the resumed session will lack their changes",
+                      active_->writer.pending(), active_->record.name, flushed.ToString());
+      }
+    }
+  }
   // Taken once so that no stream is between testing stopping_ and waiting when the notification goes out.
   { std::lock_guard<std::mutex> lock(watch_mutex_); }
   changed_.notify_all();

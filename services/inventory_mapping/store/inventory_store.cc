@@ -1,14 +1,19 @@
 #include "services/inventory_mapping/store/inventory_store.h"
 
+#include <fcntl.h>
 #include <sched.h>
 #include <sqlite3.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <condition_variable>
 #include <cstdlib>
 #include <cstring>
 #include <deque>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -20,6 +25,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
@@ -487,31 +493,28 @@ absl::StatusOr<std::unique_ptr<InventoryStore>> InventoryStore::Open(const std::
   return store;
 }
 
-absl::Status InventoryStore::Initialize() {
-  absl::StatusOr<std::unique_ptr<SqliteConnection>> writer =
-      SqliteConnection::Open(path_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
-  if (!writer.ok()) return writer.status();
-  writer_ = std::move(*writer);
-  const int busy_ms = static_cast<int>(absl::ToInt64Milliseconds(options_.busy_timeout));
-  sqlite3_busy_timeout(writer_->raw(), busy_ms);
-
-  // Inspect before touching anything: no pragma that writes runs until the file is known to be ours.
-  absl::StatusOr<int64_t> objects = writer_->QueryInt("SELECT COUNT(*) FROM sqlite_schema");
+absl::StatusOr<int64_t> InventoryStore::InspectExistingFile(SqliteConnection& connection) {
+  absl::StatusOr<int64_t> objects = connection.QueryInt("SELECT COUNT(*) FROM sqlite_schema");
+  if (absl::IsUnavailable(objects.status())) {
+    return absl::UnavailableError(absl::StrCat("'", path_, "' is locked by another program (",
+                                               objects.status().message(),
+                                               "); the file was not modified: stop that program, or try again"));
+  }
   if (!objects.ok()) {
     return Refuse(path_, absl::StrCat("it is not an SQLite database or it is corrupt (", objects.status().message(),
                                       ")"));
   }
-  absl::StatusOr<int64_t> application_id = writer_->QueryInt("PRAGMA application_id");
+  absl::StatusOr<int64_t> application_id = connection.QueryInt("PRAGMA application_id");
   if (!application_id.ok()) return Refuse(path_, application_id.status().message());
   absl::StatusOr<int64_t> has_schema_table =
-      writer_->QueryInt("SELECT COUNT(*) FROM sqlite_schema WHERE type = 'table' AND name = 'rackscan_schema'");
+      connection.QueryInt("SELECT COUNT(*) FROM sqlite_schema WHERE type = 'table' AND name = 'rackscan_schema'");
   if (!has_schema_table.ok()) return Refuse(path_, has_schema_table.status().message());
   int64_t version = 0;
   if (*has_schema_table == 0) {
     if (*objects > 0 || (*application_id != 0 && *application_id != kSqliteApplicationId)) {
       std::vector<std::string> tables;
       absl::StatusOr<Statement> list =
-          writer_->Prepare("SELECT name FROM sqlite_schema WHERE type = 'table' ORDER BY name LIMIT 5");
+          connection.Prepare("SELECT name FROM sqlite_schema WHERE type = 'table' ORDER BY name LIMIT 5");
       if (list.ok()) {
         while (true) {
           absl::StatusOr<bool> row = list->Step();
@@ -524,7 +527,7 @@ absl::Status InventoryStore::Initialize() {
                                         tables.empty() ? "none" : absl::StrJoin(tables, ", "), ")"));
     }
   } else {
-    absl::StatusOr<Statement> schema = writer_->Prepare("SELECT application, version FROM rackscan_schema WHERE id = 1");
+    absl::StatusOr<Statement> schema = connection.Prepare("SELECT application, version FROM rackscan_schema WHERE id = 1");
     if (!schema.ok()) return Refuse(path_, absl::StrCat("its rackscan_schema table is malformed (", schema.status().message(), ")"));
     absl::StatusOr<bool> row = schema->Step();
     if (!row.ok() || !*row) return Refuse(path_, "its rackscan_schema table has no row");
@@ -539,12 +542,99 @@ absl::Status InventoryStore::Initialize() {
     }
     if (version < 1) return Refuse(path_, absl::StrCat("its schema version ", version, " is invalid"));
     if (options_.check_integrity_on_open) {
-      absl::StatusOr<std::string> check = writer_->QueryText("PRAGMA quick_check");
+      absl::StatusOr<std::string> check = connection.QueryText("PRAGMA quick_check");
       if (!check.ok() || *check != "ok") {
         return Refuse(path_, absl::StrCat("it failed the integrity check (",
                                           check.ok() ? *check : std::string(check.status().message()), ")"));
       }
     }
+  }
+
+  return version;
+}
+
+// An exclusive advisory lock (flock) on `<database>.lock`, held for the store's life: one process writes a
+// database. SQLite's own locks only serialise transactions, so two services on one file used to resume the same
+// session and write over each other's rows (found in review, 2026-12-25).
+class InventoryStore::WriterLock {
+ public:
+  static absl::StatusOr<std::unique_ptr<WriterLock>> Acquire(const std::string& database_path) {
+    const std::string lock_path = database_path + ".lock";
+    const int fd = open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) {
+      return absl::FailedPreconditionError(absl::StrCat("cannot open the lock file '", lock_path, "' (",
+                                                        std::strerror(errno),
+                                                        "): the database's folder must be writable"));
+    }
+    if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      const int error = errno;
+      char holder[32] = {};
+      const ssize_t read_bytes = pread(fd, holder, sizeof(holder) - 1, 0);
+      close(fd);
+      if (error != EWOULDBLOCK) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("cannot lock '", lock_path, "' (", std::strerror(error), ")"));
+      }
+      const std::string pid = read_bytes > 0 ? std::string(holder, static_cast<size_t>(read_bytes)) : "unknown";
+      return absl::FailedPreconditionError(absl::StrCat(
+          "'", database_path, "' is in use by another process (pid ", absl::StripAsciiWhitespace(pid), " holds '",
+          lock_path, "'): stop it, or give this service another database_path"));
+    }
+    // The pid only serves another opener's message; the lock holds without it.
+    const std::string pid = absl::StrCat(getpid(), "\n");
+    const bool recorded = ftruncate(fd, 0) == 0 && pwrite(fd, pid.data(), pid.size(), 0) ==
+                                                      static_cast<ssize_t>(pid.size());
+    (void)recorded;
+    return std::unique_ptr<WriterLock>(new WriterLock(fd));
+  }
+  ~WriterLock() { close(fd_); }  // Releases the lock.
+  WriterLock(const WriterLock&) = delete;
+  WriterLock& operator=(const WriterLock&) = delete;
+
+ private:
+  explicit WriterLock(int fd) : fd_(fd) {}
+  const int fd_;
+};
+
+absl::Status InventoryStore::Initialize() {
+  absl::StatusOr<std::unique_ptr<WriterLock>> lock = WriterLock::Acquire(path_);
+  if (!lock.ok()) return lock.status();
+  writer_lock_ = std::move(*lock);
+  const int busy_ms = static_cast<int>(absl::ToInt64Milliseconds(options_.busy_timeout));
+
+  // Inspected through a read-only connection before anything opens the file for writing: a read-only
+  // connection neither rolls back another program's hot journal nor checkpoints and deletes its WAL when it
+  // closes, so a refused file keeps every byte (the writer connection did both; found in review, 2026-12-25).
+  int64_t version = 0;
+  std::error_code fs_error;
+  const bool has_content = std::filesystem::is_regular_file(path_, fs_error) &&
+                           std::filesystem::file_size(path_, fs_error) > 0 && !fs_error;
+  if (has_content) {
+    const std::string journal_path = path_ + "-journal";
+    if (std::filesystem::exists(journal_path, fs_error) && std::filesystem::file_size(journal_path, fs_error) > 0 &&
+        !fs_error) {
+      return Refuse(path_, absl::StrCat("it has a rollback journal '", journal_path,
+                                        "', left by a program that stopped while writing it (rackscan keeps a WAL, "
+                                        "never a rollback journal): open the file with that program first"));
+    }
+    absl::StatusOr<std::unique_ptr<SqliteConnection>> inspector = SqliteConnection::Open(path_, SQLITE_OPEN_READONLY);
+    if (!inspector.ok()) return Refuse(path_, absl::StrCat("it cannot be opened (", inspector.status().message(), ")"));
+    sqlite3_busy_timeout((*inspector)->raw(), busy_ms);
+    absl::StatusOr<int64_t> inspected = InspectExistingFile(**inspector);
+    if (!inspected.ok()) return inspected.status();
+    version = *inspected;
+  }
+
+  absl::StatusOr<std::unique_ptr<SqliteConnection>> writer =
+      SqliteConnection::Open(path_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+  if (!writer.ok()) return writer.status();
+  writer_ = std::move(*writer);
+  sqlite3_busy_timeout(writer_->raw(), busy_ms);
+  // SQLite opens a file it may not write read-only without an error, and a current file needs no write to open:
+  // the service would resume its session and then drop every batch.
+  if (sqlite3_db_readonly(writer_->raw(), "main") == 1) {
+    return Refuse(path_, "it is read-only (file permissions, an immutable attribute or a read-only mount): the "
+                         "service must be able to write it");
   }
 
   absl::StatusOr<std::string> journal = writer_->QueryText("PRAGMA journal_mode = WAL");

@@ -59,8 +59,9 @@ class InventoryStore {
   // Opens or creates the store at `path` (a file path; ":memory:" is refused because readers need to share
   // the file). A new or empty file gets the current schema; an older rackscan schema is migrated forward in
   // place. A file that is not an SQLite database, is corrupt, has no rackscan_schema table (another
-  // application's database) or has a newer schema version is refused with FAILED_PRECONDITION and left
-  // untouched.
+  // application's database), has a newer schema version, has another program's rollback journal or cannot be
+  // written is refused with FAILED_PRECONDITION and left untouched; so is a file another process holds open as
+  // a store (the lock file `<path>.lock`). A file another program has locked is UNAVAILABLE.
   static absl::StatusOr<std::unique_ptr<InventoryStore>> Open(const std::string& path);
   static absl::StatusOr<std::unique_ptr<InventoryStore>> Open(const std::string& path,
                                                               const InventoryStoreOptions& options);
@@ -146,6 +147,10 @@ class InventoryStore {
 
   InventoryStore(std::string path, InventoryStoreOptions options);
   absl::Status Initialize();
+  // Checks an existing, non-empty file before it is opened for writing; returns its rackscan schema version (0
+  // for an SQLite file with nothing in it). Refuses another application's, a corrupt or a newer file.
+  absl::StatusOr<int64_t> InspectExistingFile(SqliteConnection& connection);
+  class WriterLock;
   // A first-come-first-served pool of read-only connections.
   class ReaderPool;
   // A connection of a pool, exclusively held until the lease is destroyed.
@@ -162,6 +167,7 @@ class InventoryStore {
   const std::string path_;
   const InventoryStoreOptions options_;
 
+  std::unique_ptr<WriterLock> writer_lock_;  // Held until after the writer has closed the file.
   std::mutex write_mutex_;
   std::unique_ptr<SqliteConnection> writer_;                                 // guarded by write_mutex_
   std::map<std::string, std::shared_ptr<const LocationIndex>> layout_cache_;  // guarded by write_mutex_

@@ -1,8 +1,12 @@
 #include "services/inventory_mapping/store/inventory_store.h"
 
+#include <fcntl.h>
+#include <linux/fs.h>
 #include <signal.h>
 #include <sqlite3.h>
 #include <stdlib.h>
+#include <sys/ioctl.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -284,6 +288,113 @@ TEST(InventoryStoreOpenTest, RefusesACorruptedRackscanDatabaseAndLeavesItUntouch
   EXPECT_EQ(store.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_THAT(store.status().message(), HasSubstr("not modified"));
   EXPECT_EQ(ReadFileBytes(path), bytes);
+}
+
+TEST(InventoryStoreOpenTest, OneStoreAtATimeWritesAFile) {
+  const std::string path = MakeTempDir() + "/one.db";
+  absl::StatusOr<std::unique_ptr<InventoryStore>> first = InventoryStore::Open(path);
+  ASSERT_TRUE(first.ok()) << first.status();
+  absl::StatusOr<std::unique_ptr<InventoryStore>> second = InventoryStore::Open(path);
+  ASSERT_FALSE(second.ok());
+  EXPECT_EQ(second.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(second.status().message(), HasSubstr("in use by another process (pid " + std::to_string(getpid())));
+  EXPECT_THAT(second.status().message(), HasSubstr(path + ".lock"));
+  first->reset();
+  EXPECT_TRUE(InventoryStore::Open(path).ok());
+}
+
+TEST(InventoryStoreOpenTest, RefusesAnotherApplicationsWalDatabaseAndKeepsItsWal) {
+  const std::string dir = MakeTempDir();
+  const std::string original = dir + "/app.db";
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(original.c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db,
+                         "PRAGMA journal_mode = WAL; PRAGMA wal_autocheckpoint = 0; CREATE TABLE orders (id INTEGER); "
+                         "INSERT INTO orders VALUES (1), (2), (3);",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  // Copied while the application has it open: its rows are in the WAL, not yet in the file.
+  const std::string path = dir + "/copy.db";
+  std::filesystem::copy_file(original, path);
+  std::filesystem::copy_file(original + "-wal", path + "-wal");
+  sqlite3_close(db);
+  const std::string file_before = ReadFileBytes(path);
+  const std::string wal_before = ReadFileBytes(path + "-wal");
+  ASSERT_FALSE(wal_before.empty());
+  absl::StatusOr<std::unique_ptr<InventoryStore>> store = InventoryStore::Open(path);
+  ASSERT_FALSE(store.ok());
+  EXPECT_THAT(store.status().message(), HasSubstr("another application"));
+  EXPECT_THAT(store.status().message(), HasSubstr("orders"));
+  EXPECT_EQ(ReadFileBytes(path), file_before);
+  ASSERT_TRUE(std::filesystem::exists(path + "-wal"));
+  EXPECT_EQ(ReadFileBytes(path + "-wal"), wal_before);
+}
+
+TEST(InventoryStoreOpenTest, RefusesAFileWithARollbackJournal) {
+  const std::string path = MakeTempDir() + "/journal.db";
+  RunRawSql(path, "CREATE TABLE t (x INTEGER);");
+  WriteFileBytes(path + "-journal", std::string(512, 'j'));
+  absl::StatusOr<std::unique_ptr<InventoryStore>> store = InventoryStore::Open(path);
+  ASSERT_FALSE(store.ok());
+  EXPECT_EQ(store.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(store.status().message(), HasSubstr("rollback journal"));
+  EXPECT_EQ(ReadFileBytes(path + "-journal"), std::string(512, 'j'));
+}
+
+TEST(InventoryStoreOpenTest, AFileAnotherProgramHasLockedIsUnavailableNotCorrupt) {
+  const std::string path = MakeTempDir() + "/locked.db";
+  ASSERT_TRUE(InventoryStore::Open(path).ok());
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "PRAGMA locking_mode = EXCLUSIVE; BEGIN EXCLUSIVE;", nullptr, nullptr, nullptr), SQLITE_OK);
+  InventoryStoreOptions options;
+  options.busy_timeout = absl::Milliseconds(50);
+  absl::StatusOr<std::unique_ptr<InventoryStore>> store = InventoryStore::Open(path, options);
+  sqlite3_exec(db, "COMMIT;", nullptr, nullptr, nullptr);
+  sqlite3_close(db);
+  ASSERT_FALSE(store.ok());
+  EXPECT_EQ(store.status().code(), absl::StatusCode::kUnavailable) << store.status();
+  EXPECT_THAT(store.status().message(), HasSubstr("locked by another program"));
+  EXPECT_TRUE(InventoryStore::Open(path).ok());
+}
+
+// SQLite opens a file it may not write read-only, without an error. As root, file modes do not stop a write, so
+// the immutable attribute does it there (where the file system has one).
+TEST(InventoryStoreOpenTest, RefusesAFileItCannotWrite) {
+  const std::string path = MakeTempDir() + "/readonly.db";
+  {
+    absl::StatusOr<std::unique_ptr<InventoryStore>> store = InventoryStore::Open(path);
+    ASSERT_TRUE(store.ok()) << store.status();
+  }
+  std::filesystem::remove(path + "-wal");
+  std::filesystem::remove(path + "-shm");
+  bool made_read_only = false;
+  int fd = -1;
+  if (geteuid() != 0) {
+    made_read_only = chmod(path.c_str(), 0444) == 0;
+  } else {
+    fd = open(path.c_str(), O_RDONLY);
+    int flags = 0;
+    made_read_only = fd >= 0 && ioctl(fd, FS_IOC_GETFLAGS, &flags) == 0 &&
+                     (flags |= FS_IMMUTABLE_FL, ioctl(fd, FS_IOC_SETFLAGS, &flags) == 0);
+  }
+  if (!made_read_only) {
+    if (fd >= 0) close(fd);
+    GTEST_SKIP() << "this file system cannot make " << path << " read-only for this user";
+  }
+  absl::StatusOr<std::unique_ptr<InventoryStore>> store = InventoryStore::Open(path);
+  if (fd >= 0) {
+    int flags = 0;
+    ioctl(fd, FS_IOC_GETFLAGS, &flags);
+    flags &= ~FS_IMMUTABLE_FL;
+    ioctl(fd, FS_IOC_SETFLAGS, &flags);
+    close(fd);
+  } else {
+    chmod(path.c_str(), 0644);
+  }
+  ASSERT_FALSE(store.ok());
+  EXPECT_EQ(store.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(store.status().message(), HasSubstr("read-only"));
 }
 
 TEST(InventoryStoreOpenTest, RefusesPathsReadersCannotShareAndBadOptions) {

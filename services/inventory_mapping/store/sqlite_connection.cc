@@ -158,6 +158,10 @@ absl::Status SqliteConnection::Error(int rc, absl::string_view context) const {
       return absl::FailedPreconditionError(message);
     case SQLITE_FULL:
       return absl::ResourceExhaustedError(message);
+    // A failed read or write of the file (EIO, a quota, a file size limit): the same statement may succeed
+    // later, so a frame batch is kept and sent again, as for a full disk, not dropped.
+    case SQLITE_IOERR:
+      return absl::UnavailableError(message);
     case SQLITE_READONLY:
     case SQLITE_PERM:
     case SQLITE_CANTOPEN:
