@@ -16,6 +16,7 @@ target_link_libraries(rackscan_speech_pocketsphinx INTERFACE
 
 rackscan_add_library(rackscan_speech
   SOURCES audio.cc command_listener.cc endpointer.cc intent.cc intent_grammar.cc manifest_evaluation.cc pocketsphinx_recognizer.cc
+    pronunciation_dictionary.cc
   DEPS absl::status absl::statusor absl::strings absl::span rackscan_speech_adapt)
 target_link_libraries(rackscan_speech PRIVATE rackscan_speech_pocketsphinx)
 target_compile_definitions(rackscan_speech PRIVATE
@@ -27,6 +28,7 @@ rackscan_add_eval(rackscan_speech_eval
 
 rackscan_add_test(speech_audio_test SOURCES audio_test.cc DEPS rackscan_speech LABEL unit)
 rackscan_add_test(speech_endpointer_test SOURCES endpointer_test.cc DEPS rackscan_speech LABEL unit)
+rackscan_add_test(speech_pronunciation_dictionary_test SOURCES pronunciation_dictionary_test.cc DEPS rackscan_speech LABEL unit)
 rackscan_add_test(speech_intent_grammar_test SOURCES intent_grammar_test.cc DEPS rackscan_speech LABEL unit)
 # Generates a small espeak-ng/sox test set in a temporary folder and decodes it with PocketSphinx.
 rackscan_add_test(speech_recognizer_test SOURCES speech_recognizer_test.cc DEPS rackscan_speech LABEL integration TIMEOUT 300)

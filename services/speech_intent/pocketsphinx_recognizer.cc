@@ -28,6 +28,7 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "services/speech_intent/adapt/sendump_mixture_weights.h"
+#include "services/speech_intent/pronunciation_dictionary.h"
 #include "services/speech_intent/speech_recognizer.h"
 
 namespace rackscan::speech {
@@ -71,12 +72,6 @@ struct Segment {
 
 bool IsFiller(const std::string& w) {
   return w.empty() || w[0] == '<' || w[0] == '[' || w[0] == '+' || w == "(NULL)";
-}
-
-// The base word of a dictionary entry: "left(2)" -> "left".
-std::string BaseWord(const std::string& w) {
-  const size_t paren = w.find('(');
-  return paren == std::string::npos ? w : w.substr(0, paren);
 }
 
 double ThreadCpuSeconds() {
@@ -150,28 +145,15 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
     for (const std::string& w : IntentGrammar::NormalizeWords(options_.wake_phrase)) vocabulary.push_back(w);
     const std::set<std::string> wanted(vocabulary.begin(), vocabulary.end());
     std::ifstream in(dict);
-    std::string line;
-    std::ostringstream filtered;
-    std::set<std::string> found;
-    while (std::getline(in, line)) {
-      const size_t space = line.find(' ');
-      if (space == std::string::npos) continue;
-      const std::string base = BaseWord(line.substr(0, space));
-      if (wanted.count(base) != 0) {
-        filtered << line << "\n";
-        found.insert(base);
-      }
+    const GrammarDictionary selected = SelectGrammarDictionary(in, wanted, options_.non_rhotic_pronunciations);
+    if (!selected.missing.empty()) {
+      return absl::FailedPreconditionError(absl::StrCat("words not in the PocketSphinx dictionary ", dict, ": ",
+                                                        absl::StrJoin(selected.missing, ", ")));
     }
+    std::ostringstream filtered;
+    filtered << selected.text;
     if (options_.rejection != RejectionMethod::kNone) {
       for (const char* p : kPhones) filtered << PhoneWord(p) << " " << p << "\n";
-    }
-    std::vector<std::string> unknown;
-    for (const std::string& w : wanted) {
-      if (found.count(w) == 0) unknown.push_back(w);
-    }
-    if (!unknown.empty()) {
-      return absl::FailedPreconditionError(absl::StrCat("words not in the PocketSphinx dictionary ", dict, ": ",
-                                                        absl::StrJoin(unknown, ", ")));
     }
     char dict_path[] = "/tmp/rackscan_speech_dict_XXXXXX";
     const int fd = mkstemp(dict_path);
@@ -252,7 +234,7 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
     if (!words.ok()) return words.status();
     std::vector<std::string> hyp_words;
     for (const Segment& s : *words) {
-      if (!s.filler) hyp_words.push_back(BaseWord(s.word));
+      if (!s.filler) hyp_words.push_back(DictionaryBaseWord(s.word));
     }
     result.hypothesis = absl::StrJoin(hyp_words, " ");
     if (hyp_words.empty()) {
@@ -269,7 +251,7 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
     if (result.words.empty()) {
       for (const Segment& s : *words) {
         if (s.filler) continue;
-        result.words.push_back({BaseWord(s.word), s.start_frame / kFramesPerS, (s.end_frame + 1) / kFramesPerS, 1.0});
+        result.words.push_back({DictionaryBaseWord(s.word), s.start_frame / kFramesPerS, (s.end_frame + 1) / kFramesPerS, 1.0});
       }
     }
     // Strip the wake phrase (the grammar puts it first when configured).
@@ -382,7 +364,7 @@ class PocketSphinxRecognizer : public SpeechRecognizer {
         if (overlap > 0 && p_frames > 0) loop_ln += p.ascr * overlap / p_frames;
       }
       const double llr = (w.ascr - loop_ln) / frames;
-      out->push_back({BaseWord(w.word), w.start_frame / kFramesPerS, (w.end_frame + 1) / kFramesPerS,
+      out->push_back({DictionaryBaseWord(w.word), w.start_frame / kFramesPerS, (w.end_frame + 1) / kFramesPerS,
                       std::clamp(std::exp(llr / options_.score_units_per_confidence_nat), 0.0, 1.0)});
       min_llr = std::min(min_llr, llr);
       speech_frames += frames;

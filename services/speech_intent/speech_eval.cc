@@ -1,17 +1,18 @@
 // rackscan-eval speech --manifest FILE.tsv [--json] [--wake-phrase "hey forklift"] [--min-confidence 0.5]
 //     [--stop-min-confidence 0.3] [--model-dir DIR] [--adapted-model DIR|none] [--phone-loop-lw 0.5]
 //     [--top-n-gaussians 2] [--no-baseline] [--scores FILE.tsv] [--stream] [--speech-margin-db 10]
-//     [--onset-ms 50] [--hangover-ms 500] [--pre-roll-ms 200] [--post-roll-ms 200]
+//     [--onset-ms 50] [--hangover-ms 500] [--pre-roll-ms 200] [--post-roll-ms 200] [--rhotic-only]
 //
-// Scores the speech-command recognizer (adapted model, phone-loop rejection) and the plain-grammar PocketSphinx
-// baseline (the model as installed, no rejection) on a
+// Scores the speech-command recognizer (adapted model, non-rhotic pronunciations, phone-loop rejection) and the
+// plain-grammar PocketSphinx baseline (the model and dictionary as installed, no rejection) on a
 // manifest written by services/speech_intent/testdata/make_testset.sh. Prints intent_accuracy,
 // slot_accuracy, false_accept_rate and real_time_factor for both; with --json the last stdout line is one JSON
 // object. --scores writes one line per utterance (path, expected, got, confidence, hypothesis) for tuning.
 // --stream feeds each file, in 100 ms chunks, through the CommandListener that StreamRecognize runs (the
 // endpointer in front of the recognizer; push-to-talk, or open microphone with --wake-phrase) instead of
 // recognising the file whole; a file scores its first utterance heard as a command, else NONE. The endpointer
-// flags set its options (endpointer.h; defaults the service's) for the streamed runs.
+// flags set its options (endpointer.h; defaults the service's) for the streamed runs. --rhotic-only leaves out
+// the non-rhotic pronunciations (the dictionary's own only).
 
 #include <algorithm>
 #include <fstream>
@@ -126,6 +127,7 @@ int RunSpeechEval(const eval::EvalArgs& args) {
   const std::string scores_path = args.GetString("scores", "");
   const bool stream = args.GetBool("stream");
   RecognizerOptions options;
+  options.non_rhotic_pronunciations = !args.GetBool("rhotic-only");
   options.model_dir = args.GetString("model-dir", options.model_dir);
   options.adapted_model_dir = args.GetString("adapted-model", options.adapted_model_dir);
   if (options.adapted_model_dir == kNoAdaptedModel) options.adapted_model_dir.clear();
@@ -236,12 +238,15 @@ int RunSpeechEval(const eval::EvalArgs& args) {
   report["adapted_model_dir"] = options.adapted_model_dir.empty() ? kNoAdaptedModel : options.adapted_model_dir;
   report["phone_loop_language_weight"] = options.phone_loop_language_weight;
   report["top_n_gaussians"] = options.top_n_gaussians;
+  report["non_rhotic_pronunciations"] = options.non_rhotic_pronunciations;
   report["input"] = stream ? (options.wake_phrase.empty() ? "stream_push_to_talk" : "stream_open_microphone")
                            : "whole_file";
   if (!no_baseline) {
     RecognizerOptions baseline = options;
     baseline.rejection = RejectionMethod::kNone;
-    baseline.adapted_model_dir.clear();  // Plain PocketSphinx: the model as installed.
+    // Plain PocketSphinx: the model and the dictionary as installed.
+    baseline.adapted_model_dir.clear();
+    baseline.non_rhotic_pronunciations = false;
     std::vector<ManifestOutcome> baseline_outcomes;
     absl::StatusOr<ManifestScore> b = run(baseline, "plain-grammar baseline", &baseline_outcomes);
     if (!b.ok()) {

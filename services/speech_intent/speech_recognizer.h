@@ -52,6 +52,9 @@ struct RecognizerOptions {
   // Folder with MAP-adapted `means`, `variances` and `sendump` (mixture weights) of the en-us model
   // (adapt/train_map.sh), used in place of the model's own by both passes; empty: the model as installed.
   std::string adapted_model_dir = DefaultAdaptedModelDir();
+  // Give every grammar word its non-rhotic pronunciation beside the CMU dictionary's American ones
+  // (pronunciation_dictionary.h NonRhoticPronunciation): "start" said as "staht" is otherwise nearer "stop".
+  bool non_rhotic_pronunciations = true;
   RejectionMethod rejection = RejectionMethod::kPhoneLoopRatio;
   ConfidenceMeasure confidence_measure = ConfidenceMeasure::kUtterance;
   // Open microphone: the words that must start every command ("hey forklift"); empty for push-to-talk.

@@ -60,6 +60,9 @@ absl::StatusOr<v1::SpeechIntentOptions> ResolveSpeechIntentOptions(v1::SpeechInt
   if (options.phone_loop_language_weight() == 0) {
     options.set_phone_loop_language_weight(RecognizerOptions().phone_loop_language_weight);
   }
+  if (!options.has_non_rhotic_pronunciations()) {
+    options.set_non_rhotic_pronunciations(RecognizerOptions().non_rhotic_pronunciations);
+  }
 
   // Checked here, not at the first spoken command: a count command would fail on every call.
   if (absl::StatusOr<std::string> warehouse = inventory::ParseWarehouseName(options.warehouse()); !warehouse.ok()) {
@@ -117,6 +120,7 @@ RecognizerOptions ToRecognizerOptions(const v1::SpeechIntentOptions& options, co
   r.max_utterance_s = options.max_utterance_s();
   r.adapted_model_dir = options.adapted_model_dir() == kNoAdaptedModel ? "" : options.adapted_model_dir();
   r.phone_loop_language_weight = options.phone_loop_language_weight();
+  r.non_rhotic_pronunciations = options.non_rhotic_pronunciations();
   return r;
 }
 

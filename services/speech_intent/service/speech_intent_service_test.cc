@@ -24,7 +24,17 @@ TEST(ResolveSpeechIntentOptionsTest, FillsDocumentedDefaults) {
   EXPECT_EQ(options->stop_min_confidence(), 0.3);
   EXPECT_EQ(options->adapted_model_dir(), DefaultAdaptedModelDir());
   EXPECT_EQ(options->phone_loop_language_weight(), 0.5);
+  EXPECT_TRUE(options->non_rhotic_pronunciations());
   EXPECT_EQ(ToRecognizerOptions(*options, "").adapted_model_dir, DefaultAdaptedModelDir());
+  EXPECT_TRUE(ToRecognizerOptions(*options, "").non_rhotic_pronunciations);
+}
+
+TEST(ResolveSpeechIntentOptionsTest, NonRhoticPronunciationsCanBeTurnedOff) {
+  v1::SpeechIntentOptions options;
+  options.set_non_rhotic_pronunciations(false);
+  absl::StatusOr<v1::SpeechIntentOptions> resolved = ResolveSpeechIntentOptions(options);
+  ASSERT_TRUE(resolved.ok()) << resolved.status();
+  EXPECT_FALSE(ToRecognizerOptions(*resolved, "").non_rhotic_pronunciations);
 }
 
 TEST(ResolveSpeechIntentOptionsTest, NoneTurnsTheAcousticAdaptationOff) {
