@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include <spdlog/spdlog.h>
+
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 
@@ -10,6 +12,11 @@ namespace {
 
 constexpr uint32_t kMaxQueueFrames = 1024;
 constexpr auto kRateWindow = std::chrono::seconds(5);
+// Without a fleet list, the most vehicles sensing keeps a record (and the newest frames) of: each costs up to
+// three frames of memory, and ids are the publishers' to choose (found in review: 3000 ids, 3004 records).
+constexpr size_t kMaxUnlistedVehicles = 256;
+// A stamp this far before a vehicle's last one is the vehicle's clock starting again, not a late frame, ns.
+constexpr int64_t kClockRestartNs = int64_t{60} * 1000000000;
 
 }  // namespace
 
@@ -127,7 +134,23 @@ FrameVerdict FrameHub::Publish(v1::Frame frame) {
       // An unknown or malformed id gets no record: a typo must not grow the fleet list.
       return verdict;
     }
+    if (options_.fleet.empty() && vehicles_.size() >= kMaxUnlistedVehicles &&
+        vehicles_.count(frame.vehicle_id()) == 0) {
+      return FrameVerdict::Reject(
+          v1::FRAME_REJECTION_UNKNOWN_VEHICLE,
+          absl::StrCat("sensing already knows ", kMaxUnlistedVehicles, " vehicles and has no fleet list; vehicle '",
+                       frame.vehicle_id(), "' is refused (list the fleet in the options to choose which vehicles)"));
+    }
     VehicleRecord& vehicle = vehicles_[frame.vehicle_id()];
+    if (verdict.accepted && frame.stamp_ns() < vehicle.last_stamp_ns - kClockRestartNs) {
+      // Far behind the last stamp: the vehicle's clock started again (a restarted simulator, a replay from its
+      // start), or the last stamp was wrong (one frame stamped INT64_MAX used to lock the vehicle out until
+      // sensing restarted; found in review). Either way the stamps count from here.
+      spdlog::warn("{}: stamp {} ns is {} s before the last one; taken as the vehicle's clock starting again",
+                   frame.vehicle_id(), frame.stamp_ns(),
+                   static_cast<double>(vehicle.last_stamp_ns - frame.stamp_ns()) * 1e-9);
+      vehicle.last_stamp_ns = 0;
+    }
     if (verdict.accepted && frame.stamp_ns() <= vehicle.last_stamp_ns) {
       ++vehicle.late;
       verdict = FrameVerdict::Reject(v1::FRAME_REJECTION_LATE_STAMP,
@@ -222,6 +245,7 @@ void FrameHub::SetConnected(const std::string& vehicle_id, bool connected) {
     if (!connected) return;
     if (!options_.fleet.empty() && options_.fleet.count(vehicle_id) == 0) return;
     if (!IsValidVehicleId(vehicle_id)) return;
+    if (options_.fleet.empty() && vehicles_.size() >= kMaxUnlistedVehicles) return;
   }
   VehicleRecord& vehicle = vehicles_[vehicle_id];
   vehicle.connections += connected ? 1 : -1;

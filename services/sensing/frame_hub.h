@@ -29,7 +29,7 @@ struct FrameHubOptions {
   FrameLimits limits;
   // Queue length for subscribers that ask for 0.
   uint32_t default_queue_frames = 8;
-  // Empty admits every well-formed vehicle id.
+  // Empty admits every well-formed vehicle id, up to 256 of them.
   std::set<std::string> fleet;
 };
 

@@ -1,5 +1,7 @@
 #include "services/sensing/frame_hub.h"
 
+#include <limits>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -38,6 +40,33 @@ TEST(FrameHubTest, RejectsAndCountsLateStamps) {
   EXPECT_EQ(vehicles[0].late(), 2u);
   EXPECT_EQ(vehicles[0].rejected(), 2u);
   EXPECT_EQ(vehicles[0].last_stamp_ns(), 11);
+}
+
+TEST(FrameHubTest, AStampFarBehindTheLastIsTheClockStartingAgain) {
+  FrameHub hub({});
+  constexpr int64_t kSecondNs = 1000000000;
+  constexpr int64_t kLastNs = std::numeric_limits<int64_t>::max();
+  const auto publish = [&hub](int64_t stamp_ns) {
+    v1::Frame frame = FrameAt(stamp_ns);
+    frame.clear_pose();  // the test frame's position grows with its stamp
+    return hub.Publish(std::move(frame)).accepted;
+  };
+  EXPECT_TRUE(publish(kLastNs));
+  // Within a minute of the last stamp a frame is late; further behind, the clock started again.
+  EXPECT_FALSE(publish(kLastNs - 59 * kSecondNs));
+  EXPECT_TRUE(publish(5 * kSecondNs));
+  EXPECT_FALSE(publish(5 * kSecondNs));
+  EXPECT_TRUE(publish(6 * kSecondNs));
+}
+
+TEST(FrameHubTest, WithoutAFleetListItKeepsAtMost256Vehicles) {
+  FrameHub hub({});
+  for (int i = 0; i < 256; ++i) ASSERT_TRUE(hub.Publish(FrameAt(1, "agv-" + std::to_string(i))).accepted) << i;
+  const FrameVerdict refused = hub.Publish(FrameAt(1, "agv-256"));
+  EXPECT_EQ(refused.rejection, v1::FRAME_REJECTION_UNKNOWN_VEHICLE);
+  EXPECT_THAT(refused.reason, HasSubstr("fleet"));
+  EXPECT_TRUE(hub.Publish(FrameAt(2, "agv-7")).accepted);  // the known ones go on
+  EXPECT_EQ(hub.Vehicles().size(), 256u);
 }
 
 TEST(FrameHubTest, SlowSubscriberLosesOldestFramesAndIsToldHowMany) {

@@ -60,6 +60,20 @@ FrameVerdict ValidateFrame(const v1::Frame& frame, const FrameLimits& limits) {
     const absl::Status cloud = ValidateCloud(frame.cloud(), limits.cloud);
     if (!cloud.ok()) return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_CLOUD, std::string(cloud.message()));
   }
+  for (int i = 0; i < frame.lidars_size(); ++i) {
+    const v1::LidarModel& lidar = frame.lidars(i);
+    const absl::StatusOr<Rigid3> extrinsics = FromProto(lidar.vehicle_from_lidar());
+    if (!extrinsics.ok()) {
+      return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_CLOUD, absl::StrCat("lidars[", i, "] vehicle_from_lidar: ",
+                                                                                    extrinsics.status().message()));
+    }
+    if (!std::isfinite(lidar.vertical_fov_min_deg()) || !std::isfinite(lidar.vertical_fov_max_deg()) ||
+        !(lidar.max_range_m() >= 0 && std::isfinite(lidar.max_range_m()))) {
+      return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_CLOUD,
+                                  absl::StrCat("lidars[", i, "]: vertical_fov_min_deg and vertical_fov_max_deg must be "
+                                               "finite and max_range_m finite and >= 0"));
+    }
+  }
   if (frame.has_image()) {
     if (frame.image().width() > limits.image.max_width || frame.image().height() > limits.image.max_height) {
       return FrameVerdict::Reject(v1::FRAME_REJECTION_TOO_LARGE,
@@ -72,6 +86,12 @@ FrameVerdict ValidateFrame(const v1::Frame& frame, const FrameLimits& limits) {
     if (!image.ok()) return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_IMAGE, std::string(image.message()));
     if (frame.has_camera()) {
       const v1::CameraModel& camera = frame.camera();
+      // Without its extrinsics no consumer can place what the camera sees (inventory mapping used to drop
+      // such frames while sensing acknowledged them; found in review).
+      if (const absl::StatusOr<Rigid3> extrinsics = FromProto(camera.vehicle_from_camera()); !extrinsics.ok()) {
+        return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_IMAGE,
+                                    absl::StrCat("camera vehicle_from_camera: ", extrinsics.status().message()));
+      }
       if (camera.width() != frame.image().width() || camera.height() != frame.image().height()) {
         return FrameVerdict::Reject(v1::FRAME_REJECTION_MALFORMED_IMAGE,
                                     absl::StrCat("camera model is ", camera.width(), "x", camera.height(),

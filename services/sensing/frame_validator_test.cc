@@ -65,6 +65,26 @@ TEST(FrameValidatorTest, RejectsCameraThatDoesNotMatchTheImage) {
   EXPECT_EQ(ValidateFrame(frame, FrameLimits()).rejection, v1::FRAME_REJECTION_MALFORMED_IMAGE);
 }
 
+TEST(FrameValidatorTest, RejectsMissingOrBrokenExtrinsics) {
+  v1::Frame frame = MakeTestFrame({});
+  frame.mutable_camera()->clear_vehicle_from_camera();
+  FrameVerdict verdict = ValidateFrame(frame, FrameLimits());
+  EXPECT_EQ(verdict.rejection, v1::FRAME_REJECTION_MALFORMED_IMAGE);
+  EXPECT_THAT(verdict.reason, HasSubstr("vehicle_from_camera"));
+  frame = MakeTestFrame({});
+  v1::LidarModel* lidar = frame.add_lidars();
+  lidar->mutable_vehicle_from_lidar()->mutable_rotation()->set_w(1.0);
+  lidar->set_max_range_m(100.0);
+  EXPECT_TRUE(ValidateFrame(frame, FrameLimits()).accepted);
+  lidar->mutable_vehicle_from_lidar()->mutable_translation()->set_x(std::numeric_limits<double>::quiet_NaN());
+  verdict = ValidateFrame(frame, FrameLimits());
+  EXPECT_EQ(verdict.rejection, v1::FRAME_REJECTION_MALFORMED_CLOUD);
+  EXPECT_THAT(verdict.reason, HasSubstr("lidars[0] vehicle_from_lidar"));
+  lidar->mutable_vehicle_from_lidar()->mutable_translation()->set_x(0.0);
+  lidar->set_max_range_m(-1.0);
+  EXPECT_EQ(ValidateFrame(frame, FrameLimits()).rejection, v1::FRAME_REJECTION_MALFORMED_CLOUD);
+}
+
 TEST(FrameValidatorTest, RejectsBadPoseIdAndEmptyFrames) {
   v1::Frame frame = MakeTestFrame({});
   frame.mutable_pose()->mutable_pose()->mutable_rotation()->set_w(0);

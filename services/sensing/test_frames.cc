@@ -46,6 +46,10 @@ v1::Frame MakeTestFrame(const TestFrameSpec& spec) {
     camera->set_fy(spec.image_width / 2.0);
     camera->set_cx(spec.image_width / 2.0);
     camera->set_cy(spec.image_height / 2.0);
+    v1::Pose3* vehicle_from_camera = camera->mutable_vehicle_from_camera();
+    vehicle_from_camera->set_parent_frame("base_link");
+    vehicle_from_camera->set_child_frame("camera_front");
+    vehicle_from_camera->mutable_rotation()->set_w(1.0);
   }
   return frame;
 }
