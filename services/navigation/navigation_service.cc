@@ -21,6 +21,8 @@ constexpr double kMaxControlRateHz = 100.0;
 // Most vehicles one navigation service drives; each has a controller and a thread following its moving
 // vehicles, so the fleet is bounded rather than grown by any id a client sends.
 constexpr size_t kMaxVehicles = 64;
+// A vehicle silent this long may be forgotten to make room for a new one, seconds.
+constexpr double kEvictAfterSilenceS = 60.0;
 
 Mode ModeFromProto(v1::NavigationMode mode) {
   switch (mode) {
@@ -133,24 +135,40 @@ double NavigationService::NowS() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
 }
 
-absl::StatusOr<VehicleController*> NavigationService::Controller(const std::string& vehicle_id, bool create) {
+absl::StatusOr<std::shared_ptr<VehicleController>> NavigationService::Controller(const std::string& vehicle_id,
+                                                                                 bool create) {
   if (!sensing::IsValidVehicleId(vehicle_id)) {
     return absl::InvalidArgumentError(
         absl::StrCat("vehicle_id '", vehicle_id, "' must be 1..63 lowercase letters, digits or '-'"));
   }
+  // Room for one more vehicle, or why there is none; caller holds mutex_.
+  const auto make_room = [this, &vehicle_id]() -> absl::Status {
+    if (vehicles_.size() < kMaxVehicles) return absl::OkStatus();
+    auto silent = vehicles_.end();
+    for (auto it = vehicles_.begin(); it != vehicles_.end(); ++it) {
+      if (it->second.command_streams > 0) continue;
+      if (silent == vehicles_.end() || it->second.last_heard_s < silent->second.last_heard_s) silent = it;
+    }
+    if (silent == vehicles_.end() || NowS() - silent->second.last_heard_s < kEvictAfterSilenceS) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "navigation already drives ", kMaxVehicles, " vehicles, none silent for ", kEvictAfterSilenceS,
+          " s; vehicle '", vehicle_id, "' cannot be added"));
+    }
+    spdlog::warn("{}: forgotten after {:.0f} s without a sensing frame or command stream, to make room for {}",
+                 silent->first, NowS() - silent->second.last_heard_s, vehicle_id);
+    vehicles_.erase(silent);
+    return absl::OkStatus();
+  };
   ExplorationPolicyOptions policy_options;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    auto it = controllers_.find(vehicle_id);
-    if (it != controllers_.end()) return it->second.get();
+    auto it = vehicles_.find(vehicle_id);
+    if (it != vehicles_.end()) return it->second.controller;
     if (!create) {
       return absl::NotFoundError(absl::StrCat("navigation knows no vehicle '", vehicle_id,
                                               "': it has sent no sensing frame and opened no command stream"));
     }
-    if (controllers_.size() >= kMaxVehicles) {
-      return absl::ResourceExhaustedError(absl::StrCat("navigation already drives ", kMaxVehicles,
-                                                       " vehicles; vehicle '", vehicle_id, "' cannot be added"));
-    }
+    if (absl::Status room = make_room(); !room.ok()) return room;
     policy_options.seed = options_.seed() + policies_created_++;
   }
   // The policy is loaded (a weights file read) without the lock, so the other vehicles' control cycles go on.
@@ -159,18 +177,19 @@ absl::StatusOr<VehicleController*> NavigationService::Controller(const std::stri
   absl::StatusOr<std::unique_ptr<ExplorationPolicy>> policy = CreateExplorationPolicy(policy_options);
   if (!policy.ok()) return policy.status();
   std::lock_guard<std::mutex> lock(mutex_);
-  auto it = controllers_.find(vehicle_id);
-  if (it != controllers_.end()) return it->second.get();  // another call created it meanwhile
-  if (controllers_.size() >= kMaxVehicles) {  // others were added while the policy loaded
-    return absl::ResourceExhaustedError(absl::StrCat("navigation already drives ", kMaxVehicles,
-                                                     " vehicles; vehicle '", vehicle_id, "' cannot be added"));
-  }
-  auto controller = std::make_unique<VehicleController>(vehicle_id, ControllerOptions(), &planner_, &safety_,
+  auto it = vehicles_.find(vehicle_id);
+  if (it != vehicles_.end()) return it->second.controller;  // another call created it meanwhile
+  if (absl::Status room = make_room(); !room.ok()) return room;  // others may have been added meanwhile
+  auto controller = std::make_shared<VehicleController>(vehicle_id, ControllerOptions(), &planner_, &safety_,
                                                         std::move(*policy));
-  VehicleController* raw = controller.get();
-  raw->UpdateExploreAreas(explore_areas_);  // inventory mapping sends areas only when they change
-  controllers_[vehicle_id] = std::move(controller);
-  return raw;
+  controller->UpdateExploreAreas(explore_areas_);  // inventory mapping sends areas only when they change
+  vehicles_[vehicle_id] = VehicleEntry{controller, NowS(), 0};
+  return controller;
+}
+
+void NavigationService::HeardFromLocked(const std::string& vehicle_id) {
+  auto it = vehicles_.find(vehicle_id);
+  if (it != vehicles_.end()) it->second.last_heard_s = NowS();
 }
 
 void NavigationService::Start() {
@@ -203,7 +222,7 @@ void NavigationService::Start() {
             if (cuboid.ok()) areas.push_back(*cuboid);
           }
           std::lock_guard<std::mutex> lock(mutex_);
-          for (auto& [id, controller] : controllers_) controller->UpdateExploreAreas(areas);
+          for (auto& [id, entry] : vehicles_) entry.controller->UpdateExploreAreas(areas);
           explore_areas_ = std::move(areas);
         }
         (void)reader->Finish();
@@ -221,7 +240,7 @@ void NavigationService::Start() {
         std::vector<std::string> ids;
         {
           std::lock_guard<std::mutex> lock(mutex_);
-          for (const auto& [id, controller] : controllers_) ids.push_back(id);
+          for (const auto& [id, entry] : vehicles_) ids.push_back(id);
         }
         {
           std::lock_guard<std::mutex> lock(followers_mutex_);
@@ -262,7 +281,7 @@ void NavigationService::FollowDynamicVehicles(const std::string& vehicle_id,
         }
         vehicles.push_back(*estimate);
       }
-      absl::StatusOr<VehicleController*> controller = Controller(vehicle_id, false);
+      absl::StatusOr<std::shared_ptr<VehicleController>> controller = Controller(vehicle_id, false);
       if (controller.ok()) (*controller)->UpdateDynamicVehicles(vehicles, NowS());
     }
     const grpc::Status finished = reader->Finish();
@@ -279,8 +298,19 @@ void NavigationService::OnSensingFrame(const v1::Frame& frame) {
   absl::StatusOr<Rigid3> pose = FromProto(frame.pose().pose());
   absl::StatusOr<PointCloud> cloud = DecodeCloud(frame.cloud());
   if (!pose.ok() || !cloud.ok()) return;
-  absl::StatusOr<VehicleController*> controller = Controller(frame.vehicle_id(), true);
-  if (!controller.ok()) return;
+  absl::StatusOr<std::shared_ptr<VehicleController>> controller = Controller(frame.vehicle_id(), true);
+  if (!controller.ok()) {
+    static std::atomic<uint64_t> refused{0};
+    if (refused++ % 100 == 0) {
+      spdlog::warn("frame of {} not used ({} such frames): {}", frame.vehicle_id(), refused.load(),
+                   controller.status().ToString());
+    }
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    HeardFromLocked(frame.vehicle_id());
+  }
   std::vector<Eigen::Vector3f> obstacles = ThinObstaclePoints(*cloud, ObstacleOptionsFor(ControllerOptions()));
   (*controller)->UpdateSensing(ToPose2(*pose), std::move(obstacles), (*controller)->last_output().speed_mps, NowS());
 }
@@ -294,7 +324,7 @@ void NavigationService::ControlLoop() {
     const double now_s = NowS();
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      for (auto& [id, controller] : controllers_) controller->Tick(now_s);
+      for (auto& [id, entry] : vehicles_) entry.controller->Tick(now_s);
       ++tick_;
     }
     ticked_.notify_all();
@@ -304,9 +334,16 @@ void NavigationService::ControlLoop() {
 
 grpc::Status NavigationService::StreamCommands(grpc::ServerContext* context, const v1::StreamCommandsRequest* request,
                                                grpc::ServerWriter<v1::StreamCommandsResponse>* writer) {
-  absl::StatusOr<VehicleController*> controller = Controller(request->vehicle_id(), true);
+  absl::StatusOr<std::shared_ptr<VehicleController>> controller = Controller(request->vehicle_id(), true);
   if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
                                             std::string(controller.status().message()));
+  // A vehicle with an open command stream is never forgotten (Controller's eviction).
+  const auto count_stream = [this, &request, &controller](int change) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = vehicles_.find(request->vehicle_id());
+    if (it != vehicles_.end() && it->second.controller == *controller) it->second.command_streams += change;
+  };
+  count_stream(+1);
   uint64_t seen = 0;
   while (!context->IsCancelled() && !stopping_) {
     {
@@ -314,6 +351,7 @@ grpc::Status NavigationService::StreamCommands(grpc::ServerContext* context, con
       ticked_.wait_for(lock, std::chrono::milliseconds(200), [&] { return tick_ != seen || stopping_; });
       if (tick_ == seen) continue;
       seen = tick_;
+      HeardFromLocked(request->vehicle_id());
     }
     const ControlOutput output = (*controller)->last_output();
     v1::StreamCommandsResponse response;
@@ -321,6 +359,7 @@ grpc::Status NavigationService::StreamCommands(grpc::ServerContext* context, con
     response.set_mode(ModeToProto(output.mode));
     if (!writer->Write(response)) break;
   }
+  count_stream(-1);
   if (stopping_) return grpc::Status(grpc::UNAVAILABLE, "navigation is shutting down; the vehicle must stop");
   return grpc::Status::OK;
 }
@@ -331,7 +370,9 @@ grpc::Status NavigationService::SetMode(grpc::ServerContext*, const v1::SetModeR
     return grpc::Status(grpc::INVALID_ARGUMENT, absl::StrCat("mode must be IDLE, MANUAL, EXPLORE or STOPPED; got ",
                                                              static_cast<int>(request->mode())));
   }
-  absl::StatusOr<VehicleController*> controller = Controller(request->vehicle_id(), true);
+  // An unknown id is NOT_FOUND, as for Stop and Move: a mistyped id must not become a vehicle that was told a
+  // mode (until 2026-12-25 it did, and answered OK; found in review).
+  absl::StatusOr<std::shared_ptr<VehicleController>> controller = Controller(request->vehicle_id(), false);
   if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
                                             std::string(controller.status().message()));
   (*controller)->SetMode(ModeFromProto(request->mode()));
@@ -365,7 +406,7 @@ grpc::Status NavigationService::Move(grpc::ServerContext*, const v1::MoveRequest
     }
   }
   // A move is planned from the vehicle's pose: a vehicle navigation has not heard of has none.
-  absl::StatusOr<VehicleController*> controller = Controller(request->vehicle_id(), false);
+  absl::StatusOr<std::shared_ptr<VehicleController>> controller = Controller(request->vehicle_id(), false);
   if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
                                             std::string(controller.status().message()));
   absl::StatusOr<std::vector<int>> actions = (*controller)->Move(spec);
@@ -388,14 +429,14 @@ grpc::Status NavigationService::Stop(grpc::ServerContext*, const v1::StopRequest
   const std::string source = request->source().empty() ? "unnamed" : request->source();
   if (request->vehicle_id().empty()) {
     std::lock_guard<std::mutex> lock(mutex_);
-    for (auto& [id, controller] : controllers_) {
-      controller->Stop(source);
+    for (auto& [id, entry] : vehicles_) {
+      entry.controller->Stop(source);
       response->add_stopped_vehicle_ids(id);
     }
   } else {
     // An unknown id is refused, not made a new stopped vehicle: a mistyped id must not be told it stopped
     // something while the real vehicle drives on.
-    absl::StatusOr<VehicleController*> controller = Controller(request->vehicle_id(), false);
+    absl::StatusOr<std::shared_ptr<VehicleController>> controller = Controller(request->vehicle_id(), false);
     if (!controller.ok()) {
       return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
                           absl::StrCat(controller.status().message(), "; nothing was stopped"));
@@ -409,7 +450,7 @@ grpc::Status NavigationService::Stop(grpc::ServerContext*, const v1::StopRequest
 
 grpc::Status NavigationService::GetStatus(grpc::ServerContext*, const v1::GetStatusRequest* request,
                                           v1::GetStatusResponse* response) {
-  absl::StatusOr<VehicleController*> controller = Controller(request->vehicle_id(), false);
+  absl::StatusOr<std::shared_ptr<VehicleController>> controller = Controller(request->vehicle_id(), false);
   if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
                                             std::string(controller.status().message()));
   const ControlOutput output = (*controller)->last_output();

@@ -50,7 +50,12 @@ class NavigationService final : public v1::NavigationService::Service {
 
  private:
   NavigationService(v1::NavigationOptions options, kinematics::BicycleModel model);
-  absl::StatusOr<VehicleController*> Controller(const std::string& vehicle_id, bool create);
+  // The vehicle's controller. With `create`, an unknown vehicle gets one; when kMaxVehicles are known, the one
+  // silent longest (no sensing frame, no command stream) for at least kEvictAfterSilenceS makes room, else
+  // RESOURCE_EXHAUSTED. Shared: an evicted controller lives on for the calls that still hold it.
+  absl::StatusOr<std::shared_ptr<VehicleController>> Controller(const std::string& vehicle_id, bool create);
+  // Notes that the vehicle was heard from now (guarded by mutex_).
+  void HeardFromLocked(const std::string& vehicle_id);
   void ControlLoop();
   void OnSensingFrame(const v1::Frame& frame);
   // Follows vehicle detection's StreamDynamicVehicles for one vehicle until Shutdown, reconnecting with backoff,
@@ -68,7 +73,12 @@ class NavigationService final : public v1::NavigationService::Service {
   std::mutex mutex_;
   std::condition_variable ticked_;
   uint64_t tick_ = 0;
-  std::map<std::string, std::unique_ptr<VehicleController>> controllers_;
+  struct VehicleEntry {
+    std::shared_ptr<VehicleController> controller;
+    double last_heard_s = 0.0;  // NowS() of its last sensing frame or command-stream tick
+    int command_streams = 0;    // open StreamCommands calls
+  };
+  std::map<std::string, VehicleEntry> vehicles_;  // guarded by mutex_
   uint64_t policies_created_ = 0;  // each new vehicle's policy gets the next seed (guarded by mutex_)
   // The latest uncertain areas from inventory mapping, for vehicles that join after they came (guarded by
   // mutex_).

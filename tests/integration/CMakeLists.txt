@@ -34,7 +34,7 @@ add_dependencies(inventory_integration_test rackscan-sensing rackscan-sim racksc
 
 rackscan_add_test(clients_integration_test
   SOURCES clients_integration_test.cc
-  DEPS rackscan_test_process nlohmann_json::nlohmann_json
+  DEPS rackscan_test_process rackscan_proto nlohmann_json::nlohmann_json
   LABEL integration)
 # rackscan-navigation is used when it is built (the whole-project build makes it); the test skips that part
 # otherwise, so it does not depend on it here.

@@ -12,9 +12,11 @@
 #include <sstream>
 
 #include <gmock/gmock.h>
+#include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/integration/command_stream_vehicle.h"
 #include "tests/integration/test_process.h"
 
 namespace rackscan::testing {
@@ -195,6 +197,10 @@ TEST(ClientsNavigationTest, OperatorSetsExploreModeAndReadsItBackInStatus) {
   ASSERT_TRUE(child.ok()) << child.status();
   auto ports = WaitForPortsFile(dir + "/navigation.ports", std::chrono::seconds(30));
   ASSERT_TRUE(ports.ok()) << ports.status();
+  // agv-1 is known to navigation by its open command stream, as a vehicle without sensing would be.
+  auto stub = v1::NavigationService::NewStub(grpc::CreateChannel(ports->grpc_address, grpc::InsecureChannelCredentials()));
+  CommandStreamVehicle vehicle;
+  ASSERT_TRUE(vehicle.Join(stub.get(), "agv-1"));
   const std::vector<std::string> base = {"--navigation", ports->grpc_address, "--vehicle", "agv-1", "--deadline_s", "5"};
   auto run = [&](std::vector<std::string> extra, std::string* out) {
     std::vector<std::string> args = base;

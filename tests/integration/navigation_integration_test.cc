@@ -22,6 +22,7 @@
 #include "rackscan/v1/inventory_mapping.grpc.pb.h"
 #include "rackscan/v1/navigation.grpc.pb.h"
 #include "rackscan/v1/vehicle_detection.grpc.pb.h"
+#include "tests/integration/command_stream_vehicle.h"
 #include "tests/integration/test_process.h"
 
 namespace rackscan::testing {
@@ -176,6 +177,21 @@ TEST(NavigationIntegrationTest, MovesExploresAndStops) {
     move.set_direction(v1::MOVE_DIRECTION_FORWARD);
     v1::MoveResponse moved_nothing;
     EXPECT_EQ(stub->Move(&move_context, move, &moved_nothing).error_code(), grpc::NOT_FOUND);
+    // So is a mode for it (until 2026-12-25 SetMode answered OK and made "agv-l" a vehicle).
+    grpc::ClientContext mode_context;
+    mode_context.set_deadline(In(5));
+    v1::SetModeRequest mode;
+    mode.set_vehicle_id("agv-l");
+    mode.set_mode(v1::NAVIGATION_MODE_EXPLORE);
+    v1::SetModeResponse mode_set;
+    EXPECT_EQ(stub->SetMode(&mode_context, mode, &mode_set).error_code(), grpc::NOT_FOUND);
+    grpc::ClientContext unknown_status_context;
+    unknown_status_context.set_deadline(In(5));
+    v1::GetStatusRequest unknown_status_request;
+    unknown_status_request.set_vehicle_id("agv-l");
+    v1::GetStatusResponse no_status;
+    EXPECT_EQ(stub->GetStatus(&unknown_status_context, unknown_status_request, &no_status).error_code(),
+              grpc::NOT_FOUND);
     grpc::ClientContext amount_context;
     amount_context.set_deadline(In(5));
     v1::MoveRequest odd_amount;
@@ -207,6 +223,7 @@ struct NavigationWithStandIn {
   std::unique_ptr<grpc::Server> stand_in;
   std::optional<ChildProcess> navigation;
   std::unique_ptr<v1::NavigationService::Stub> stub;
+  std::vector<std::unique_ptr<CommandStreamVehicle>> vehicles;
 
   // Empty `stub` when anything failed to start (the test then fails on it).
   static NavigationWithStandIn Start(grpc::Service* service, const std::string& input_field,
@@ -234,15 +251,10 @@ struct NavigationWithStandIn {
     return started;
   }
 
-  // SetMode IDLE for `vehicle_id`, which makes navigation know the vehicle.
+  // Opens `vehicle_id`'s command stream, which makes navigation know the vehicle; held until Stop().
   bool AddVehicle(const std::string& vehicle_id) {
-    grpc::ClientContext context;
-    context.set_deadline(In(5));
-    v1::SetModeRequest request;
-    request.set_vehicle_id(vehicle_id);
-    request.set_mode(v1::NAVIGATION_MODE_IDLE);
-    v1::SetModeResponse response;
-    return stub->SetMode(&context, request, &response).ok();
+    vehicles.push_back(std::make_unique<CommandStreamVehicle>());
+    return vehicles.back()->Join(stub.get(), vehicle_id);
   }
 
   // GetStatus of `vehicle_id`; empty when the call fails.
@@ -258,6 +270,7 @@ struct NavigationWithStandIn {
 
   // SIGTERM to navigation (expects a clean exit), then the stand-in's shutdown.
   void Stop() {
+    vehicles.clear();
     navigation->Signal(SIGTERM);
     EXPECT_EQ(navigation->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
     stand_in->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
