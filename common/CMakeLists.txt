@@ -8,6 +8,7 @@ rackscan_add_library(rackscan_common
     image_codec.cc
     logging.cc
     proto_geometry.cc
+    vehicle_id.cc
   DEPS rackscan_proto Eigen3::Eigen absl::status absl::statusor absl::strings spdlog::spdlog
        opencv_core opencv_imgproc opencv_imgcodecs ZLIB::ZLIB)
 

@@ -9,6 +9,7 @@
 #include "common/cloud_codec.h"
 #include "common/proto_geometry.h"
 #include "common/server_bootstrap.h"
+#include "common/vehicle_id.h"
 #include "rackscan/v1/inventory_mapping.grpc.pb.h"
 #include "rackscan/v1/vehicle_detection.grpc.pb.h"
 #include "services/sensing/frame_validator.h"
@@ -137,10 +138,7 @@ double NavigationService::NowS() const {
 
 absl::StatusOr<std::shared_ptr<VehicleController>> NavigationService::Controller(const std::string& vehicle_id,
                                                                                  bool create) {
-  if (!sensing::IsValidVehicleId(vehicle_id)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("vehicle_id '", vehicle_id, "' must be 1..63 lowercase letters, digits or '-'"));
-  }
+  if (!IsValidVehicleId(vehicle_id)) return absl::InvalidArgumentError(InvalidVehicleIdMessage(vehicle_id));
   // Room for one more vehicle, or why there is none; caller holds mutex_.
   const auto make_room = [this, &vehicle_id]() -> absl::Status {
     if (vehicles_.size() < kMaxVehicles) return absl::OkStatus();

@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "common/vehicle_id.h"
 
 namespace rackscan::sensing {
 namespace {
@@ -198,8 +199,7 @@ FrameVerdict FrameHub::Publish(v1::Frame frame) {
 absl::StatusOr<std::shared_ptr<Subscription>> FrameHub::Subscribe(const std::string& vehicle_id, ChannelMask channels,
                                                                   uint32_t queue_frames) {
   if (!vehicle_id.empty() && !IsValidVehicleId(vehicle_id)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("vehicle id '", vehicle_id, "' must be 1..63 lowercase letters, digits or '-'"));
+    return absl::InvalidArgumentError(InvalidVehicleIdMessage(vehicle_id));
   }
   if (queue_frames > kMaxQueueFrames) {
     return absl::InvalidArgumentError(

@@ -4,11 +4,11 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/proto_geometry.h"
+#include "common/vehicle_id.h"
 
 namespace rackscan::sensing {
 namespace {
 
-constexpr size_t kMaxVehicleIdLength = 63;
 // Poses farther than this from the map origin on some axis are malformed, metres: no map frame in use spans
 // more (UTM northings stay below 1e7 m). A localisation glitch of 5e8 m once crashed vehicle detection.
 constexpr double kMaxAbsPoseCoordinateM = 1e7;
@@ -17,19 +17,9 @@ bool PositiveFinite(double value) { return std::isfinite(value) && value > 0; }
 
 }  // namespace
 
-bool IsValidVehicleId(const std::string& vehicle_id) {
-  if (vehicle_id.empty() || vehicle_id.size() > kMaxVehicleIdLength || vehicle_id[0] == '-') return false;
-  for (char c : vehicle_id) {
-    if (!((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-')) return false;
-  }
-  return true;
-}
-
 FrameVerdict ValidateFrame(const v1::Frame& frame, const FrameLimits& limits) {
   if (!IsValidVehicleId(frame.vehicle_id())) {
-    return FrameVerdict::Reject(v1::FRAME_REJECTION_UNKNOWN_VEHICLE,
-                                absl::StrCat("vehicle id '", frame.vehicle_id(),
-                                             "' must be 1..63 lowercase letters, digits or '-'"));
+    return FrameVerdict::Reject(v1::FRAME_REJECTION_UNKNOWN_VEHICLE, InvalidVehicleIdMessage(frame.vehicle_id()));
   }
   if (frame.stamp_ns() <= 0) {
     return FrameVerdict::Reject(v1::FRAME_REJECTION_LATE_STAMP,

@@ -34,9 +34,6 @@ struct FrameVerdict {
   }
 };
 
-// True for 1..63 characters of lowercase letters, digits and '-', starting with a letter or digit.
-bool IsValidVehicleId(const std::string& vehicle_id);
-
 FrameVerdict ValidateFrame(const v1::Frame& frame, const FrameLimits& limits);
 
 }  // namespace rackscan::sensing

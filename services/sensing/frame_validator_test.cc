@@ -5,6 +5,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "common/vehicle_id.h"
 #include "services/sensing/test_frames.h"
 
 namespace rackscan::sensing {
@@ -113,6 +114,12 @@ TEST(FrameValidatorTest, VehicleIdRules) {
   EXPECT_FALSE(IsValidVehicleId("-agv"));
   EXPECT_FALSE(IsValidVehicleId("Agv"));
   EXPECT_FALSE(IsValidVehicleId(std::string(64, 'a')));
+  EXPECT_TRUE(IsValidVehicleId(std::string(63, 'a')));
+  // A message quotes a long id shortened, so it stays far within gRPC's 8 KiB of status metadata.
+  EXPECT_THAT(InvalidVehicleIdMessage("AGV_1"), HasSubstr("'AGV_1' must be 1..63 lowercase letters"));
+  const std::string message = InvalidVehicleIdMessage(std::string(9000, 'X'));
+  EXPECT_LT(message.size(), 300u);
+  EXPECT_THAT(message, HasSubstr("(9000 characters)"));
 }
 
 }  // namespace

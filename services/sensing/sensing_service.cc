@@ -8,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "common/server_bootstrap.h"
 #include "common/status_conversion.h"
+#include "common/vehicle_id.h"
 
 namespace rackscan::sensing {
 namespace {
@@ -71,8 +72,7 @@ absl::StatusOr<v1::SensingOptions> ResolveSensingOptions(v1::SensingOptions opti
   }
   for (int i = 0; i < options.fleet_size(); ++i) {
     if (!IsValidVehicleId(options.fleet(i))) {
-      return absl::InvalidArgumentError(absl::StrCat("fleet[", i, "]: '", options.fleet(i),
-                                                     "' must be 1..63 lowercase letters, digits or '-'"));
+      return absl::InvalidArgumentError(absl::StrCat("fleet[", i, "]: ", InvalidVehicleIdMessage(options.fleet(i))));
     }
   }
   return options;
@@ -170,7 +170,7 @@ grpc::Status SensingService::Subscribe(grpc::ServerContext* context, const v1::S
 grpc::Status SensingService::GetLatest(grpc::ServerContext*, const v1::GetLatestRequest* request,
                                        v1::GetLatestResponse* response) {
   if (!IsValidVehicleId(request->vehicle_id())) {
-    return grpc::Status(grpc::INVALID_ARGUMENT, "vehicle_id must be 1..63 lowercase letters, digits or '-'");
+    return grpc::Status(grpc::INVALID_ARGUMENT, InvalidVehicleIdMessage(request->vehicle_id()));
   }
   if (grpc::Status channels = CheckChannels(request->channels()); !channels.ok()) return channels;
   absl::StatusOr<FramePtr> frame = hub_->Latest(request->vehicle_id(), ChannelMask::FromProto(request->channels()));

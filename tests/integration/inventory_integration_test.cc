@@ -127,6 +127,19 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
     EXPECT_EQ(status.error_code(), grpc::FAILED_PRECONDITION);
     EXPECT_THAT(status.error_message(), HasSubstr(session.name()));
   }
+  {
+    // A malformed one is told what is wrong with it, not to end the open session first; a vehicle id that
+    // sensing would never admit is malformed.
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::StartSessionRequest request;
+    request.set_parent("warehouses/test");
+    request.add_vehicle_ids("AGV_1");
+    v1::StartSessionResponse response;
+    const grpc::Status status = stub_->StartSession(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("'AGV_1' must be 1..63 lowercase letters"));
+  }
   // The simulator drives its route and its frames go through sensing into the pipeline.
   std::string output;
   ASSERT_EQ(DriveRoute("2", &output), 0) << output;
@@ -239,6 +252,18 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
     v1::WatchInventoryResponse change;
     EXPECT_FALSE(late->Read(&change));
     EXPECT_EQ(late->Finish().error_code(), grpc::FAILED_PRECONDITION);
+  }
+  {
+    // So is streaming its uncertain areas (it used to stay open until the client's deadline).
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::StreamUncertainAreasRequest request;
+    request.set_session(session.name());
+    std::unique_ptr<grpc::ClientReader<v1::StreamUncertainAreasResponse>> areas =
+        stub_->StreamUncertainAreas(&context, request);
+    v1::StreamUncertainAreasResponse response;
+    EXPECT_FALSE(areas->Read(&response));
+    EXPECT_EQ(areas->Finish().error_code(), grpc::FAILED_PRECONDITION);
   }
   {
     grpc::ClientContext context;

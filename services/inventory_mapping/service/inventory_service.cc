@@ -356,6 +356,11 @@ void InventoryMappingService::Publish(const std::string& session, std::vector<v1
 grpc::Status InventoryMappingService::StartSession(grpc::ServerContext*, const v1::StartSessionRequest* request,
                                                    v1::StartSessionResponse* response) {
   const std::vector<std::string> vehicles(request->vehicle_ids().begin(), request->vehicle_ids().end());
+  // A malformed request is told what is wrong with it, not to end the session being mapped first.
+  if (absl::Status valid = InventoryStore::ValidateStartSession(request->parent(), request->zone(), vehicles);
+      !valid.ok()) {
+    return ToGrpcStatus(valid);
+  }
   std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
   {
     // One service maps one session: the frames go to it. Replacing it would stop mapping it while it stays
@@ -596,9 +601,20 @@ absl::StatusOr<std::vector<v1::UncertainArea>> InventoryMappingService::Uncertai
 grpc::Status InventoryMappingService::StreamUncertainAreas(grpc::ServerContext* context,
                                                            const v1::StreamUncertainAreasRequest* request,
                                                            grpc::ServerWriter<v1::StreamUncertainAreasResponse>* writer) {
-  if (!request->session().empty()) {
+  // A named session must be open, as for WatchInventory; the stream ends (OK) once it has ended. Until
+  // 2026-12-25 an ended session's stream stayed open until the client's deadline (found in review).
+  const auto named_session_ended = [this, &request]() -> absl::StatusOr<bool> {
     absl::StatusOr<SessionRecord> record = store_->GetSession(request->session());
-    if (!record.ok()) return ToGrpcStatus(record.status());
+    if (!record.ok()) return record.status();
+    return record->state != SessionState::kOpen;
+  };
+  if (!request->session().empty()) {
+    absl::StatusOr<bool> ended = named_session_ended();
+    if (!ended.ok()) return ToGrpcStatus(ended.status());
+    if (*ended) {
+      return grpc::Status(grpc::FAILED_PRECONDITION,
+                          absl::StrCat("session ", request->session(), " has ended; its uncertain areas no longer change"));
+    }
   }
   uint64_t sent_version = ~uint64_t{0};
   while (!context->IsCancelled() && !stopping_) {
@@ -626,6 +642,10 @@ grpc::Status InventoryMappingService::StreamUncertainAreas(grpc::ServerContext* 
     }
     if (!writer->Write(response)) break;
     sent_version = version;
+    if (!request->session().empty()) {
+      absl::StatusOr<bool> ended = named_session_ended();
+      if (ended.ok() && *ended) return grpc::Status::OK;
+    }
   }
   if (stopping_) return grpc::Status(grpc::UNAVAILABLE, kShuttingDownMessage);
   return grpc::Status::OK;

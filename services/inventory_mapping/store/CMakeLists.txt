@@ -16,7 +16,7 @@ rackscan_add_library(rackscan_inventory_store
     inventory_schema.cc
     inventory_store.cc
     sqlite_connection.cc
-  DEPS rackscan_request_syntax rackscan_warehouse_layout SQLite::SQLite3 Eigen3::Eigen nlohmann_json::nlohmann_json absl::status absl::statusor absl::strings
+  DEPS rackscan_common rackscan_request_syntax rackscan_warehouse_layout SQLite::SQLite3 Eigen3::Eigen nlohmann_json::nlohmann_json absl::status absl::statusor absl::strings
        absl::str_format absl::time)
 
 rackscan_add_test(inventory_store_test

@@ -29,6 +29,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "common/vehicle_id.h"
 #include "services/inventory_mapping/store/inventory_schema.h"
 #include "services/inventory_mapping/store/sqlite_connection.h"
 #include "services/inventory_mapping/store/warehouse_layout.h"
@@ -232,9 +233,10 @@ absl::Status CheckConfidence(double confidence, absl::string_view what) {
 
 absl::Status CheckVehicleId(absl::string_view vehicle_id, absl::string_view what, bool allow_empty) {
   if (vehicle_id.empty() && allow_empty) return absl::OkStatus();
-  if (!IsValidLocationCode(vehicle_id)) {
-    return absl::InvalidArgumentError(absl::StrCat(what, ": vehicle id '", vehicle_id,
-                                                   "' must be 1..64 characters [A-Za-z0-9_.-]"));
+  // Sensing's rule: an id it would never admit could never feed a session (until 2026-12-25 the store took
+  // [A-Za-z0-9_.-]{1,64}, so "AGV_1" started a session that no frame could reach; found in review).
+  if (!IsValidVehicleId(vehicle_id)) {
+    return absl::InvalidArgumentError(absl::StrCat(what, ": ", InvalidVehicleIdMessage(vehicle_id)));
   }
   return absl::OkStatus();
 }
@@ -756,9 +758,9 @@ absl::StatusOr<SessionRecord> InventoryStore::ReadSession(SqliteConnection& conn
   return record;
 }
 
-absl::StatusOr<SessionRecord> InventoryStore::StartSession(absl::string_view parent, absl::string_view zone,
-                                                           const std::vector<std::string>& vehicle_ids,
-                                                           absl::string_view session_id, absl::Time now) {
+absl::Status InventoryStore::ValidateStartSession(absl::string_view parent, absl::string_view zone,
+                                                  const std::vector<std::string>& vehicle_ids,
+                                                  absl::string_view session_id) {
   absl::StatusOr<std::string> warehouse = ParseWarehouseName(parent);
   if (!warehouse.ok()) return warehouse.status();
   if (!zone.empty() && !IsValidLocationCode(zone)) {
@@ -775,6 +777,15 @@ absl::StatusOr<SessionRecord> InventoryStore::StartSession(absl::string_view par
     absl::Status status = CheckVehicleId(vehicle, "StartSession", /*allow_empty=*/false);
     if (!status.ok()) return status;
   }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<SessionRecord> InventoryStore::StartSession(absl::string_view parent, absl::string_view zone,
+                                                           const std::vector<std::string>& vehicle_ids,
+                                                           absl::string_view session_id, absl::Time now) {
+  if (absl::Status valid = ValidateStartSession(parent, zone, vehicle_ids, session_id); !valid.ok()) return valid;
+  absl::StatusOr<std::string> warehouse = ParseWarehouseName(parent);
+  if (!warehouse.ok()) return warehouse.status();
   std::lock_guard<std::mutex> lock(write_mutex_);
   WriteTransaction transaction(*writer_);
   absl::Status status = transaction.Begin();

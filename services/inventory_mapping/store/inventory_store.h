@@ -77,6 +77,10 @@ class InventoryStore {
   // per store). FAILED_PRECONDITION when the warehouse already has an OPEN session for the same zone
   // (naming it); ALREADY_EXISTS when the id is taken. `zone` and vehicle ids use the code alphabet
   // [A-Za-z0-9_.-] (zone may be "").
+  // The request checks of StartSession alone (names, zone, vehicle ids), without the store: INVALID_ARGUMENT.
+  static absl::Status ValidateStartSession(absl::string_view parent, absl::string_view zone,
+                                           const std::vector<std::string>& vehicle_ids,
+                                           absl::string_view session_id = "");
   absl::StatusOr<SessionRecord> StartSession(absl::string_view parent, absl::string_view zone,
                                              const std::vector<std::string>& vehicle_ids,
                                              absl::string_view session_id = "", absl::Time now = absl::Now());

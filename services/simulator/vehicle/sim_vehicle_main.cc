@@ -25,6 +25,7 @@
 #include "common/logging.h"
 #include "common/sensing_client.h"
 #include "common/server_bootstrap.h"
+#include "common/vehicle_id.h"
 #include "rackscan/v1/navigation.grpc.pb.h"
 #include "services/sensing/frame_validator.h"
 #include "services/simulator/simulator.h"
@@ -136,9 +137,9 @@ int Run() {
   // Sensing refuses every frame of an id it does not take; better to say so now than to publish into the void.
   for (int n = 1; n <= vehicles; ++n) {
     const std::string wire_id = absl::StrCat(absl::GetFlag(FLAGS_vehicle), "-", n);
-    if (!sensing::IsValidVehicleId(wire_id)) {
-      std::cerr << "rackscan-sim: --vehicle '" << absl::GetFlag(FLAGS_vehicle) << "' makes the vehicle id '" << wire_id
-                << "', which is not 1..63 lowercase letters, digits or '-'\n";
+    if (!IsValidVehicleId(wire_id)) {
+      std::cerr << "rackscan-sim: --vehicle '" << absl::GetFlag(FLAGS_vehicle) << "' makes an invalid id: "
+                << InvalidVehicleIdMessage(wire_id) << "\n";
       return 2;
     }
   }

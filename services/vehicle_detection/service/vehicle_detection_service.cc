@@ -12,6 +12,7 @@
 #include "common/proto_geometry.h"
 #include "common/server_bootstrap.h"
 #include "common/status_conversion.h"
+#include "common/vehicle_id.h"
 #include "services/inventory_mapping/store/warehouse_layout.h"
 #include "spdlog/spdlog.h"
 
@@ -28,17 +29,6 @@ constexpr double kSecondsPerNanosecond = 1e-9;
 constexpr char kMapFrame[] = "map";
 // How often a blocked StreamDynamicVehicles checks for cancellation and shutdown.
 constexpr auto kStreamPoll = std::chrono::milliseconds(100);
-// Vehicle ids as sensing accepts them: 1..63 lowercase letters, digits or '-'.
-constexpr size_t kMaxVehicleIdLength = 63;
-
-bool IsValidVehicleId(const std::string& id) {
-  if (id.empty() || id.size() > kMaxVehicleIdLength) return false;
-  for (char c : id) {
-    if (!((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-')) return false;
-  }
-  return true;
-}
-
 }  // namespace
 
 absl::StatusOr<v1::VehicleDetectionOptions> ResolveServiceOptions(v1::VehicleDetectionOptions options) {
@@ -272,7 +262,7 @@ grpc::Status VehicleDetectionService::StreamDynamicVehicles(
     grpc::ServerContext* context, const v1::StreamDynamicVehiclesRequest* request,
     grpc::ServerWriter<v1::StreamDynamicVehiclesResponse>* writer) {
   if (!IsValidVehicleId(request->vehicle_id())) {
-    return grpc::Status(grpc::INVALID_ARGUMENT, "vehicle_id must be 1..63 lowercase letters, digits or '-'");
+    return grpc::Status(grpc::INVALID_ARGUMENT, InvalidVehicleIdMessage(request->vehicle_id()));
   }
   if (options_.disable_sensing()) {
     return grpc::Status(grpc::FAILED_PRECONDITION,
