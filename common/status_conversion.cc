@@ -2,11 +2,21 @@
 
 #include <string>
 
+#include "absl/strings/str_cat.h"
+
 namespace rackscan {
 
 grpc::Status ToGrpcStatus(const absl::Status& status) {
   if (status.ok()) return grpc::Status::OK;
-  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), std::string(status.message()));
+  absl::string_view message = status.message();
+  if (message.size() <= kMaxGrpcStatusMessageBytes) {
+    return grpc::Status(static_cast<grpc::StatusCode>(status.code()), std::string(message));
+  }
+  size_t cut = kMaxGrpcStatusMessageBytes;
+  // Not inside a UTF-8 sequence: back off its continuation bytes (10xxxxxx).
+  while (cut > 0 && (static_cast<unsigned char>(message[cut]) & 0xC0) == 0x80) --cut;
+  return grpc::Status(static_cast<grpc::StatusCode>(status.code()),
+                      absl::StrCat(message.substr(0, cut), "... (", message.size() - cut, " more bytes)"));
 }
 
 absl::Status FromGrpcStatus(const grpc::Status& status) {

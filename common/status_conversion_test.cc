@@ -18,6 +18,13 @@ TEST(StatusConversionTest, KeepsCodeAndMessageBothWays) {
   }
 }
 
+TEST(StatusConversionTest, ALongMessageIsShortenedWithinUtf8AndKeepsItsCode) {
+  const std::string bad_value = std::string(2047, 'x') + "\xC3\xA9" + std::string(9000, 'y');  // an "e acute" at 2047
+  const grpc::Status status = ToGrpcStatus(absl::InvalidArgumentError(bad_value));
+  EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+  EXPECT_EQ(status.error_message(), std::string(2047, 'x') + "... (9002 more bytes)");
+}
+
 TEST(StatusConversionTest, OkStaysOk) {
   EXPECT_TRUE(ToGrpcStatus(absl::OkStatus()).ok());
   EXPECT_TRUE(FromGrpcStatus(grpc::Status::OK).ok());

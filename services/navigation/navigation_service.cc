@@ -9,6 +9,7 @@
 #include "common/cloud_codec.h"
 #include "common/proto_geometry.h"
 #include "common/server_bootstrap.h"
+#include "common/status_conversion.h"
 #include "common/vehicle_id.h"
 #include "rackscan/v1/inventory_mapping.grpc.pb.h"
 #include "rackscan/v1/vehicle_detection.grpc.pb.h"
@@ -333,8 +334,7 @@ void NavigationService::ControlLoop() {
 grpc::Status NavigationService::StreamCommands(grpc::ServerContext* context, const v1::StreamCommandsRequest* request,
                                                grpc::ServerWriter<v1::StreamCommandsResponse>* writer) {
   absl::StatusOr<std::shared_ptr<VehicleController>> controller = Controller(request->vehicle_id(), true);
-  if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
-                                            std::string(controller.status().message()));
+  if (!controller.ok()) return ToGrpcStatus(controller.status());
   // A vehicle with an open command stream is never forgotten (Controller's eviction).
   const auto count_stream = [this, &request, &controller](int change) {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -371,8 +371,7 @@ grpc::Status NavigationService::SetMode(grpc::ServerContext*, const v1::SetModeR
   // An unknown id is NOT_FOUND, as for Stop and Move: a mistyped id must not become a vehicle that was told a
   // mode (until 2026-12-25 it did, and answered OK; found in review).
   absl::StatusOr<std::shared_ptr<VehicleController>> controller = Controller(request->vehicle_id(), false);
-  if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
-                                            std::string(controller.status().message()));
+  if (!controller.ok()) return ToGrpcStatus(controller.status());
   (*controller)->SetMode(ModeFromProto(request->mode()));
   spdlog::info("{}: mode {}", request->vehicle_id(), ModeName((*controller)->mode()));
   response->set_mode(ModeToProto((*controller)->mode()));
@@ -405,8 +404,7 @@ grpc::Status NavigationService::Move(grpc::ServerContext*, const v1::MoveRequest
   }
   // A move is planned from the vehicle's pose: a vehicle navigation has not heard of has none.
   absl::StatusOr<std::shared_ptr<VehicleController>> controller = Controller(request->vehicle_id(), false);
-  if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
-                                            std::string(controller.status().message()));
+  if (!controller.ok()) return ToGrpcStatus(controller.status());
   absl::StatusOr<std::vector<int>> actions = (*controller)->Move(spec);
   if (!actions.ok()) return grpc::Status(grpc::INVALID_ARGUMENT, std::string(actions.status().message()));
   const int64_t now_ns = WallNowNs();
@@ -436,8 +434,8 @@ grpc::Status NavigationService::Stop(grpc::ServerContext*, const v1::StopRequest
     // something while the real vehicle drives on.
     absl::StatusOr<std::shared_ptr<VehicleController>> controller = Controller(request->vehicle_id(), false);
     if (!controller.ok()) {
-      return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
-                          absl::StrCat(controller.status().message(), "; nothing was stopped"));
+      return ToGrpcStatus(absl::Status(controller.status().code(),
+                                       absl::StrCat(controller.status().message(), "; nothing was stopped")));
     }
     (*controller)->Stop(source);
     response->add_stopped_vehicle_ids(request->vehicle_id());
@@ -449,8 +447,7 @@ grpc::Status NavigationService::Stop(grpc::ServerContext*, const v1::StopRequest
 grpc::Status NavigationService::GetStatus(grpc::ServerContext*, const v1::GetStatusRequest* request,
                                           v1::GetStatusResponse* response) {
   absl::StatusOr<std::shared_ptr<VehicleController>> controller = Controller(request->vehicle_id(), false);
-  if (!controller.ok()) return grpc::Status(static_cast<grpc::StatusCode>(controller.status().code()),
-                                            std::string(controller.status().message()));
+  if (!controller.ok()) return ToGrpcStatus(controller.status());
   const ControlOutput output = (*controller)->last_output();
   response->set_vehicle_id(request->vehicle_id());
   response->set_mode(ModeToProto((*controller)->mode()));

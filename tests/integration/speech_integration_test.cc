@@ -190,6 +190,33 @@ TEST_F(SpeechIntegrationTest, CorruptAudioIsInvalidArgumentAndTheServiceKeepsAns
   EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
   EXPECT_THAT(status.error_message(), HasSubstr("lasts 600 s"));
 
+  // A vehicle id sensing would never admit is refused up front, not reported inside a dispatch outcome.
+  v1::RecognizeRequest bad_vehicle;
+  bad_vehicle.set_vehicle_id("AGV 1!");
+  bad_vehicle.set_text("explore");
+  bad_vehicle.set_dispatch(true);
+  status = Recognize(bad_vehicle, &response);
+  EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("'AGV 1!' must be 1..63 lowercase letters"));
+
+  // So is a stream whose first message names no microphone mode.
+  {
+    grpc::ClientContext context;
+    context.set_deadline(In(30));
+    auto stream = stub_->StreamRecognize(&context);
+    v1::StreamRecognizeRequest first;
+    first.set_vehicle_id("agv-1");
+    first.set_mode(static_cast<v1::MicrophoneMode>(57));
+    ASSERT_TRUE(stream->Write(first));
+    stream->WritesDone();
+    v1::StreamRecognizeResponse ignored;
+    while (stream->Read(&ignored)) {
+    }
+    const grpc::Status refused = stream->Finish();
+    EXPECT_EQ(refused.error_code(), grpc::INVALID_ARGUMENT);
+    EXPECT_THAT(refused.error_message(), HasSubstr("mode 57"));
+  }
+
   const v1::RecognizeResponse explore = Text("explore");
   EXPECT_EQ(explore.intent().kind(), v1::INTENT_KIND_EXPLORE);
   EXPECT_FALSE(explore.dispatched());

@@ -14,12 +14,20 @@
 #include "absl/strings/str_cat.h"
 #include "common/server_bootstrap.h"
 #include "common/status_conversion.h"
+#include "common/vehicle_id.h"
 #include "services/inventory_mapping/store/request_syntax.h"
 #include "services/speech_intent/audio.h"
 #include "services/speech_intent/command_listener.h"
 
 namespace rackscan::speech {
 namespace {
+
+// An empty vehicle_id is allowed (the answer says a movement needs one); a malformed one is refused here, not
+// reported inside a dispatch outcome (found in review).
+grpc::Status CheckVehicleId(const std::string& vehicle_id) {
+  if (vehicle_id.empty() || IsValidVehicleId(vehicle_id)) return grpc::Status::OK;
+  return grpc::Status(grpc::INVALID_ARGUMENT, InvalidVehicleIdMessage(vehicle_id));
+}
 
 constexpr char kDefaultWarehouse[] = "warehouses/main";
 constexpr double kDefaultDispatchDeadlineS = 2.0;
@@ -255,6 +263,7 @@ void SpeechIntentService::Answer(const RecognitionResult& result, const std::str
 
 grpc::Status SpeechIntentService::Recognize(grpc::ServerContext* /*context*/, const v1::RecognizeRequest* request,
                                             v1::RecognizeResponse* response) {
+  if (grpc::Status vehicle = CheckVehicleId(request->vehicle_id()); !vehicle.ok()) return vehicle;
   if (request->input_case() == v1::RecognizeRequest::kText) {
     AnswerIntent(grammar_->ParseText(request->text()), request->vehicle_id(), request->dispatch(), response);
     return grpc::Status::OK;
@@ -291,6 +300,12 @@ grpc::Status SpeechIntentService::StreamRecognize(
   if (!registration.accepted()) return grpc::Status(grpc::UNAVAILABLE, "speech service is shutting down");
   v1::StreamRecognizeRequest request;
   if (!stream->Read(&request)) return grpc::Status::OK;  // The client closed without a first message.
+  if (grpc::Status vehicle = CheckVehicleId(request.vehicle_id()); !vehicle.ok()) return vehicle;
+  if (!v1::MicrophoneMode_IsValid(request.mode())) {
+    return grpc::Status(grpc::INVALID_ARGUMENT,
+                        absl::StrCat("mode ", static_cast<int>(request.mode()),
+                                     " is no MicrophoneMode: PUSH_TO_TALK (1, also for 0) or OPEN (2)"));
+  }
   const std::string vehicle_id = request.vehicle_id();
   const bool dispatch = request.dispatch();
   EndpointerOptions endpointer;
