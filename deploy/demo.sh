@@ -177,8 +177,11 @@ json.dump(summary, open(path, "w"), indent=1)
 print("%-10s %8s %8s %8s" % ("rack", "counted", "truth", "matched"))
 for rack in score["per_rack"]:
     print("%-10s %8d %8d %8d" % (rack["rack"] or "(none)", rack["counted"], rack["truth"], rack["matched"]))
-print("demo: counted %d boxes of %d; precision %.3f, recall %.3f (of every box in the warehouse), "
-      "double counts %d, uncertain areas %d" % (score["counted"], score["ground_truth_boxes"], score["precision"],
-                                                score["recall"], score["double_counts"], score["uncertain_areas"]))
+# A figure over nothing (nothing counted, no box in the warehouse) is null in the score: printed n/a.
+figure = lambda value: "n/a" if value is None else "%.3f" % value
+print("demo: counted %d boxes of %d; precision %s, recall %s (of every box in the warehouse), "
+      "double counts %d, uncertain areas %d" % (score["counted"], score["ground_truth_boxes"],
+                                                figure(score["precision"]), figure(score["recall"]),
+                                                score["double_counts"], score["uncertain_areas"]))
 PY
 echo "demo: wrote $out/map.png, $out/inventory.db, $out/counts.csv, $out/counts_by_rack.txt, $out/summary.json"

@@ -17,7 +17,6 @@
 #include <grpcpp/grpcpp.h>
 #include <nlohmann/json.hpp>
 
-#include "common/logging.h"
 #include "common/sensing_client.h"
 #include "common/server_bootstrap.h"
 #include "raw_relay.grpc.pb.h"
@@ -309,7 +308,6 @@ int RunSensingEval(const eval::EvalArgs& args) {
     std::cerr << "rackscan-eval sensing: --frames, --points, --subscribers and --rounds must be positive\n";
     return 2;
   }
-  InitLogging("sensing-eval", "warn");
   TestFrameSpec spec;
   spec.points = static_cast<uint32_t>(*points_flag);
   spec.image_width = 640;

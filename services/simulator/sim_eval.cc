@@ -114,7 +114,8 @@ int RunSimEval(const eval::EvalArgs& args) {
   }
 
   nlohmann::json vehicle_track = nlohmann::json::array();
-  int64_t frames = 0;
+  int64_t frames = 0;        // of agv-1: the run lasts until it has `frames_wanted`
+  int64_t total_frames = 0;  // of every AGV, each scored and dumped
   int64_t points = 0;
   int64_t visible = 0;
   double visible_fraction_sum = 0.0;
@@ -123,9 +124,11 @@ int RunSimEval(const eval::EvalArgs& args) {
     auto step = (*sim)->Step(frame_period_s);
     if (!step.ok()) return Fail(std::string(step.status().message()));
     bool stamped = false;
+    // Every AGV's frame of the step counts, also those after agv-1's last (until 2026-12-25 they were left out
+    // but counted in `frames`; found in review).
     for (const SensorFrame& frame : *step) {
-      if (frames >= *frames_wanted) break;
       if (frame.vehicle_id == "agv-1") ++frames;
+      ++total_frames;
       points += static_cast<int64_t>(frame.lidar.size());
       visible += static_cast<int64_t>(frame.truth.visible_boxes.size());
       for (const VisibleBox& b : frame.truth.visible_boxes) visible_fraction_sum += b.visible_fraction;
@@ -152,7 +155,6 @@ int RunSimEval(const eval::EvalArgs& args) {
       }
     }
   }
-  const int64_t total_frames = frames * options.num_agvs;
   if (!dump.empty()) {
     nlohmann::json truth = GroundTruthToJson(warehouse);
     truth["vehicle_states"] = vehicle_track;

@@ -9,7 +9,7 @@ rackscan_add_library(rackscan_eval_process SOURCES eval_process.cc)
 get_property(eval_areas GLOBAL PROPERTY RACKSCAN_EVAL_AREAS)
 rackscan_add_executable(rackscan-eval
   SOURCES eval_main.cc
-  DEPS rackscan_eval_framework ${eval_areas})
+  DEPS rackscan_eval_framework rackscan_common ${eval_areas})
 
 rackscan_add_test(eval_args_test
   SOURCES eval_args_test.cc

@@ -3,6 +3,7 @@
 #include <iostream>
 #include <string>
 
+#include "common/logging.h"
 #include "tests/eval/eval_args.h"
 #include "tests/eval/eval_registry.h"
 
@@ -29,6 +30,9 @@ int main(int argc, char** argv) {
     PrintUsage(std::cerr);
     return 2;
   }
+  // Every subcommand logs to stderr, warnings and up: stdout is the results' alone (EVAL.md). Until 2026-12-25
+  // only some subcommands set this up, and a library warning in `explore` went to stdout (found in review).
+  rackscan::InitLogging(std::string(argv[1]) + "-eval", "warn");
   auto args = rackscan::eval::EvalArgs::Parse(argc, argv, 2);
   if (!args.ok()) {
     std::cerr << "rackscan-eval " << argv[1] << ": " << args.status().message() << "\n";

@@ -48,10 +48,19 @@
 #include "services/inventory_mapping/detection/detector.h"
 #include "services/inventory_mapping/detection/kitti_label.h"
 #include "services/inventory_mapping/detection/oracle_detector.h"
+#include "tests/eval/eval_json.h"
 #include "tests/eval/eval_registry.h"
 
 namespace rackscan::detection {
 namespace {
+
+// Precision and recall of the run, null over nothing (MatchResult's own give 1 there, which reads as a score).
+nlohmann::json Precision(const MatchResult& m) {
+  return eval::Ratio(m.true_positives, m.true_positives + m.false_positives);
+}
+nlohmann::json Recall(const MatchResult& m) {
+  return eval::Ratio(m.true_positives, m.true_positives + m.false_negatives);
+}
 
 constexpr int kExitOk = 0;
 constexpr int kExitError = 1;
@@ -171,8 +180,8 @@ int RunYoloOnLabelledImage(const eval::EvalArgs& args, const std::string& spec) 
                                  {"ignore_regions", ignore_regions.size()},
                                  {"iou_threshold", *iou_threshold},
                                  {"confidence_threshold", options->yolo.confidence_threshold},
-                                 {"precision", match.Precision()},
-                                 {"recall", match.Recall()},
+                                 {"precision", Precision(match)},
+                                 {"recall", Recall(match)},
                                  {"true_positives", match.true_positives},
                                  {"false_positives", match.false_positives},
                                  {"false_negatives", match.false_negatives},
@@ -183,8 +192,8 @@ int RunYoloOnLabelledImage(const eval::EvalArgs& args, const std::string& spec) 
   if (json) {
     std::cout << result.dump() << "\n";
   } else {
-    std::cout << "detector " << (*detector)->Name() << "\nprecision " << match.Precision() << " recall "
-              << match.Recall() << " (TP " << match.true_positives << ", FP " << match.false_positives << ", FN "
+    std::cout << "detector " << (*detector)->Name() << "\nprecision " << Precision(match).dump() << " recall "
+              << Recall(match).dump() << " (TP " << match.true_positives << ", FP " << match.false_positives << ", FN "
               << match.false_negatives << ", ignored " << match.ignored << ") at IoU " << *iou_threshold
               << "\nms_per_frame " << ms_per_frame << "\n";
   }
@@ -320,8 +329,8 @@ int RunOnSimulatorFrames(const eval::EvalArgs& args, const std::string& spec) {
                                  {"min_visible_fraction", *min_visible},
                                  {"iou_threshold", *iou_threshold},
                                  {"confidence_threshold", options->builtin.confidence_threshold},
-                                 {"precision", total.Precision()},
-                                 {"recall", total.Recall()},
+                                 {"precision", Precision(total)},
+                                 {"recall", Recall(total)},
                                  {"true_positives", total.true_positives},
                                  {"false_positives", total.false_positives},
                                  {"false_negatives", total.false_negatives},
@@ -335,8 +344,8 @@ int RunOnSimulatorFrames(const eval::EvalArgs& args, const std::string& spec) {
   if (json) {
     std::cout << result.dump() << "\n";
   } else {
-    std::cout << "detector " << detector_name << "\nprecision " << total.Precision() << " recall "
-              << total.Recall() << " (TP " << total.true_positives << ", FP " << total.false_positives << ", FN "
+    std::cout << "detector " << detector_name << "\nprecision " << Precision(total).dump() << " recall "
+              << Recall(total).dump() << " (TP " << total.true_positives << ", FP " << total.false_positives << ", FN "
               << total.false_negatives << ", ignored " << total.ignored << ") at IoU " << *iou_threshold << " over "
               << labelled->size() << " frames\nms_per_frame " << ms_per_frame << "\n";
   }

@@ -50,7 +50,6 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
-#include "common/logging.h"
 #include "services/inventory_mapping/detection/box_matching.h"
 #include "services/inventory_mapping/detection/oracle_detector.h"
 #include "services/inventory_mapping/pipeline/inventory_pipeline.h"
@@ -653,7 +652,6 @@ int RunInventory(const eval::EvalArgs& args) {
     std::cerr << "rackscan-eval inventory: " << (config.ok() ? finish.message() : config.status().message()) << "\n";
     return 2;
   }
-  InitLogging("inventory-eval", "warn");
   const EvalFigures figures = RunInventoryEval(*config);
   if (!figures.ok) {
     std::cerr << "rackscan-eval inventory: " << figures.error << "\n";
@@ -671,7 +669,6 @@ int RunTable1(const eval::EvalArgs& args) {
     std::cerr << "rackscan-eval table1: " << (base.ok() ? finish.message() : base.status().message()) << "\n";
     return 2;
   }
-  InitLogging("table1-eval", "warn");
   struct Row {
     double tt;
     double td;
