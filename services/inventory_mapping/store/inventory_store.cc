@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <condition_variable>
 #include <cstdlib>
@@ -222,6 +223,15 @@ absl::Status CheckCuboidRecord(const Cuboid& cuboid, absl::string_view what) {
   }
   if (!std::isfinite(cuboid.yaw_rad)) return absl::InvalidArgumentError(absl::StrCat(what, ": yaw must be finite"));
   return absl::OkStatus();
+}
+
+// The shortest decimal that reads back as `value`: an exported confidence compares with a threshold as the
+// stored one does (with 4 decimals, 0.89996 was written 0.9000, which a WMS counted at min_confidence 0.9 while
+// CountItems did not; found in review). Metres and radians keep their fixed decimals.
+std::string RoundTripDecimal(double value) {
+  char buffer[32];
+  const std::to_chars_result written = std::to_chars(buffer, buffer + sizeof(buffer), value);
+  return std::string(buffer, written.ptr);
 }
 
 absl::Status CheckConfidence(double confidence, absl::string_view what) {
@@ -1614,18 +1624,20 @@ absl::StatusOr<std::string> InventoryStore::ExportSession(absl::string_view sess
         "vehicle_id\n";
     for (const ItemRecord& item : items) {
       const Cuboid& c = item.cuboid;
-      absl::StrAppendFormat(&csv, "item,%d,%s,%s,%s,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.5f,%.4f,%d,%s,%s,%s\n",
+      absl::StrAppendFormat(&csv, "item,%d,%s,%s,%s,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.5f,%s,%d,%s,%s,%s\n",
                             item.object_id, item.location_code, item.rack, item.zone, c.center_m.x(), c.center_m.y(),
-                            c.center_m.z(), c.size_m.x(), c.size_m.y(), c.size_m.z(), c.yaw_rad, item.confidence,
+                            c.center_m.z(), c.size_m.x(), c.size_m.y(), c.size_m.z(), c.yaw_rad,
+                            RoundTripDecimal(item.confidence),
                             item.observations, Rfc3339(item.first_seen), Rfc3339(item.last_seen),
                             item.vehicle_id);
     }
     for (const UncertainAreaRecord& area : areas) {
       const Cuboid& c = area.cuboid;
-      absl::StrAppendFormat(&csv, "%s,%d,,,,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.5f,%.4f,,,%s,%s\n",
+      absl::StrAppendFormat(&csv, "%s,%d,,,,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.5f,%s,,,%s,%s\n",
                             area.kind == UncertaintyKind::kDetection ? "uncertain_detection" : "uncertain_position",
                             area.area_id, c.center_m.x(), c.center_m.y(), c.center_m.z(), c.size_m.x(), c.size_m.y(),
-                            c.size_m.z(), c.yaw_rad, area.confidence, Rfc3339(area.last_seen), area.vehicle_id);
+                            c.size_m.z(), c.yaw_rad, RoundTripDecimal(area.confidence), Rfc3339(area.last_seen),
+                            area.vehicle_id);
     }
     return csv;
   }

@@ -874,6 +874,26 @@ TEST(WarehouseLayoutTest, ParsesTheSimulatorLayoutFormat) {
   EXPECT_DOUBLE_EQ(with_floor->floor_max_m.y(), 17.8);
 }
 
+// As spreadsheets write them: a UTF-8 byte order mark, quoted fields, CRLF line ends.
+TEST(WarehouseLayoutTest, ReadsCsvWithAByteOrderMarkAndQuotedFields) {
+  absl::StatusOr<std::unordered_map<std::string, uint64_t>> counts = ParseExpectedCountsCsv(
+      "\xEF\xBB\xBF\"location_code\",\"expected_count\"\r\n\"A-10-0-0\",20\r\nB-1,\"3\"\r\n");
+  ASSERT_TRUE(counts.ok()) << counts.status();
+  EXPECT_EQ(counts->at("A-10-0-0"), 20u);
+  EXPECT_EQ(counts->at("B-1"), 3u);
+  absl::StatusOr<WarehouseLayout> layout =
+      ParseLayoutCsv("\xEF\xBB\xBFlocation_code,x,y,z,length,width,height,yaw\n\"A-01-1-0\",1,5,1,1,1,1,0\n");
+  ASSERT_TRUE(layout.ok()) << layout.status();
+  EXPECT_EQ(layout->locations.at(0).location_code, "A-01-1-0");
+  // An open quote is named, as is a byte that is not UTF-8 (inside a location code).
+  absl::StatusOr<std::unordered_map<std::string, uint64_t>> open_quote =
+      ParseExpectedCountsCsv("location_code,expected_count\n\"A-1,2\n");
+  EXPECT_THAT(open_quote.status().message(), HasSubstr("line 2: a quoted field is not closed"));
+  absl::StatusOr<std::unordered_map<std::string, uint64_t>> latin1 =
+      ParseExpectedCountsCsv("location_code,expected_count\nA-\xE9,2\n");
+  EXPECT_THAT(latin1.status().message(), HasSubstr("line 2: location code"));
+}
+
 TEST(WarehouseLayoutTest, RejectsMalformedLayoutsNamingTheEntry) {
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"not json", "not valid JSON"},
@@ -968,7 +988,8 @@ TEST_F(InventoryStoreTest, ExportsASessionAsCsvAndJson) {
   ASSERT_TRUE(store_->ImportLayout(kWarehouse, TestLayout()).ok());
   const std::string session = StartSession();
   FrameBatch batch;
-  batch.upsert_items = {Item(1, Box(1, 5, 1), 0.9), Item(2, Box(3, 5, 1), 0.8)};
+  // 0.89996 must not come out as 0.9000, which passes a threshold of 0.9 that the stored one does not.
+  batch.upsert_items = {Item(1, Box(1, 5, 1), 0.89996), Item(2, Box(3, 5, 1), 0.8)};
   UncertainAreaRecord area;
   area.area_id = -4;
   area.kind = UncertaintyKind::kPosition;
@@ -982,6 +1003,9 @@ TEST_F(InventoryStoreTest, ExportsASessionAsCsvAndJson) {
   ASSERT_EQ(lines.size(), 4u);
   EXPECT_TRUE(absl::StartsWith(lines[0], "kind,id,location_code,rack,zone,x,y,z"));
   EXPECT_TRUE(absl::StartsWith(lines[1], "item,1,A-01-1-0,A-01,A,1.0000,5.0000"));
+  const std::vector<std::string> first = absl::StrSplit(lines[1], ',');
+  ASSERT_GT(first.size(), 12u);
+  EXPECT_EQ(first[12], "0.89996");
   EXPECT_TRUE(absl::StartsWith(lines[3], "uncertain_position,-4,"));
 
   absl::StatusOr<std::string> json_text = store_->ExportSession(session, ExportFormat::kJson);

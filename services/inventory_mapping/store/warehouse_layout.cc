@@ -12,8 +12,9 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "absl/strings/str_replace.h"
+#include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
 
 namespace rackscan::inventory {
 namespace {
@@ -84,9 +85,32 @@ absl::StatusOr<std::string> OptionalString(const Json& object, const char* key, 
   return absl::InvalidArgumentError(absl::StrCat(where, ": '", key, "' must be a string"));
 }
 
+// The fields of one CSV line (RFC 4180: a field may be in double quotes, "" inside one being a quote), each
+// stripped of surrounding white space.
 absl::StatusOr<std::vector<std::string>> SplitCsvLine(absl::string_view line, size_t expected_fields,
                                                       size_t line_number) {
-  std::vector<std::string> fields = absl::StrSplit(line, ',');
+  std::vector<std::string> fields(1);
+  bool quoted = false;
+  for (size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted) {
+      if (c != '"') {
+        fields.back() += c;
+      } else if (i + 1 < line.size() && line[i + 1] == '"') {
+        fields.back() += '"';
+        ++i;
+      } else {
+        quoted = false;
+      }
+    } else if (c == '"') {
+      quoted = true;
+    } else if (c == ',') {
+      fields.emplace_back();
+    } else {
+      fields.back() += c;
+    }
+  }
+  if (quoted) return absl::InvalidArgumentError(absl::StrFormat("line %d: a quoted field is not closed", line_number));
   if (fields.size() != expected_fields) {
     return absl::InvalidArgumentError(absl::StrFormat("line %d: expected %d comma-separated fields, got %d",
                                                       line_number, expected_fields, fields.size()));
@@ -95,7 +119,15 @@ absl::StatusOr<std::vector<std::string>> SplitCsvLine(absl::string_view line, si
   return fields;
 }
 
+// True when `line` is the header `expected` ("a,b,c"), fields quoted or not, with or without spaces.
+bool IsCsvHeader(absl::string_view line, absl::string_view expected, size_t line_number) {
+  const size_t expected_fields = std::count(expected.begin(), expected.end(), ',') + 1;
+  absl::StatusOr<std::vector<std::string>> fields = SplitCsvLine(line, expected_fields, line_number);
+  return fields.ok() && absl::StrJoin(*fields, ",") == expected;
+}
+
 std::vector<absl::string_view> CsvLines(absl::string_view text) {
+  absl::ConsumePrefix(&text, "\xEF\xBB\xBF");  // The UTF-8 byte order mark that spreadsheets write.
   std::vector<absl::string_view> lines = absl::StrSplit(text, '\n');
   for (absl::string_view& line : lines) {
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
@@ -238,7 +270,7 @@ absl::StatusOr<WarehouseLayout> ParseLayoutCsv(absl::string_view csv_text) {
     const absl::string_view line = absl::StripAsciiWhitespace(lines[i]);
     if (line.empty()) continue;
     if (!header_seen) {
-      if (absl::StrReplaceAll(line, {{" ", ""}}) != kHeader) {
+      if (!IsCsvHeader(line, kHeader, i + 1)) {
         return absl::InvalidArgumentError(absl::StrCat("line ", i + 1, ": the layout CSV must start with the header '",
                                                        kHeader, "'"));
       }
@@ -285,7 +317,7 @@ absl::StatusOr<std::unordered_map<std::string, uint64_t>> ParseExpectedCountsCsv
     const absl::string_view line = absl::StripAsciiWhitespace(lines[i]);
     if (line.empty()) continue;
     if (!header_seen) {
-      if (absl::StrReplaceAll(line, {{" ", ""}}) != kHeader) {
+      if (!IsCsvHeader(line, kHeader, i + 1)) {
         return absl::InvalidArgumentError(absl::StrCat("line ", i + 1, ": the expected counts CSV must start with "
                                                        "the header '", kHeader, "'"));
       }
