@@ -68,7 +68,9 @@ absl::Status ValidateCloud(const v1::PointCloud& message, const CloudLimits& lim
   const uint32_t stride = PointStrideBytes(message.layout());
   if (stride == 0) {
     return absl::InvalidArgumentError(
-        absl::StrCat("cloud layout ", v1::PointLayout_Name(message.layout()), " is not a known point layout"));
+        absl::StrCat("cloud layout ", static_cast<int>(message.layout()), " (",
+                     v1::PointLayout_IsValid(message.layout()) ? v1::PointLayout_Name(message.layout()) : "unknown",
+                     ") is not a point layout: use POINT_LAYOUT_XYZI, POINT_LAYOUT_XYZIR or POINT_LAYOUT_XYZI_ID"));
   }
   const uint64_t n = message.point_count();
   if (n > limits.max_points) {

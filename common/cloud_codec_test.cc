@@ -72,6 +72,16 @@ TEST(CloudCodecTest, RejectsNanPointAndNamesIt) {
   EXPECT_THAT(decoded.status().message(), HasSubstr("point 2"));
 }
 
+TEST(CloudCodecTest, AnUnknownLayoutIsNamedByItsNumber) {
+  const auto message = EncodeCloud(ThreePoints());
+  ASSERT_TRUE(message.ok());
+  v1::PointCloud odd = *message;
+  odd.set_layout(static_cast<v1::PointLayout>(9));
+  const auto decoded = DecodeCloud(odd);
+  EXPECT_EQ(decoded.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(decoded.status().message(), HasSubstr("cloud layout 9 (unknown) is not a point layout"));
+}
+
 TEST(CloudCodecTest, RejectsInfiniteIntensity) {
   PointCloud cloud = ThreePoints();
   cloud.points[0].intensity = std::numeric_limits<float>::infinity();

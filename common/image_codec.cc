@@ -13,6 +13,14 @@
 namespace rackscan {
 namespace {
 
+// The message for an encoding this codec does not take, naming the number sent (an unknown one has no name).
+std::string UnsupportedEncoding(v1::ImageEncoding encoding) {
+  return absl::StrCat("image encoding ", static_cast<int>(encoding), " (",
+                      v1::ImageEncoding_IsValid(encoding) ? v1::ImageEncoding_Name(encoding) : "unknown",
+                      ") is not supported: use IMAGE_ENCODING_PNG, IMAGE_ENCODING_JPEG, IMAGE_ENCODING_RGB8 or "
+                      "IMAGE_ENCODING_BGR8");
+}
+
 constexpr int kJpegQuality = 90;
 constexpr int kPngCompression = 1;  // fast: frames are encoded at the camera rate
 constexpr int kBytesPerRawPixel = 3;
@@ -123,7 +131,7 @@ absl::Status ValidateImageStructure(const v1::Image& image, const ImageLimits& l
     }
     default:
       return absl::InvalidArgumentError(
-          absl::StrCat("image encoding ", v1::ImageEncoding_Name(image.encoding()), " is not supported"));
+          UnsupportedEncoding(image.encoding()));
   }
 }
 
@@ -209,7 +217,7 @@ absl::StatusOr<cv::Mat> DecodeImage(const v1::Image& image, const ImageLimits& l
     }
     default:
       return absl::InvalidArgumentError(
-          absl::StrCat("image encoding ", v1::ImageEncoding_Name(image.encoding()), " is not supported"));
+          UnsupportedEncoding(image.encoding()));
   }
 }
 

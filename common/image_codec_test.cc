@@ -45,6 +45,15 @@ TEST(ImageCodecTest, RejectsTruncatedPng) {
   EXPECT_EQ(decoded.status().code(), absl::StatusCode::kInvalidArgument);
 }
 
+TEST(ImageCodecTest, AnUnknownEncodingIsNamedByItsNumber) {
+  auto encoded = EncodeImage(Gradient(8, 6), v1::IMAGE_ENCODING_PNG, "c");
+  ASSERT_TRUE(encoded.ok());
+  encoded->set_encoding(static_cast<v1::ImageEncoding>(77));
+  const auto decoded = DecodeImage(*encoded);
+  EXPECT_EQ(decoded.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(decoded.status().message(), HasSubstr("image encoding 77 (unknown) is not supported"));
+}
+
 TEST(ImageCodecTest, RejectsGarbageBytes) {
   v1::Image image;
   image.set_encoding(v1::IMAGE_ENCODING_JPEG);
