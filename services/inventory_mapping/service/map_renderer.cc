@@ -14,6 +14,8 @@ namespace {
 
 constexpr double kMarginM = 2.0;
 constexpr int kMaxSidePx = 8000;
+// How far beyond the warehouse's racks, locations, boxes and areas a trajectory still widens the map, metres.
+constexpr double kMaxTrajectoryReachM = 100.0;
 const cv::Scalar kBackground(40, 40, 40);
 const cv::Scalar kRack(120, 120, 120);
 const cv::Scalar kItem(60, 200, 60);
@@ -51,7 +53,19 @@ absl::StatusOr<std::string> RenderMapPng(const MapRenderInput& input, double pix
   }
   for (const ItemRecord& item : input.items) extend(item.cuboid.center_m.x(), item.cuboid.center_m.y());
   for (const UncertainAreaRecord& area : input.uncertain) extend(area.cuboid.center_m.x(), area.cuboid.center_m.y());
-  for (const PoseSample& pose : input.poses) extend(pose.pose.x_m, pose.pose.y_m);
+  // The warehouse (racks, locations, boxes, areas) frames the map; the trajectories widen it by at most
+  // kMaxTrajectoryReachM, so that one pose from a localisation glitch (sensing admits up to 1e7 m) cannot make
+  // every render of the session fail (found in review). Poses beyond are drawn clipped at the edge.
+  const bool framed = min_x <= max_x;
+  const double frame_min_x = min_x, frame_min_y = min_y, frame_max_x = max_x, frame_max_y = max_y;
+  for (const PoseSample& pose : input.poses) {
+    const bool far_out = pose.pose.x_m < frame_min_x - kMaxTrajectoryReachM ||
+                         pose.pose.x_m > frame_max_x + kMaxTrajectoryReachM ||
+                         pose.pose.y_m < frame_min_y - kMaxTrajectoryReachM ||
+                         pose.pose.y_m > frame_max_y + kMaxTrajectoryReachM;
+    if (framed && far_out) continue;
+    extend(pose.pose.x_m, pose.pose.y_m);
+  }
   if (min_x > max_x) {  // nothing to draw: a small empty map
     min_x = min_y = 0;
     max_x = max_y = 10;

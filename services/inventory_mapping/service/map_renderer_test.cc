@@ -31,9 +31,24 @@ TEST(MapRendererTest, DrawsAPng) {
   EXPECT_EQ(png->substr(1, 3), "PNG");
 }
 
-// A stored pose a million kilometres away makes a map too large to draw: a clear error, not an int overflow.
-TEST(MapRendererTest, APoseFarOutsideTheWarehouseIsAClearError) {
+// A pose from a localisation glitch (sensing admits up to 1e7 m) is left out of the frame the warehouse sets,
+// so the session's map still renders at its usual size (until 2026-12-25 every render of it failed).
+TEST(MapRendererTest, APoseFarOutsideTheWarehouseDoesNotWidenTheMap) {
+  const absl::StatusOr<std::string> usual = RenderMapPng(OneBoxAndATrajectory(), 20.0);
+  ASSERT_TRUE(usual.ok()) << usual.status();
   MapRenderInput input = OneBoxAndATrajectory();
+  input.poses[1].pose.x_m = 9e6;
+  const absl::StatusOr<std::string> png = RenderMapPng(input, 20.0);
+  ASSERT_TRUE(png.ok()) << png.status();
+  // Same size: the PNG header's width and height (bytes 16..23) are those of the usual map.
+  EXPECT_EQ(png->substr(16, 8), usual->substr(16, 8));
+}
+
+// With nothing but trajectories, a pose a million kilometres away makes a map too large to draw: a clear
+// error, not an int overflow.
+TEST(MapRendererTest, ATrajectoryAloneTooLargeToDrawIsAClearError) {
+  MapRenderInput input = OneBoxAndATrajectory();
+  input.items.clear();
   input.poses[1].pose.x_m = 1e9;
   const absl::StatusOr<std::string> png = RenderMapPng(input, 20.0);
   EXPECT_EQ(png.status().code(), absl::StatusCode::kInvalidArgument);
