@@ -4,7 +4,8 @@
 //     sessions [--warehouse W]   (default warehouse: main)
 //     counts --session NAME [--group-by none|zone|rack|location] [--filter F]
 //     items --session NAME [--filter F] [--page-size N]
-//     discrepancies --session NAME --expected FILE.csv
+//     discrepancies --session NAME [--expected FILE.csv]
+//     import-expected --warehouse W --file FILE.csv
 //     export --session NAME --format csv|json [--out FILE]
 //     watch --session NAME [--max_s S]
 //     start --warehouse W [--zone Z] [--vehicle agv-1 ...]
@@ -18,6 +19,7 @@
 #include <fstream>
 #include <iostream>
 #include <sstream>
+#include <variant>
 #include <thread>
 
 #include <grpcpp/grpcpp.h>
@@ -50,7 +52,9 @@ constexpr char kUsage[] =
     "  sessions [--warehouse W]                               list a warehouse's sessions (default main)\n"
     "  counts --session NAME [--group-by none|zone|rack|location] [--filter F]\n"
     "  items --session NAME [--filter F] [--page-size N]      every item, following pages\n"
-    "  discrepancies --session NAME --expected FILE.csv       counted vs expected per location\n"
+    "  discrepancies --session NAME [--expected FILE.csv]     counted vs expected per location (without\n"
+    "                                                         --expected: the counts stored by import-expected)\n"
+    "  import-expected --warehouse W --file FILE.csv          store the WMS's expected counts of a warehouse\n"
     "  export --session NAME --format csv|json [--out FILE]   the session's items\n"
     "  render --session NAME --out FILE.png [--pixels-per-metre P]  the map as a top-down PNG\n"
     "  watch --session NAME [--max_s S]                       print changes until Ctrl-C or the session ends\n"
@@ -137,6 +141,7 @@ class WmsClient {
     if (command == "counts") return Counts(args);
     if (command == "items") return Items(args);
     if (command == "discrepancies") return Discrepancies(args);
+    if (command == "import-expected") return ImportExpected(args);
     if (command == "export") return Export(args);
     if (command == "render") return Render(args);
     if (command == "watch") return Watch(args);
@@ -260,9 +265,8 @@ class WmsClient {
     return cli::kExitOk;
   }
 
-  int Discrepancies(const ParsedArgs& args) {
-    const std::string path = args.Get("expected");
-    if (path.empty()) return Usage("discrepancies needs --expected FILE.csv (header location_code,expected_count)");
+  // The expected-counts CSV at `path`, or an exit code after saying why it cannot be read.
+  static std::variant<std::string, int> ReadExpectedCounts(const std::string& path) {
     std::ifstream file(path, std::ios::binary);
     if (!file) {
       std::cerr << "rackscan-wms: cannot read expected-counts file " << path << "\n";
@@ -270,9 +274,37 @@ class WmsClient {
     }
     std::stringstream csv;
     csv << file.rdbuf();
+    return csv.str();
+  }
+
+  int ImportExpected(const ParsedArgs& args) {
+    std::variant<std::string, int> csv = ReadExpectedCounts(args.Get("file"));
+    if (const int* exit_code = std::get_if<int>(&csv)) return *exit_code;
+    v1::ImportExpectedCountsRequest request;
+    request.set_warehouse(WarehouseParent(args.Get("warehouse")));
+    request.set_expected_counts_csv(std::get<std::string>(csv));
+    grpc::ClientContext context;
+    Prepare(&context);
+    v1::ImportExpectedCountsResponse response;
+    const grpc::Status status = stub_->ImportExpectedCounts(&context, request, &response);
+    if (!status.ok()) return Fail(status);
+    if (json_) {
+      std::cout << json{{"warehouse", request.warehouse()}, {"locations", response.locations()}}.dump() << "\n";
+    } else {
+      std::cout << "stored the expected counts of " << response.locations() << " location(s) for "
+                << request.warehouse() << "\n";
+    }
+    return cli::kExitOk;
+  }
+
+  int Discrepancies(const ParsedArgs& args) {
     v1::GetDiscrepanciesRequest request;
     request.set_session(args.Get("session"));
-    request.set_expected_counts_csv(csv.str());
+    if (const std::string path = args.Get("expected"); !path.empty()) {
+      std::variant<std::string, int> csv = ReadExpectedCounts(path);
+      if (const int* exit_code = std::get_if<int>(&csv)) return *exit_code;
+      request.set_expected_counts_csv(std::get<std::string>(csv));
+    }
     grpc::ClientContext context;
     Prepare(&context);
     v1::GetDiscrepanciesResponse response;
@@ -490,7 +522,8 @@ const std::map<std::string, CommandSpec>& Commands() {
       {"sessions", {{"warehouse"}, {}}},
       {"counts", {{"session", "group-by", "filter"}, {"session"}}},
       {"items", {{"session", "filter", "page-size"}, {"session"}}},
-      {"discrepancies", {{"session", "expected"}, {"session", "expected"}}},
+      {"discrepancies", {{"session", "expected"}, {"session"}}},
+      {"import-expected", {{"warehouse", "file"}, {"warehouse", "file"}}},
       {"export", {{"session", "format", "out"}, {"session", "format"}}},
       {"render", {{"session", "out", "pixels-per-metre"}, {"session", "out"}}},
       {"watch", {{"session", "max_s"}, {"session"}}},

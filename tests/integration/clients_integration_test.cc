@@ -126,6 +126,22 @@ TEST_F(ClientsIntegrationTest, WmsRunsASessionFromStartToEndWithTheDocumentedExi
   ASSERT_EQ(Wms({"items", "--session", session, "--page-size", "5", "--json"}, &out), 0) << out;
   EXPECT_TRUE(FirstJsonLine(out)["items"].empty()) << out;
 
+  // Discrepancies against the expected counts the WMS imported (until 2026-12-25 nothing could import them).
+  EXPECT_EQ(Wms({"discrepancies", "--session", session}, &out), 5) << out;
+  EXPECT_THAT(out, HasSubstr("no expected counts"));
+  const std::string expected = dir_ + "/expected.csv";
+  std::ofstream(expected) << "location_code,expected_count\nA-01-1-0,2\n";
+  ASSERT_EQ(Wms({"import-expected", "--warehouse", "main", "--file", expected}, &out), 0) << out;
+  EXPECT_THAT(out, HasSubstr("stored the expected counts of 1 location(s) for warehouses/main"));
+  ASSERT_EQ(Wms({"--json", "discrepancies", "--session", session}, &out), 0) << out;
+  const nlohmann::json discrepancies = FirstJsonLine(out);
+  ASSERT_EQ(discrepancies["discrepancies"].size(), 1u) << out;
+  EXPECT_EQ(discrepancies["discrepancies"][0]["location_code"], "A-01-1-0");
+  EXPECT_EQ(discrepancies["discrepancies"][0]["expected"], 2);
+  std::ofstream(expected) << "location_code,expected_count\nA-01-1-0,-2\n";
+  EXPECT_EQ(Wms({"import-expected", "--warehouse", "main", "--file", expected}, &out), 5) << out;
+  EXPECT_THAT(out, HasSubstr("line 2"));
+
   const std::string png = dir_ + "/map.png";
   ASSERT_EQ(Wms({"render", "--session", session, "--out", png}, &out), 0) << out;
   std::ifstream png_file(png, std::ios::binary);

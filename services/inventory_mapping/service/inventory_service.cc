@@ -484,6 +484,16 @@ grpc::Status InventoryMappingService::ListUncertainAreas(grpc::ServerContext*,
   return grpc::Status::OK;
 }
 
+grpc::Status InventoryMappingService::ImportExpectedCounts(grpc::ServerContext*,
+                                                           const v1::ImportExpectedCountsRequest* request,
+                                                           v1::ImportExpectedCountsResponse* response) {
+  absl::StatusOr<size_t> stored = store_->ImportExpectedCountsCsv(request->warehouse(), request->expected_counts_csv());
+  if (!stored.ok()) return ToGrpcStatus(stored.status());
+  response->set_locations(static_cast<uint32_t>(*stored));
+  spdlog::info("stored the expected counts of {} location(s) for {}", *stored, request->warehouse());
+  return grpc::Status::OK;
+}
+
 grpc::Status InventoryMappingService::GetDiscrepancies(grpc::ServerContext*, const v1::GetDiscrepanciesRequest* request,
                                                        v1::GetDiscrepanciesResponse* response) {
   absl::StatusOr<std::vector<Discrepancy>> result =

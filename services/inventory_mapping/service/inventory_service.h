@@ -42,6 +42,8 @@ class InventoryMappingService final : public v1::InventoryMappingService::Servic
   grpc::Status ListItems(grpc::ServerContext*, const v1::ListItemsRequest*, v1::ListItemsResponse*) override;
   grpc::Status ListUncertainAreas(grpc::ServerContext*, const v1::ListUncertainAreasRequest*,
                                   v1::ListUncertainAreasResponse*) override;
+  grpc::Status ImportExpectedCounts(grpc::ServerContext*, const v1::ImportExpectedCountsRequest* request,
+                                    v1::ImportExpectedCountsResponse* response) override;
   grpc::Status GetDiscrepancies(grpc::ServerContext*, const v1::GetDiscrepanciesRequest*,
                                 v1::GetDiscrepanciesResponse*) override;
   grpc::Status WatchInventory(grpc::ServerContext*, const v1::WatchInventoryRequest*,
