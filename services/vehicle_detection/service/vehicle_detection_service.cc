@@ -29,6 +29,9 @@ constexpr double kSecondsPerNanosecond = 1e-9;
 constexpr char kMapFrame[] = "map";
 // How often a blocked StreamDynamicVehicles checks for cancellation and shutdown.
 constexpr auto kStreamPoll = std::chrono::milliseconds(100);
+// The most vehicles followed at once, and how long one must be silent before its detector makes room.
+constexpr size_t kMaxDetectors = 64;
+constexpr auto kForgetDetectorAfterSilence = std::chrono::seconds(60);
 }  // namespace
 
 absl::StatusOr<v1::VehicleDetectionOptions> ResolveServiceOptions(v1::VehicleDetectionOptions options) {
@@ -217,7 +220,25 @@ void VehicleDetectionService::OnFrame(const v1::Frame& frame) {
   absl::StatusOr<DetectionResult> result;
   {
     std::lock_guard<std::mutex> lock(detectors_mutex_);
+    const auto now = std::chrono::steady_clock::now();
+    if (detectors_.size() >= kMaxDetectors && detectors_.count(frame.vehicle_id()) == 0) {
+      // A detector holds about 5 MB of scan history: the vehicle silent longest makes room, if it has been
+      // silent long enough (found in review: 100 made-up ids took 500 MB, for good).
+      auto silent = std::min_element(detectors_.begin(), detectors_.end(), [](const auto& a, const auto& b) {
+        return a.second.last_scan_at < b.second.last_scan_at;
+      });
+      if (now - silent->second.last_scan_at < kForgetDetectorAfterSilence) {
+        ++frames_rejected_;
+        spdlog::warn("no detector for {}: {} vehicles are followed and none has been silent for {} s",
+                     frame.vehicle_id(), kMaxDetectors,
+                     std::chrono::duration_cast<std::chrono::seconds>(kForgetDetectorAfterSilence).count());
+        return;
+      }
+      spdlog::info("forgetting the detector of {}, silent the longest, for {}", silent->first, frame.vehicle_id());
+      detectors_.erase(silent);
+    }
     VehicleState& vehicle = detectors_[frame.vehicle_id()];
+    vehicle.last_scan_at = now;
     if (vehicle.detector == nullptr) {
       absl::StatusOr<std::unique_ptr<VehicleDetector>> created = VehicleDetector::Create(detector_options_);
       if (!created.ok()) {

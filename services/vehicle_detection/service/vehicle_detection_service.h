@@ -11,6 +11,7 @@
 // cancellation or Shutdown(). Thread-safe.
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -95,6 +96,7 @@ class VehicleDetectionService final : public v1::VehicleDetectionService::Servic
   struct VehicleState {
     std::unique_ptr<VehicleDetector> detector;
     int64_t last_stamp_ns = 0;  // of the last scan the detector accepted
+    std::chrono::steady_clock::time_point last_scan_at;  // when that scan came
   };
   std::mutex detectors_mutex_;  // Guards detectors_ (OnFrame runs on one thread, but keep it safe).
   std::map<std::string, VehicleState> detectors_;
