@@ -16,6 +16,8 @@ constexpr auto kRateWindow = std::chrono::seconds(5);
 // Without a fleet list, the most vehicles sensing keeps a record (and the newest frames) of: each costs up to
 // three frames of memory, and ids are the publishers' to choose (found in review: 3000 ids, 3004 records).
 constexpr size_t kMaxUnlistedVehicles = 256;
+// A disconnected vehicle silent this long may be forgotten to make room for a new one.
+constexpr auto kForgetVehicleAfterSilence = std::chrono::minutes(5);
 // A stamp this far before a vehicle's last one is the vehicle's clock starting again, not a late frame, ns.
 constexpr int64_t kClockRestartNs = int64_t{60} * 1000000000;
 
@@ -111,6 +113,19 @@ bool Subscription::Offer(FramePtr frame) {
   return dropped;
 }
 
+bool FrameHub::MakeRoomLocked(std::chrono::steady_clock::time_point now) {
+  if (!options_.fleet.empty() || vehicles_.size() < kMaxUnlistedVehicles) return true;
+  auto silent = vehicles_.end();
+  for (auto it = vehicles_.begin(); it != vehicles_.end(); ++it) {
+    if (it->second.connections > 0) continue;
+    if (silent == vehicles_.end() || it->second.last_heard < silent->second.last_heard) silent = it;
+  }
+  if (silent == vehicles_.end() || now - silent->second.last_heard < kForgetVehicleAfterSilence) return false;
+  spdlog::info("forgetting vehicle '{}', disconnected and silent the longest, to make room", silent->first);
+  vehicles_.erase(silent);
+  return true;
+}
+
 FrameHub::FrameHub(FrameHubOptions options) : options_(std::move(options)) {
   for (const std::string& vehicle_id : options_.fleet) vehicles_[vehicle_id];
 }
@@ -135,14 +150,16 @@ FrameVerdict FrameHub::Publish(v1::Frame frame) {
       // An unknown or malformed id gets no record: a typo must not grow the fleet list.
       return verdict;
     }
-    if (options_.fleet.empty() && vehicles_.size() >= kMaxUnlistedVehicles &&
-        vehicles_.count(frame.vehicle_id()) == 0) {
+    if (vehicles_.count(frame.vehicle_id()) == 0 && !MakeRoomLocked(now)) {
       return FrameVerdict::Reject(
           v1::FRAME_REJECTION_UNKNOWN_VEHICLE,
-          absl::StrCat("sensing already knows ", kMaxUnlistedVehicles, " vehicles and has no fleet list; vehicle '",
-                       frame.vehicle_id(), "' is refused (list the fleet in the options to choose which vehicles)"));
+          absl::StrCat("sensing already knows ", kMaxUnlistedVehicles, " vehicles, none disconnected and silent for ",
+                       std::chrono::duration_cast<std::chrono::seconds>(kForgetVehicleAfterSilence).count(),
+                       " s, and has no fleet list; vehicle '", frame.vehicle_id(),
+                       "' is refused (list the fleet in the options to choose which vehicles)"));
     }
     VehicleRecord& vehicle = vehicles_[frame.vehicle_id()];
+    vehicle.last_heard = now;
     if (verdict.accepted && frame.stamp_ns() < vehicle.last_stamp_ns - kClockRestartNs) {
       // Far behind the last stamp: the vehicle's clock started again (a restarted simulator, a replay from its
       // start), or the last stamp was wrong (one frame stamped INT64_MAX used to lock the vehicle out until
@@ -245,9 +262,10 @@ void FrameHub::SetConnected(const std::string& vehicle_id, bool connected) {
     if (!connected) return;
     if (!options_.fleet.empty() && options_.fleet.count(vehicle_id) == 0) return;
     if (!IsValidVehicleId(vehicle_id)) return;
-    if (options_.fleet.empty() && vehicles_.size() >= kMaxUnlistedVehicles) return;
+    if (!MakeRoomLocked(std::chrono::steady_clock::now())) return;
   }
   VehicleRecord& vehicle = vehicles_[vehicle_id];
+  vehicle.last_heard = std::chrono::steady_clock::now();
   vehicle.connections += connected ? 1 : -1;
   if (vehicle.connections < 0) vehicle.connections = 0;
 }

@@ -116,9 +116,15 @@ class FrameHub {
     FramePtr latest_with_cloud;
     // Arrival times of the recent accepted frames, for the rate.
     std::deque<std::chrono::steady_clock::time_point> recent_arrivals;
+    // When its record was made or it last published a frame or (dis)connected.
+    std::chrono::steady_clock::time_point last_heard;
   };
 
   FrameVerdict Admit(const v1::Frame& frame);
+  // Without a fleet list and with kMaxUnlistedVehicles records: forgets the record of the vehicle silent
+  // longest if it is not connected and has been silent for kForgetVehicleAfterSilence; false when none may go.
+  // Caller holds mutex_.
+  bool MakeRoomLocked(std::chrono::steady_clock::time_point now);
 
   const FrameHubOptions options_;
   mutable std::mutex mutex_;

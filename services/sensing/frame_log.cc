@@ -49,12 +49,15 @@ int64_t ReadableLength(int fd, int64_t size) {
 
 }  // namespace
 
-absl::StatusOr<FrameLogWriter> FrameLogWriter::Create(const std::string& path) { return Open(path, false); }
+absl::StatusOr<FrameLogWriter> FrameLogWriter::Create(const std::string& path) { return Open(path, false, 0); }
 
-absl::StatusOr<FrameLogWriter> FrameLogWriter::OpenForAppend(const std::string& path) { return Open(path, true); }
+absl::StatusOr<FrameLogWriter> FrameLogWriter::OpenForAppend(const std::string& path, uint64_t max_bytes) {
+  return Open(path, true, max_bytes);
+}
 
-absl::StatusOr<FrameLogWriter> FrameLogWriter::Open(const std::string& path, bool append) {
+absl::StatusOr<FrameLogWriter> FrameLogWriter::Open(const std::string& path, bool append, uint64_t max_bytes) {
   FrameLogWriter writer(path);
+  writer.max_bytes_ = max_bytes;
   writer.lock_fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (writer.lock_fd_ < 0) {
     return absl::UnavailableError(absl::StrCat("cannot create frame log '", path, "': ", std::strerror(errno)));
@@ -78,12 +81,18 @@ absl::StatusOr<FrameLogWriter> FrameLogWriter::Open(const std::string& path, boo
   writer.file_.open(path, std::ios::binary | std::ios::app);
   if (!writer.file_) return absl::UnavailableError(absl::StrCat("cannot open frame log '", path, "'"));
   if (keep == 0) writer.file_.write(kFrameLogMagic, kMagicBytes);
+  writer.file_.flush();
   if (!writer.file_) return absl::UnavailableError(absl::StrCat("cannot write frame log '", path, "'"));
+  writer.size_bytes_ = keep == 0 ? kMagicBytes : static_cast<uint64_t>(keep);
   return writer;
 }
 
 FrameLogWriter::FrameLogWriter(FrameLogWriter&& other) noexcept
-    : path_(std::move(other.path_)), lock_fd_(std::exchange(other.lock_fd_, -1)), file_(std::move(other.file_)) {}
+    : path_(std::move(other.path_)),
+      lock_fd_(std::exchange(other.lock_fd_, -1)),
+      file_(std::move(other.file_)),
+      max_bytes_(other.max_bytes_),
+      size_bytes_(other.size_bytes_) {}
 
 FrameLogWriter& FrameLogWriter::operator=(FrameLogWriter&& other) noexcept {
   if (this != &other) {
@@ -91,6 +100,8 @@ FrameLogWriter& FrameLogWriter::operator=(FrameLogWriter&& other) noexcept {
     path_ = std::move(other.path_);
     lock_fd_ = std::exchange(other.lock_fd_, -1);
     file_ = std::move(other.file_);
+    max_bytes_ = other.max_bytes_;
+    size_bytes_ = other.size_bytes_;
   }
   return *this;
 }
@@ -106,10 +117,28 @@ absl::Status FrameLogWriter::Append(const v1::Frame& frame) {
     return absl::InvalidArgumentError(absl::StrCat("frame of ", bytes.size(), " bytes is too large for the log"));
   }
   char length[4];
+  const uint64_t record_bytes = sizeof(length) + bytes.size();
+  if (max_bytes_ > 0 && size_bytes_ + record_bytes > max_bytes_) {
+    return absl::ResourceExhaustedError(absl::StrCat("frame log '", path_, "' has reached its limit of ", max_bytes_,
+                                                     " bytes (record_max_bytes); later frames are not recorded"));
+  }
   PutUint32Le(static_cast<uint32_t>(bytes.size()), length);
   file_.write(length, sizeof(length));
   file_.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  if (!file_) return absl::UnavailableError(absl::StrCat("cannot append to frame log '", path_, "'"));
+  file_.flush();
+  if (!file_) {
+    // Whatever part of the record reached the file is cut off, and the stream reopened, so that the log stays
+    // readable and the next frame is tried afresh (until 2026-12-25 one failed write ended the recording until
+    // a restart; found in review).
+    const int error = errno;
+    file_.clear();
+    file_.close();
+    const bool cut = ::ftruncate(lock_fd_, static_cast<off_t>(size_bytes_)) == 0;
+    file_.open(path_, std::ios::binary | std::ios::app);
+    return absl::UnavailableError(absl::StrCat("cannot append to frame log '", path_, "' (", std::strerror(error), ")",
+                                               cut ? "" : "; its torn last record could not be cut off"));
+  }
+  size_bytes_ += record_bytes;
   return absl::OkStatus();
 }
 

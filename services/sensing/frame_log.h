@@ -28,21 +28,27 @@ class FrameLogWriter {
   // Opens `path` to append to it (a recording that goes on across restarts): a missing or empty file gets the
   // magic; a torn last record, left by a crash, is cut off so that what is appended stays readable; a file
   // that is not a frame log is refused with FAILED_PRECONDITION and left as it is.
-  static absl::StatusOr<FrameLogWriter> OpenForAppend(const std::string& path);
+  // With `max_bytes` > 0 the file grows to at most that many bytes: Append then refuses the frame with
+  // RESOURCE_EXHAUSTED (a recording at 10 Hz per vehicle writes about 22 MB/s per vehicle).
+  static absl::StatusOr<FrameLogWriter> OpenForAppend(const std::string& path, uint64_t max_bytes = 0);
   FrameLogWriter(FrameLogWriter&& other) noexcept;
   FrameLogWriter& operator=(FrameLogWriter&& other) noexcept;
   FrameLogWriter(const FrameLogWriter&) = delete;
   FrameLogWriter& operator=(const FrameLogWriter&) = delete;
   ~FrameLogWriter();
+  // A failed write (disk full, an I/O error) is cut off the file, so the log stays readable and a later
+  // Append may succeed: UNAVAILABLE, and the next frame is tried again.
   absl::Status Append(const v1::Frame& frame);
   absl::Status Flush();
 
  private:
   explicit FrameLogWriter(std::string path) : path_(std::move(path)) {}
-  static absl::StatusOr<FrameLogWriter> Open(const std::string& path, bool append);
+  static absl::StatusOr<FrameLogWriter> Open(const std::string& path, bool append, uint64_t max_bytes);
   std::string path_;
   int lock_fd_ = -1;  // holds the flock
   std::ofstream file_;
+  uint64_t max_bytes_ = 0;   // 0: no limit
+  uint64_t size_bytes_ = 0;  // the file's length after the last whole record
 };
 
 class FrameLogReader {

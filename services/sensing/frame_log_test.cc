@@ -1,8 +1,13 @@
 #include "services/sensing/frame_log.h"
 
+#include <sys/resource.h>
+
+#include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 
+#include <gmock/gmock.h>
 #include <google/protobuf/util/message_differencer.h>
 #include <gtest/gtest.h>
 
@@ -10,6 +15,8 @@
 
 namespace rackscan::sensing {
 namespace {
+
+using ::testing::HasSubstr;
 
 std::string TempPath(const std::string& name) { return ::testing::TempDir() + "/" + name; }
 
@@ -88,6 +95,48 @@ TEST(FrameLogTest, ARecordingIsAppendedToAcrossRestartsAndHasOneWriter) {
   std::ifstream in(foreign, std::ios::binary);
   EXPECT_EQ(std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()),
             "somebody else's data");
+}
+
+TEST(FrameLogTest, ARecordingStopsAtItsLimit) {
+  const std::string path = TempPath("limited.rscnlog");
+  std::remove(path.c_str());
+  const size_t record_bytes = 4 + MakeTestFrame({}).ByteSizeLong();
+  {
+    auto writer = FrameLogWriter::OpenForAppend(path, 8 + record_bytes + record_bytes / 2);
+    ASSERT_TRUE(writer.ok()) << writer.status();
+    ASSERT_TRUE(writer->Append(MakeTestFrame({})).ok());
+    const absl::Status full = writer->Append(MakeTestFrame({}));
+    EXPECT_EQ(full.code(), absl::StatusCode::kResourceExhausted);
+    EXPECT_THAT(std::string(full.message()), HasSubstr("record_max_bytes"));
+  }
+  EXPECT_EQ(CountFrames(path), 1);
+  std::remove(path.c_str());
+}
+
+// A write that fails (here a file size limit, as a full disk or a quota would) leaves the log readable, and
+// the next write after the cause is gone succeeds (until 2026-12-25 the first failure ended the recording).
+TEST(FrameLogTest, AFailedWriteIsCutOffAndTheNextOneWorks) {
+  const std::string path = TempPath("failing.rscnlog");
+  std::remove(path.c_str());
+  auto writer = FrameLogWriter::OpenForAppend(path);
+  ASSERT_TRUE(writer.ok()) << writer.status();
+  ASSERT_TRUE(writer->Append(MakeTestFrame({})).ok());
+  const auto size_after_one = std::filesystem::file_size(path);
+  rlimit original{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &original), 0);
+  const auto previous_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit small = original;
+  small.rlim_cur = size_after_one + 100;
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  const absl::Status failed = writer->Append(MakeTestFrame({}));
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &original), 0);
+  std::signal(SIGXFSZ, previous_handler);
+  EXPECT_EQ(failed.code(), absl::StatusCode::kUnavailable) << failed;
+  EXPECT_EQ(std::filesystem::file_size(path), size_after_one);
+  EXPECT_TRUE(writer->Append(MakeTestFrame({})).ok());
+  ASSERT_TRUE(writer->Flush().ok());
+  EXPECT_EQ(CountFrames(path), 2);
+  std::remove(path.c_str());
 }
 
 TEST(FrameLogTest, TornLastRecordIsDataLossAfterTheGoodOnes) {

@@ -16,6 +16,9 @@ namespace {
 constexpr uint32_t kDefaultMaxPoints = 524288;
 constexpr uint32_t kDefaultMaxImageSidePx = 4096;
 constexpr uint32_t kDefaultQueueFrames = 8;
+constexpr uint64_t kDefaultRecordMaxBytes = uint64_t{16} << 30;
+// A failing recording logs its first failure, then every this many.
+constexpr uint64_t kRecordFailuresPerLogLine = 1000;
 constexpr uint32_t kMaxQueueFrames = 1024;
 constexpr double kDefaultMaxAbsCoordinateM = 1000.0;
 // The largest limits the options may set: a coordinate bound of 1000 km, images of 16k x 16k, 16M points (256 MB
@@ -49,6 +52,7 @@ absl::StatusOr<v1::SensingOptions> ResolveSensingOptions(v1::SensingOptions opti
   if (options.max_image_width() == 0) options.set_max_image_width(kDefaultMaxImageSidePx);
   if (options.max_image_height() == 0) options.set_max_image_height(kDefaultMaxImageSidePx);
   if (options.default_queue_frames() == 0) options.set_default_queue_frames(kDefaultQueueFrames);
+  if (options.record_max_bytes() == 0) options.set_record_max_bytes(kDefaultRecordMaxBytes);
   if (options.max_abs_coordinate_m() == 0) options.set_max_abs_coordinate_m(kDefaultMaxAbsCoordinateM);
   if (options.default_queue_frames() > kMaxQueueFrames) {
     return absl::InvalidArgumentError(
@@ -94,7 +98,8 @@ absl::StatusOr<std::unique_ptr<SensingService>> SensingService::Create(const v1:
                                                                        FrameHub* hub) {
   std::unique_ptr<SensingService> service(new SensingService(hub));
   if (!options.record_path().empty()) {
-    absl::StatusOr<FrameLogWriter> writer = FrameLogWriter::OpenForAppend(options.record_path());
+    absl::StatusOr<FrameLogWriter> writer =
+        FrameLogWriter::OpenForAppend(options.record_path(), options.record_max_bytes());
     if (!writer.ok()) return writer.status();
     service->log_.emplace(std::move(*writer));
   }
@@ -126,7 +131,17 @@ grpc::Status SensingService::PublishFrames(
       spdlog::warn("rejected frame {} of '{}': {}", ack.sequence(), ack.vehicle_id(), verdict.reason);
     } else if (log_copy.has_value()) {
       std::lock_guard<std::mutex> lock(log_mutex_);
-      if (absl::Status status = log_->Append(*log_copy); !status.ok()) spdlog::error("{}", status.ToString());
+      const absl::Status status = log_->Append(*log_copy);
+      if (!status.ok()) {
+        // One line per 1000 failures, not one per frame: a full disk must not also fill the log's disk.
+        if (record_failures_++ % kRecordFailuresPerLogLine == 0) {
+          spdlog::error("{} ({} frame(s) not recorded so far)", status.ToString(), record_failures_);
+        }
+        record_failing_ = true;
+      } else if (record_failing_) {
+        spdlog::info("recording again ({} frame(s) could not be recorded so far)", record_failures_);
+        record_failing_ = false;
+      }
     }
     if (!stream->Write(ack)) break;
   }

@@ -49,6 +49,8 @@ class SensingService final : public v1::SensingService::Service {
   OpenStreams publishers_;
   std::mutex log_mutex_;
   std::optional<FrameLogWriter> log_;
+  uint64_t record_failures_ = 0;          // frames the recording refused (guarded by log_mutex_)
+  bool record_failing_ = false;           // the last Append failed (guarded by log_mutex_)
 };
 
 }  // namespace rackscan::sensing
