@@ -243,9 +243,25 @@ void NavigationService::Start() {
         }
         {
           std::lock_guard<std::mutex> lock(followers_mutex_);
+          const std::set<std::string> known(ids.begin(), ids.end());
+          for (auto it = vehicle_followers_.begin(); it != vehicle_followers_.end();) {
+            Follower& follower = *it->second;
+            // A forgotten vehicle's follower ends (its call is cancelled) and is joined, so that vehicles that
+            // come and go do not leave a thread and a stream each (found in review).
+            if (known.count(it->first) == 0 && follower.open_call != nullptr) follower.open_call->TryCancel();
+            if (follower.done) {
+              follower.thread.join();
+              it = vehicle_followers_.erase(it);
+            } else {
+              ++it;
+            }
+          }
           for (const std::string& id : ids) {
             if (stopping_ || vehicle_followers_.count(id)) continue;
-            vehicle_followers_.emplace(id, std::thread([this, id, channel] { FollowDynamicVehicles(id, channel); }));
+            auto follower = std::make_unique<Follower>();
+            Follower* self = follower.get();
+            follower->thread = std::thread([this, id, channel, self] { FollowDynamicVehicles(id, channel, self); });
+            vehicle_followers_.emplace(id, std::move(follower));
           }
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(200));
@@ -255,12 +271,16 @@ void NavigationService::Start() {
 }
 
 void NavigationService::FollowDynamicVehicles(const std::string& vehicle_id,
-                                              const std::shared_ptr<grpc::Channel>& channel) {
+                                              const std::shared_ptr<grpc::Channel>& channel, Follower* self) {
   auto stub = v1::VehicleDetectionService::NewStub(channel);
   Backoff backoff{ReconnectOptions()};
   while (!stopping_) {
     grpc::ClientContext context;
     const ContextRegistration registration(this, &context);
+    {
+      std::lock_guard<std::mutex> lock(followers_mutex_);
+      self->open_call = &context;
+    }
     v1::StreamDynamicVehiclesRequest request;
     request.set_vehicle_id(vehicle_id);
     auto reader = stub->StreamDynamicVehicles(&context, request);
@@ -284,12 +304,18 @@ void NavigationService::FollowDynamicVehicles(const std::string& vehicle_id,
       if (controller.ok()) (*controller)->UpdateDynamicVehicles(vehicles, NowS());
     }
     const grpc::Status finished = reader->Finish();
+    {
+      std::lock_guard<std::mutex> lock(followers_mutex_);
+      self->open_call = nullptr;
+    }
     if (stopping_) break;
+    if (absl::IsNotFound(Controller(vehicle_id, false).status())) break;  // forgotten: the spawner joins this
     // The controller drops a list that gets no fresh report (VehicleControllerOptions::vehicle_report_timeout_s).
     spdlog::warn("{}: vehicle detection stream ended ({}); moving vehicles are unknown until it is back",
                  vehicle_id, finished.error_message());
     SleepUnlessStopping(backoff.Next());
   }
+  self->done = true;
 }
 
 void NavigationService::OnSensingFrame(const v1::Frame& frame) {
@@ -333,15 +359,26 @@ void NavigationService::ControlLoop() {
 
 grpc::Status NavigationService::StreamCommands(grpc::ServerContext* context, const v1::StreamCommandsRequest* request,
                                                grpc::ServerWriter<v1::StreamCommandsResponse>* writer) {
-  absl::StatusOr<std::shared_ptr<VehicleController>> controller = Controller(request->vehicle_id(), true);
-  if (!controller.ok()) return ToGrpcStatus(controller.status());
-  // A vehicle with an open command stream is never forgotten (Controller's eviction).
+  // A vehicle with an open command stream is never forgotten (Controller's eviction). The stream is counted
+  // under the lock that found its controller still in the table: a vehicle forgotten in between (a frame of
+  // another could make room) would leave the stream on a controller that nothing ticks.
+  absl::StatusOr<std::shared_ptr<VehicleController>> controller;
   const auto count_stream = [this, &request, &controller](int change) {
     std::lock_guard<std::mutex> lock(mutex_);
     auto it = vehicles_.find(request->vehicle_id());
-    if (it != vehicles_.end() && it->second.controller == *controller) it->second.command_streams += change;
+    if (it == vehicles_.end() || it->second.controller != *controller) return false;
+    it->second.command_streams += change;
+    return true;
   };
-  count_stream(+1);
+  bool counted = false;
+  for (int attempt = 0; attempt < 2 && !counted; ++attempt) {
+    controller = Controller(request->vehicle_id(), true);
+    if (!controller.ok()) return ToGrpcStatus(controller.status());
+    counted = count_stream(+1);
+  }
+  if (!counted) {
+    return grpc::Status(grpc::UNAVAILABLE, "the vehicle was forgotten twice while its stream opened; open it again");
+  }
   uint64_t seen = 0;
   while (!context->IsCancelled() && !stopping_) {
     {
@@ -495,10 +532,14 @@ void NavigationService::Shutdown() {
   if (sensing_) sensing_->Stop();
   for (auto& thread : input_threads_) thread.join();
   input_threads_.clear();
-  // The thread that starts followers has ended, so no follower is added after this.
-  std::lock_guard<std::mutex> lock(followers_mutex_);
-  for (auto& [id, thread] : vehicle_followers_) thread.join();
-  vehicle_followers_.clear();
+  // The thread that starts followers has ended, so no follower is added after this. They are joined without
+  // the lock, which each takes as its call ends.
+  std::map<std::string, std::unique_ptr<Follower>> followers;
+  {
+    std::lock_guard<std::mutex> lock(followers_mutex_);
+    followers.swap(vehicle_followers_);
+  }
+  for (auto& [id, follower] : followers) follower->thread.join();
 }
 
 }  // namespace rackscan::navigation

@@ -49,6 +49,12 @@ class NavigationService final : public v1::NavigationService::Service {
   void Shutdown();
 
  private:
+  // One per known vehicle: its thread, and the call it has open (so that the vehicle's eviction can end it).
+  struct Follower {
+    std::thread thread;
+    grpc::ClientContext* open_call = nullptr;  // guarded by followers_mutex_
+    std::atomic<bool> done{false};             // the thread has returned and may be joined
+  };
   NavigationService(v1::NavigationOptions options, kinematics::BicycleModel model);
   // The vehicle's controller. With `create`, an unknown vehicle gets one; when kMaxVehicles are known, the one
   // silent longest (no sensing frame, no command stream) for at least kEvictAfterSilenceS makes room, else
@@ -60,7 +66,9 @@ class NavigationService final : public v1::NavigationService::Service {
   void OnSensingFrame(const v1::Frame& frame);
   // Follows vehicle detection's StreamDynamicVehicles for one vehicle until Shutdown, reconnecting with backoff,
   // and hands every report to that vehicle's controller.
-  void FollowDynamicVehicles(const std::string& vehicle_id, const std::shared_ptr<grpc::Channel>& channel);
+  // Returns when the vehicle is forgotten (evicted) too.
+  void FollowDynamicVehicles(const std::string& vehicle_id, const std::shared_ptr<grpc::Channel>& channel,
+                             Follower* self);
   double NowS() const;
   // The options of every vehicle's controller, from options_.
   VehicleControllerOptions ControllerOptions() const;
@@ -94,7 +102,7 @@ class NavigationService final : public v1::NavigationService::Service {
   std::vector<std::thread> input_threads_;
   // Per vehicle id, the thread that follows its StreamDynamicVehicles (FollowDynamicVehicles).
   std::mutex followers_mutex_;
-  std::map<std::string, std::thread> vehicle_followers_;
+  std::map<std::string, std::unique_ptr<Follower>> vehicle_followers_;  // guarded by followers_mutex_
   // Client calls of the input threads, cancelled at Shutdown so the threads can be joined.
   class ContextRegistration {
    public:
