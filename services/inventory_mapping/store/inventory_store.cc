@@ -513,6 +513,15 @@ absl::StatusOr<int64_t> InventoryStore::InspectExistingFile(SqliteConnection& co
                                                "); the file was not modified: stop that program, or try again"));
   }
   if (!objects.ok()) {
+    // Only what SQLite calls not a database or corrupt is called so: a healthy file that cannot be read here (a
+    // folder the service may not write, so no WAL index can be made) must not read as one to replace (found in
+    // review).
+    const int primary_code = sqlite3_extended_errcode(connection.raw()) & 0xff;
+    if (primary_code != SQLITE_NOTADB && primary_code != SQLITE_CORRUPT) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "cannot read '", path_, "' (", objects.status().message(),
+          "): the service needs to read and write the file and its folder; the file was not modified"));
+    }
     return Refuse(path_, absl::StrCat("it is not an SQLite database or it is corrupt (", objects.status().message(),
                                       ")"));
   }
@@ -571,7 +580,11 @@ absl::StatusOr<int64_t> InventoryStore::InspectExistingFile(SqliteConnection& co
 class InventoryStore::WriterLock {
  public:
   static absl::StatusOr<std::unique_ptr<WriterLock>> Acquire(const std::string& database_path) {
-    const std::string lock_path = database_path + ".lock";
+    // Next to the file itself, symbolic links resolved: two paths to one database take one lock (SQLite follows
+    // the links too; found in review).
+    std::error_code resolve_error;
+    const std::filesystem::path resolved = std::filesystem::weakly_canonical(database_path, resolve_error);
+    const std::string lock_path = (resolve_error ? database_path : resolved.string()) + ".lock";
     const int fd = open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd < 0) {
       return absl::FailedPreconditionError(absl::StrCat("cannot open the lock file '", lock_path, "' (",

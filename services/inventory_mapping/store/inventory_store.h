@@ -75,8 +75,8 @@ class InventoryStore {
   // ---- Sessions ----
   // Starts an OPEN session under `parent` ("warehouses/{w}"). `session_id` "" generates one ("s1", "s2", ...
   // per store). FAILED_PRECONDITION when the warehouse already has an OPEN session for the same zone
-  // (naming it); ALREADY_EXISTS when the id is taken. `zone` and vehicle ids use the code alphabet
-  // [A-Za-z0-9_.-] (zone may be "").
+  // (naming it); ALREADY_EXISTS when the id is taken. `zone` uses the code alphabet [A-Za-z0-9_.-] (it may be
+  // ""); vehicle ids the one rule of common/vehicle_id.h.
   // The request checks of StartSession alone (names, zone, vehicle ids), without the store: INVALID_ARGUMENT.
   static absl::Status ValidateStartSession(absl::string_view parent, absl::string_view zone,
                                            const std::vector<std::string>& vehicle_ids,

@@ -298,7 +298,11 @@ TEST(InventoryStoreOpenTest, OneStoreAtATimeWritesAFile) {
   ASSERT_FALSE(second.ok());
   EXPECT_EQ(second.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_THAT(second.status().message(), HasSubstr("in use by another process (pid " + std::to_string(getpid())));
-  EXPECT_THAT(second.status().message(), HasSubstr(path + ".lock"));
+  EXPECT_THAT(second.status().message(), HasSubstr(std::filesystem::weakly_canonical(path).string() + ".lock"));
+  // Nor through another path to the same file.
+  const std::string link = std::filesystem::path(path).parent_path().string() + "/link.db";
+  std::filesystem::create_symlink(path, link);
+  EXPECT_EQ(InventoryStore::Open(link).status().code(), absl::StatusCode::kFailedPrecondition);
   first->reset();
   EXPECT_TRUE(InventoryStore::Open(path).ok());
 }
