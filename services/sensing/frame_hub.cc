@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "common/clock_restart.h"
 #include "common/vehicle_id.h"
 
 namespace rackscan::sensing {
@@ -18,8 +19,6 @@ constexpr auto kRateWindow = std::chrono::seconds(5);
 constexpr size_t kMaxUnlistedVehicles = 256;
 // A disconnected vehicle silent this long may be forgotten to make room for a new one.
 constexpr auto kForgetVehicleAfterSilence = std::chrono::minutes(5);
-// A stamp this far before a vehicle's last one is the vehicle's clock starting again, not a late frame, ns.
-constexpr int64_t kClockRestartNs = int64_t{60} * 1000000000;
 
 }  // namespace
 
@@ -160,7 +159,7 @@ FrameVerdict FrameHub::Publish(v1::Frame frame) {
     }
     VehicleRecord& vehicle = vehicles_[frame.vehicle_id()];
     vehicle.last_heard = now;
-    if (verdict.accepted && frame.stamp_ns() < vehicle.last_stamp_ns - kClockRestartNs) {
+    if (verdict.accepted && IsClockRestart(frame.stamp_ns(), vehicle.last_stamp_ns)) {
       // Far behind the last stamp: the vehicle's clock started again (a restarted simulator, a replay from its
       // start), or the last stamp was wrong (one frame stamped INT64_MAX used to lock the vehicle out until
       // sensing restarted; found in review). Either way the stamps count from here.

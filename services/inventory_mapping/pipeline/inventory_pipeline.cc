@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "common/clock_restart.h"
 
 namespace rackscan::inventory {
 namespace {
@@ -46,7 +47,11 @@ absl::StatusOr<PipelineResult> InventoryPipeline::Process(const PipelineFrame& f
     return absl::InvalidArgumentError("world_from_vehicle and vehicle_from_camera must be finite rigid transforms");
   }
   VehicleState& vehicle = vehicles_[frame.vehicle_id];
-  if (vehicle.frames > 0 && frame.stamp_ns <= vehicle.last_stamp_ns) {
+  // A clock restart, as sensing admits it, goes on from the new stamp; the tracker counts frames, not time, so
+  // its tracks simply end unless the new frames continue them (until 2026-12-25 every later frame of the
+  // vehicle was refused for the rest of the session; found in review).
+  const bool clock_restart = vehicle.frames > 0 && IsClockRestart(frame.stamp_ns, vehicle.last_stamp_ns);
+  if (vehicle.frames > 0 && !clock_restart && frame.stamp_ns <= vehicle.last_stamp_ns) {
     return absl::InvalidArgumentError(absl::StrCat("frame of ", frame.vehicle_id, " at ", frame.stamp_ns,
                                                    " ns is not after its previous one at ", vehicle.last_stamp_ns,
                                                    " ns; frames must come in time order"));

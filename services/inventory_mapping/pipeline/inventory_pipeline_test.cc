@@ -56,5 +56,19 @@ TEST(InventoryPipelineTest, RefusedFramesChangeNothing) {
   }
 }
 
+// Sensing admits a frame stamped more than a minute before its vehicle's last as the vehicle's clock starting
+// again; the pipeline goes on from it (until 2026-12-25 it refused every later frame of that vehicle).
+TEST(InventoryPipelineTest, AClockRestartIsMappedFromTheNewStamp) {
+  std::unique_ptr<InventoryPipeline> pipeline = MakePipeline();
+  constexpr int64_t kSecondNs = 1000000000;
+  ASSERT_TRUE(pipeline->Process(Frame(200 * kSecondNs), &kOneBox).ok());
+  EXPECT_EQ(pipeline->Process(Frame(141 * kSecondNs), &kOneBox).status().code(),
+            absl::StatusCode::kInvalidArgument)
+      << "59 s back is a late frame";
+  ASSERT_TRUE(pipeline->Process(Frame(5 * kSecondNs), &kOneBox).ok()) << "195 s back is a restarted clock";
+  EXPECT_FALSE(pipeline->Process(Frame(5 * kSecondNs), &kOneBox).ok()) << "the new stamps must increase";
+  EXPECT_TRUE(pipeline->Process(Frame(6 * kSecondNs), &kOneBox).ok());
+}
+
 }  // namespace
 }  // namespace rackscan::inventory
