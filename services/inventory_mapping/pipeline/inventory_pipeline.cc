@@ -11,6 +11,10 @@ namespace {
 
 // A ByteTrack new track needs a score above this much over the high/low split.
 constexpr float kNewTrackMarginOverSplit = 0.1f;
+// A trajectory sample every this far, this much turn or this long, whichever comes first (ToBatch).
+constexpr double kPoseSampleSpacingM = 0.25;
+constexpr double kPoseSampleTurnRad = 0.1;
+constexpr absl::Duration kPoseSampleInterval = absl::Seconds(1);
 
 absl::Time FromStampNs(int64_t stamp_ns) { return absl::FromUnixNanos(stamp_ns); }
 
@@ -156,7 +160,7 @@ absl::StatusOr<PipelineResult> InventoryPipeline::Process(const PipelineFrame& f
   return result;
 }
 
-FrameBatch InventoryPipeline::ToBatch(const mapping::MapUpdate& update, const PipelineFrame& frame) const {
+FrameBatch InventoryPipeline::ToBatch(const mapping::MapUpdate& update, const PipelineFrame& frame) {
   FrameBatch batch;
   auto persist = [&](int64_t id) {
     const mapping::MapObject* object = map_->FindObject(id);
@@ -189,7 +193,17 @@ FrameBatch InventoryPipeline::ToBatch(const mapping::MapUpdate& update, const Pi
   for (const mapping::RemovedObject& removed : update.removed) {
     (removed.id > 0 ? batch.delete_item_ids : batch.delete_uncertain_area_ids).push_back(removed.id);
   }
-  batch.poses.push_back(PoseSample{frame.vehicle_id, FromStampNs(frame.stamp_ns), ToPose2(frame.world_from_vehicle)});
+  const PoseSample sample{frame.vehicle_id, FromStampNs(frame.stamp_ns), ToPose2(frame.world_from_vehicle)};
+  std::optional<PoseSample>& last = vehicles_[frame.vehicle_id].last_pose_sent;
+  const bool worth_a_sample =
+      !last.has_value() || std::hypot(sample.pose.x_m - last->pose.x_m, sample.pose.y_m - last->pose.y_m) >=
+                               kPoseSampleSpacingM ||
+      std::abs(WrapAngleRad(sample.pose.yaw_rad - last->pose.yaw_rad)) >= kPoseSampleTurnRad ||
+      absl::AbsDuration(sample.stamp - last->stamp) >= kPoseSampleInterval;
+  if (worth_a_sample) {
+    batch.poses.push_back(sample);
+    last = sample;
+  }
   return batch;
 }
 

@@ -83,7 +83,10 @@ class InventoryPipeline {
                                          const std::vector<detection::Detection>* detections = nullptr);
 
   // The store batch that persists `update` (objects added or merged with their points, removals) and the pose.
-  FrameBatch ToBatch(const mapping::MapUpdate& update, const PipelineFrame& frame) const;
+  // The batch carries the frame's pose sample only when the vehicle has moved 0.25 m or turned 0.1 rad since
+  // the last one sent, or a second has passed: a trajectory of one sample per frame grew a session by about
+  // 60 B per mapped frame and made RenderMap read it all (found in review).
+  FrameBatch ToBatch(const mapping::MapUpdate& update, const PipelineFrame& frame);
 
   const mapping::MapCreator& map() const { return *map_; }
   mapping::MapCreator* mutable_map() { return map_.get(); }
@@ -98,6 +101,7 @@ class InventoryPipeline {
     int64_t next_untracked_id = 1;
     int64_t frames = 0;         // frames of the vehicle processed
     int64_t last_stamp_ns = 0;  // of the last of them
+    std::optional<PoseSample> last_pose_sent;  // the last pose sample a batch carried
   };
 
   PipelineOptions options_;

@@ -70,5 +70,31 @@ TEST(InventoryPipelineTest, AClockRestartIsMappedFromTheNewStamp) {
   EXPECT_TRUE(pipeline->Process(Frame(6 * kSecondNs), &kOneBox).ok());
 }
 
+// A trajectory sample goes into a batch when the vehicle has moved 0.25 m or turned 0.1 rad, or a second has
+// passed: not one per frame.
+TEST(InventoryPipelineTest, BatchesCarryATrajectorySampleOnlyWhenTheVehicleMovedOrASecondPassed) {
+  std::unique_ptr<InventoryPipeline> pipeline = MakePipeline();
+  constexpr int64_t kMillisecondNs = 1000000;
+  const auto poses_in_batch = [&pipeline](PipelineFrame frame) -> int {
+    absl::StatusOr<PipelineResult> result = pipeline->Process(frame, &kOneBox);
+    EXPECT_TRUE(result.ok()) << result.status();
+    return result.ok() ? static_cast<int>(pipeline->ToBatch(result->update, frame).poses.size()) : -1;
+  };
+  EXPECT_EQ(poses_in_batch(Frame(1000 * kMillisecondNs)), 1);
+  EXPECT_EQ(poses_in_batch(Frame(1100 * kMillisecondNs)), 0) << "standing, 0.1 s later";
+  PipelineFrame moved = Frame(1200 * kMillisecondNs);
+  moved.world_from_vehicle.translation().x() = 0.3;
+  EXPECT_EQ(poses_in_batch(moved), 1);
+  PipelineFrame turned = Frame(1300 * kMillisecondNs);
+  turned.world_from_vehicle.translation().x() = 0.3;
+  turned.world_from_vehicle.linear() = Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  EXPECT_EQ(poses_in_batch(turned), 1);
+  PipelineFrame later = turned;
+  later.stamp_ns = 1400 * kMillisecondNs;
+  EXPECT_EQ(poses_in_batch(later), 0);
+  later.stamp_ns = 2400 * kMillisecondNs;
+  EXPECT_EQ(poses_in_batch(later), 1) << "a second after the last sample";
+}
+
 }  // namespace
 }  // namespace rackscan::inventory
