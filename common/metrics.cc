@@ -59,11 +59,16 @@ std::string Escape(const std::string& value) {
   return out;
 }
 
+const std::string kUnservedMethodLabel = "unserved";
+
 }  // namespace
 
 MetricsRegistry::MetricsRegistry(std::string service_name) : service_name_(std::move(service_name)) {}
 
-void MetricsRegistry::RecordRpc(const std::string& method, grpc::StatusCode code, double latency_s) {
+void MetricsRegistry::RecordRpc(const std::string& called_method, grpc::StatusCode code, double latency_s) {
+  // A method the server does not serve is whatever name a client sent: one label for all of them, so that a
+  // scanner cannot add series without limit (found in review).
+  const std::string& method = code == grpc::UNIMPLEMENTED ? kUnservedMethodLabel : called_method;
   std::lock_guard<std::mutex> lock(mutex_);
   ++requests_[{method, GrpcCodeName(code)}];
   Histogram& histogram = latency_[method];

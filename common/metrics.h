@@ -26,7 +26,8 @@ class MetricsRegistry {
  public:
   explicit MetricsRegistry(std::string service_name);
 
-  // Records one finished RPC. `method` is the full name, e.g. "/rackscan.v1.SensingService/Subscribe".
+  // Records one finished RPC. `method` is the full name, e.g. "/rackscan.v1.SensingService/Subscribe"; every
+  // call that ended UNIMPLEMENTED (a method not served) is labelled "unserved".
   void RecordRpc(const std::string& method, grpc::StatusCode code, double latency_s);
   // Sets a gauge `rackscan_<name>{service="...",<label_key>="<label_value>"}`; label_key may be empty.
   void SetGauge(const std::string& name, const std::string& help, const std::string& label_key,

@@ -7,6 +7,7 @@ namespace rackscan {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 TEST(MetricsRegistryTest, CountsRpcsPerMethodAndCodeWithHistogram) {
   MetricsRegistry registry("sensing");
@@ -21,6 +22,14 @@ TEST(MetricsRegistryTest, CountsRpcsPerMethodAndCodeWithHistogram) {
                               "SensingService/GetLatest\"} 3"));
   // 0.0001 and 0.002 are at or under 0.0025 s; 0.2 is not.
   EXPECT_THAT(text, HasSubstr("GetLatest\",le=\"0.0025\"} 2"));
+}
+
+TEST(MetricsRegistryTest, MethodsNotServedShareOneLabel) {
+  MetricsRegistry registry("sensing");
+  for (int i = 0; i < 50; ++i) registry.RecordRpc("/scanner.Probe/M" + std::to_string(i), grpc::UNIMPLEMENTED, 0.0);
+  const std::string text = registry.RenderText();
+  EXPECT_THAT(text, HasSubstr("method=\"unserved\",code=\"UNIMPLEMENTED\"} 50"));
+  EXPECT_THAT(text, Not(HasSubstr("scanner.Probe")));
 }
 
 TEST(MetricsRegistryTest, RendersGaugesWithLabels) {
