@@ -32,6 +32,7 @@ rackscan_add_library(rackscan_sensing_client
   SOURCES sensing_client.cc
   DEPS rackscan_client_channel rackscan_proto gRPC::grpc++ spdlog::spdlog absl::status absl::strings)
 
+rackscan_add_test(common_logging_test SOURCES logging_test.cc DEPS rackscan_common)
 rackscan_add_test(common_codec_test SOURCES cloud_codec_test.cc image_codec_test.cc proto_geometry_test.cc
   DEPS rackscan_common)
 rackscan_add_test(common_config_test SOURCES config_loader_test.cc server_options_test.cc

@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "common/client_channel.h"
 #include "common/cloud_codec.h"
+#include "common/logging.h"
 #include "common/proto_geometry.h"
 #include "common/server_bootstrap.h"
 #include "common/status_conversion.h"
@@ -25,6 +26,8 @@ constexpr double kMaxControlRateHz = 100.0;
 constexpr size_t kMaxVehicles = 64;
 // A vehicle silent this long may be forgotten to make room for a new one, seconds.
 constexpr double kEvictAfterSilenceS = 60.0;
+// A line that could come once per frame goes out for the first event and then every this many.
+constexpr uint64_t kPerFrameLinesEvery = 100;
 
 Mode ModeFromProto(v1::NavigationMode mode) {
   switch (mode) {
@@ -325,10 +328,9 @@ void NavigationService::OnSensingFrame(const v1::Frame& frame) {
   if (!pose.ok() || !cloud.ok()) return;
   absl::StatusOr<std::shared_ptr<VehicleController>> controller = Controller(frame.vehicle_id(), true);
   if (!controller.ok()) {
-    static std::atomic<uint64_t> refused{0};
-    if (refused++ % 100 == 0) {
-      spdlog::warn("frame of {} not used ({} such frames): {}", frame.vehicle_id(), refused.load(),
-                   controller.status().ToString());
+    static EveryNthEvent refused(kPerFrameLinesEvery);
+    if (uint64_t n = 0; refused.Count(&n)) {
+      spdlog::warn("frame of {} not used ({} such frames): {}", frame.vehicle_id(), n, controller.status().ToString());
     }
     return;
   }

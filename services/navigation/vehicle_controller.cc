@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/kinematics/bicycle_model.h"
+#include "common/logging.h"
 
 namespace rackscan::navigation {
 
@@ -181,7 +182,11 @@ ControlOutput VehicleController::Tick(double now_s) {
           explore_action_stamp_s_ = now_s;
         } else {
           explore_action_ = -1;
-          spdlog::warn("{}: exploration policy failed: {}", vehicle_id_, action.status().ToString());
+          static EveryNthEvent policy_failures(100);
+          if (uint64_t n = 0; policy_failures.Count(&n)) {
+            spdlog::warn("{}: exploration policy failed ({} times so far): {}", vehicle_id_, n,
+                         action.status().ToString());
+          }
         }
       }
       break;

@@ -6,6 +6,7 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "common/logging.h"
 #include "common/server_bootstrap.h"
 #include "common/status_conversion.h"
 #include "common/vehicle_id.h"
@@ -19,6 +20,8 @@ constexpr uint32_t kDefaultQueueFrames = 8;
 constexpr uint64_t kDefaultRecordMaxBytes = uint64_t{16} << 30;
 // A failing recording logs its first failure, then every this many.
 constexpr uint64_t kRecordFailuresPerLogLine = 1000;
+// A line that could come once per frame goes out for the first event and then every this many.
+constexpr uint64_t kPerFrameLinesEvery = 100;
 constexpr uint32_t kMaxQueueFrames = 1024;
 constexpr double kDefaultMaxAbsCoordinateM = 1000.0;
 // The largest limits the options may set: a coordinate bound of 1000 km, images of 16k x 16k, 16M points (256 MB
@@ -128,7 +131,11 @@ grpc::Status SensingService::PublishFrames(
     if (!verdict.accepted) {
       ack.set_rejection(verdict.rejection);
       ack.set_reason(verdict.reason);
-      spdlog::warn("rejected frame {} of '{}': {}", ack.sequence(), ack.vehicle_id(), verdict.reason);
+      static EveryNthEvent rejected_frames(kPerFrameLinesEvery);
+      if (uint64_t n = 0; rejected_frames.Count(&n)) {
+        spdlog::warn("rejected frame {} of '{}' ({} rejected so far): {}", ack.sequence(), ack.vehicle_id(), n,
+                     verdict.reason);
+      }
     } else if (log_copy.has_value()) {
       std::lock_guard<std::mutex> lock(log_mutex_);
       const absl::Status status = log_->Append(*log_copy);

@@ -9,6 +9,7 @@
 #include "absl/strings/str_cat.h"
 #include "common/cloud_codec.h"
 #include "common/image_codec.h"
+#include "common/logging.h"
 #include "common/proto_geometry.h"
 #include "common/server_bootstrap.h"
 #include "common/status_conversion.h"
@@ -20,6 +21,8 @@ namespace {
 
 // Frame batches kept while the store refuses writes: 5 minutes of one vehicle's frames at 10 Hz.
 constexpr size_t kMaxPendingFrameBatches = 3000;
+// A line that could come once per frame goes out for the first event and then every this many.
+constexpr uint64_t kPerFrameLinesEvery = 100;
 
 constexpr char kDefaultDatabase[] = "inventory.db";
 constexpr char kDefaultDetector[] = "builtin";
@@ -261,7 +264,11 @@ void InventoryMappingService::OnFrame(const v1::Frame& frame) {
   absl::StatusOr<Rigid3> pose = FromProto(frame.pose().pose());
   absl::StatusOr<Rigid3> vehicle_from_camera = FromProto(frame.camera().vehicle_from_camera());
   if (!image.ok() || !cloud.ok() || !pose.ok() || !vehicle_from_camera.ok()) {
-    spdlog::warn("frame {} of {} cannot be mapped: it does not decode", frame.sequence(), frame.vehicle_id());
+    static EveryNthEvent undecodable(kPerFrameLinesEvery);
+    if (uint64_t n = 0; undecodable.Count(&n)) {
+      spdlog::warn("frame {} of {} cannot be mapped: it does not decode ({} so far)", frame.sequence(),
+                   frame.vehicle_id(), n);
+    }
     return;
   }
   input.bgr = std::move(*image);
@@ -273,14 +280,22 @@ void InventoryMappingService::OnFrame(const v1::Frame& frame) {
                                               static_cast<int>(frame.camera().height())};
   absl::StatusOr<PipelineResult> result = active_->pipeline->Process(input);
   if (!result.ok()) {
-    spdlog::warn("frame {} of {}: {}", frame.sequence(), frame.vehicle_id(), result.status().ToString());
+    static EveryNthEvent refused(kPerFrameLinesEvery);
+    if (uint64_t n = 0; refused.Count(&n)) {
+      spdlog::warn("frame {} of {} ({} refused so far): {}", frame.sequence(), frame.vehicle_id(), n,
+                   result.status().ToString());
+    }
     return;
   }
   const FrameBatch batch = active_->pipeline->ToBatch(result->update, input);
   if (absl::Status status = active_->writer.Write(batch); !status.ok()) {
     // The map has the frame's changes either way; a kept batch reaches the store with a later frame.
-    spdlog::error("cannot store frame {} of {} yet ({} batch(es) kept, {} dropped): {}", frame.sequence(),
-                  frame.vehicle_id(), active_->writer.pending(), active_->writer.dropped(), status.ToString());
+    static EveryNthEvent unstored(kPerFrameLinesEvery);
+    if (uint64_t n = 0; unstored.Count(&n)) {
+      spdlog::error("cannot store frame {} of {} yet ({} batch(es) kept, {} dropped, {} such frames): {}",
+                    frame.sequence(), frame.vehicle_id(), active_->writer.pending(), active_->writer.dropped(), n,
+                    status.ToString());
+    }
   }
   ++frames_mapped_;
   if (active_->coverage.has_value()) {

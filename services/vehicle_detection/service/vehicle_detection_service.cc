@@ -9,6 +9,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "common/cloud_codec.h"
+#include "common/logging.h"
 #include "common/proto_geometry.h"
 #include "common/server_bootstrap.h"
 #include "common/status_conversion.h"
@@ -32,6 +33,8 @@ constexpr auto kStreamPoll = std::chrono::milliseconds(100);
 // The most vehicles followed at once, and how long one must be silent before its detector makes room.
 constexpr size_t kMaxDetectors = 64;
 constexpr auto kForgetDetectorAfterSilence = std::chrono::seconds(60);
+// A line that could come once per frame goes out for the first event and then every this many.
+constexpr uint64_t kPerFrameLinesEvery = 100;
 }  // namespace
 
 absl::StatusOr<v1::VehicleDetectionOptions> ResolveServiceOptions(v1::VehicleDetectionOptions options) {
@@ -214,7 +217,10 @@ void VehicleDetectionService::OnFrame(const v1::Frame& frame) {
   absl::StatusOr<DecodedScan> scan = DecodeScan(frame, absl::StrCat(frame.vehicle_id(), "#", frame.sequence()));
   if (!scan.ok()) {
     ++frames_rejected_;
-    spdlog::warn("skipping frame: {}", std::string(scan.status().message()));
+    static EveryNthEvent undecodable(kPerFrameLinesEvery);
+    if (uint64_t n = 0; undecodable.Count(&n)) {
+      spdlog::warn("skipping frame ({} so far): {}", n, std::string(scan.status().message()));
+    }
     return;
   }
   absl::StatusOr<DetectionResult> result;
@@ -229,9 +235,13 @@ void VehicleDetectionService::OnFrame(const v1::Frame& frame) {
       });
       if (now - silent->second.last_scan_at < kForgetDetectorAfterSilence) {
         ++frames_rejected_;
-        spdlog::warn("no detector for {}: {} vehicles are followed and none has been silent for {} s",
-                     frame.vehicle_id(), kMaxDetectors,
-                     std::chrono::duration_cast<std::chrono::seconds>(kForgetDetectorAfterSilence).count());
+        static EveryNthEvent no_room(kPerFrameLinesEvery);
+        if (uint64_t n = 0; no_room.Count(&n)) {
+          spdlog::warn("no detector for {} ({} frames so far): {} vehicles are followed and none has been silent "
+                       "for {} s",
+                       frame.vehicle_id(), n, kMaxDetectors,
+                       std::chrono::duration_cast<std::chrono::seconds>(kForgetDetectorAfterSilence).count());
+        }
         return;
       }
       spdlog::info("forgetting the detector of {}, silent the longest, for {}", silent->first, frame.vehicle_id());
@@ -262,7 +272,11 @@ void VehicleDetectionService::OnFrame(const v1::Frame& frame) {
   }
   if (!result.ok()) {
     ++frames_rejected_;
-    spdlog::warn("skipping frame {}#{}: {}", frame.vehicle_id(), frame.sequence(), std::string(result.status().message()));
+    static EveryNthEvent refused(kPerFrameLinesEvery);
+    if (uint64_t n = 0; refused.Count(&n)) {
+      spdlog::warn("skipping frame {}#{} ({} so far): {}", frame.vehicle_id(), frame.sequence(), n,
+                   std::string(result.status().message()));
+    }
     return;
   }
   ++frames_processed_;
