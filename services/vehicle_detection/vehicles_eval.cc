@@ -37,12 +37,11 @@ namespace rackscan::vehicle_detection {
 namespace {
 
 constexpr double kMatchRadiusM = 1.0;          // A detection within this of a moving truth vehicle is a TP.
-// Truth vehicles at least this fast must be found; a detection on one slower than kStandingSpeedMps (or on
-// nothing) is a false positive. A detection on a vehicle in between (braking for an AGV, pulling away) is
-// neither: the detector reports vehicles from its min_speed_mps (0.4 m/s) on, and whether a truck creeping at
-// walking pace is "dynamic" is not something to score.
-constexpr double kMovingSpeedMps = 0.5;
-constexpr double kStandingSpeedMps = 0.1;
+// Truth vehicles at least this fast are moving and must be found; slower ones are parked, and a detection on
+// one (or on nothing) is a false positive: the definition. Until 2026-12-25 (tenth session) vehicles
+// between 0.1 and 0.5 m/s were scored neither way, which raised recall by about 0.005 and recall_occluded by
+// about 0.01 (found in review; services/vehicle_detection/README.md).
+constexpr double kMovingSpeedMps = 0.1;
 constexpr int kMinObservedPoints = 10;         // Truth vehicles with fewer lidar returns are not observable.
 constexpr int kVirtualSegments = 720;          // Azimuth segments of the occlusion test (as the virtual scan).
 constexpr double kObstacleMinZM = 0.2;         // Returns below this (base_link z) count as floor.
@@ -244,7 +243,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
     }
   }
 
-  int true_positives = 0, false_positives = 0, ignored_on_slow = 0, observed = 0, observed_found = 0;
+  int true_positives = 0, false_positives = 0, observed = 0, observed_found = 0;
   int occluded = 0, occluded_found = 0;
   int near = 0, near_found = 0;
   // Per speed band of kSpeedBandLowMps: observed moving vehicles and those found.
@@ -292,18 +291,6 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
           }
         }
         if (best < 0) {
-          bool on_slow_vehicle = false;
-          for (const sim::VehicleState& truth : frame.truth.vehicles) {
-            const double speed = truth.velocity_mps.norm();
-            on_slow_vehicle = on_slow_vehicle ||
-                              (speed >= kStandingSpeedMps && speed < kMovingSpeedMps &&
-                               std::hypot(detection.pose_map.x_m - truth.pose.x_m,
-                                          detection.pose_map.y_m - truth.pose.y_m) <= kMatchRadiusM);
-          }
-          if (on_slow_vehicle) {
-            ++ignored_on_slow;
-            continue;
-          }
           ++false_positives;
           if (with_details) {
             // What the false positive lies on: the nearest truth vehicle (moving or parked), its distance and its
@@ -420,8 +407,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   summary["virtual_scan"] = virtual_scan;
   summary["keep_out"] = keep_out;
   summary["scans"] = processed;
-  summary["detections"] = true_positives + false_positives + ignored_on_slow;
-  summary["ignored_on_slow_vehicles"] = ignored_on_slow;
+  summary["detections"] = true_positives + false_positives;
   summary["true_positives"] = true_positives;
   summary["false_positives"] = false_positives;
   summary["observed_moving_vehicles"] = observed;

@@ -42,7 +42,7 @@ TEST(VehiclesEvalTest, PrintsTheScoresAsOneJsonObjectOnTheLastLine) {
   // The speed bands split the observed vehicles: their counts add up to it, lowest band first.
   ASSERT_TRUE(result["recall_by_speed"].is_array());
   ASSERT_EQ(result["recall_by_speed"].size(), 3u);
-  EXPECT_EQ(result["recall_by_speed"][0]["from_mps"], 0.5);
+  EXPECT_EQ(result["recall_by_speed"][0]["from_mps"], 0.1);  // moving: not parked (below 0.1 m/s)
   EXPECT_TRUE(result["recall_by_speed"][2]["to_mps"].is_null());
   int in_bands = 0;
   for (const nlohmann::json& band : result["recall_by_speed"]) in_bands += band["observed"].get<int>();
@@ -64,7 +64,7 @@ TEST(VehiclesEvalTest, DetailsListEveryMissWithWhatLayNearIt) {
   EXPECT_EQ(static_cast<int>(result["miss_details"].size()), result["observed_moving_vehicles"].get<int>() - found);
   EXPECT_EQ(static_cast<int>(result["false_positive_details"].size()), result["false_positives"].get<int>());
   for (const nlohmann::json& miss : result["miss_details"]) {
-    EXPECT_GE(miss["speed_mps"].get<double>(), 0.5);
+    EXPECT_GE(miss["speed_mps"].get<double>(), 0.1);
     for (const char* field : {"scan", "vehicle_id", "range_m", "points", "fully_occluded", "nearest_detection_m",
                               "nearest_other_vehicle_m"}) {
       EXPECT_TRUE(miss.contains(field)) << field;
