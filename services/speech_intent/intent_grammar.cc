@@ -106,6 +106,14 @@ const IntentDefinitions& DefaultIntentDefinitions() {
 // ---------------------------------------------------------------------------------------------------------
 namespace {
 
+void FillDefaults(const std::vector<DefaultSlot>& defaults, Slots* slots) {
+  for (const DefaultSlot& d : defaults) {
+    if (slots->count(d.slot) == 0 && (d.unless_slot.empty() || slots->count(d.unless_slot) == 0)) {
+      (*slots)[d.slot] = d.value;
+    }
+  }
+}
+
 // The JSGF rule of the grammar words that are no command alone (reserved like "command" and "wake").
 constexpr char kLoneWordRule[] = "lone_word";
 
@@ -468,16 +476,18 @@ Intent IntentGrammar::ParseText(absl::string_view text) const {
         result.type = intent.type;
         result.confidence = 1.0;
         for (const auto& [slot, value] : s.slots) result.slots[slot] = value;
-        for (const DefaultSlot& d : intent.defaults) {
-          if (result.slots.count(d.slot) == 0 && (d.unless_slot.empty() || result.slots.count(d.unless_slot) == 0)) {
-            result.slots[d.slot] = d.value;
-          }
-        }
+        FillDefaults(intent.defaults, &result.slots);
         return result;
       }
     }
   }
   return result;
+}
+
+void AddDefaultSlots(const IntentDefinitions& definitions, IntentType type, Slots* slots) {
+  for (const IntentDefinition& intent : definitions.intents) {
+    if (intent.type == type) FillDefaults(intent.defaults, slots);
+  }
 }
 
 std::string IntentGrammar::ToJsgf(absl::string_view wake_phrase, LoneWords lone_words_rule,

@@ -53,6 +53,11 @@ struct IntentDefinitions {
   std::vector<IntentDefinition> intents;  // Earlier entries win when a text matches several.
 };
 
+// Adds to `slots` the defaults `definitions` gives an intent of `type` for the slots not filled (MOVE:
+// amount=normal unless metres were given), as ParseText does. So "left" with slots direction=left expects what
+// the parser gives, MOVE {amount=normal, direction=left}.
+void AddDefaultSlots(const IntentDefinitions& definitions, IntentType type, Slots* slots);
+
 // The command language of the forklift (see README.md for the phrase list).
 const IntentDefinitions& DefaultIntentDefinitions();
 

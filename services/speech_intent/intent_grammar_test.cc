@@ -41,6 +41,20 @@ TEST_F(IntentGrammarTest, SingleWordsAreCommands) {
   EXPECT_EQ(Parse("halt"), "STOP {}");
 }
 
+// A manifest may write "left" as MOVE direction=left, as the issue does; its expected slots get the default the
+// parser adds, so that it is compared with what the parser gives.
+TEST_F(IntentGrammarTest, ExpectedSlotsGetTheParsersDefaults) {
+  Slots left = {{"direction", "left"}};
+  AddDefaultSlots(DefaultIntentDefinitions(), IntentType::kMove, &left);
+  EXPECT_EQ(left, grammar_->ParseText("left").slots);
+  Slots metres = {{"direction", "forward"}, {"metres", "2"}};
+  AddDefaultSlots(DefaultIntentDefinitions(), IntentType::kMove, &metres);
+  EXPECT_EQ(metres, (Slots{{"direction", "forward"}, {"metres", "2"}})) << "no amount beside metres";
+  Slots stop;
+  AddDefaultSlots(DefaultIntentDefinitions(), IntentType::kStop, &stop);
+  EXPECT_TRUE(stop.empty());
+}
+
 TEST_F(IntentGrammarTest, StopPhrasingsAreStop) {
   for (const char* text : {"Stop!", "please stop", "stop please", "emergency stop", "stop now", "stop the robot",
                            "freeze", "STOP MOVING"}) {

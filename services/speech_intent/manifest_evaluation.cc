@@ -7,6 +7,7 @@
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "services/speech_intent/audio.h"
+#include "services/speech_intent/intent_grammar.h"
 
 namespace rackscan::speech {
 
@@ -38,6 +39,9 @@ absl::StatusOr<std::vector<ManifestEntry>> ReadManifest(const std::string& path)
     absl::StatusOr<Slots> slots = ParseSlots(fields[2]);
     if (!slots.ok()) return absl::InvalidArgumentError(absl::StrCat(path, ":", line_no, ": ", slots.status().message()));
     e.expected_slots = std::move(*slots);
+    // A line may leave a default out ("left" as MOVE direction=left, as the issue writes it); it is compared
+    // with it filled in (found in review: such a line never had its slots right).
+    AddDefaultSlots(DefaultIntentDefinitions(), e.expected, &e.expected_slots);
     entries.push_back(std::move(e));
   }
   if (entries.empty()) return absl::InvalidArgumentError(absl::StrCat("manifest '", path, "' has no entries"));
