@@ -18,8 +18,6 @@ constexpr uint32_t kDefaultMaxPoints = 524288;
 constexpr uint32_t kDefaultMaxImageSidePx = 4096;
 constexpr uint32_t kDefaultQueueFrames = 8;
 constexpr uint64_t kDefaultRecordMaxBytes = uint64_t{16} << 30;
-// A failing recording logs its first failure, then every this many.
-constexpr uint64_t kRecordFailuresPerLogLine = 1000;
 // A line that could come once per frame goes out for the first event and then every this many.
 constexpr uint64_t kPerFrameLinesEvery = 100;
 constexpr uint32_t kMaxQueueFrames = 1024;
@@ -141,12 +139,12 @@ grpc::Status SensingService::PublishFrames(
       const absl::Status status = log_->Append(*log_copy);
       if (!status.ok()) {
         // One line per 1000 failures, not one per frame: a full disk must not also fill the log's disk.
-        if (record_failures_++ % kRecordFailuresPerLogLine == 0) {
-          spdlog::error("{} ({} frame(s) not recorded so far)", status.ToString(), record_failures_);
+        if (record_failures_.Count(&frames_not_recorded_)) {
+          spdlog::error("{} ({} frame(s) not recorded so far)", status.ToString(), frames_not_recorded_);
         }
         record_failing_ = true;
       } else if (record_failing_) {
-        spdlog::info("recording again ({} frame(s) could not be recorded so far)", record_failures_);
+        spdlog::info("recording again ({} frame(s) could not be recorded so far)", frames_not_recorded_);
         record_failing_ = false;
       }
     }

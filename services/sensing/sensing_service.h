@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "absl/status/statusor.h"
+#include "common/logging.h"
 #include "common/open_streams.h"
 #include "rackscan/v1/sensing.grpc.pb.h"
 #include "rackscan/v1/sensing_options.pb.h"
@@ -49,8 +50,10 @@ class SensingService final : public v1::SensingService::Service {
   OpenStreams publishers_;
   std::mutex log_mutex_;
   std::optional<FrameLogWriter> log_;
-  uint64_t record_failures_ = 0;          // frames the recording refused (guarded by log_mutex_)
-  bool record_failing_ = false;           // the last Append failed (guarded by log_mutex_)
+  // A failing recording logs its first failure, then every 1000th.
+  EveryNthEvent record_failures_{1000};
+  uint64_t frames_not_recorded_ = 0;  // guarded by log_mutex_
+  bool record_failing_ = false;       // the last Append failed (guarded by log_mutex_)
 };
 
 }  // namespace rackscan::sensing
