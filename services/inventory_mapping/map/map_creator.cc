@@ -427,7 +427,7 @@ class MapCreator::Impl {
               std::vector<Eigen::Vector3f>* scratch) const;
   // Lines 12-19: the overlap test, merge or add, and the deletion of uncertain areas.
   void Integrate(const FrameObservation& frame, Detection detection, TrackResult* result, CallChanges* changes);
-  void DeleteUncertainNear(const MapObject& certain, const TrackKey& key, CallChanges* changes);
+  void DeleteUncertainNear(const Cuboid& certain_cuboid, const TrackKey& key, CallChanges* changes);
   // The index of the certain object, other than the one at skip_index, that is the other face of the box
   // whose face is `face_points` (outward normal at yaw face_yaw_rad, boxed by `cuboid`) by the
   // merge_opposite_faces rule, or -1.
@@ -663,14 +663,15 @@ void MapCreator::Impl::Remove(const std::vector<int64_t>& ids, RemovalReason rea
                  objects_.end());
 }
 
-void MapCreator::Impl::DeleteUncertainNear(const MapObject& certain, const TrackKey& key, CallChanges* changes) {
+void MapCreator::Impl::DeleteUncertainNear(const Cuboid& certain_cuboid, const TrackKey& key,
+                                           CallChanges* changes) {
   std::vector<int64_t> became_certain;
   std::vector<int64_t> near_certain;
   for (const MapObject& object : objects_) {
     if (object.certain()) continue;
     if (std::binary_search(object.tracks.begin(), object.tracks.end(), key)) {
       became_certain.push_back(object.id);
-    } else if (NearOrOverlapping(object.cuboid, certain.cuboid)) {
+    } else if (NearOrOverlapping(object.cuboid, certain_cuboid)) {
       near_certain.push_back(object.id);
     }
   }
@@ -772,7 +773,9 @@ void MapCreator::Impl::Integrate(const FrameObservation& frame, Detection detect
 
   if (certain) {
     // delete_uncertain_areas: the track's own uncertain past, and uncertain areas next to the counted box.
-    const MapObject counted = objects_[IndexOf(target_id)];  // Remove() may move objects_ around.
+    // A copy of the cuboid alone, since Remove() may move objects_ around (the whole object, points and track
+    // keys included, used to be copied at every certain integration; found in review).
+    const Cuboid counted = objects_[IndexOf(target_id)].cuboid;
     DeleteUncertainNear(counted, detection.key, changes);
   }
 }
