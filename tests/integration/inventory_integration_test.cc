@@ -71,16 +71,21 @@ class InventoryIntegrationTest : public ::testing::Test {
                       output);
   }
 
-  // StartSession of the whole of warehouses/test, with a 10 s deadline.
-  grpc::Status StartWarehouseSession(v1::Session* session) {
+  // StartSession with a 10 s deadline; the session started goes to `session` when given.
+  grpc::Status StartSession(const v1::StartSessionRequest& request, v1::Session* session = nullptr) {
     grpc::ClientContext context;
     context.set_deadline(In(10));
-    v1::StartSessionRequest request;
-    request.set_parent("warehouses/test");
     v1::StartSessionResponse response;
     const grpc::Status status = stub_->StartSession(&context, request, &response);
-    *session = response.session();
+    if (session != nullptr) *session = response.session();
     return status;
+  }
+
+  // StartSession of the whole of warehouses/test.
+  grpc::Status StartWarehouseSession(v1::Session* session) {
+    v1::StartSessionRequest request;
+    request.set_parent("warehouses/test");
+    return StartSession(request, session);
   }
 
   // GetSession with a 10 s deadline.
@@ -104,39 +109,29 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
   const ServerPorts first = StartInventory();
   v1::Session session;
   {
-    grpc::ClientContext context;
-    context.set_deadline(In(10));
     v1::StartSessionRequest request;
     request.set_parent("warehouses/test");
     request.add_vehicle_ids("agv-1");
-    v1::StartSessionResponse response;
-    ASSERT_TRUE(stub_->StartSession(&context, request, &response).ok());
-    session = response.session();
+    ASSERT_TRUE(StartSession(request, &session).ok());
     EXPECT_EQ(session.state(), v1::SESSION_STATE_OPEN);
     EXPECT_THAT(session.name(), HasSubstr("warehouses/test/sessions/"));
   }
   {
     // A second session, even of another zone, would take the frames from the first while it stays open.
-    grpc::ClientContext context;
-    context.set_deadline(In(10));
     v1::StartSessionRequest request;
     request.set_parent("warehouses/test");
     request.set_zone("B");
-    v1::StartSessionResponse response;
-    const grpc::Status status = stub_->StartSession(&context, request, &response);
+    const grpc::Status status = StartSession(request);
     EXPECT_EQ(status.error_code(), grpc::FAILED_PRECONDITION);
     EXPECT_THAT(status.error_message(), HasSubstr(session.name()));
   }
   {
     // A malformed one is told what is wrong with it, not to end the open session first; a vehicle id that
     // sensing would never admit is malformed.
-    grpc::ClientContext context;
-    context.set_deadline(In(10));
     v1::StartSessionRequest request;
     request.set_parent("warehouses/test");
     request.add_vehicle_ids("AGV_1");
-    v1::StartSessionResponse response;
-    const grpc::Status status = stub_->StartSession(&context, request, &response);
+    const grpc::Status status = StartSession(request);
     EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
     EXPECT_THAT(status.error_message(), HasSubstr("'AGV_1' must be 1..63 lowercase letters"));
   }
