@@ -23,9 +23,10 @@ constexpr double kDefaultControlRateHz = 10.0;
 constexpr double kMaxControlRateHz = 100.0;
 // Most vehicles one navigation service drives; each has a controller and a thread following its moving
 // vehicles, so the fleet is bounded rather than grown by any id a client sends.
-constexpr size_t kMaxVehicles = 64;
-// A vehicle silent this long may be forgotten to make room for a new one, seconds.
-constexpr double kEvictAfterSilenceS = 60.0;
+constexpr uint32_t kDefaultMaxVehicles = 64;
+constexpr uint32_t kMaxMaxVehicles = 4096;
+constexpr double kDefaultForgetSilentVehicleAfterS = 60.0;
+constexpr double kMaxForgetSilentVehicleAfterS = 86400.0;
 // A line that could come once per frame goes out for the first event and then every this many.
 constexpr uint64_t kPerFrameLinesEvery = 100;
 
@@ -90,6 +91,19 @@ absl::StatusOr<v1::NavigationOptions> ResolveNavigationOptions(v1::NavigationOpt
         absl::StrCat("obstacles: '", options.obstacles(), "' is not one of remembered, latest_scan"));
   }
   if (options.seed() == 0) options.set_seed(1);
+  if (options.max_vehicles() == 0) options.set_max_vehicles(kDefaultMaxVehicles);
+  if (options.max_vehicles() > kMaxMaxVehicles) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_vehicles: ", options.max_vehicles(), " is over the limit of ", kMaxMaxVehicles));
+  }
+  if (options.forget_silent_vehicle_after_s() == 0) {
+    options.set_forget_silent_vehicle_after_s(kDefaultForgetSilentVehicleAfterS);
+  }
+  if (!(options.forget_silent_vehicle_after_s() > 0 &&
+        options.forget_silent_vehicle_after_s() <= kMaxForgetSilentVehicleAfterS)) {
+    return absl::InvalidArgumentError(absl::StrCat("forget_silent_vehicle_after_s: must be in (0, ",
+                                                   kMaxForgetSilentVehicleAfterS, "] s"));
+  }
   if (options.stop_margin_m() == 0) options.set_stop_margin_m(SafetyOptions().stop_margin_m);
   if (options.reaction_time_s() == 0) options.set_reaction_time_s(SafetyOptions().reaction_time_s);
   if (options.deceleration_mps2() == 0) options.set_deceleration_mps2(SafetyOptions().deceleration_mps2);
@@ -145,16 +159,18 @@ absl::StatusOr<std::shared_ptr<VehicleController>> NavigationService::Controller
   if (!IsValidVehicleId(vehicle_id)) return absl::InvalidArgumentError(InvalidVehicleIdMessage(vehicle_id));
   // Room for one more vehicle, or why there is none; caller holds mutex_.
   const auto make_room = [this, &vehicle_id]() -> absl::Status {
-    if (vehicles_.size() < kMaxVehicles) return absl::OkStatus();
+    if (vehicles_.size() < options_.max_vehicles()) return absl::OkStatus();
     auto silent = vehicles_.end();
     for (auto it = vehicles_.begin(); it != vehicles_.end(); ++it) {
       if (it->second.command_streams > 0) continue;
       if (silent == vehicles_.end() || it->second.last_heard_s < silent->second.last_heard_s) silent = it;
     }
-    if (silent == vehicles_.end() || NowS() - silent->second.last_heard_s < kEvictAfterSilenceS) {
+    if (silent == vehicles_.end() ||
+        NowS() - silent->second.last_heard_s < options_.forget_silent_vehicle_after_s()) {
       return absl::ResourceExhaustedError(absl::StrCat(
-          "navigation already drives ", kMaxVehicles, " vehicles, none silent for ", kEvictAfterSilenceS,
-          " s; vehicle '", vehicle_id, "' cannot be added"));
+          "navigation already drives ", options_.max_vehicles(), " vehicles (max_vehicles), none silent for ",
+          options_.forget_silent_vehicle_after_s(), " s (forget_silent_vehicle_after_s); vehicle '", vehicle_id,
+          "' cannot be added"));
     }
     spdlog::warn("{}: forgotten after {:.0f} s without a sensing frame or command stream, to make room for {}",
                  silent->first, NowS() - silent->second.last_heard_s, vehicle_id);

@@ -56,9 +56,9 @@ class NavigationService final : public v1::NavigationService::Service {
     std::atomic<bool> done{false};             // the thread has returned and may be joined
   };
   NavigationService(v1::NavigationOptions options, kinematics::BicycleModel model);
-  // The vehicle's controller. With `create`, an unknown vehicle gets one; when kMaxVehicles are known, the one
-  // silent longest (no sensing frame, no command stream) for at least kEvictAfterSilenceS makes room, else
-  // RESOURCE_EXHAUSTED. Shared: an evicted controller lives on for the calls that still hold it.
+  // The vehicle's controller. With `create`, an unknown vehicle gets one; when max_vehicles are known, the one
+  // silent longest (no sensing frame, no command stream) for at least forget_silent_vehicle_after_s makes room,
+  // else RESOURCE_EXHAUSTED. Shared: an evicted controller lives on for the calls that still hold it.
   absl::StatusOr<std::shared_ptr<VehicleController>> Controller(const std::string& vehicle_id, bool create);
   // Notes that the vehicle was heard from now (guarded by mutex_).
   void HeardFromLocked(const std::string& vehicle_id);

@@ -19,6 +19,7 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include "absl/strings/str_cat.h"
 #include "rackscan/v1/inventory_mapping.grpc.pb.h"
 #include "rackscan/v1/navigation.grpc.pb.h"
 #include "rackscan/v1/vehicle_detection.grpc.pb.h"
@@ -51,6 +52,19 @@ TEST(NavigationIntegrationTest, AnAddressThatIsNoHostPortIsABadOption) {
   std::string output;
   EXPECT_EQ(RunCommand(BinaryPath("rackscan-navigation"), {"--config", config}, &output), 2) << output;
   EXPECT_THAT(output, ::testing::HasSubstr("sensing_address: 'not an address' must be host:port"));
+}
+
+TEST(NavigationIntegrationTest, AFleetLimitOutOfRangeIsABadOption) {
+  const std::string dir = MakeTempDir("navigation_bad");
+  for (const auto& [line, expected] :
+       {std::pair<std::string, std::string>{"max_vehicles: 5000", "max_vehicles: 5000 is over the limit of 4096"},
+        {"forget_silent_vehicle_after_s: -1", "forget_silent_vehicle_after_s: must be in (0, 86400] s"}}) {
+    const std::string config = dir + "/navigation.pbtxt";
+    std::ofstream(config) << "server { listen_address: \"127.0.0.1:0\" }\n" << line << "\n";
+    std::string output;
+    EXPECT_EQ(RunCommand(BinaryPath("rackscan-navigation"), {"--config", config}, &output), 2) << output;
+    EXPECT_THAT(output, ::testing::HasSubstr(expected));
+  }
 }
 
 TEST(NavigationIntegrationTest, MovesExploresAndStops) {
@@ -226,8 +240,9 @@ struct NavigationWithStandIn {
   std::vector<std::unique_ptr<CommandStreamVehicle>> vehicles;
 
   // Empty `stub` when anything failed to start (the test then fails on it).
+  // `extra_config`: more lines of the navigation options file.
   static NavigationWithStandIn Start(grpc::Service* service, const std::string& input_field,
-                                     const std::string& name) {
+                                     const std::string& name, const std::string& extra_config = "") {
     NavigationWithStandIn started;
     int port = 0;
     grpc::ServerBuilder builder;
@@ -239,7 +254,8 @@ struct NavigationWithStandIn {
     const std::string config = dir + "/navigation.pbtxt";
     std::ofstream(config) << "server { listen_address: \"127.0.0.1:0\" ports_file: \"" << dir
                           << "/navigation.ports\" shutdown_grace_s: 2 }\n"
-                          << input_field << ": \"127.0.0.1:" << port << "\"\npolicy: \"frontier\"\n";
+                          << input_field << ": \"127.0.0.1:" << port << "\"\npolicy: \"frontier\"\n"
+                          << extra_config;
     auto navigation =
         ChildProcess::Start(BinaryPath("rackscan-navigation"), {"--config", config}, dir + "/navigation.log");
     if (!navigation.ok()) return started;
@@ -418,6 +434,64 @@ TEST(NavigationIntegrationTest, AVehicleThatJoinsLaterGetsTheUncertainAreasAlrea
   ASSERT_EQ(explore_areas("agv-1"), 2);
   ASSERT_TRUE(started.AddVehicle("agv-7"));
   EXPECT_EQ(explore_areas("agv-7"), 2);
+  started.Stop();
+}
+
+// The status a command stream of `vehicle_id` opens with: OK once its first command came (the stream is then
+// closed again), else the status it ended with.
+grpc::StatusCode OpenCommandStream(v1::NavigationService::Stub* stub, const std::string& vehicle_id,
+                                   std::string* message) {
+  grpc::ClientContext context;
+  context.set_deadline(In(10));
+  v1::StreamCommandsRequest request;
+  request.set_vehicle_id(vehicle_id);
+  std::unique_ptr<grpc::ClientReader<v1::StreamCommandsResponse>> reader = stub->StreamCommands(&context, request);
+  v1::StreamCommandsResponse response;
+  if (reader->Read(&response)) {
+    context.TryCancel();
+    (void)reader->Finish();
+    return grpc::OK;
+  }
+  const grpc::Status status = reader->Finish();
+  *message = status.error_message();
+  return status.error_code();
+}
+
+// With max_vehicles known, a new vehicle is refused until one of them (not one with an open command stream) has
+// been silent for forget_silent_vehicle_after_s; then it takes that one's place, and the forgotten one is
+// unknown.
+TEST(NavigationIntegrationTest, AFullFleetTakesANewVehicleOnlyInThePlaceOfOneSilentLongEnough) {
+  constexpr double kForgetAfterS = 4.0;
+  OneShotUncertainAreas inventory;
+  NavigationWithStandIn started = NavigationWithStandIn::Start(
+      &inventory, "inventory_mapping_address", "navigation_full_fleet",
+      absl::StrCat("max_vehicles: 2\nforget_silent_vehicle_after_s: ", kForgetAfterS, "\n"));
+  ASSERT_NE(started.stub, nullptr);
+  auto known = [&](const std::string& vehicle_id) { return started.Status(vehicle_id).has_value(); };
+  std::string message;
+  // agv-1 opens its stream and closes it: silent from then on. agv-2 keeps its stream open.
+  ASSERT_EQ(OpenCommandStream(started.stub.get(), "agv-1", &message), grpc::OK) << message;
+  const auto agv1_silent_since = std::chrono::steady_clock::now();
+  ASSERT_TRUE(started.AddVehicle("agv-2"));
+  const grpc::StatusCode early = OpenCommandStream(started.stub.get(), "agv-3", &message);
+  const double early_after_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - agv1_silent_since).count();
+  if (early_after_s < kForgetAfterS - 1.0) {  // else the machine was too slow for this part to say anything
+    EXPECT_EQ(early, grpc::RESOURCE_EXHAUSTED) << "after " << early_after_s << " s";
+    EXPECT_THAT(message, ::testing::HasSubstr("max_vehicles"));
+    EXPECT_TRUE(known("agv-1"));
+  }
+  std::this_thread::sleep_until(agv1_silent_since +
+                                std::chrono::milliseconds(static_cast<int>(kForgetAfterS * 1000) + 500));
+  ASSERT_TRUE(started.AddVehicle("agv-3"));
+  EXPECT_FALSE(known("agv-1"));  // forgotten to make room
+  EXPECT_TRUE(known("agv-2"));   // its open stream hears from it every control cycle
+  EXPECT_TRUE(known("agv-3"));
+  // agv-2 and agv-3 both have open streams, so neither falls silent: no room, however long one waits.
+  std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(kForgetAfterS * 1000) + 500));
+  EXPECT_EQ(OpenCommandStream(started.stub.get(), "agv-4", &message), grpc::RESOURCE_EXHAUSTED);
+  EXPECT_TRUE(known("agv-2"));
+  EXPECT_TRUE(known("agv-3"));
   started.Stop();
 }
 
