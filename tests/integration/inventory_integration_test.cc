@@ -4,9 +4,14 @@
 
 #include <signal.h>
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <grpcpp/grpcpp.h>
@@ -97,6 +102,72 @@ class InventoryIntegrationTest : public ::testing::Test {
     return stub_->GetSession(&context, request, response);
   }
 
+  // Every item name of the session, over all pages; empty on any failure (the test then fails on its counts).
+  std::vector<std::string> ItemNames(const std::string& session) {
+    std::vector<std::string> names;
+    v1::ListItemsRequest request;
+    request.set_session(session);
+    request.set_page_size(7);  // several pages
+    do {
+      grpc::ClientContext context;
+      context.set_deadline(In(10));
+      v1::ListItemsResponse response;
+      const grpc::Status status = stub_->ListItems(&context, request, &response);
+      EXPECT_TRUE(status.ok()) << status.error_message();
+      if (!status.ok()) return {};
+      for (const v1::Item& item : response.items()) names.push_back(item.name());
+      request.set_page_token(response.next_page_token());
+    } while (!request.page_token().empty());
+    return names;
+  }
+
+  // Every uncertain area name of the session, over all pages.
+  std::vector<std::string> UncertainAreaNames(const std::string& session) {
+    std::vector<std::string> names;
+    v1::ListUncertainAreasRequest request;
+    request.set_session(session);
+    request.set_page_size(7);
+    do {
+      grpc::ClientContext context;
+      context.set_deadline(In(10));
+      v1::ListUncertainAreasResponse response;
+      const grpc::Status status = stub_->ListUncertainAreas(&context, request, &response);
+      EXPECT_TRUE(status.ok()) << status.error_message();
+      if (!status.ok()) return {};
+      for (const v1::UncertainArea& area : response.areas()) names.push_back(area.name());
+      request.set_page_token(response.next_page_token());
+    } while (!request.page_token().empty());
+    return names;
+  }
+
+  // CountItems' total of the session; -1 when the call fails.
+  int64_t CountTotal(const std::string& session) {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::CountItemsRequest request;
+    request.set_session(session);
+    v1::CountItemsResponse response;
+    const grpc::Status status = stub_->CountItems(&context, request, &response);
+    EXPECT_TRUE(status.ok()) << status.error_message();
+    return status.ok() ? static_cast<int64_t>(response.total()) : -1;
+  }
+
+  // Waits (up to 60 s) until the session's frames_mapped has stopped growing for a second: the pipeline has
+  // mapped and stored every frame that came. Returns the count.
+  uint64_t FramesMappedOnceIdle(const std::string& session) {
+    uint64_t last = 0;
+    int unchanged = 0;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (unchanged < 4 && std::chrono::steady_clock::now() < deadline) {
+      v1::GetSessionResponse response;
+      if (!GetSession(session, &response).ok()) return 0;
+      unchanged = response.session().frames_mapped() == last ? unchanged + 1 : 0;
+      last = response.session().frames_mapped();
+      std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    }
+    return last;
+  }
+
   std::string dir_;
   std::string detector_;
   std::string sensing_address_;
@@ -106,6 +177,7 @@ class InventoryIntegrationTest : public ::testing::Test {
 };
 
 TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
+  detector_ = "builtin";  // it counts boxes in the simulator's warehouse, so the resume has a map to keep
   const ServerPorts first = StartInventory();
   v1::Session session;
   {
@@ -137,7 +209,16 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
   }
   // The simulator drives its route and its frames go through sensing into the pipeline.
   std::string output;
-  ASSERT_EQ(DriveRoute("2", &output), 0) << output;
+  ASSERT_EQ(DriveRoute("8", &output), 0) << output;
+  // At twice real time the simulator's stamps (its start on the wall clock plus simulated time) end 4 s ahead
+  // of the wall clock; a second drive sooner would start behind them, and sensing would refuse its frames.
+  const auto stamps_caught_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(4500);
+  ASSERT_GT(FramesMappedOnceIdle(session.name()), 0u);
+  const int64_t counted_before_kill = CountTotal(session.name());
+  const std::vector<std::string> items_before_kill = ItemNames(session.name());
+  const std::vector<std::string> areas_before_kill = UncertainAreaNames(session.name());
+  ASSERT_GT(counted_before_kill, 0) << "the builtin detector counted nothing in 8 s of the route";
+  EXPECT_EQ(items_before_kill.size(), static_cast<size_t>(counted_before_kill));
   {
     grpc::ClientContext context;
     context.set_deadline(In(10));
@@ -145,7 +226,11 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
     request.set_session(session.name());
     request.set_group_by(v1::GROUP_BY_RACK);
     v1::CountItemsResponse response;
-    EXPECT_TRUE(stub_->CountItems(&context, request, &response).ok());
+    ASSERT_TRUE(stub_->CountItems(&context, request, &response).ok());
+    EXPECT_EQ(static_cast<int64_t>(response.total()), counted_before_kill);
+    uint64_t summed = 0;
+    for (const v1::ItemCount& count : response.counts()) summed += count.count();
+    EXPECT_EQ(static_cast<int64_t>(summed), counted_before_kill);  // the groups add up to the total
   }
   {
     // The session reports its progress: frames mapped; no layout was imported, so no face coverage.
@@ -199,6 +284,16 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
     v1::ExportSessionResponse response;
     ASSERT_TRUE(stub_->ExportSession(&context, request, &response).ok());
     EXPECT_EQ(response.mime_type(), "text/csv");
+    // One line per item and one per uncertain area, after the header.
+    std::istringstream csv(response.content());
+    int64_t item_lines = 0;
+    size_t area_lines = 0;
+    for (std::string line; std::getline(csv, line);) {
+      if (line.rfind("item,", 0) == 0) ++item_lines;
+      if (line.rfind("uncertain_", 0) == 0) ++area_lines;
+    }
+    EXPECT_EQ(item_lines, counted_before_kill) << response.content();
+    EXPECT_EQ(area_lines, areas_before_kill.size()) << response.content();
   }
 
   // SIGKILL, then a restart on the same database resumes the open session.
@@ -209,6 +304,30 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
     v1::GetSessionResponse response;
     ASSERT_TRUE(GetSession(session.name(), &response).ok());
     EXPECT_EQ(response.session().state(), v1::SESSION_STATE_OPEN);
+    EXPECT_EQ(static_cast<int64_t>(response.session().counted_items()), counted_before_kill);
+    EXPECT_EQ(response.session().uncertain_areas(), areas_before_kill.size());
+  }
+  // Nothing that was stored before the kill is lost.
+  EXPECT_EQ(CountTotal(session.name()), counted_before_kill);
+  EXPECT_EQ(ItemNames(session.name()), items_before_kill);
+  EXPECT_EQ(UncertainAreaNames(session.name()), areas_before_kill);
+  // The resumed map goes on where it stopped: items counted from now on get ids of their own, so none
+  // overwrites an item stored before the kill.
+  std::this_thread::sleep_until(stamps_caught_up);
+  ASSERT_EQ(DriveRoute("8", &output), 0) << output;
+  FramesMappedOnceIdle(session.name());
+  const auto id_of = [](const std::string& name) -> int64_t { return std::stoll(name.substr(name.rfind('/') + 1)); };
+  int64_t largest_id_before_kill = 0;
+  for (const std::string& name : items_before_kill) largest_id_before_kill = std::max(largest_id_before_kill, id_of(name));
+  const std::set<std::string> before(items_before_kill.begin(), items_before_kill.end());
+  const std::vector<std::string> items_after_resume = ItemNames(session.name());
+  // The same stretch of the route again: a map restored from the store merges what it sees into the items it
+  // has (12 before and 12 after, when this was written); a map started empty would count them all again.
+  EXPECT_LE(items_after_resume.size(), items_before_kill.size() + items_before_kill.size() / 4);
+  for (const std::string& name : items_after_resume) {
+    if (before.count(name) == 0) {
+      EXPECT_GT(id_of(name), largest_id_before_kill) << name;
+    }
   }
   // A watcher of the session sees it end, and its stream finishes.
   bool watcher_saw_the_end = false;
