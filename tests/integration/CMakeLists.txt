@@ -28,7 +28,7 @@ add_dependencies(sim_vehicle_test rackscan-sensing rackscan-sim)
 
 rackscan_add_test(inventory_integration_test
   SOURCES inventory_integration_test.cc
-  DEPS rackscan_test_process rackscan_proto ${OpenCV_LIBS}
+  DEPS rackscan_test_process rackscan_proto ${OpenCV_LIBS} SQLite::SQLite3
   LABEL integration TIMEOUT 600)
 add_dependencies(inventory_integration_test rackscan-sensing rackscan-sim rackscan-inventory-mapping)
 

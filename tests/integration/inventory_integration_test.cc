@@ -17,6 +17,7 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <sqlite3.h>
 
 #include "rackscan/v1/inventory_mapping.grpc.pb.h"
 #include "tests/integration/test_process.h"
@@ -475,6 +476,60 @@ TEST_F(InventoryIntegrationTest, StreamsEndedByTheShutdownAreUnavailable) {
   const grpc::Status areas_status = areas->Finish();
   EXPECT_EQ(areas_status.error_code(), grpc::UNAVAILABLE);
   EXPECT_THAT(areas_status.error_message(), HasSubstr("shutting down"));
+  EXPECT_EQ(inventory_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
+}
+
+// Runs `sql` on the database file through a connection of the test's own, as another program would.
+bool RunSql(const std::string& database, const std::string& sql, std::string* error) {
+  sqlite3* db = nullptr;
+  bool ok = sqlite3_open_v2(database.c_str(), &db, SQLITE_OPEN_READWRITE, nullptr) == SQLITE_OK;
+  if (ok) {
+    sqlite3_busy_timeout(db, 5000);
+    char* message = nullptr;
+    ok = sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &message) == SQLITE_OK;
+    if (message != nullptr) *error = message;
+    sqlite3_free(message);
+  }
+  sqlite3_close(db);
+  return ok;
+}
+
+// A stream of the uncertain areas whose reads of the store keep failing retries with a backoff and logs a line
+// now and then, and it sends the areas again once the store reads again. Until 2026-12-25 it retried at once,
+// for ever: a core spun and the log grew by tens of thousands of lines a second (found in review).
+TEST_F(InventoryIntegrationTest, UncertainAreasStreamBacksOffWhileTheStoreCannotBeRead) {
+  detector_ = "builtin";
+  StartInventory();
+  v1::Session session;
+  ASSERT_TRUE(StartWarehouseSession(&session).ok());
+  grpc::ClientContext context;
+  context.set_deadline(In(60));
+  v1::StreamUncertainAreasRequest request;  // no session: the active one's, as navigation asks
+  std::unique_ptr<grpc::ClientReader<v1::StreamUncertainAreasResponse>> areas =
+      stub_->StreamUncertainAreas(&context, request);
+  v1::StreamUncertainAreasResponse response;
+  ASSERT_TRUE(areas->Read(&response));
+  std::string error;
+  ASSERT_TRUE(RunSql(dir_ + "/inventory.db", "ALTER TABLE uncertain_areas RENAME TO hidden_uncertain_areas", &error))
+      << error;
+  std::string output;
+  (void)DriveRoute("0.5", &output);  // frames change the map, so the stream reads the areas again
+  std::this_thread::sleep_for(std::chrono::seconds(3));  // the time over which the failures are counted
+  const auto log_lines_with = [&](const std::string& text) {
+    std::ifstream log(dir_ + "/inventory.log");
+    int lines = 0;
+    for (std::string line; std::getline(log, line);) lines += line.find(text) != std::string::npos ? 1 : 0;
+    return lines;
+  };
+  const int failure_lines = log_lines_with("cannot read the uncertain areas");
+  EXPECT_GE(failure_lines, 1);
+  EXPECT_LE(failure_lines, 3);
+  ASSERT_TRUE(RunSql(dir_ + "/inventory.db", "ALTER TABLE hidden_uncertain_areas RENAME TO uncertain_areas", &error))
+      << error;
+  EXPECT_TRUE(areas->Read(&response));  // the next retry reads, and sends
+  context.TryCancel();
+  (void)areas->Finish();
+  inventory_->Signal(SIGTERM);
   EXPECT_EQ(inventory_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
 }
 

@@ -1,5 +1,7 @@
 #include "services/inventory_mapping/service/inventory_service.h"
 
+#include <algorithm>
+#include <chrono>
 #include <fstream>
 #include <sstream>
 
@@ -31,6 +33,10 @@ constexpr double kDefaultDetectionThreshold = 0.5;
 constexpr double kDefaultPixelsPerMetre = 20.0;
 constexpr size_t kWatcherQueueLimit = 1024;
 // What a stream that the service's shutdown ends says (UNAVAILABLE: the client may retry after the restart).
+// StreamUncertainAreas' retries of a failed read of the areas, and how often it logs one.
+constexpr std::chrono::milliseconds kFirstReadRetryDelay{500};
+constexpr std::chrono::milliseconds kMaxReadRetryDelay{5000};
+constexpr uint64_t kReadFailureLogEvery = 20;
 constexpr char kShuttingDownMessage[] = "inventory mapping is shutting down; reconnect when it is back";
 
 google::protobuf::Timestamp ToTimestamp(absl::Time time) {
@@ -642,29 +648,56 @@ grpc::Status InventoryMappingService::StreamUncertainAreas(grpc::ServerContext* 
     }
   }
   uint64_t sent_version = ~uint64_t{0};
+  // After a failed read of the areas the stream retries when they change again or after retry_delay, which
+  // doubles up to kMaxReadRetryDelay; until 2026-12-25 it retried at once, for ever (a store that kept failing
+  // made it spin on a core and log tens of thousands of lines a second; found in review).
+  bool last_read_failed = false;
+  uint64_t failed_version = 0;
+  std::chrono::milliseconds retry_delay = kFirstReadRetryDelay;
+  EveryNthEvent read_failures(kReadFailureLogEvery);
   while (!context->IsCancelled() && !stopping_) {
     uint64_t version = 0;
     {
       std::unique_lock<std::mutex> lock(watch_mutex_);
-      changed_.wait_for(lock, std::chrono::milliseconds(500), [&] { return change_version_ != sent_version || stopping_; });
+      if (last_read_failed) {
+        changed_.wait_for(lock, retry_delay, [&] { return change_version_ != failed_version || stopping_; });
+      } else {
+        changed_.wait_for(lock, std::chrono::milliseconds(500),
+                          [&] { return change_version_ != sent_version || stopping_; });
+      }
       version = change_version_;
     }
-    if (version == sent_version) continue;
+    if (stopping_) break;
+    if (!last_read_failed && version == sent_version) continue;
     std::string session = request->session();
     if (session.empty()) {
-      std::lock_guard<std::mutex> lock(session_mutex_);
-      if (active_ != nullptr) session = active_->record.name;
+      // The active session's name, from the progress record: session_mutex_ is held while a frame is mapped
+      // and its batch written, which can take seconds when the database is busy.
+      std::lock_guard<std::mutex> lock(progress_mutex_);
+      session = progress_.session;
     }
     v1::StreamUncertainAreasResponse response;
     if (!session.empty()) {
       absl::StatusOr<std::vector<v1::UncertainArea>> areas = UncertainSnapshot(session);
       if (!areas.ok()) {
-        // Not sent as "no areas": navigation would stop looking at them. The next wake-up tries again.
-        spdlog::warn("cannot read the uncertain areas of {}: {}", session, areas.status().ToString());
+        // Not sent as "no areas": navigation would stop looking at them.
+        uint64_t failures = 0;
+        if (read_failures.Count(&failures)) {
+          spdlog::warn("cannot read the uncertain areas of {} ({} failed reads so far; retrying in up to {} ms): {}",
+                       session, failures, kMaxReadRetryDelay.count(), areas.status().ToString());
+        }
+        retry_delay = last_read_failed ? std::min(2 * retry_delay, kMaxReadRetryDelay) : kFirstReadRetryDelay;
+        last_read_failed = true;
+        failed_version = version;
+        if (!request->session().empty()) {
+          absl::StatusOr<bool> ended = named_session_ended();
+          if (ended.ok() && *ended) return grpc::Status::OK;
+        }
         continue;
       }
       for (v1::UncertainArea& area : *areas) *response.add_areas() = std::move(area);
     }
+    last_read_failed = false;
     if (!writer->Write(response)) break;
     sent_version = version;
     if (!request->session().empty()) {
