@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -70,12 +71,15 @@ class CommandFollower {
         stub_(v1::NavigationService::NewStub(CreateClientChannel(address, {.keepalive = true}))) {
     thread_ = std::thread([this] { Run(); });
   }
+  // Ends the stream and returns once the following thread has. stopping_ is set under mutex_, and the thread
+  // checks it under mutex_ before it publishes a new call's context, so no call opens after the cancel.
   ~CommandFollower() {
-    stopping_ = true;
     {
       std::lock_guard<std::mutex> lock(mutex_);
+      stopping_ = true;
       if (context_ != nullptr) context_->TryCancel();
     }
+    wake_.notify_all();
     thread_.join();
   }
 
@@ -92,6 +96,7 @@ class CommandFollower {
       grpc::ClientContext context;
       {
         std::lock_guard<std::mutex> lock(mutex_);
+        if (stopping_) break;
         context_ = &context;
       }
       v1::StreamCommandsRequest request;
@@ -110,7 +115,8 @@ class CommandFollower {
       }
       if (stopping_) break;
       spdlog::debug("navigation stream for {} ended: {}", vehicle_id_, status.error_message());
-      std::this_thread::sleep_for(backoff.Next());
+      std::unique_lock<std::mutex> lock(mutex_);
+      wake_.wait_for(lock, backoff.Next(), [this] { return stopping_.load(); });
     }
   }
 
@@ -118,6 +124,7 @@ class CommandFollower {
   std::unique_ptr<v1::NavigationService::Stub> stub_;
   std::atomic<bool> stopping_{false};
   mutable std::mutex mutex_;
+  std::condition_variable wake_;  // the destructor's, for the backoff between calls
   grpc::ClientContext* context_ = nullptr;
   LatestCommand latest_;
   std::thread thread_;
