@@ -143,6 +143,8 @@ FrameVerdict FrameHub::Publish(v1::Frame frame) {
   const auto now = std::chrono::steady_clock::now();
   std::vector<std::shared_ptr<Subscription>> receivers;
   FramePtr stored;
+  std::shared_ptr<DeliveryOrder> order;
+  uint64_t ticket = 0;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!verdict.accepted && verdict.rejection == v1::FRAME_REJECTION_UNKNOWN_VEHICLE) {
@@ -193,18 +195,30 @@ FrameVerdict FrameHub::Publish(v1::Frame frame) {
         receivers.push_back(subscription);
       }
     }
+    order = vehicle.delivery_order;
+    ticket = order->next_ticket++;
   }
-  // Fan-out without the hub lock; a stripped copy is made once per distinct mask.
+  // The copies are made without the hub lock, once per distinct mask; they are offered in acceptance order.
   std::map<int, FramePtr> stripped_by_mask;
-  uint64_t dropped = 0;
+  std::vector<std::pair<Subscription*, FramePtr>> offers;
   for (const auto& subscription : receivers) {
     const ChannelMask mask = subscription->channels_;
     if (!HasAnyChannel(*stored, mask)) continue;
     const int key = (mask.pose ? 1 : 0) | (mask.image ? 2 : 0) | (mask.cloud ? 4 : 0);
     auto [it, inserted] = stripped_by_mask.try_emplace(key);
     if (inserted) it->second = StripFrame(stored, mask);
-    if (subscription->Offer(it->second)) ++dropped;
+    offers.emplace_back(subscription.get(), it->second);
   }
+  uint64_t dropped = 0;
+  {
+    std::unique_lock<std::mutex> lock(order->mutex);
+    order->turn.wait(lock, [&] { return order->now_serving == ticket; });
+    for (auto& [subscription, frame] : offers) {
+      if (subscription->Offer(std::move(frame))) ++dropped;
+    }
+    ++order->now_serving;
+  }
+  order->turn.notify_all();
   if (dropped > 0) {
     std::lock_guard<std::mutex> lock(mutex_);
     vehicles_[stored->vehicle_id()].dropped += dropped;

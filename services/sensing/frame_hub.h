@@ -103,6 +103,14 @@ class FrameHub {
   void CloseAll();
 
  private:
+  // A ticket lock: Publish takes a ticket under mutex_ when it accepts a frame, prepares the copies for its
+  // subscribers without any lock, and offers them only when every frame accepted before has been offered.
+  struct DeliveryOrder {
+    std::mutex mutex;
+    std::condition_variable turn;
+    uint64_t next_ticket = 0;     // guarded by FrameHub::mutex_
+    uint64_t now_serving = 0;     // guarded by mutex
+  };
   struct VehicleRecord {
     int64_t last_stamp_ns = 0;
     uint64_t accepted = 0;
@@ -118,6 +126,9 @@ class FrameHub {
     std::deque<std::chrono::steady_clock::time_point> recent_arrivals;
     // When its record was made or it last published a frame or (dis)connected.
     std::chrono::steady_clock::time_point last_heard;
+    // Hands the vehicle's accepted frames to subscribers in the order they were accepted (shared, so that a
+    // fan-out under way outlives a forgotten record).
+    std::shared_ptr<DeliveryOrder> delivery_order = std::make_shared<DeliveryOrder>();
   };
 
   FrameVerdict Admit(const v1::Frame& frame);

@@ -1,6 +1,11 @@
 #include "services/sensing/frame_hub.h"
 
+#include <algorithm>
+#include <atomic>
+#include <functional>
 #include <limits>
+#include <thread>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -181,6 +186,49 @@ TEST(FrameHubTest, QueueMemoryIsBoundedUnderAFlood) {
   while ((*subscription)->Next(std::chrono::milliseconds(1)).has_value()) ++delivered;
   EXPECT_EQ(delivered, 3);
   EXPECT_EQ((*subscription)->dropped_total(), 197u);
+}
+
+// Two streams of one vehicle publishing at once (a reconnect overlapping the old stream, or two publishers):
+// its subscribers get the accepted frames in the order the hub accepted them, so stamps only grow. Until
+// 2026-12-25 the frames were handed out after the hub's lock was let go, and a later frame could overtake an
+// earlier one (found in review).
+TEST(FrameHubTest, OneVehiclesFramesReachSubscribersInTheOrderTheyWereAccepted) {
+  FrameHub hub({});
+  ChannelMask pose_only;
+  pose_only.image = false;
+  pose_only.cloud = false;
+  auto whole = hub.Subscribe("agv-1", ChannelMask(), 1000);
+  auto poses = hub.Subscribe("agv-1", pose_only, 1000);
+  ASSERT_TRUE(whole.ok());
+  ASSERT_TRUE(poses.ok());
+  constexpr int kFramesPerPublisher = 3000;
+  std::atomic<int64_t> next_stamp{1};
+  const auto publish = [&] {
+    for (int i = 0; i < kFramesPerPublisher; ++i) (void)hub.Publish(FrameAt(next_stamp++));
+  };
+  std::atomic<bool> publishing{true};
+  std::vector<int64_t> whole_stamps, pose_stamps;
+  const auto drain_once = [&] {
+    while (auto delivery = (*whole)->Next(std::chrono::milliseconds(0))) {
+      whole_stamps.push_back(delivery->frame->stamp_ns());
+    }
+    while (auto delivery = (*poses)->Next(std::chrono::milliseconds(0))) {
+      pose_stamps.push_back(delivery->frame->stamp_ns());
+    }
+  };
+  std::thread drain([&] {
+    while (publishing) drain_once();
+    drain_once();  // what came after the last look
+  });
+  std::thread first(publish), second(publish);
+  first.join();
+  second.join();
+  publishing = false;
+  drain.join();
+  ASSERT_GT(whole_stamps.size(), 100u);
+  EXPECT_TRUE(std::is_sorted(whole_stamps.begin(), whole_stamps.end(), std::less_equal<int64_t>()));
+  EXPECT_TRUE(std::is_sorted(pose_stamps.begin(), pose_stamps.end(), std::less_equal<int64_t>()));
+  EXPECT_EQ(whole_stamps.size() + (*whole)->dropped_total(), hub.Vehicles()[0].accepted());
 }
 
 }  // namespace
