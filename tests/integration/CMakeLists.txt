@@ -48,8 +48,9 @@ add_dependencies(vehicle_detection_integration_test rackscan-vehicle-detection r
 
 rackscan_add_test(speech_integration_test
   SOURCES speech_integration_test.cc
-  DEPS rackscan_test_process rackscan_proto rackscan_speech
+  DEPS rackscan_test_process rackscan_proto rackscan_speech ${HTTPLIB_LIBRARIES}
   LABEL integration TIMEOUT 300)
+target_include_directories(speech_integration_test SYSTEM PRIVATE ${HTTPLIB_INCLUDE_DIRS})
 add_dependencies(speech_integration_test rackscan-speech-intent rackscan-inventory-mapping rackscan-operator)
 
 rackscan_add_test(navigation_integration_test

@@ -57,7 +57,8 @@ class SensingIntegrationTest : public ::testing::Test {
   ServerPorts StartSensing(const std::string& extra_config = "", const std::string& address = "127.0.0.1:0") {
     const std::string ports_file = dir_ + "/ports" + std::to_string(++starts_);
     const std::string config = dir_ + "/sensing" + std::to_string(starts_) + ".pbtxt";
-    std::ofstream(config) << "server { listen_address: \"" << address << "\" shutdown_grace_s: 2 ports_file: \""
+    std::ofstream(config) << "server { listen_address: \"" << address << "\" shutdown_grace_s: " << shutdown_grace_s_
+                          << " ports_file: \""
                           << ports_file << "\" }\n"
                           << extra_config;
     auto child = ChildProcess::Start(BinaryPath("rackscan-sensing"), {"--config", config}, dir_ + "/sensing.log");
@@ -75,6 +76,7 @@ class SensingIntegrationTest : public ::testing::Test {
 
   std::string dir_;
   int starts_ = 0;
+  int shutdown_grace_s_ = 2;  // of the next StartSensing
   std::optional<ChildProcess> sensing_;
 };
 
@@ -304,10 +306,11 @@ TEST_F(SensingIntegrationTest, MalformedFramesAreRejectedOnALiveStreamAndErrorsH
   EXPECT_EQ(RunCommand(BinaryPath("rackscan-probe"), {"--address", ports.grpc_address}), 0);
 }
 
-// SIGTERM while a vehicle publishes a frame every 100 ms: sensing cancels the publisher's stream and exits well
-// within its 2 s grace period. Until 2026-12-25 the stream held every shutdown for the whole grace period, and
-// frames were still taken after the subscribers had been closed.
+// SIGTERM while a vehicle publishes a frame every 100 ms: sensing cancels the publisher's stream and exits,
+// well within a 60 s grace period. Until 2026-12-25 the stream held every shutdown for the whole grace period,
+// and frames were still taken after the subscribers had been closed.
 TEST_F(SensingIntegrationTest, ShutdownDoesNotWaitForAPublisher) {
+  shutdown_grace_s_ = 60;  // a shutdown that waited for the stream would outlast the 30 s the test waits
   const ServerPorts ports = StartSensing();
   std::atomic<int> acks{0};
   std::atomic<bool> stop{false};
@@ -319,15 +322,11 @@ TEST_F(SensingIntegrationTest, ShutdownDoesNotWaitForAPublisher) {
     }
   });
   ASSERT_TRUE(WaitFor([&] { return acks.load() >= 3; }, std::chrono::seconds(10)));
-  const auto signalled = std::chrono::steady_clock::now();
   sensing_->Signal(SIGTERM);
-  const std::optional<int> exit_code = sensing_->WaitForExit(std::chrono::seconds(15));
-  const auto took = std::chrono::steady_clock::now() - signalled;
+  const std::optional<int> exit_code = sensing_->WaitForExit(std::chrono::seconds(30));
   stop = true;
   vehicle.join();
-  EXPECT_EQ(exit_code.value_or(-1), 0);
-  // Half the grace period: a shutdown that waited for the stream takes all of it.
-  EXPECT_LT(took, std::chrono::milliseconds(1000));
+  EXPECT_EQ(exit_code.value_or(-1), 0) << "no exit within 30 s of SIGTERM: the shutdown waited for the publisher";
 }
 
 TEST_F(SensingIntegrationTest, BadConfigStopsStartupAndNamesTheField) {

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <condition_variable>
 #include <fstream>
 #include <iterator>
 #include <mutex>
@@ -13,6 +14,7 @@
 
 #include <gmock/gmock.h>
 #include <grpcpp/grpcpp.h>
+#include <httplib.h>
 #include <gtest/gtest.h>
 
 #include "rackscan/v1/inventory_mapping.grpc.pb.h"
@@ -256,19 +258,28 @@ TEST_F(SpeechIntegrationTest, PushToTalkStreamYieldsTheSpokenCommand) {
   EXPECT_THAT(responses[0].result().outcome(), HasSubstr("dispatch not requested"));
 }
 
-// A navigation stand-in on loopback whose Move answers only after kSlowMoveMs, and whose Stop and SetMode answer
-// at once. It logs every call as it arrives ("move", "stop", "mode") and a Move's end ("move done").
+// A navigation stand-in on loopback whose Move answers only once a Stop has come (or after kLongestMoveS), and
+// whose Stop and SetMode answer at once. It logs every call as it arrives ("move", "stop", "mode") and a Move's
+// end ("move done").
 class SlowMoveNavigation final : public v1::NavigationService::Service {
  public:
-  static constexpr int kSlowMoveMs = 1500;
+  static constexpr int kLongestMoveS = 10;
   grpc::Status Move(grpc::ServerContext*, const v1::MoveRequest*, v1::MoveResponse*) override {
     Log("move");
-    std::this_thread::sleep_for(std::chrono::milliseconds(kSlowMoveMs));
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      stopped_.wait_for(lock, std::chrono::seconds(kLongestMoveS), [this] { return stops_ > 0; });
+    }
     Log("move done");
     return grpc::Status::OK;
   }
   grpc::Status Stop(grpc::ServerContext*, const v1::StopRequest* request, v1::StopResponse* response) override {
     Log("stop");
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++stops_;
+    }
+    stopped_.notify_all();
     response->add_stopped_vehicle_ids(request->vehicle_id());
     return grpc::Status::OK;
   }
@@ -288,6 +299,8 @@ class SlowMoveNavigation final : public v1::NavigationService::Service {
     calls_.push_back(call);
   }
   std::mutex mutex_;
+  std::condition_variable stopped_;
+  int stops_ = 0;  // guarded by mutex_
   std::vector<std::string> calls_;
 };
 
@@ -304,7 +317,7 @@ class SpeechStreamDispatchTest : public ::testing::Test {
     ASSERT_NE(server_, nullptr);
     const std::string config = dir_ + "/speech.pbtxt";
     std::ofstream(config) << "server { listen_address: \"127.0.0.1:0\" ports_file: \"" << dir_
-                          << "/speech.ports\" shutdown_grace_s: 5 }\n"
+                          << "/speech.ports\" shutdown_grace_s: 60 metrics_address: \"127.0.0.1:0\" }\n"
                           << "navigation_address: \"127.0.0.1:" << port << "\"\n"
                           << "dispatch_deadline_s: 5\n";
     auto speech = ChildProcess::Start(BinaryPath("rackscan-speech-intent"), {"--config", config}, dir_ + "/speech.log");
@@ -312,7 +325,24 @@ class SpeechStreamDispatchTest : public ::testing::Test {
     speech_.emplace(std::move(*speech));
     auto ports = WaitForPortsFile(dir_ + "/speech.ports", std::chrono::seconds(60));
     ASSERT_TRUE(ports.ok()) << ports.status();
+    metrics_address_ = ports->metrics_address;
     stub_ = v1::SpeechIntentService::NewStub(grpc::CreateChannel(ports->grpc_address, grpc::InsecureChannelCredentials()));
+  }
+
+  // True once the service's metrics count a StreamRecognize call that ended with `code` (within 30 s): its
+  // handler has returned, and with it every dispatch the call made.
+  bool StreamRecognizeEnded(const std::string& code) {
+    const size_t colon = metrics_address_.rfind(':');
+    if (colon == std::string::npos) return false;
+    httplib::Client client(metrics_address_.substr(0, colon), std::stoi(metrics_address_.substr(colon + 1)));
+    const std::string line = "StreamRecognize\",code=\"" + code + "\"}";
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (std::chrono::steady_clock::now() < deadline) {
+      const auto result = client.Get("/metrics");
+      if (result && result->body.find(line) != std::string::npos) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    return false;
   }
   void TearDown() override {
     if (speech_.has_value()) {
@@ -359,14 +389,15 @@ class SpeechStreamDispatchTest : public ::testing::Test {
   }
 
   std::string dir_;
+  std::string metrics_address_;
   SlowMoveNavigation navigation_;
   std::unique_ptr<grpc::Server> server_;
   std::optional<ChildProcess> speech_;
   std::unique_ptr<v1::SpeechIntentService::Stub> stub_;
 };
 
-// An open-microphone stream "hey forklift, go left ... hey forklift, stop" while navigation takes 1.5 s over
-// the Move: the STOP is answered (dispatched) before the Move's answer comes, and sent again once the Move has
+// An open-microphone stream "hey forklift, go left ... hey forklift, stop" while navigation holds the Move until
+// a Stop comes: the STOP is answered (dispatched) before the Move's answer comes, and sent again once the Move has
 // returned, since navigation may apply the Move after the first STOP. Until 2026-12-25 the stream dispatched in
 // order on its reading thread, so the STOP waited for the Move; then, for a while, the STOP was sent only once.
 TEST_F(SpeechStreamDispatchTest, AStopIsDispatchedAtOnceAndAgainAfterTheCommandInFlight) {
@@ -404,40 +435,30 @@ TEST_F(SpeechStreamDispatchTest, ACancelledStreamDispatchesNothing) {
   context.set_deadline(In(60));
   auto stream = stub_->StreamRecognize(&context);
   ASSERT_TRUE(WriteAll(stream.get(), samples, v1::MICROPHONE_MODE_PUSH_TO_TALK));
-  // Cancelled once the service has taken every chunk and waits for the next, as when a client crashes.
-  std::this_thread::sleep_for(std::chrono::seconds(2));
+  // Cancelled while the service holds the open utterance, as when a client crashes.
+  stream->WaitForInitialMetadata();
   context.TryCancel();
   EXPECT_EQ(stream->Finish().error_code(), grpc::CANCELLED);
-  // The service answers a typed command after it, so the stream's handler has finished by then.
-  grpc::ClientContext typed_context;
-  typed_context.set_deadline(In(30));
-  v1::RecognizeRequest typed;
-  typed.set_vehicle_id("agv-1");
-  typed.set_text("how many boxes");
-  v1::RecognizeResponse typed_response;
-  ASSERT_TRUE(stub_->Recognize(&typed_context, typed, &typed_response).ok());
-  std::this_thread::sleep_for(std::chrono::seconds(1));
+  ASSERT_TRUE(StreamRecognizeEnded("CANCELLED"));  // the handler has returned: it dispatches nothing later
   EXPECT_THAT(navigation_.calls(), ::testing::IsEmpty());
 }
 
 // SIGTERM with an open-microphone stream waiting for its client's next chunk: the service cancels the stream
-// and exits well within its 5 s grace period. Until 2026-12-25 the stream held the shutdown for the whole grace
-// period and was then cut off by the server.
+// and exits, well within its 60 s grace period. Until 2026-12-25 the stream held the shutdown for the whole
+// grace period and was then cut off by the server.
 TEST_F(SpeechStreamDispatchTest, ShutdownEndsAStreamWaitingForAudio) {
   grpc::ClientContext context;
   context.set_deadline(In(60));
   auto stream = stub_->StreamRecognize(&context);
   ASSERT_TRUE(WriteAll(stream.get(), std::vector<int16_t>(kStreamChunkSamples, 0), v1::MICROPHONE_MODE_OPEN));
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the handler is waiting in Read()
-  const auto signalled = std::chrono::steady_clock::now();
+  stream->WaitForInitialMetadata();  // the handler has the stream and waits for audio
   speech_->Signal(SIGTERM);
   v1::StreamRecognizeResponse response;
   while (stream->Read(&response)) {
   }
   EXPECT_EQ(stream->Finish().error_code(), grpc::CANCELLED);
-  EXPECT_EQ(speech_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);
-  // Half the grace period: a shutdown that waited for the stream takes all of it.
-  EXPECT_LT(std::chrono::steady_clock::now() - signalled, std::chrono::milliseconds(2500));
+  EXPECT_EQ(speech_->WaitForExit(std::chrono::seconds(30)).value_or(-1), 0)
+      << "no exit within 30 s of SIGTERM: the shutdown waited for the stream";
   speech_.reset();
 }
 

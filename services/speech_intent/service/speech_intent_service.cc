@@ -318,6 +318,8 @@ grpc::Status SpeechIntentService::StreamRecognize(
   absl::StatusOr<std::unique_ptr<CommandListener>> listener =
       CommandListener::Create(endpointer, std::move(*recognizer));
   if (!listener.ok()) return ToGrpcStatus(listener.status());
+  // The stream is taken from here on: a client can wait for the initial metadata to know its audio is heard.
+  stream->SendInitialMetadata();
 
   // Answers go out from a dispatch thread, so that a slow call (a Move waiting out its deadline) does not stop
   // the stream's audio from being recognised. A STOP does not queue behind it: it is dispatched from the
