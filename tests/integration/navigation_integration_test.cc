@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <mutex>
 #include <optional>
@@ -150,9 +151,14 @@ TEST(NavigationIntegrationTest, MovesExploresAndStops) {
     v1::StopResponse response;
     ASSERT_TRUE(stub->Stop(&context, request, &response).ok());
   }
-  // One control cycle is 0.1 s; allow scheduling slack.
-  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  // The next control cycle's command is the stop.
   v1::GetStatusResponse stopped;
+  const auto stop_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (std::chrono::steady_clock::now() < stop_deadline &&
+         !(status(&stopped).ok() && stopped.mode() == v1::NAVIGATION_MODE_STOPPED &&
+           stopped.last_command().action() == -1)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
   ASSERT_TRUE(status(&stopped).ok());
   EXPECT_EQ(stopped.mode(), v1::NAVIGATION_MODE_STOPPED);
   EXPECT_EQ(stopped.last_command().action(), -1);
@@ -331,7 +337,11 @@ TEST(NavigationIntegrationTest, FollowsTheMovingVehiclesOfEveryVehicleAtOnce) {
       NavigationWithStandIn::Start(&detection, "vehicle_detection_address", "navigation_fleet");
   ASSERT_NE(started.stub, nullptr);
   ASSERT_TRUE(started.AddVehicle("agv-1"));
-  std::this_thread::sleep_for(std::chrono::seconds(1));  // agv-1's stream is open before agv-2 exists
+  const auto agv1_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (detection.most_open_at_once().count("agv-1") == 0 && std::chrono::steady_clock::now() < agv1_deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_EQ(detection.most_open_at_once().count("agv-1"), 1u);  // agv-1's stream is open before agv-2 exists
   ASSERT_TRUE(started.AddVehicle("agv-2"));
   ASSERT_TRUE(started.AddVehicle("agv-3"));
   const std::set<std::string> all = {"agv-1", "agv-2", "agv-3"};
@@ -343,8 +353,8 @@ TEST(NavigationIntegrationTest, FollowsTheMovingVehiclesOfEveryVehicleAtOnce) {
   started.Stop();
 }
 
-// A vehicle detection server whose first stream reports one forklift crossing at 2 m/s and then fails; later
-// streams stay open and report nothing (the service is back but sees no vehicle).
+// A vehicle detection server whose first stream reports one forklift crossing at 2 m/s every 100 ms for 3 s
+// and then fails; later streams stay open and report nothing (the service is back but sees no vehicle).
 class DetectionThatFails final : public v1::VehicleDetectionService::Service {
  public:
   grpc::Status StreamDynamicVehicles(grpc::ServerContext* context, const v1::StreamDynamicVehiclesRequest*,
@@ -356,20 +366,28 @@ class DetectionThatFails final : public v1::VehicleDetectionService::Service {
       vehicle->mutable_velocity_mps()->set_y(2.0);
       vehicle->set_length_m(2.4);
       vehicle->set_width_m(1.1);
-      writer->Write(response);
-      std::this_thread::sleep_for(std::chrono::seconds(2));
+      for (int report = 0; report < 30 && !context->IsCancelled(); ++report) {
+        writer->Write(response);
+        ++reports_;
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
+      failed_ = true;
       return grpc::Status(grpc::UNAVAILABLE, "vehicle detection restarting");
     }
     while (!context->IsCancelled()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     return grpc::Status::OK;
   }
+  int reports() const { return reports_; }
+  bool failed() const { return failed_; }
 
  private:
   std::atomic<int> calls_{0};
+  std::atomic<int> reports_{0};
+  std::atomic<bool> failed_{false};
 };
 
 // When a vehicle's detection stream fails, the vehicles it reported moving are no longer kept clear of as if
-// they were still there.
+// they were still there; while fresh reports come, they are kept.
 TEST(NavigationIntegrationTest, MovingVehiclesAreForgottenWhenTheDetectionStreamFails) {
   DetectionThatFails detection;
   NavigationWithStandIn started =
@@ -380,15 +398,22 @@ TEST(NavigationIntegrationTest, MovingVehiclesAreForgottenWhenTheDetectionStream
     const std::optional<v1::GetStatusResponse> status = started.Status("agv-1");
     return status.has_value() ? static_cast<int>(status->dynamic_vehicles()) : -1;
   };
-  auto wait_for = [&](int count) {
+  auto wait_until = [](const std::function<bool()>& done) {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-    while (dynamic_vehicles() != count && std::chrono::steady_clock::now() < deadline) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    while (!done() && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
-    return dynamic_vehicles();
+    return done();
   };
-  EXPECT_EQ(wait_for(1), 1);  // reported
-  EXPECT_EQ(wait_for(0), 0);  // the stream failed: forgotten
+  EXPECT_TRUE(wait_until([&] { return dynamic_vehicles() == 1; }));  // reported
+  // 1.5 s of reports later, longer than a report is kept without a fresh one, the vehicle is still there.
+  const int reports_then = detection.reports();
+  ASSERT_TRUE(wait_until([&] { return detection.reports() >= reports_then + 15 || detection.failed(); }));
+  if (!detection.failed()) {
+    EXPECT_EQ(dynamic_vehicles(), 1);
+  }
+  ASSERT_TRUE(wait_until([&] { return detection.failed(); }));
+  EXPECT_TRUE(wait_until([&] { return dynamic_vehicles() == 0; }));  // the stream failed: forgotten
   started.Stop();
 }
 
