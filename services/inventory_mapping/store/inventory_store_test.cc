@@ -1162,31 +1162,43 @@ TEST_F(InventoryStoreTest, ASigkilledWriterLosesAtMostTheBatchInFlight) {
   EXPECT_EQ(last->entries.back().object_id, batches * kItemsPerKillBatch - 1);
 }
 
+// Waits until `queries` has grown by `more` (or 10 s have passed), so that readers run between two writes.
+void WaitForQueries(const std::atomic<int>& queries, int more) {
+  const int target = queries.load() + more;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (queries.load() < target && std::chrono::steady_clock::now() < deadline) std::this_thread::yield();
+}
+
 TEST_F(InventoryStoreTest, ReadersSeeWholeBatchesWhileTheWriterWrites) {
   ASSERT_TRUE(store_->ImportLayout(kWarehouse, TestLayout()).ok());
   const std::string session = StartSession();
   std::atomic<bool> done{false};
   std::atomic<int> torn{0};
   std::atomic<int> queries{0};
+  std::atomic<int> between_batches{0};  // counts that saw some batches and not yet all
   std::vector<std::thread> readers;
   for (int r = 0; r < 3; ++r) {
     readers.emplace_back([&] {
       while (!done.load()) {
         absl::StatusOr<CountResult> counts = store_->CountItems(session, GroupBy::kZone, "");
         if (!counts.ok() || counts->total % 4 != 0) ++torn;
+        if (counts.ok() && counts->total > 0 && counts->total < 200) ++between_batches;
         ++queries;
       }
     });
   }
-  for (int b = 0; b < 50; ++b) {
+  bool written = true;
+  for (int b = 0; b < 50 && written; ++b) {
     FrameBatch batch;
     for (int i = 0; i < 4; ++i) batch.upsert_items.push_back(Item(b * 4 + i, Box(1 + 2 * (i % 3), 5 + 10 * (i % 2), 1), 0.9));
-    ASSERT_TRUE(store_->ApplyFrameBatch(session, batch).ok());
+    written = store_->ApplyFrameBatch(session, batch).ok();
+    WaitForQueries(queries, 3);  // the readers count between every two batches
   }
   done = true;
   for (std::thread& reader : readers) reader.join();
+  ASSERT_TRUE(written);
   EXPECT_EQ(torn.load(), 0);
-  EXPECT_GT(queries.load(), 0);
+  EXPECT_GT(between_batches.load(), 0) << "no count was taken while the batches were being written";
   EXPECT_EQ(store_->CountItems(session, GroupBy::kNone, "")->total, 200u);
 }
 
@@ -1219,13 +1231,16 @@ TEST_F(InventoryStoreTest, ConfidenceCountsSeeOneSnapshotWhileItemsChangeBand) {
       }
     });
   }
-  for (int b = 0; b < 200; ++b) {
-    ASSERT_TRUE(write_all(b % 2 == 0 ? kHigherBandConfidence : kOwnBandConfidence).ok());
+  bool written = true;
+  for (int b = 0; b < 200 && written; ++b) {
+    written = write_all(b % 2 == 0 ? kHigherBandConfidence : kOwnBandConfidence).ok();
+    WaitForQueries(queries, 3);  // the readers count between every two writes
   }
   done = true;
   for (std::thread& reader : readers) reader.join();
+  ASSERT_TRUE(written);
   EXPECT_EQ(wrong.load(), 0) << "of " << queries.load() << " counts";
-  EXPECT_GT(queries.load(), 0);
+  EXPECT_GE(queries.load(), 200 * 3);
 }
 
 // Many more callers than reader connections, in both pools: each is served in turn (a lost hand-over would
