@@ -80,7 +80,8 @@ endfunction()
 
 # rackscan_add_test(NAME SOURCES ... DEPS ... LABEL unit|integration|eval|e2e [TIMEOUT s]): a GoogleTest
 # binary registered with ctest under its label. Tests find public data through RACKSCAN_SHARED_DATA_DIR and
-# binaries through RACKSCAN_BIN_DIR.
+# binaries through RACKSCAN_BIN_DIR; ::testing::TempDir() is TEST_TMPDIR, a directory of the test's own in the
+# build tree (build/Testing/tmp/NAME), so what a test leaves behind is never in /tmp.
 function(rackscan_add_test name)
   cmake_parse_arguments(ARG "" "LABEL;TIMEOUT" "SOURCES;DEPS" ${ARGN})
   if(NOT ARG_LABEL)
@@ -95,8 +96,10 @@ function(rackscan_add_test name)
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/proto)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gmock GTest::gtest_main)
   add_test(NAME ${name} COMMAND ${name})
+  set(test_tmpdir ${CMAKE_BINARY_DIR}/Testing/tmp/${name})
+  file(MAKE_DIRECTORY ${test_tmpdir})
   set_tests_properties(${name} PROPERTIES LABELS ${ARG_LABEL} TIMEOUT ${ARG_TIMEOUT}
-    ENVIRONMENT "RACKSCAN_SHARED_DATA_DIR=${RACKSCAN_SHARED_DATA_DIR};RACKSCAN_BIN_DIR=${CMAKE_BINARY_DIR}/bin;RACKSCAN_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+    ENVIRONMENT "RACKSCAN_SHARED_DATA_DIR=${RACKSCAN_SHARED_DATA_DIR};RACKSCAN_BIN_DIR=${CMAKE_BINARY_DIR}/bin;RACKSCAN_SOURCE_DIR=${CMAKE_SOURCE_DIR};TEST_TMPDIR=${test_tmpdir}")
 endfunction()
 
 # rackscan_add_eval(NAME SOURCES ... DEPS ...): one subcommand area of build/bin/rackscan-eval. The sources

@@ -5,6 +5,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "common/testing/temp_dir.h"
 #include "rackscan/v1/service_options.pb.h"
 
 namespace rackscan {
@@ -64,7 +65,8 @@ TEST(ConfigLoaderTest, ADirectoryIsNoOptionsFile) {
 }
 
 TEST(ConfigLoaderTest, LoadsFromDisk) {
-  const std::string path = ::testing::TempDir() + "/config_loader_test.pbtxt";
+  const rackscan::testing::ScopedTempDir dir("config_loader_test");
+  const std::string path = dir.File("config_loader_test.pbtxt");
   std::ofstream(path) << "server { ports_file: \"/tmp/p\" }\n";
   const auto options = LoadTextOptions<v1::BootstrapTestServerOptions>(path);
   ASSERT_TRUE(options.ok()) << options.status();

@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "common/cloud_codec.h"
+#include "common/testing/temp_dir.h"
 
 namespace rackscan::sensing {
 namespace {
@@ -15,14 +16,21 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-fs::path FreshDir(const std::string& name) {
-  const fs::path dir = fs::path(::testing::TempDir()) / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+// Each test imports from a directory of its own, removed when the test ends.
+class FrameImportTest : public ::testing::Test {
+ protected:
+  // A new, empty directory `name` in the test's directory.
+  fs::path FreshDir(const std::string& name) const {
+    const fs::path dir = fs::path(dir_.path()) / name;
+    fs::create_directories(dir);
+    return dir;
+  }
 
-TEST(FrameImportTest, ReadsKittiRawSequence) {
+ private:
+  const rackscan::testing::ScopedTempDir dir_{"frame_import_test"};
+};
+
+TEST_F(FrameImportTest, ReadsKittiRawSequence) {
   const fs::path root = FreshDir("kitti_seq");
   fs::create_directories(root / "velodyne_points/data");
   fs::create_directories(root / "image_02/data");
@@ -55,7 +63,7 @@ TEST(FrameImportTest, ReadsKittiRawSequence) {
   EXPECT_NEAR((*frames)[0].pose().pose().translation().x(), 0.0, 1e-9);
 }
 
-TEST(FrameImportTest, ReadsAsciiAndBinaryPcdAndRefusesCompressed) {
+TEST_F(FrameImportTest, ReadsAsciiAndBinaryPcdAndRefusesCompressed) {
   const fs::path dir = FreshDir("pcd");
   std::ofstream(dir / "a.pcd") << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\n"
                                   "COUNT 1 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3 0.5\n4 5 6 1\n";
@@ -97,7 +105,7 @@ TEST(FrameImportTest, ReadsAsciiAndBinaryPcdAndRefusesCompressed) {
 // A timestamps file shorter than the data, or with a blank line, is refused: frames past its end would get
 // made-up 1970 stamps among real ones, and a blank line would shift every later stamp onto the wrong frame.
 // A file name that is no frame number ("-000000005") is no frame.
-TEST(FrameImportTest, RefusesKittiTimestampsThatDoNotCoverEveryFrame) {
+TEST_F(FrameImportTest, RefusesKittiTimestampsThatDoNotCoverEveryFrame) {
   const fs::path root = FreshDir("kitti_short_stamps");
   fs::create_directories(root / "velodyne_points/data");
   for (int i = 0; i < 3; ++i) {
@@ -124,7 +132,7 @@ TEST(FrameImportTest, RefusesKittiTimestampsThatDoNotCoverEveryFrame) {
   EXPECT_EQ(frames->size(), 3u) << "the negative name is no frame";
 }
 
-TEST(FrameImportTest, ReadsImageSequenceWithPoses) {
+TEST_F(FrameImportTest, ReadsImageSequenceWithPoses) {
   const fs::path dir = FreshDir("images");
   cv::imwrite((dir / "f0.png").string(), cv::Mat(4, 4, CV_8UC3, cv::Scalar(9)));
   std::ofstream(dir / "poses.csv") << "stamp_ns,image,x,y,z,qw,qx,qy,qz\n1000,f0.png,1,2,0,1,0,0,0\n";

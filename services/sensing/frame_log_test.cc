@@ -3,7 +3,6 @@
 #include <sys/resource.h>
 
 #include <csignal>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -11,6 +10,7 @@
 #include <google/protobuf/util/message_differencer.h>
 #include <gtest/gtest.h>
 
+#include "common/testing/temp_dir.h"
 #include "services/sensing/test_frames.h"
 
 namespace rackscan::sensing {
@@ -18,9 +18,16 @@ namespace {
 
 using ::testing::HasSubstr;
 
-std::string TempPath(const std::string& name) { return ::testing::TempDir() + "/" + name; }
+// Each test writes its logs in a directory of its own, removed when the test ends.
+class FrameLogTest : public ::testing::Test {
+ protected:
+  std::string TempPath(const std::string& name) const { return dir_.File(name); }
 
-TEST(FrameLogTest, RoundTripsFramesExactly) {
+ private:
+  const rackscan::testing::ScopedTempDir dir_{"frame_log_test"};
+};
+
+TEST_F(FrameLogTest, RoundTripsFramesExactly) {
   const std::string path = TempPath("roundtrip.rscnlog");
   std::vector<v1::Frame> frames;
   {
@@ -64,9 +71,8 @@ int CountFrames(const std::string& path) {
 // A recording goes on across restarts: reopening appends, a torn tail left by a crash is cut first, a second
 // writer of the file is refused while the first lives, and a file that is no frame log is left untouched.
 // Until 2026-12-25 every start of sensing with record_path truncated the recording.
-TEST(FrameLogTest, ARecordingIsAppendedToAcrossRestartsAndHasOneWriter) {
+TEST_F(FrameLogTest, ARecordingIsAppendedToAcrossRestartsAndHasOneWriter) {
   const std::string path = TempPath("recording.rscnlog");
-  std::remove(path.c_str());
   {
     auto writer = FrameLogWriter::OpenForAppend(path);
     ASSERT_TRUE(writer.ok()) << writer.status();
@@ -97,9 +103,8 @@ TEST(FrameLogTest, ARecordingIsAppendedToAcrossRestartsAndHasOneWriter) {
             "somebody else's data");
 }
 
-TEST(FrameLogTest, ARecordingStopsAtItsLimit) {
+TEST_F(FrameLogTest, ARecordingStopsAtItsLimit) {
   const std::string path = TempPath("limited.rscnlog");
-  std::remove(path.c_str());
   const size_t record_bytes = 4 + MakeTestFrame({}).ByteSizeLong();
   {
     auto writer = FrameLogWriter::OpenForAppend(path, 8 + record_bytes + record_bytes / 2);
@@ -110,14 +115,12 @@ TEST(FrameLogTest, ARecordingStopsAtItsLimit) {
     EXPECT_THAT(std::string(full.message()), HasSubstr("record_max_bytes"));
   }
   EXPECT_EQ(CountFrames(path), 1);
-  std::remove(path.c_str());
 }
 
 // A write that fails (here a file size limit, as a full disk or a quota would) leaves the log readable, and
 // the next write after the cause is gone succeeds (until 2026-12-25 the first failure ended the recording).
-TEST(FrameLogTest, AFailedWriteIsCutOffAndTheNextOneWorks) {
+TEST_F(FrameLogTest, AFailedWriteIsCutOffAndTheNextOneWorks) {
   const std::string path = TempPath("failing.rscnlog");
-  std::remove(path.c_str());
   auto writer = FrameLogWriter::OpenForAppend(path);
   ASSERT_TRUE(writer.ok()) << writer.status();
   ASSERT_TRUE(writer->Append(MakeTestFrame({})).ok());
@@ -136,10 +139,9 @@ TEST(FrameLogTest, AFailedWriteIsCutOffAndTheNextOneWorks) {
   EXPECT_TRUE(writer->Append(MakeTestFrame({})).ok());
   ASSERT_TRUE(writer->Flush().ok());
   EXPECT_EQ(CountFrames(path), 2);
-  std::remove(path.c_str());
 }
 
-TEST(FrameLogTest, TornLastRecordIsDataLossAfterTheGoodOnes) {
+TEST_F(FrameLogTest, TornLastRecordIsDataLossAfterTheGoodOnes) {
   const std::string path = TempPath("torn.rscnlog");
   {
     auto writer = FrameLogWriter::Create(path);
@@ -157,7 +159,7 @@ TEST(FrameLogTest, TornLastRecordIsDataLossAfterTheGoodOnes) {
   EXPECT_EQ(reader->Next().status().code(), absl::StatusCode::kDataLoss);
 }
 
-TEST(FrameLogTest, RefusesAForeignFile) {
+TEST_F(FrameLogTest, RefusesAForeignFile) {
   const std::string path = TempPath("foreign.txt");
   std::ofstream(path) << "hello, not a log";
   EXPECT_EQ(FrameLogReader::Open(path).status().code(), absl::StatusCode::kInvalidArgument);

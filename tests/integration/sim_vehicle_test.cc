@@ -5,7 +5,11 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdint>
 #include <fstream>
+#include <optional>
+#include <sstream>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -30,6 +34,47 @@ bool WaitFor(Predicate predicate, std::chrono::milliseconds timeout) {
   }
   return predicate();
 }
+
+// The bytes that arrived on the established TCP connections to local port `port` and are not read yet (the
+// rx_queue column of /proc/net/tcp and /proc/net/tcp6); nullopt when neither table can be read.
+std::optional<int64_t> UnreadBytesOnPort(int port) {
+  std::optional<int64_t> unread;
+  for (const char* table : {"/proc/net/tcp", "/proc/net/tcp6"}) {
+    std::ifstream file(table);
+    std::string line;
+    if (!std::getline(file, line)) continue;  // the header
+    unread = unread.value_or(0);
+    while (std::getline(file, line)) {
+      // sl local_address rem_address st tx_queue:rx_queue ..., addresses and queues in hex.
+      std::istringstream fields(line);
+      std::string slot, local, remote, state, queues;
+      if (!(fields >> slot >> local >> remote >> state >> queues) || state != "01") continue;  // 01: ESTABLISHED
+      const size_t port_at = local.rfind(':');
+      const size_t rx_at = queues.find(':');
+      if (port_at == std::string::npos || rx_at == std::string::npos) continue;
+      if (std::stoi(local.substr(port_at + 1), nullptr, 16) != port) continue;
+      *unread += std::stoll(queues.substr(rx_at + 1), nullptr, 16);
+    }
+  }
+  return unread;
+}
+
+// Waits until the bytes not read on the connections to local port `port` are the same at two looks `interval`
+// apart (nothing more arrives); false after `timeout`, or when /proc/net/tcp cannot be read.
+bool WaitForUnreadBytesToStopGrowing(int port, std::chrono::milliseconds interval, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  std::optional<int64_t> previous = UnreadBytesOnPort(port);
+  while (previous.has_value() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(interval);
+    const std::optional<int64_t> unread = UnreadBytesOnPort(port);
+    if (unread.has_value() && unread == previous) return true;
+    previous = unread;
+  }
+  return false;
+}
+
+// The port of a "host:port" address.
+int PortOf(const std::string& address) { return std::stoi(address.substr(address.rfind(':') + 1)); }
 
 class SimVehicleTest : public ::testing::Test {
  protected:
@@ -128,13 +173,28 @@ TEST_F(SimVehicleTest, ExitsOnSigtermWhileSensingIsStopped) {
                                   "small", "--seed", "5"},
                                  dir_ + "/sim.log");
   ASSERT_TRUE(sim.ok()) << sim.status();
-  std::this_thread::sleep_for(std::chrono::seconds(2));  // publishing
+  {
+    // Publishing: its frames reach sensing.
+    std::atomic<int> frames{0};
+    FrameSubscriber::Options options;
+    options.address = ports.grpc_address;
+    options.vehicle_id = "agv-1";
+    FrameSubscriber subscriber(options, [&](const v1::Frame&, uint64_t) { ++frames; });
+    subscriber.Start();
+    ASSERT_TRUE(WaitFor([&] { return frames >= 3; }, std::chrono::seconds(30))) << frames;
+    subscriber.Stop();
+  }
   sensing_->Signal(SIGSTOP);
-  std::this_thread::sleep_for(std::chrono::seconds(2));  // the frames fill the stream's window; Write() blocks
+  // The frames fill the stream's window and Write() blocks: the bytes sensing has not read stop growing (the
+  // simulator makes a frame in tens of milliseconds, so the same count half a second apart means it cannot send).
+  ASSERT_TRUE(WaitForUnreadBytesToStopGrowing(PortOf(ports.grpc_address), std::chrono::milliseconds(500),
+                                              std::chrono::seconds(20)))
+      << "the bytes sent to the stopped sensing never stopped growing";
   sim->Signal(SIGTERM);
   const std::optional<int> exit_code = sim->WaitForExit(std::chrono::seconds(40));
   sensing_->Signal(SIGCONT);
   EXPECT_TRUE(exit_code.has_value()) << "rackscan-sim still runs 40 s after SIGTERM";
+  EXPECT_EQ(exit_code.value_or(-1), 0) << "a stop on SIGTERM is a successful run";
   if (!exit_code.has_value()) sim->Signal(SIGKILL);
   sensing_->Signal(SIGTERM);
   EXPECT_EQ(sensing_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);

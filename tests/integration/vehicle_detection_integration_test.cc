@@ -184,20 +184,26 @@ TEST_F(VehicleDetectionIntegrationTest, StreamsDynamicVehiclesForASimulatedAgv) 
   request.set_vehicle_id("agv-1");
   auto reader = stub->StreamDynamicVehicles(&context, request);
   v1::StreamDynamicVehiclesResponse response;
+  // At least kWanted responses, and on until one has a vehicle, so that the checks of a vehicle always run (on
+  // seed 7 vehicles were reported from the fifth response on, 2026-12-25; before that day a run in which no
+  // vehicle was reported passed without checking one).
   constexpr int kWanted = 3;
   int received = 0;
+  int vehicles = 0;
   int64_t last_stamp = std::numeric_limits<int64_t>::min();
-  while (received < kWanted && reader->Read(&response)) {
+  while ((received < kWanted || vehicles == 0) && reader->Read(&response)) {
     EXPECT_EQ(response.vehicle_id(), "agv-1");
     EXPECT_GT(response.stamp_ns(), last_stamp);
     last_stamp = response.stamp_ns();
     for (const v1::DynamicVehicle& vehicle : response.vehicles()) {
       EXPECT_TRUE(std::isfinite(vehicle.pose().x_m()));
       EXPECT_GT(vehicle.track_id(), 0u);
+      ++vehicles;
     }
     ++received;
   }
-  EXPECT_EQ(received, kWanted);
+  EXPECT_GE(received, kWanted);
+  EXPECT_GT(vehicles, 0) << "no vehicle around agv-1 in " << received << " responses";
   context.TryCancel();
   reader->Finish();
 

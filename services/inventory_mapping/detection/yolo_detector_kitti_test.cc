@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "common/testing/temp_dir.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "services/inventory_mapping/detection/box_matching.h"
@@ -120,38 +121,38 @@ TEST_F(YoloKittiTest, DarknetModelsAreStretchedUnlessTheCfgAsksForALetterbox) {
 }
 
 TEST_F(YoloKittiTest, TruncatedWeightsAndBrokenCfgsAreRejected) {
-  const std::string dir = ::testing::TempDir();
+  const rackscan::testing::ScopedTempDir dir("yolo_detector_kitti_test");
   // OpenCV itself loads a truncated weights file silently; the detector checks its size.
   {
     std::ifstream in(ModelDir() + "/yolo-fastest-1.1.weights", std::ios::binary);
     std::vector<char> head(100000);
     in.read(head.data(), static_cast<std::streamsize>(head.size()));
-    std::ofstream(dir + "/truncated.weights", std::ios::binary).write(head.data(), in.gcount());
+    std::ofstream(dir.File("truncated.weights"), std::ios::binary).write(head.data(), in.gcount());
   }
   YoloDetectorOptions truncated = YoloFastestOptions();
-  truncated.model_path = dir + "/truncated.weights";
+  truncated.model_path = dir.File("truncated.weights");
   absl::StatusOr<std::unique_ptr<YoloDetector>> detector = YoloDetector::Create(truncated);
   ASSERT_FALSE(detector.ok());
   EXPECT_EQ(detector.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(detector.status().message(), HasSubstr("truncated"));
 
-  std::ofstream(dir + "/broken.cfg") << "[net]\nwidth=320\nheight=320\nchannels=3\n\n[no_such_layer]\nsize=3\n";
+  std::ofstream(dir.File("broken.cfg")) << "[net]\nwidth=320\nheight=320\nchannels=3\n\n[no_such_layer]\nsize=3\n";
   YoloDetectorOptions broken = YoloFastestOptions();
-  broken.config_path = dir + "/broken.cfg";
+  broken.config_path = dir.File("broken.cfg");
   detector = YoloDetector::Create(broken);
   ASSERT_FALSE(detector.ok());
   EXPECT_EQ(detector.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(detector.status().message(), HasSubstr("no_such_layer"));
 
-  std::ofstream(dir + "/sizeless.cfg") << "[net]\nchannels=3\n";
+  std::ofstream(dir.File("sizeless.cfg")) << "[net]\nchannels=3\n";
   YoloDetectorOptions sizeless = YoloFastestOptions();
-  sizeless.config_path = dir + "/sizeless.cfg";
+  sizeless.config_path = dir.File("sizeless.cfg");
   detector = YoloDetector::Create(sizeless);
   ASSERT_FALSE(detector.ok());
   EXPECT_THAT(detector.status().message(), HasSubstr("width= and height="));
 
   YoloDetectorOptions missing = YoloFastestOptions();
-  missing.config_path = dir + "/no_such.cfg";
+  missing.config_path = dir.File("no_such.cfg");
   EXPECT_EQ(YoloDetector::Create(missing).status().code(), absl::StatusCode::kNotFound);
 }
 

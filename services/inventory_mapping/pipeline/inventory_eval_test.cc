@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "common/testing/temp_dir.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/eval/eval_process.h"
@@ -34,8 +35,9 @@ nlohmann::json RunJson(const std::string& arguments) {
 // size test and refitting P 0.938 / R 0.643 / 7.
 TEST(InventoryEvalTest, FaceSizeTestRaisesPrecisionWithoutLosingRecall) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "ctest sets RACKSCAN_BIN_DIR";
-  const std::string map_dump = ::testing::TempDir() + "/inventory_eval_test_map.json";
-  const std::string tracks_csv = ::testing::TempDir() + "/inventory_eval_test_tracks.csv";
+  const rackscan::testing::ScopedTempDir dir("inventory_eval_test");
+  const std::string map_dump = dir.File("map.json");
+  const std::string tracks_csv = dir.File("tracks.csv");
   const nlohmann::json with_test =
       RunJson(std::string(kShortRun) + " --map-out " + map_dump + " --tracks-out " + tracks_csv);
   const nlohmann::json single_fit = RunJson(std::string(kShortRun) + " --min-face-size 0.001 --plane-fit-attempts 1");

@@ -1,9 +1,10 @@
 #include "services/navigation/explore/ppo_trainer.h"
 
-#include <filesystem>
 #include <fstream>
 
 #include <gtest/gtest.h>
+
+#include "common/testing/temp_dir.h"
 
 namespace rackscan::navigation {
 namespace {
@@ -36,9 +37,8 @@ TEST(PpoTrainerTest, SameSeedGivesTheSameTraining) {
 }
 
 TEST(PpoTrainerTest, ResumesFromACheckpoint) {
-  const std::string dir = (std::filesystem::temp_directory_path() / "rackscan_ppo_resume_test").string();
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
+  const rackscan::testing::ScopedTempDir temp_dir("ppo_trainer_test");
+  const std::string dir = temp_dir.path();
   auto trainer = PpoTrainer::Create(TinyOptions());
   ASSERT_TRUE(trainer.ok());
   ASSERT_TRUE((*trainer)->RunIteration().ok());
@@ -62,12 +62,12 @@ TEST(PpoTrainerTest, ResumesFromACheckpoint) {
   ASSERT_TRUE(wrong.ok());
   EXPECT_EQ((*wrong)->LoadCheckpoint(dir).code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ((*wrong)->LoadCheckpoint(dir + "/missing").code(), absl::StatusCode::kNotFound);
-  std::filesystem::remove_all(dir);
 }
 
 // A further training stage (--init): another seed starts from the saved weights and trains on from them.
 TEST(PpoTrainerTest, AStageStartsFromAnotherRunsWeights) {
-  const std::string path = (std::filesystem::temp_directory_path() / "rackscan_ppo_init_test.pt").string();
+  const rackscan::testing::ScopedTempDir dir("ppo_trainer_test");
+  const std::string path = dir.File("policy.pt");
   auto first = PpoTrainer::Create(TinyOptions());
   ASSERT_TRUE(first.ok());
   ASSERT_TRUE((*first)->RunIteration().ok());
@@ -93,7 +93,6 @@ TEST(PpoTrainerTest, AStageStartsFromAnotherRunsWeights) {
     garbage << "not weights";
   }
   EXPECT_EQ((*second)->LoadPolicy(path).code(), absl::StatusCode::kInvalidArgument);
-  std::filesystem::remove(path);
 }
 
 TEST(PpoTrainerTest, BadOptionsAreInvalidArgument) {

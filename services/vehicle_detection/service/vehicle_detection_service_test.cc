@@ -6,6 +6,7 @@
 
 #include "common/cloud_codec.h"
 #include "common/proto_geometry.h"
+#include "common/testing/temp_dir.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "services/vehicle_detection/synthetic_scan.h"
@@ -64,8 +65,8 @@ TEST(VehicleDetectionServiceTest, ResolvesDefaultsToTheWarehousePresetAndImprove
 }
 
 TEST(VehicleDetectionServiceTest, ALayoutsRacksBecomeKeepOutZonesAndABadLayoutIsAClearError) {
-  const std::string dir = ::testing::TempDir();
-  const std::string layout_path = dir + "vdet_layout.json";
+  const rackscan::testing::ScopedTempDir dir("vehicle_detection_service_test");
+  const std::string layout_path = dir.File("vdet_layout.json");
   std::ofstream(layout_path) << R"({"format": "rackscan.warehouse_layout.v1", "frame": "map",
       "racks": [{"rack": 1, "front_aisle": 1, "back_aisle": 2,
                  "footprint": {"center_m": [10, 3, 2.4], "size_m": [10.8, 1.1, 4.8], "yaw_rad": 0.1}}],
@@ -82,7 +83,7 @@ TEST(VehicleDetectionServiceTest, ALayoutsRacksBecomeKeepOutZonesAndABadLayoutIs
   EXPECT_DOUBLE_EQ(detector->keep_out_zones[0].width_m, 1.1);
 
   // With the floor rectangle (the simulator's layout has it) its outside is kept out too: four zones more.
-  const std::string floored_path = dir + "vdet_floored_layout.json";
+  const std::string floored_path = dir.File("vdet_floored_layout.json");
   std::ofstream(floored_path) << R"({"format": "rackscan.warehouse_layout.v1", "frame": "map",
       "floor": {"min_m": [0, 0], "max_m": [24.8, 17.8]},
       "racks": [{"rack": 1, "front_aisle": 1, "back_aisle": 2,
@@ -94,10 +95,10 @@ TEST(VehicleDetectionServiceTest, ALayoutsRacksBecomeKeepOutZonesAndABadLayoutIs
   ASSERT_TRUE(floored.ok()) << floored.status();
   EXPECT_EQ(floored->keep_out_zones.size(), 5u);
 
-  options.set_layout_path(dir + "no_such_layout.json");
+  options.set_layout_path(dir.File("no_such_layout.json"));
   EXPECT_EQ(ToDetectorOptions(options).status().code(), absl::StatusCode::kNotFound);
   EXPECT_THAT(ResolveServiceOptions(options).status().message(), HasSubstr("no_such_layout.json"));
-  const std::string garbage_path = dir + "vdet_garbage.json";
+  const std::string garbage_path = dir.File("vdet_garbage.json");
   std::ofstream(garbage_path) << "{ not json";
   options.set_layout_path(garbage_path);
   EXPECT_EQ(ToDetectorOptions(options).status().code(), absl::StatusCode::kInvalidArgument);
@@ -196,13 +197,18 @@ TEST(VehicleDetectionServiceTest, DetectOnceRejectsNanPointsMissingPosesAndTooMa
   EXPECT_THAT(status.error_message(), HasSubstr("scans[1]"));
 }
 
+// agv-2's scan has the stamp of agv-1's last one: its own detector takes it, where one detector shared by both
+// would refuse it as a repeated stamp (an earlier stamp would not tell them apart, it restarts a detector).
 TEST(VehicleDetectionServiceTest, OnFrameRunsOneDetectorPerVehicleAndSkipsBadFrames) {
   auto service = MakeService();
   service->OnFrame(ScanFrame(0));
   service->OnFrame(ScanFrame(1));
-  v1::Frame other = ScanFrame(0);
+  EXPECT_EQ(service->frames_processed(), 2u);
+  v1::Frame other = ScanFrame(1);
   other.set_vehicle_id("agv-2");
-  service->OnFrame(other);  // Its own detector: the stamp may repeat agv-1's.
+  service->OnFrame(other);
+  EXPECT_EQ(service->frames_processed(), 3u);
+  EXPECT_EQ(service->frames_rejected(), 0u) << "agv-2's scan was taken for a repeat of agv-1's";
   v1::Frame bad = ScanFrame(2);
   bad.clear_pose();
   service->OnFrame(bad);
