@@ -394,31 +394,46 @@ absl::StatusOr<Warehouse> GenerateWarehouse(uint64_t seed, const WarehouseOption
   for (int i = 0; i < o.num_vehicles; ++i) {
     VehicleScript v;
     v.id = kVehicleIdBase + i + 1;
-    v.kind = static_cast<VehicleKind>(i % 3);
-    switch (v.kind) {
+    // The i % 3 slot gives the route: a rack row, several rows, the low pallet row; the slot's kind the body,
+    // but for the low pallet row's loop, whose body is the option's.
+    const auto body = [&b, &v](VehicleKind kind) {
+      v.kind = kind;
+      switch (kind) {
+        case VehicleKind::kForklift:
+          v.size_m = {2.3, 1.15, 2.2};
+          v.base_speed_mps = b.Uniform(0.9, 1.4);
+          v.color = {0.85f, 0.55f, 0.02f};
+          break;
+        case VehicleKind::kTugger:
+          v.size_m = {1.8, 0.95, 1.4};
+          v.base_speed_mps = b.Uniform(1.2, 1.8);
+          v.color = {0.1f, 0.35f, 0.1f};
+          break;
+        case VehicleKind::kCart:
+          v.size_m = {1.2, 0.8, 0.9};
+          v.base_speed_mps = b.Uniform(0.6, 1.0);
+          v.color = {0.6f, 0.6f, 0.65f};
+          break;
+      }
+    };
+    switch (static_cast<VehicleKind>(i % 3)) {
       case VehicleKind::kForklift: {
         const int row = b.UniformInt(1, rows);
         v.route_waypoints = loop(w.aisles[static_cast<size_t>(row - 1)].center_y_m,
                                  w.aisles[static_cast<size_t>(row)].center_y_m, row % 2 == 1);
-        v.size_m = {2.3, 1.15, 2.2};
-        v.base_speed_mps = b.Uniform(0.9, 1.4);
-        v.color = {0.85f, 0.55f, 0.02f};
+        body(VehicleKind::kForklift);
         break;
       }
       case VehicleKind::kTugger: {
         // Aisle 1 (+x) and the outermost aisle that runs -x.
         const int upper = rows % 2 == 1 ? rows + 1 : rows;
         v.route_waypoints = loop(w.aisles.front().center_y_m, w.aisles[static_cast<size_t>(upper - 1)].center_y_m, true);
-        v.size_m = {1.8, 0.95, 1.4};
-        v.base_speed_mps = b.Uniform(1.2, 1.8);
-        v.color = {0.1f, 0.35f, 0.1f};
+        body(VehicleKind::kTugger);
         break;
       }
       case VehicleKind::kCart:
         v.route_waypoints = loop(0.5 * o.side_lane_m, w.aisles.front().center_y_m, false);
-        v.size_m = {1.2, 0.8, 0.9};
-        v.base_speed_mps = b.Uniform(0.6, 1.0);
-        v.color = {0.6f, 0.6f, 0.65f};
+        body(o.low_row_vehicle);
         break;
     }
     double loop_length = 0.0;

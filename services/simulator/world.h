@@ -43,6 +43,9 @@ enum class WarehousePreset { kSmall, kMedium, kLarge };
 absl::StatusOr<WarehousePreset> ParseWarehousePreset(std::string_view name);
 std::string WarehousePresetName(WarehousePreset preset);
 
+enum class VehicleKind { kForklift, kTugger, kCart };
+std::string VehicleKindName(VehicleKind kind);
+
 // Every length in metres, every probability in [0, 1].
 struct WarehouseOptions {
   int rack_rows = 2;
@@ -60,6 +63,9 @@ struct WarehouseOptions {
   double wall_height_m = 8.0;
   double empty_slot_probability = 0.25;
   int num_vehicles = 2;           // scripted forklifts, tuggers and carts
+  // The body of the vehicles that loop around the low pallet row (every third from the third on): a cart,
+  // lower than the pallet stacks, or a taller truck that a 3D lidar sees over them.
+  VehicleKind low_row_vehicle = VehicleKind::kCart;
   int num_clutter = 6;
   int num_columns = 2;            // static building columns in the obstacle band
 };
@@ -100,8 +106,6 @@ struct BoxTruth {
   int slot = 0;   // 0-based slot within the location, along +x
 };
 
-enum class VehicleKind { kForklift, kTugger, kCart };
-std::string VehicleKindName(VehicleKind kind);
 
 // A scripted vehicle: follows `route` (closed, world frame) with speed
 // v(t) = base_speed_mps * (1 + speed_variation * sin(2 pi t / speed_period_s + phase_rad)), starting at

@@ -216,6 +216,15 @@ absl::Status ValidateOptions(const DetectorOptions& options) {
     RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange(name + ".width_m", zone.width_m, 1e-3, 1e4));
   }
   RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange("keep_out_margin_m", options.keep_out_margin_m, 0.0, 10.0));
+  RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange("floor_edge_margin_m", options.floor_edge_margin_m, 0.0, 5.0));
+  if (options.floor.has_value()) {
+    const FloorRectangle& floor = *options.floor;
+    if (!floor.min_m.allFinite() || !floor.max_m.allFinite() ||
+        !(floor.max_m.array() - floor.min_m.array() > 2.0 * options.floor_edge_margin_m).all()) {
+      return absl::InvalidArgumentError(
+          "floor: min_m and max_m must be finite, and the rectangle wider and longer than twice floor_edge_margin_m");
+    }
+  }
   RACKSCAN_RETURN_IF_ERROR_OPT(CheckPositiveInt("max_points_per_scan", options.max_points_per_scan, 1 << 24));
   RACKSCAN_RETURN_IF_ERROR_OPT(CheckRange("max_abs_coordinate_m", options.max_abs_coordinate_m, 1.0, 1e5));
   return absl::OkStatus();

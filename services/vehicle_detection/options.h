@@ -6,6 +6,7 @@
 // WarehouseForkliftOptions() and RoadCarOptions(), fill in the vehicle size and the velocity prior.
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -166,6 +167,12 @@ struct KeepOutZone {
 inline constexpr double kOutsideFloorDepthM = 10.0;
 std::vector<KeepOutZone> KeepOutZonesOutsideFloor(const Eigen::Vector2d& floor_min_m, const Eigen::Vector2d& floor_max_m);
 
+// The building's floor, an axis-aligned rectangle in the map frame (the warehouse layout's `floor`).
+struct FloorRectangle {
+  Eigen::Vector2d min_m = Eigen::Vector2d::Zero();
+  Eigen::Vector2d max_m = Eigen::Vector2d::Zero();
+};
+
 struct DetectorOptions {
   GroundSegmentationOptions ground;
   ClusteringOptions clustering;
@@ -188,6 +195,13 @@ struct DetectorOptions {
   // viewpoint, not a vehicle. The forklift preset: half its 1.1 m width less 0.1 m for fit and localization
   // errors. Metres, >= 0.
   double keep_out_margin_m = 0.0;
+  // The building's floor (an addition to the paper, from the static map): obstacle returns outside it, or within
+  // floor_edge_margin_m inside its edge, are the walls and what stands past them, and are left out of the
+  // objects. Clustering joins points up to about half a metre apart (8-connected 0.25 m cells), so without it a
+  // truck passing 0.4 m from a wall (a forklift in a 2 m side lane) is one object with the wall, too large to
+  // be fitted. Empty: the walls are clustered like everything else. Metres, margin in [0, 5].
+  std::optional<FloorRectangle> floor;
+  double floor_edge_margin_m = 0.15;
   int max_points_per_scan = 1 << 20;         // Larger scans are rejected as absurd.
   double max_abs_coordinate_m = 1000.0;      // Points farther from the vehicle origin are rejected.
   uint64_t seed = 1;                         // Seeds every sampler; results are deterministic given it.

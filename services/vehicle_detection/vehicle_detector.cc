@@ -103,6 +103,23 @@ HeadedRectangle HeadAlongVelocity(double fitted_yaw_rad, double length_m, double
   return {AlignHeading(fitted_yaw_rad + 0.5 * M_PI, velocity_direction_rad), width_m, length_m};
 }
 
+// Relabels as ignored the obstacle returns of `cloud` (vehicle frame) that lie, in the map frame, outside `floor`
+// shrunk by `margin_m` on every side: the building's walls and what stands past them.
+void IgnoreReturnsOutsideFloor(const PointCloud& cloud, const Rigid3& map_from_vehicle, const FloorRectangle& floor,
+                               double margin_m, GroundSegmentation* ground) {
+  const Eigen::Vector2d inner_min = floor.min_m.array() + margin_m;
+  const Eigen::Vector2d inner_max = floor.max_m.array() - margin_m;
+  for (size_t i = 0; i < cloud.points.size(); ++i) {
+    if (ground->labels[i] != PointLabel::kObstacle) continue;
+    const CloudPoint& p = cloud.points[i];
+    const Eigen::Vector2d xy = (map_from_vehicle * Eigen::Vector3d(p.x, p.y, p.z)).head<2>();
+    if ((xy.array() < inner_min.array()).any() || (xy.array() > inner_max.array()).any()) {
+      ground->labels[i] = PointLabel::kIgnored;
+      --ground->num_obstacle;
+    }
+  }
+}
+
 uint64_t MixSeed(uint64_t seed, uint64_t counter) {
   // splitmix64 step: distinct, well-spread seeds per sampler call.
   uint64_t z = seed + 0x9E3779B97F4A7C15ull * (counter + 1);
@@ -249,6 +266,10 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
   const Eigen::Vector3d viewpoint =
       map_from_vehicle * Eigen::Vector3d(options_.viewpoint_in_vehicle_m.x(), options_.viewpoint_in_vehicle_m.y(), 0);
   frame->viewpoint_map_m = viewpoint.head<2>();
+  if (options_.floor.has_value()) {
+    IgnoreReturnsOutsideFloor(cloud, map_from_vehicle, *options_.floor, options_.floor_edge_margin_m, &ground_);
+    statistics.obstacle_points = ground->num_obstacle;
+  }
   frame->objects = clusterer_.Cluster(cloud, *ground);
   statistics.objects = static_cast<int>(frame->objects.size());
   for (const ClusteredObject& object : frame->objects) {

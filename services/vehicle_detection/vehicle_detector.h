@@ -5,7 +5,9 @@
 // feed it the merged lidar scans of one vehicle in time order and it returns the moving vehicles around it.
 //
 // Per scan k:
-//  1. Ground segmentation (ground_segmentation.h) and object clustering (object_clustering.h).
+//  1. Ground segmentation (ground_segmentation.h) and object clustering (object_clustering.h); with
+//     DetectorOptions::floor the returns of the walls (outside the floor, or within floor_edge_margin_m of its
+//     edge) are left out of the objects first.
 //  2. The virtual scan, improved or original (virtual_scan.h).
 //  3. Scan differencing against the reference scan with ego-motion compensation (scan_differencing.h):
 //     dynamic object candidates. The reference is scan k-1 (the paper) or, with

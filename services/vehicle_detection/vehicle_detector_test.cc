@@ -6,6 +6,7 @@
 #include <set>
 #include <vector>
 
+#include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "services/vehicle_detection/synthetic_scan.h"
 #include "services/vehicle_detection/track_duplicates.h"
@@ -278,6 +279,44 @@ TEST(VehicleDetectorTest, TheZonesOutsideTheFloorCoverEverythingBeyondItsEdgesAn
         Eigen::Vector2d(24.8 + kOutsideFloorDepthM - 0.1, 17.8 + kOutsideFloorDepthM - 0.1)}) {
     EXPECT_GE(zones_holding(outside), 1) << outside.transpose();
   }
+}
+
+// A truck driving 0.2 m from a wall: clustering joins it to the wall into one object too large to be fitted,
+// unless the detector knows the floor and leaves the wall's returns out (the floor edge margin is 0.15 m).
+TEST(VehicleDetectorTest, ATruckAlongAWallIsFoundOnlyWhenTheFloorIsKnown) {
+  constexpr double kWallFaceY = 0.0;
+  int scans_found_with_floor = 0;
+  int scans_found_without = 0;
+  for (const bool floor_known : {true, false}) {
+    DetectorOptions options = WarehouseForkliftOptions();
+    if (floor_known) options.floor = FloorRectangle{Eigen::Vector2d(-40.0, kWallFaceY), Eigen::Vector2d(40.0, 40.0)};
+    auto detector = MakeDetector(options);
+    MovingBox wall;
+    wall.box = SyntheticBox{Pose2{0.0, kWallFaceY - 0.1, 0.0}, 60.0, 0.2, 4.0, 0.0};
+    MovingBox truck;
+    truck.box = SyntheticBox{Pose2{-2.0, kWallFaceY + 0.7, 0.0}, 1.8, 1.0, 2.0, 0.0};
+    truck.velocity_mps = Eigen::Vector2d(1.5, 0.0);
+    const auto results = RunScans(detector.get(), {wall, truck}, 10, Pose2{0.0, 6.0, 0.0}, Eigen::Vector2d::Zero(), 31);
+    ASSERT_EQ(results.size(), 10u);
+    int scans_found = 0;
+    for (size_t k = 0; k < results.size(); ++k) {
+      const Eigen::Vector2d truth(-2.0 + 1.5 * kScanPeriodS * static_cast<double>(k), kWallFaceY + 0.7);
+      for (const DynamicVehicle& vehicle : results[k].vehicles) {
+        if ((Eigen::Vector2d(vehicle.pose_map.x_m, vehicle.pose_map.y_m) - truth).norm() < 1.0) ++scans_found;
+      }
+    }
+    (floor_known ? scans_found_with_floor : scans_found_without) = scans_found;
+  }
+  EXPECT_GE(scans_found_with_floor, 5) << "of 10 scans, the first three needed for a report";
+  EXPECT_LE(3 * scans_found_without, scans_found_with_floor) << scans_found_without << " without the floor";
+}
+
+TEST(VehicleDetectorTest, AFloorRectangleThatIsNoRectangleIsRefused) {
+  DetectorOptions options = WarehouseForkliftOptions();
+  options.floor = FloorRectangle{Eigen::Vector2d(10.0, 0.0), Eigen::Vector2d(5.0, 20.0)};
+  const absl::StatusOr<std::unique_ptr<VehicleDetector>> detector = VehicleDetector::Create(options);
+  EXPECT_EQ(detector.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(detector.status().message(), ::testing::HasSubstr("floor"));
 }
 
 TEST(VehicleDetectorTest, OriginalVirtualScanLosesAVehicleHiddenBehindALowerObject) {

@@ -17,7 +17,6 @@
 #include <iostream>
 #include <iterator>
 #include <map>
-#include <set>
 #include <string>
 #include <vector>
 
@@ -58,56 +57,78 @@ constexpr char kAgvId[] = "agv-1";
 struct Scenario {
   int num_vehicles = 2;
   bool parked = false;  // true: agv-1 stops at its start pose on the route; false: follows the sweep route.
+  // The body of the vehicle looping around the low pallet row (sim::WarehouseOptions::low_row_vehicle).
+  sim::VehicleKind low_row_vehicle = sim::VehicleKind::kCart;
 };
 
+// `occluded`: agv-1 stands at the start of aisle 1, beside the low pallet row, and a forklift loops around that
+// row, so that for part of its loop the pallet stacks (0.7-1.2 m) hide it in the xy plane and the lidar sees its
+// 2.2 m body over them: the paper's case. Until 2026-12-25 (eleventh session) that loop was a cart's, 0.9 m
+// high, which the stacks hide from the lidar altogether, and the scenario's occlusions were nearly all racks.
 absl::StatusOr<Scenario> ScenarioFor(const std::string& name) {
   if (name == "open") return Scenario{2, false};
-  if (name == "occluded") return Scenario{4, true};
+  if (name == "occluded") return Scenario{4, true, sim::VehicleKind::kForklift};
   if (name == "crowded") return Scenario{8, false};
   return absl::InvalidArgumentError("--scenario must be one of open, occluded, crowded; got '" + name + "'");
 }
 
-// Per truth vehicle in one frame: lidar returns on it, and whether it is fully occluded in the xy plane, that
-// is, in every azimuth segment where the lidar sees it, the nearest obstacle return belongs to another object
-// (so the original virtual scan, nearest range per segment, cannot see it; the lidar sees over the lower
-// object in front). Ranges are taken from the base_link origin.
+// Per truth vehicle in one frame: lidar returns on it, and whether it is fully occluded in the xy plane. In
+// every azimuth segment where the lidar sees the vehicle some obstacle return of another object lies nearer, so
+// the original virtual scan (nearest range per segment) cannot see it (`fully_occluded_any`). When, moreover,
+// every such nearer return is lower than the vehicle's highest return in that segment, it is hidden by lower
+// objects that the lidar sees over (`fully_occluded`, the recall_occluded). A vehicle that some segment
+// sees only past a taller object, mostly a rack seen through between its beams, is fully occluded by the first
+// test but not by the second. Until 2026-12-25 (eleventh session) recall_occluded used the first test (found in
+// review). Ranges are taken from the base_link origin.
 struct Visibility {
   int points = 0;
-  bool fully_occluded = false;
+  bool fully_occluded = false;      // by lower objects only
+  bool fully_occluded_any = false;  // by anything
 };
 
 std::map<int32_t, Visibility> VisibilityOf(const PointCloud& cloud) {
-  std::vector<double> nearest_range(kVirtualSegments, 1e18);
-  std::vector<int32_t> nearest_id(kVirtualSegments, -2);
-  std::map<int32_t, std::set<int>> segments_of;
+  struct Return {
+    double range_m;
+    double z_m;
+    int32_t id;
+  };
+  std::vector<std::vector<Return>> returns_by_segment(kVirtualSegments);
   std::map<int32_t, Visibility> result;
   if (cloud.object_ids.size() != cloud.points.size()) return result;
   for (size_t i = 0; i < cloud.points.size(); ++i) {
     const CloudPoint& p = cloud.points[i];
     if (p.z < kObstacleMinZM) continue;
-    const double range = std::hypot(p.x, p.y);
     double azimuth = std::atan2(p.y, p.x);
     if (azimuth < 0) azimuth += 2 * M_PI;
     const int segment = std::min(kVirtualSegments - 1, static_cast<int>(azimuth / (2 * M_PI) * kVirtualSegments));
     const int32_t id = cloud.object_ids[i];
-    if (range < nearest_range[segment]) {
-      nearest_range[segment] = range;
-      nearest_id[segment] = id;
-    }
-    if (id >= 0) {
-      ++result[id].points;
-      segments_of[id].insert(segment);
-    }
+    returns_by_segment[segment].push_back({std::hypot(p.x, p.y), p.z, id});
+    if (id >= 0) ++result[id].points;
   }
-  for (auto& [id, visibility] : result) {
-    bool all_hidden = true;
-    for (int segment : segments_of[id]) {
-      if (nearest_id[segment] == id) {
-        all_hidden = false;
-        break;
+  for (auto& [id, visibility] : result) visibility.fully_occluded = visibility.fully_occluded_any = true;
+  for (const std::vector<Return>& returns : returns_by_segment) {
+    // Each vehicle seen here: its nearest range and highest return in this segment.
+    std::map<int32_t, std::pair<double, double>> nearest_and_top;
+    for (const Return& r : returns) {
+      if (r.id < 0) continue;
+      auto [it, inserted] = nearest_and_top.try_emplace(r.id, r.range_m, r.z_m);
+      if (!inserted) {
+        it->second.first = std::min(it->second.first, r.range_m);
+        it->second.second = std::max(it->second.second, r.z_m);
       }
     }
-    visibility.fully_occluded = all_hidden;
+    for (const auto& [id, nearest_top] : nearest_and_top) {
+      const auto [nearest_m, top_m] = nearest_top;
+      bool something_nearer = false;
+      bool all_nearer_lower = true;
+      for (const Return& r : returns) {
+        if (r.id == id || r.range_m >= nearest_m) continue;
+        something_nearer = true;
+        if (r.z_m >= top_m) all_nearer_lower = false;
+      }
+      if (!something_nearer) result[id].fully_occluded_any = false;
+      if (!something_nearer || !all_nearer_lower) result[id].fully_occluded = false;
+    }
   }
   return result;
 }
@@ -199,6 +220,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   sim_options.warehouse = sim::WarehousePreset::kSmall;
   sim::WarehouseOptions warehouse = sim::OptionsForPreset(sim::WarehousePreset::kSmall);
   warehouse.num_vehicles = scenario->num_vehicles;
+  warehouse.low_row_vehicle = scenario->low_row_vehicle;
   sim_options.warehouse_options = warehouse;
   sim_options.camera_rate_hz = 0.0;
   sim_options.lidar_rate_hz = 1.0 / kScanPeriodS;
@@ -233,6 +255,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
     for (const KeepOutZone& wall : KeepOutZonesOutsideFloor(floor_min, floor_max)) {
       detector_options.keep_out_zones.push_back(wall);
     }
+    detector_options.floor = FloorRectangle{floor_min, floor_max};
   }
   auto detector = VehicleDetector::Create(detector_options);
   if (!detector.ok()) return Fail(detector.status());
@@ -244,7 +267,8 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   }
 
   int true_positives = 0, false_positives = 0, observed = 0, observed_found = 0;
-  int occluded = 0, occluded_found = 0;
+  int occluded = 0, occluded_found = 0;          // by lower objects (the recall_occluded)
+  int occluded_any = 0, occluded_any_found = 0;  // by anything, racks included
   int near = 0, near_found = 0;
   // Per speed band of kSpeedBandLowMps: observed moving vehicles and those found.
   constexpr size_t kSpeedBands = std::size(kSpeedBandLowMps);
@@ -372,6 +396,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
                {"x_m", moving[j]->pose.x_m}, {"y_m", moving[j]->pose.y_m},
                {"yaw_deg", moving[j]->pose.yaw_rad * kDegPerRad}, {"kind", moving[j]->kind},
                {"points", it->second.points}, {"fully_occluded", it->second.fully_occluded},
+               {"fully_occluded_any", it->second.fully_occluded_any},
                {"nearest_detection_m", nearest_detection_m}, {"nearest_other_vehicle_m", nearest_other_vehicle_m}});
         }
         const double speed = moving[j]->velocity_mps.norm();
@@ -383,6 +408,10 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
                        moving[j]->pose.y_m - frame.localization_pose.y_m) <= kNearRangeM) {
           ++near;
           if (matched[j]) ++near_found;
+        }
+        if (it->second.fully_occluded_any) {
+          ++occluded_any;
+          if (matched[j]) ++occluded_any_found;
         }
         if (it->second.fully_occluded) {
           ++occluded;
@@ -412,9 +441,11 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   summary["false_positives"] = false_positives;
   summary["observed_moving_vehicles"] = observed;
   summary["observed_fully_occluded"] = occluded;
+  summary["observed_fully_occluded_any"] = occluded_any;
   summary["precision"] = ratio(true_positives, true_positives + false_positives);
   summary["recall"] = ratio(observed_found, observed);
   summary["recall_occluded"] = ratio(occluded_found, occluded);
+  summary["recall_occluded_any"] = ratio(occluded_any_found, occluded_any);
   summary["observed_near"] = near;
   summary["recall_near"] = ratio(near_found, near);
   nlohmann::json by_speed = nlohmann::json::array();

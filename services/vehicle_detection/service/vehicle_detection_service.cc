@@ -59,7 +59,7 @@ absl::StatusOr<v1::VehicleDetectionOptions> ResolveServiceOptions(v1::VehicleDet
   return options;
 }
 
-absl::StatusOr<std::vector<KeepOutZone>> KeepOutZonesFromLayout(const std::string& layout_path) {
+absl::Status ApplyLayout(const std::string& layout_path, DetectorOptions* detector) {
   std::ifstream in(layout_path);
   if (!in) {
     return absl::NotFoundError(absl::StrCat("layout_path: cannot read '", layout_path, "'"));
@@ -78,12 +78,15 @@ absl::StatusOr<std::vector<KeepOutZone>> KeepOutZonesFromLayout(const std::strin
     zones.push_back(KeepOutZone{Pose2{footprint.center_m.x(), footprint.center_m.y(), footprint.yaw_rad},
                                 footprint.size_m.x(), footprint.size_m.y()});
   }
+  detector->floor.reset();
   if (layout->has_floor) {
     for (const KeepOutZone& wall : KeepOutZonesOutsideFloor(layout->floor_min_m, layout->floor_max_m)) {
       zones.push_back(wall);
     }
+    detector->floor = FloorRectangle{layout->floor_min_m, layout->floor_max_m};
   }
-  return zones;
+  detector->keep_out_zones = std::move(zones);
+  return absl::OkStatus();
 }
 
 absl::StatusOr<DetectorOptions> ToDetectorOptions(const v1::VehicleDetectionOptions& options) {
@@ -112,9 +115,7 @@ absl::StatusOr<DetectorOptions> ToDetectorOptions(const v1::VehicleDetectionOpti
     detector.motion.slow_difference_interval_s = options.slow_difference_interval_s();
   }
   if (!options.layout_path().empty()) {
-    absl::StatusOr<std::vector<KeepOutZone>> zones = KeepOutZonesFromLayout(options.layout_path());
-    if (!zones.ok()) return zones.status();
-    detector.keep_out_zones = *std::move(zones);
+    if (absl::Status applied = ApplyLayout(options.layout_path(), &detector); !applied.ok()) return applied;
   }
   if (absl::Status status = ValidateOptions(detector); !status.ok()) {
     // The detector names its own fields; a person set the option that fills it.

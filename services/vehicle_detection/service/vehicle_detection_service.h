@@ -36,12 +36,13 @@ inline constexpr int kMaxDetectOnceScans = 64;
 // Fills defaults into unset fields and checks them; INVALID_ARGUMENT names the field.
 absl::StatusOr<v1::VehicleDetectionOptions> ResolveServiceOptions(v1::VehicleDetectionOptions options);
 // The detector options a resolved service configuration stands for (preset, virtual scan, sizes, seed, lidar
-// height, and
-// the keep-out zones of layout_path: NOT_FOUND when the file cannot be read, INVALID_ARGUMENT when it does
-// not parse).
+// height, and the static map of layout_path: NOT_FOUND when the file cannot be read, INVALID_ARGUMENT when it
+// does not parse).
 absl::StatusOr<DetectorOptions> ToDetectorOptions(const v1::VehicleDetectionOptions& options);
-// The rack footprints of a layout file (JSON, or CSV by its .csv extension) as keep-out zones.
-absl::StatusOr<std::vector<KeepOutZone>> KeepOutZonesFromLayout(const std::string& layout_path);
+// Sets the static map of a layout file (JSON, or CSV by its .csv extension) into `detector`: the rack
+// footprints as keep-out zones and, when the layout has its floor rectangle, the zones outside it and the
+// floor itself (DetectorOptions::floor). NOT_FOUND / INVALID_ARGUMENT as ToDetectorOptions.
+absl::Status ApplyLayout(const std::string& layout_path, DetectorOptions* detector);
 
 // One frame's cloud and pose, decoded and checked: INVALID_ARGUMENT naming `what` (e.g. "scans[3]") for a
 // missing or malformed cloud or pose. The stamp is the frame's stamp_ns, else the pose's.

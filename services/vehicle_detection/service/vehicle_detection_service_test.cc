@@ -81,6 +81,7 @@ TEST(VehicleDetectionServiceTest, ALayoutsRacksBecomeKeepOutZonesAndABadLayoutIs
   EXPECT_DOUBLE_EQ(detector->keep_out_zones[0].center_map.yaw_rad, 0.1);
   EXPECT_DOUBLE_EQ(detector->keep_out_zones[0].length_m, 10.8);
   EXPECT_DOUBLE_EQ(detector->keep_out_zones[0].width_m, 1.1);
+  EXPECT_FALSE(detector->floor.has_value());  // this layout has no floor rectangle
 
   // With the floor rectangle (the simulator's layout has it) its outside is kept out too: four zones more.
   const std::string floored_path = dir.File("vdet_floored_layout.json");
@@ -94,6 +95,9 @@ TEST(VehicleDetectionServiceTest, ALayoutsRacksBecomeKeepOutZonesAndABadLayoutIs
   absl::StatusOr<DetectorOptions> floored = ToDetectorOptions(options);
   ASSERT_TRUE(floored.ok()) << floored.status();
   EXPECT_EQ(floored->keep_out_zones.size(), 5u);
+  ASSERT_TRUE(floored->floor.has_value());  // and the walls' returns are left out of the objects
+  EXPECT_EQ(floored->floor->min_m, Eigen::Vector2d(0.0, 0.0));
+  EXPECT_EQ(floored->floor->max_m, Eigen::Vector2d(24.8, 17.8));
 
   options.set_layout_path(dir.File("no_such_layout.json"));
   EXPECT_EQ(ToDetectorOptions(options).status().code(), absl::StatusCode::kNotFound);
