@@ -32,6 +32,8 @@ grpc::Status CheckVehicleId(const std::string& vehicle_id) {
 constexpr char kDefaultWarehouse[] = "warehouses/main";
 constexpr double kDefaultDispatchDeadlineS = 2.0;
 constexpr double kMaxDispatchDeadlineS = 60.0;
+constexpr uint32_t kDefaultMaxConcurrentRecognitions = 16;
+constexpr uint32_t kMaxMaxConcurrentRecognitions = 256;
 constexpr char kDefaultWakePhrase[] = "hey forklift";
 constexpr char kRejectionPhoneLoop[] = "phone_loop";
 constexpr char kRejectionNone[] = "none";
@@ -70,6 +72,14 @@ absl::StatusOr<v1::SpeechIntentOptions> ResolveSpeechIntentOptions(v1::SpeechInt
   }
   if (!options.has_non_rhotic_pronunciations()) {
     options.set_non_rhotic_pronunciations(RecognizerOptions().non_rhotic_pronunciations);
+  }
+  if (options.max_concurrent_recognitions() == 0) {
+    options.set_max_concurrent_recognitions(kDefaultMaxConcurrentRecognitions);
+  }
+  if (options.max_concurrent_recognitions() > kMaxMaxConcurrentRecognitions) {
+    return absl::InvalidArgumentError(absl::StrCat("max_concurrent_recognitions must be at most ",
+                                                   kMaxMaxConcurrentRecognitions, ", got ",
+                                                   options.max_concurrent_recognitions()));
   }
 
   // Checked here, not at the first spoken command: a count command would fail on every call.
@@ -187,27 +197,54 @@ absl::StatusOr<std::unique_ptr<SpeechRecognizer>> RecognizerPool::Acquire() {
     if (!free_.empty()) {
       recognizer = std::move(free_.back());
       free_.pop_back();
+    } else if (in_use_ >= max_recognizers_) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "all ", max_recognizers_, " recognizers of this microphone mode are in use (max_concurrent_recognitions); "
+          "try again when a call or stream has ended"));
     }
+    ++in_use_;
   }
   if (recognizer == nullptr) {
     absl::StatusOr<std::unique_ptr<SpeechRecognizer>> created = CreatePocketSphinxRecognizer(options_, grammar_);
-    if (!created.ok()) return created.status();
+    if (!created.ok()) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      --in_use_;
+      return created.status();
+    }
     recognizer = std::move(*created);
   }
   return std::unique_ptr<SpeechRecognizer>(new Lease(this, std::move(recognizer)));
 }
 
 void RecognizerPool::Release(std::unique_ptr<SpeechRecognizer> recognizer) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    --in_use_;
+    if (free_.size() < kMaxIdleRecognizers) {
+      free_.push_back(std::move(recognizer));
+      return;
+    }
+  }
+  recognizer.reset();  // freed outside the lock
+}
+
+size_t RecognizerPool::in_use() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  free_.push_back(std::move(recognizer));
+  return in_use_;
+}
+
+size_t RecognizerPool::idle() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return free_.size();
 }
 
 SpeechIntentService::SpeechIntentService(const v1::SpeechIntentOptions& options,
                                          std::shared_ptr<const IntentGrammar> grammar)
     : options_(options),
       grammar_(grammar),
-      push_to_talk_pool_(ToRecognizerOptions(options, ""), grammar),
-      open_microphone_pool_(ToRecognizerOptions(options, options.wake_phrase()), grammar),
+      push_to_talk_pool_(ToRecognizerOptions(options, ""), grammar, options.max_concurrent_recognitions()),
+      open_microphone_pool_(ToRecognizerOptions(options, options.wake_phrase()), grammar,
+                            options.max_concurrent_recognitions()),
       dispatcher_(MakeDispatcher(options)) {}
 
 absl::StatusOr<std::unique_ptr<SpeechIntentService>> SpeechIntentService::Create(

@@ -31,13 +31,22 @@ RecognizerOptions ToRecognizerOptions(const v1::SpeechIntentOptions& options, co
 v1::Intent ToProtoIntent(const Intent& intent);
 
 // Recognizers with the same options, lent to one call at a time. Thread-safe.
+// Recognizers of one kind, made as calls need them, at most `max_recognizers` at once. Of those given back, at
+// most kMaxIdleRecognizers are kept for the next calls and the rest are freed, so a burst of calls does not
+// hold its decoders for good. Thread-safe.
 class RecognizerPool {
  public:
-  RecognizerPool(RecognizerOptions options, std::shared_ptr<const IntentGrammar> grammar)
-      : options_(std::move(options)), grammar_(std::move(grammar)) {}
+  static constexpr size_t kMaxIdleRecognizers = 2;
+
+  RecognizerPool(RecognizerOptions options, std::shared_ptr<const IntentGrammar> grammar, size_t max_recognizers)
+      : options_(std::move(options)), grammar_(std::move(grammar)), max_recognizers_(max_recognizers) {}
   // A recognizer that goes back to the pool when the returned pointer is destroyed. Creates one when none is
-  // free (FAILED_PRECONDITION when the model cannot be loaded).
+  // free (FAILED_PRECONDITION when the model cannot be loaded); RESOURCE_EXHAUSTED when max_recognizers are
+  // in use.
   absl::StatusOr<std::unique_ptr<SpeechRecognizer>> Acquire();
+  // Recognizers in use, and kept idle.
+  size_t in_use() const;
+  size_t idle() const;
 
  private:
   class Lease;
@@ -45,8 +54,10 @@ class RecognizerPool {
 
   const RecognizerOptions options_;
   const std::shared_ptr<const IntentGrammar> grammar_;
-  std::mutex mutex_;
-  std::vector<std::unique_ptr<SpeechRecognizer>> free_;
+  const size_t max_recognizers_;
+  mutable std::mutex mutex_;
+  std::vector<std::unique_ptr<SpeechRecognizer>> free_;  // guarded by mutex_
+  size_t in_use_ = 0;                                    // guarded by mutex_; counts those being created too
 };
 
 class SpeechIntentService final : public v1::SpeechIntentService::Service {

@@ -3,10 +3,14 @@
 
 #include "services/speech_intent/service/speech_intent_service.h"
 
+#include <memory>
+#include <vector>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "services/speech_intent/audio.h"
+#include "services/speech_intent/intent_grammar.h"
 
 namespace rackscan::speech {
 namespace {
@@ -25,6 +29,7 @@ TEST(ResolveSpeechIntentOptionsTest, FillsDocumentedDefaults) {
   EXPECT_EQ(options->adapted_model_dir(), DefaultAdaptedModelDir());
   EXPECT_EQ(options->phone_loop_language_weight(), 0.5);
   EXPECT_TRUE(options->non_rhotic_pronunciations());
+  EXPECT_EQ(options->max_concurrent_recognitions(), 16u);
   EXPECT_EQ(ToRecognizerOptions(*options, "").adapted_model_dir, DefaultAdaptedModelDir());
   EXPECT_TRUE(ToRecognizerOptions(*options, "").non_rhotic_pronunciations);
 }
@@ -74,6 +79,40 @@ TEST(ResolveSpeechIntentOptionsTest, RejectsOutOfRangeValuesNamingTheField) {
   options = {};
   options.set_inventory_mapping_address("127.0.0.1");
   EXPECT_THAT(ResolveSpeechIntentOptions(options).status().message(), HasSubstr("inventory_mapping_address"));
+  options = {};
+  options.set_max_concurrent_recognitions(1000);
+  EXPECT_THAT(ResolveSpeechIntentOptions(options).status().message(), HasSubstr("max_concurrent_recognitions"));
+}
+
+// At most max_recognizers at once: one more is refused with a message that says why, and a recognizer given
+// back serves the next call. Of those given back only kMaxIdleRecognizers are kept. Real PocketSphinx decoders.
+TEST(RecognizerPoolTest, HoldsAtMostItsLimitAndKeepsOnlyAFewIdle) {
+  absl::StatusOr<v1::SpeechIntentOptions> options = ResolveSpeechIntentOptions({});
+  ASSERT_TRUE(options.ok()) << options.status();
+  absl::StatusOr<std::unique_ptr<IntentGrammar>> grammar = IntentGrammar::Create(DefaultIntentDefinitions());
+  ASSERT_TRUE(grammar.ok()) << grammar.status();
+  constexpr size_t kLimit = RecognizerPool::kMaxIdleRecognizers + 1;
+  RecognizerPool pool(ToRecognizerOptions(*options, ""), std::shared_ptr<const IntentGrammar>(std::move(*grammar)),
+                      kLimit);
+  std::vector<std::unique_ptr<SpeechRecognizer>> leased;
+  for (size_t i = 0; i < kLimit; ++i) {
+    absl::StatusOr<std::unique_ptr<SpeechRecognizer>> recognizer = pool.Acquire();
+    ASSERT_TRUE(recognizer.ok()) << recognizer.status();
+    leased.push_back(std::move(*recognizer));
+  }
+  EXPECT_EQ(pool.in_use(), kLimit);
+  const absl::StatusOr<std::unique_ptr<SpeechRecognizer>> refused = pool.Acquire();
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_THAT(refused.status().message(), HasSubstr("max_concurrent_recognitions"));
+  leased.pop_back();
+  EXPECT_EQ(pool.idle(), 1u);
+  absl::StatusOr<std::unique_ptr<SpeechRecognizer>> again = pool.Acquire();
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(pool.idle(), 0u);  // the one given back
+  leased.push_back(std::move(*again));
+  leased.clear();
+  EXPECT_EQ(pool.in_use(), 0u);
+  EXPECT_EQ(pool.idle(), RecognizerPool::kMaxIdleRecognizers);
 }
 
 TEST(IntentDispatcherTest, ExplainsMissingAddressesInsteadOfFailing) {
