@@ -240,11 +240,70 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
     EXPECT_GT(response.session().frames_mapped(), 0u);
     EXPECT_EQ(response.session().face_coverage(), 0.0);
   }
-  // Bad requests get the right codes and the service keeps serving.
+  // Bad requests get the right codes, with messages that say what is wrong, and the service keeps serving.
   {
     v1::GetSessionResponse response;
-    EXPECT_EQ(GetSession("warehouses/test/sessions/nope", &response).error_code(), grpc::NOT_FOUND);
+    const grpc::Status status = GetSession("warehouses/test/sessions/nope", &response);
+    EXPECT_EQ(status.error_code(), grpc::NOT_FOUND);
+    EXPECT_THAT(status.error_message(), HasSubstr("session 'warehouses/test/sessions/nope' does not exist"));
   }
+  {
+    // Watching a session that does not exist is NOT_FOUND at once, not a stream that never says anything.
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::WatchInventoryRequest request;
+    request.set_session("warehouses/test/sessions/nope");
+    std::unique_ptr<grpc::ClientReader<v1::WatchInventoryResponse>> watch = stub_->WatchInventory(&context, request);
+    v1::WatchInventoryResponse change;
+    EXPECT_FALSE(watch->Read(&change));
+    const grpc::Status status = watch->Finish();
+    EXPECT_EQ(status.error_code(), grpc::NOT_FOUND);
+    EXPECT_THAT(status.error_message(), HasSubstr("session 'warehouses/test/sessions/nope' does not exist"));
+  }
+  {
+    // A group_by outside the enum (a newer client's, say) is refused, naming the groupings there are, not
+    // counted as some other grouping.
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::CountItemsRequest request;
+    request.set_session(session.name());
+    request.set_group_by(static_cast<v1::GroupBy>(99));
+    v1::CountItemsResponse response;
+    const grpc::Status status = stub_->CountItems(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("group_by must be NONE, ZONE, RACK or LOCATION"));
+  }
+  {
+    // So is an export format outside the enum: it is not exported as CSV.
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::ExportSessionRequest request;
+    request.set_session(session.name());
+    request.set_format(static_cast<v1::ExportFormat>(99));
+    v1::ExportSessionResponse response;
+    const grpc::Status status = stub_->ExportSession(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("format must be CSV or JSON"));
+    EXPECT_TRUE(response.content().empty());
+  }
+  // A scale outside [1, 200] pixels per metre, below or above, is refused with the range and the value given.
+  // This is the service's own check, sent here directly: rackscan-wms refuses only a scale that is not positive.
+  for (const auto& [pixels_per_metre, named] :
+       {std::pair<double, std::string>{0.5, "got 0.5"}, {500.0, "got 500"}}) {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::RenderMapRequest request;
+    request.set_session(session.name());
+    request.set_pixels_per_metre(pixels_per_metre);
+    v1::RenderMapResponse response;
+    const grpc::Status status = stub_->RenderMap(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT) << pixels_per_metre;
+    EXPECT_THAT(status.error_message(), HasSubstr("pixels_per_metre must be in [1, 200]"));
+    EXPECT_THAT(status.error_message(), HasSubstr(named));
+    EXPECT_TRUE(response.png().empty());
+  }
+  // None of the refused requests changed what is stored.
+  EXPECT_EQ(CountTotal(session.name()), counted_before_kill);
   {
     grpc::ClientContext context;
     context.set_deadline(In(10));
@@ -263,7 +322,9 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
     request.set_session(session.name());
     request.set_page_size(1000000);
     v1::ListItemsResponse response;
-    EXPECT_EQ(stub_->ListItems(&context, request, &response).error_code(), grpc::INVALID_ARGUMENT);
+    const grpc::Status status = stub_->ListItems(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("page_size 1000000 is out of range"));
   }
   {
     grpc::ClientContext context;
@@ -366,7 +427,9 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
     std::unique_ptr<grpc::ClientReader<v1::WatchInventoryResponse>> late = stub_->WatchInventory(&context, watch_request);
     v1::WatchInventoryResponse change;
     EXPECT_FALSE(late->Read(&change));
-    EXPECT_EQ(late->Finish().error_code(), grpc::FAILED_PRECONDITION);
+    const grpc::Status status = late->Finish();
+    EXPECT_EQ(status.error_code(), grpc::FAILED_PRECONDITION);
+    EXPECT_THAT(status.error_message(), HasSubstr(session.name() + " has ended; nothing to watch"));
   }
   {
     // So is streaming its uncertain areas (it used to stay open until the client's deadline).
@@ -378,7 +441,9 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
         stub_->StreamUncertainAreas(&context, request);
     v1::StreamUncertainAreasResponse response;
     EXPECT_FALSE(areas->Read(&response));
-    EXPECT_EQ(areas->Finish().error_code(), grpc::FAILED_PRECONDITION);
+    const grpc::Status status = areas->Finish();
+    EXPECT_EQ(status.error_code(), grpc::FAILED_PRECONDITION);
+    EXPECT_THAT(status.error_message(), HasSubstr(session.name() + " has ended; its uncertain areas no longer change"));
   }
   {
     grpc::ClientContext context;
@@ -386,7 +451,9 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
     v1::EndSessionRequest request;
     request.set_name(session.name());
     v1::EndSessionResponse response;
-    EXPECT_EQ(stub_->EndSession(&context, request, &response).error_code(), grpc::FAILED_PRECONDITION);
+    const grpc::Status status = stub_->EndSession(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::FAILED_PRECONDITION);
+    EXPECT_THAT(status.error_message(), HasSubstr("session '" + session.name() + "' has already ended"));
   }
   inventory_->Signal(SIGTERM);
   EXPECT_EQ(inventory_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);

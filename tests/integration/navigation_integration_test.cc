@@ -180,6 +180,48 @@ TEST(NavigationIntegrationTest, MovesExploresAndStops) {
     EXPECT_EQ(after.mode(), v1::NAVIGATION_MODE_STOPPED);
   }
   {
+    // A move that cannot be planned (a direction outside the enum, no distance or a negative one, a distance
+    // over the 20 m limit) is refused with what is wrong, plans nothing and leaves the vehicle stopped, not
+    // made MANUAL.
+    struct BadMove {
+      std::optional<v1::MoveDirection> direction;  // FORWARD when empty
+      std::optional<double> metres;                // the amount's default when empty
+      std::string named;
+    };
+    const BadMove bad_moves[] = {
+        {static_cast<v1::MoveDirection>(42), std::nullopt, "direction must be FORWARD, BACKWARD, LEFT or RIGHT"},
+        {std::nullopt, 0.0, "metres must be positive"},
+        {std::nullopt, -1.5, "metres must be positive"},
+        {std::nullopt, 25.0, "move distance must be in (0, 20] metres, got 25"}};
+    for (const BadMove& bad : bad_moves) {
+      grpc::ClientContext context;
+      context.set_deadline(In(5));
+      v1::MoveRequest request;
+      request.set_vehicle_id("agv-1");
+      request.set_direction(bad.direction.value_or(v1::MOVE_DIRECTION_FORWARD));
+      if (bad.metres.has_value()) request.set_metres(*bad.metres);
+      v1::MoveResponse response;
+      const grpc::Status refused = stub->Move(&context, request, &response);
+      EXPECT_EQ(refused.error_code(), grpc::INVALID_ARGUMENT) << bad.named;
+      EXPECT_THAT(refused.error_message(), ::testing::HasSubstr(bad.named));
+      EXPECT_EQ(response.planned_size(), 0) << bad.named;
+    }
+    v1::GetStatusResponse after;
+    ASSERT_TRUE(status(&after).ok());
+    EXPECT_EQ(after.mode(), v1::NAVIGATION_MODE_STOPPED);
+    // A good move right after is planned: navigation still serves the vehicle.
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::MoveRequest request;
+    request.set_vehicle_id("agv-1");
+    request.set_direction(v1::MOVE_DIRECTION_BACKWARD);
+    request.set_metres(0.5);
+    v1::MoveResponse response;
+    const grpc::Status planned = stub->Move(&context, request, &response);
+    ASSERT_TRUE(planned.ok()) << planned.error_message();
+    EXPECT_GT(response.planned_size(), 0);
+  }
+  {
     // A stop or a move for a vehicle navigation has never heard of (a mistyped id) is NOT_FOUND, and does not
     // make it a vehicle.
     grpc::ClientContext stop_context;

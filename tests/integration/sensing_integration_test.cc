@@ -259,7 +259,22 @@ TEST_F(SensingIntegrationTest, MalformedFramesAreRejectedOnALiveStreamAndErrorsH
     v1::GetLatestRequest request;
     request.set_vehicle_id("agv-2");
     v1::GetLatestResponse response;
-    EXPECT_EQ(stub->GetLatest(&context, request, &response).error_code(), grpc::NOT_FOUND);
+    const grpc::Status status = stub->GetLatest(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::NOT_FOUND);
+    EXPECT_THAT(status.error_message(), HasSubstr("vehicle 'agv-2' has published no accepted frame"));
+  }
+  {
+    // A vehicle id that sensing would never admit is malformed, not merely unknown: the caller is told the
+    // rule it breaks.
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::GetLatestRequest request;
+    request.set_vehicle_id("AGV 1");
+    v1::GetLatestResponse response;
+    const grpc::Status status = stub->GetLatest(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("vehicle id 'AGV 1' must be 1..63 lowercase letters"));
+    EXPECT_FALSE(response.has_frame());
   }
   {
     // A channel that does not exist could never be found.
@@ -279,7 +294,21 @@ TEST_F(SensingIntegrationTest, MalformedFramesAreRejectedOnALiveStreamAndErrorsH
     v1::ListVehiclesRequest request;
     request.set_page_size(100000);
     v1::ListVehiclesResponse response;
-    EXPECT_EQ(stub->ListVehicles(&context, request, &response).error_code(), grpc::INVALID_ARGUMENT);
+    const grpc::Status status = stub->ListVehicles(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("page_size must be in 0..1000"));
+  }
+  {
+    // A page token sensing never issued (its tokens are vehicle ids) is refused, not taken as the first page.
+    grpc::ClientContext context;
+    context.set_deadline(In(5));
+    v1::ListVehiclesRequest request;
+    request.set_page_token("not a token/");
+    v1::ListVehiclesResponse response;
+    const grpc::Status status = stub->ListVehicles(&context, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("page_token is not one this service issued"));
+    EXPECT_EQ(response.vehicles_size(), 0);
   }
   {
     // A subscription to no known channel would never deliver a frame.
@@ -290,9 +319,13 @@ TEST_F(SensingIntegrationTest, MalformedFramesAreRejectedOnALiveStreamAndErrorsH
     auto reader = stub->Subscribe(&context, request);
     v1::SubscribeResponse response;
     EXPECT_FALSE(reader->Read(&response));
-    EXPECT_EQ(reader->Finish().error_code(), grpc::INVALID_ARGUMENT);
+    const grpc::Status status = reader->Finish();
+    EXPECT_EQ(status.error_code(), grpc::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("channels: 0 is not POSE, IMAGE or CLOUD"));
   }
   {
+    // The refused requests changed nothing: still the one vehicle (a malformed id did not become one), with the
+    // same counts.
     grpc::ClientContext context;
     context.set_deadline(In(5));
     v1::ListVehiclesResponse response;

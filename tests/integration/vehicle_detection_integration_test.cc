@@ -1,6 +1,7 @@
 // rackscan-vehicle-detection as a real binary on loopback: DetectOnce on synthetic scans finds the moving
-// forklift, bad scans give INVALID_ARGUMENT while the service keeps answering, and with rackscan-sensing and
-// rackscan-sim running StreamDynamicVehicles("agv-1") yields one response per processed scan.
+// forklift, bad scans give INVALID_ARGUMENT while the service keeps answering, a stream is refused while sensing
+// is disabled, and with rackscan-sensing and rackscan-sim running StreamDynamicVehicles("agv-1") yields one
+// response per processed scan.
 
 #include <signal.h>
 
@@ -153,6 +154,28 @@ TEST_F(VehicleDetectionIntegrationTest, DetectOnceFindsTheMovingForkliftAndRejec
   EXPECT_EQ(too_many_status.error_code(), grpc::INVALID_ARGUMENT);
   EXPECT_THAT(too_many_status.error_message(), HasSubstr("at most 64"));
 
+  // No scans at all: nothing to detect on, which the caller is told rather than given an empty answer.
+  v1::DetectOnceRequest no_scans;
+  grpc::ClientContext no_scans_context;
+  v1::DetectOnceResponse no_scans_response;
+  const grpc::Status no_scans_status = stub->DetectOnce(&no_scans_context, no_scans, &no_scans_response);
+  EXPECT_EQ(no_scans_status.error_code(), grpc::INVALID_ARGUMENT);
+  EXPECT_THAT(no_scans_status.error_message(), HasSubstr("at least one frame with cloud and pose is required"));
+  EXPECT_EQ(no_scans_response.per_scan_size(), 0);
+
+  // This server runs with disable_sensing: true, so a stream of a (well-formed) vehicle's detections could never
+  // deliver anything: it is refused at once, saying why, instead of staying open and silent.
+  grpc::ClientContext stream_context;
+  stream_context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  v1::StreamDynamicVehiclesRequest stream_request;
+  stream_request.set_vehicle_id("agv-1");
+  auto stream = stub->StreamDynamicVehicles(&stream_context, stream_request);
+  v1::StreamDynamicVehiclesResponse streamed;
+  EXPECT_FALSE(stream->Read(&streamed));
+  const grpc::Status stream_status = stream->Finish();
+  EXPECT_EQ(stream_status.error_code(), grpc::FAILED_PRECONDITION);
+  EXPECT_THAT(stream_status.error_message(), HasSubstr("disable_sensing: true; only DetectOnce is available"));
+
   // Still serving after the bad requests.
   v1::DetectOnceRequest good;
   *good.add_scans() = ForkliftScan(0);
@@ -209,10 +232,13 @@ TEST_F(VehicleDetectionIntegrationTest, StreamsDynamicVehiclesForASimulatedAgv) 
 
   // A bad vehicle id is INVALID_ARGUMENT.
   grpc::ClientContext bad_context;
+  bad_context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
   request.set_vehicle_id("AGV 1");
   auto bad_reader = stub->StreamDynamicVehicles(&bad_context, request);
   EXPECT_FALSE(bad_reader->Read(&response));
-  EXPECT_EQ(bad_reader->Finish().error_code(), grpc::INVALID_ARGUMENT);
+  const grpc::Status bad_status = bad_reader->Finish();
+  EXPECT_EQ(bad_status.error_code(), grpc::INVALID_ARGUMENT);
+  EXPECT_THAT(bad_status.error_message(), HasSubstr("vehicle id 'AGV 1' must be 1..63 lowercase letters"));
 
   for (auto it = children_.rbegin(); it != children_.rend(); ++it) {
     it->Signal(SIGTERM);
