@@ -129,6 +129,10 @@ FrameHub::FrameHub(FrameHubOptions options) : options_(std::move(options)) {
   for (const std::string& vehicle_id : options_.fleet) vehicles_[vehicle_id];
 }
 
+std::chrono::steady_clock::time_point FrameHub::Now() const {
+  return options_.clock ? options_.clock() : std::chrono::steady_clock::now();
+}
+
 FrameVerdict FrameHub::Admit(const v1::Frame& frame) {
   if (!options_.fleet.empty() && options_.fleet.count(frame.vehicle_id()) == 0) {
     return FrameVerdict::Reject(v1::FRAME_REJECTION_UNKNOWN_VEHICLE,
@@ -140,7 +144,7 @@ FrameVerdict FrameHub::Admit(const v1::Frame& frame) {
 FrameVerdict FrameHub::Publish(v1::Frame frame) {
   // Validation (image decoding above all) runs outside the lock so vehicles do not wait on each other.
   FrameVerdict verdict = Admit(frame);
-  const auto now = std::chrono::steady_clock::now();
+  const auto now = Now();
   std::vector<std::shared_ptr<Subscription>> receivers;
   FramePtr stored;
   std::shared_ptr<DeliveryOrder> order;
@@ -269,22 +273,23 @@ absl::StatusOr<FramePtr> FrameHub::Latest(const std::string& vehicle_id, Channel
 }
 
 void FrameHub::SetConnected(const std::string& vehicle_id, bool connected) {
+  const auto now = Now();
   std::lock_guard<std::mutex> lock(mutex_);
   const auto it = vehicles_.find(vehicle_id);
   if (it == vehicles_.end()) {
     if (!connected) return;
     if (!options_.fleet.empty() && options_.fleet.count(vehicle_id) == 0) return;
     if (!IsValidVehicleId(vehicle_id)) return;
-    if (!MakeRoomLocked(std::chrono::steady_clock::now())) return;
+    if (!MakeRoomLocked(now)) return;
   }
   VehicleRecord& vehicle = vehicles_[vehicle_id];
-  vehicle.last_heard = std::chrono::steady_clock::now();
+  vehicle.last_heard = now;
   vehicle.connections += connected ? 1 : -1;
   if (vehicle.connections < 0) vehicle.connections = 0;
 }
 
 std::vector<v1::VehicleState> FrameHub::Vehicles() const {
-  const auto now = std::chrono::steady_clock::now();
+  const auto now = Now();
   std::lock_guard<std::mutex> lock(mutex_);
   std::vector<v1::VehicleState> states;
   for (const auto& [vehicle_id, record] : vehicles_) {

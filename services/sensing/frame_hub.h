@@ -10,6 +10,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -31,6 +32,11 @@ struct FrameHubOptions {
   uint32_t default_queue_frames = 8;
   // Empty admits every well-formed vehicle id, up to 256 of them.
   std::set<std::string> fleet;
+  // Where the hub reads the time: a frame's arrival (for the rate), and when a vehicle was last heard from
+  // (for forgetting one silent for 5 minutes). A test seam, so that tests can let time pass without waiting;
+  // everything else keeps the steady clock. Called from the publishing and querying threads, possibly at once,
+  // never under the hub's lock; empty is the steady clock.
+  std::function<std::chrono::steady_clock::time_point()> clock = std::chrono::steady_clock::now;
 };
 
 // Which parts of a frame a subscriber gets; a frame with none of them is not delivered.
@@ -132,6 +138,8 @@ class FrameHub {
   };
 
   FrameVerdict Admit(const v1::Frame& frame);
+  // options_.clock's time, or the steady clock's when it is empty.
+  std::chrono::steady_clock::time_point Now() const;
   // Without a fleet list and with kMaxUnlistedVehicles records: forgets the record of the vehicle silent
   // longest if it is not connected and has been silent for kForgetVehicleAfterSilence; false when none may go.
   // Caller holds mutex_.

@@ -231,5 +231,65 @@ TEST(FrameHubTest, OneVehiclesFramesReachSubscribersInTheOrderTheyWereAccepted) 
   EXPECT_EQ(whole_stamps.size() + (*whole)->dropped_total(), hub.Vehicles()[0].accepted());
 }
 
+// Without a fleet list and with 256 vehicles known, a new vehicle takes the place of the one silent longest,
+// once that one has been silent for 5 minutes, unless it has a publisher stream open: one that is connected is
+// never forgotten however long it says nothing. The hub's clock is the test's, so no time is waited for.
+TEST(FrameHubTest, WithoutAFleetListANewVehicleTakesThePlaceOfTheOneSilentLongest) {
+  using ::testing::Contains;
+  using ::testing::Not;
+  std::chrono::steady_clock::time_point now;
+  FrameHubOptions options;
+  options.clock = [&now] { return now; };
+  FrameHub hub(options);
+  const auto known_ids = [&hub] {
+    std::vector<std::string> ids;
+    for (const v1::VehicleState& state : hub.Vehicles()) ids.push_back(state.vehicle_id());
+    return ids;
+  };
+  // agv-0 opens two publisher streams and closes one: it is still connected, and silent the longest.
+  hub.SetConnected("agv-0", true);
+  hub.SetConnected("agv-0", true);
+  hub.SetConnected("agv-0", false);
+  ASSERT_TRUE(hub.Publish(FrameAt(1, "agv-0")).accepted);
+  // agv-1 .. agv-255 are last heard from 1 .. 255 s after it, and none of them is connected.
+  for (int i = 1; i < 256; ++i) {
+    now += std::chrono::seconds(1);
+    ASSERT_TRUE(hub.Publish(FrameAt(1, "agv-" + std::to_string(i))).accepted) << i;
+  }
+  const auto agv_1_heard = std::chrono::steady_clock::time_point() + std::chrono::seconds(1);
+
+  // Just short of 5 minutes after agv-1 was last heard from, no vehicle may go yet.
+  now = agv_1_heard + std::chrono::minutes(5) - std::chrono::nanoseconds(1);
+  const FrameVerdict too_soon = hub.Publish(FrameAt(1, "agv-256"));
+  EXPECT_EQ(too_soon.rejection, v1::FRAME_REJECTION_UNKNOWN_VEHICLE);
+  EXPECT_THAT(too_soon.reason, HasSubstr("silent for 300 s"));
+  EXPECT_THAT(known_ids(), Not(Contains("agv-256")));
+
+  // Past 5 minutes, agv-256 takes agv-1's place; agv-0, silent longer but connected, stays.
+  now = agv_1_heard + std::chrono::minutes(5) + std::chrono::seconds(1);
+  EXPECT_TRUE(hub.Publish(FrameAt(1, "agv-256")).accepted);
+  std::vector<std::string> ids = known_ids();
+  EXPECT_EQ(ids.size(), 256u);
+  EXPECT_THAT(ids, Contains("agv-256"));
+  EXPECT_THAT(ids, Not(Contains("agv-1")));
+  EXPECT_THAT(ids, Contains("agv-0"));
+  EXPECT_THAT(ids, Contains("agv-2"));
+  ASSERT_FALSE(hub.Vehicles().empty());
+  EXPECT_EQ(hub.Vehicles()[0].vehicle_id(), "agv-0");
+  EXPECT_TRUE(hub.Vehicles()[0].connected());
+
+  // The next new vehicle takes the place of the next silent longest, agv-2 (heard from at 2 s).
+  now += std::chrono::seconds(1);
+  EXPECT_TRUE(hub.Publish(FrameAt(1, "agv-257")).accepted);
+  ids = known_ids();
+  EXPECT_EQ(ids.size(), 256u);
+  EXPECT_THAT(ids, Contains("agv-257"));
+  EXPECT_THAT(ids, Not(Contains("agv-2")));
+  EXPECT_THAT(ids, Contains("agv-0"));
+  EXPECT_THAT(ids, Contains("agv-3"));
+  // A forgotten vehicle's frames are gone with it.
+  EXPECT_EQ(hub.Latest("agv-1", ChannelMask()).status().code(), absl::StatusCode::kNotFound);
+}
+
 }  // namespace
 }  // namespace rackscan::sensing

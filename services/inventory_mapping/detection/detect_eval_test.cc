@@ -48,6 +48,10 @@ TEST(DetectEvalTest, PrintsPrecisionRecallAndTimingAsOneJsonObjectOnTheLastLine)
                                              result["ignored_detections"].get<size_t>());
 }
 
+// The figures are pinned to what the run measured (2026-12-25: 17 of 31 boxes found, 10 false positives): the
+// simulator's frames come from the seed and the builtin detector's weights are fixed, so a change to the
+// simulator, the detector or the scoring that moves them must update them here consciously. The detector's
+// counts may move by one box, no more, between CPUs whose floating point differs in the last bits.
 TEST(DetectEvalTest, ScoresTheBuiltinDetectorOnFreshSimulatorFrames) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
   const EvalProcessResult run = RunEval("--detector builtin --seed 3 --frames 2 --json", /*with_stderr=*/false);
@@ -56,10 +60,14 @@ TEST(DetectEvalTest, ScoresTheBuiltinDetectorOnFreshSimulatorFrames) {
   ASSERT_TRUE(result.is_object()) << run.output;
   EXPECT_EQ(result["seed"], 3);
   EXPECT_EQ(result["frames"], 2);
-  EXPECT_GT(result["truth_boxes"].get<int>(), 0);
-  EXPECT_GE(result["precision"].get<double>(), 0.0);
-  EXPECT_LE(result["precision"].get<double>(), 1.0);
-  EXPECT_GT(result["recall"].get<double>(), 0.0);
+  EXPECT_EQ(result["truth_boxes"], 31);  // the simulator's alone
+  constexpr int kOneBox = 1;
+  EXPECT_NEAR(result["true_positives"].get<int>(), 17, kOneBox);
+  EXPECT_NEAR(result["false_positives"].get<int>(), 10, kOneBox);
+  EXPECT_NEAR(result["false_negatives"].get<int>(), 14, kOneBox);
+  EXPECT_NEAR(result["ignored_detections"].get<int>(), 3, kOneBox);
+  EXPECT_NEAR(result["precision"].get<double>(), 17.0 / 27.0, 1.0 / 27.0);
+  EXPECT_NEAR(result["recall"].get<double>(), 17.0 / 31.0, 1.0 / 31.0);
   EXPECT_GT(result["ms_per_frame"].get<double>(), 0.0);
 }
 

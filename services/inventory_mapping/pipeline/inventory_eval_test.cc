@@ -118,14 +118,32 @@ TEST(InventoryEvalTest, BadFlagsExitWithTwoAndSayWhy) {
 }
 
 // Counting while the exploration policy drives (the navigation controller in the loop): 20 simulated seconds.
+// The figures are pinned to what the run measured (2026-12-25: of the 27 boxes the AGV saw, 11 counted, 10 of
+// them true, no double count): the warehouse, the route the policy takes and the oracle's misses, false
+// positives and jitter all come from seed 101, so a change to the simulator, navigation or the pipeline that
+// moves them must update them here consciously. The map's counts may move by one box, no more, between CPUs
+// whose floating point differs in the last bits.
 TEST(InventoryEvalTest, ExplorationDrivesTheAgvWhileItCounts) {
   ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "ctest sets RACKSCAN_BIN_DIR";
   const nlohmann::json run = RunJson("--seed 101 --warehouse small --detector oracle --nav explore --seconds 20 --json");
   ASSERT_TRUE(run.is_object());
   EXPECT_EQ(run["nav"], "explore");
-  EXPECT_GE(run["frames"].get<int>(), 190);
-  EXPECT_GT(run["ground_truth_boxes"].get<int>(), 0);
-  EXPECT_GE(run["counted"].get<int>(), 1);
+  EXPECT_EQ(run["frames"], 200);
+  EXPECT_EQ(run["ground_truth_boxes"], 86);
+  constexpr int kOneBox = 1;
+  EXPECT_NEAR(run["boxes_seen"].get<int>(), 27, kOneBox);
+  EXPECT_NEAR(run["counted"].get<int>(), 11, kOneBox);
+  EXPECT_NEAR(run["true_positives"].get<int>(), 10, kOneBox);
+  EXPECT_NEAR(run["false_positives"].get<int>(), 1, kOneBox);
+  EXPECT_LE(run["double_counts"].get<int>(), kOneBox);
+  EXPECT_NEAR(run["uncertain_true"].get<int>(), 5, kOneBox);
+  EXPECT_NEAR(run["uncertain_false"].get<int>(), 2, kOneBox);
+  EXPECT_NEAR(run["precision"].get<double>(), 10.0 / 11.0, 1.0 / 11.0);
+  EXPECT_NEAR(run["recall"].get<double>(), 10.0 / 27.0, 1.0 / 27.0);
+  EXPECT_NEAR(run["mean_position_error_m"].get<double>(), 0.1176, 0.02);
+  // The oracle detector alone is the simulator's truth with seeded noise.
+  EXPECT_NEAR(run["detector_alone_precision"].get<double>(), 0.9761227970437749, 1e-9);
+  EXPECT_NEAR(run["detector_alone_recall"].get<double>(), 0.8928757150286012, 1e-9);
 }
 
 }  // namespace
