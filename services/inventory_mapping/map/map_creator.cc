@@ -27,6 +27,9 @@
 namespace rackscan::mapping {
 namespace {
 
+// Frames between two sweeps of the remembered (vehicle, track) pairs (MapCreator::Impl::ForgetStaleTrackKeys).
+constexpr int kFramesPerTrackKeySweep = 100;
+
 constexpr double kDegToRad = M_PI / 180.0;
 // Box faces are at right angles: face normal yaws vote modulo 90 degrees, i.e. on the 4th harmonic.
 constexpr double kYawVoteHarmonic = 4.0;
@@ -399,6 +402,9 @@ class MapCreator::Impl {
       : options_(std::move(options)), options_status_(ValidateMapCreatorOptions(options_)) {}
 
   absl::StatusOr<MapUpdate> Update(const FrameObservation& frame);
+  // Forgets the (vehicle, track) pairs not reported for options_.track_key_retention_s of their vehicle's
+  // frames, in the owner tables and in every object's tracks.
+  void ForgetStaleTrackKeys();
   absl::Status Restore(std::vector<MapObject> objects, const NextMapIds& next_ids);
 
   const std::vector<MapObject>& objects() const { return objects_; }
@@ -475,6 +481,11 @@ class MapCreator::Impl {
   // The latest certain / uncertain object each (vehicle, track) went into.
   std::map<TrackKey, int64_t> certain_owner_;
   std::map<TrackKey, int64_t> uncertain_owner_;
+  // When each remembered (vehicle, track) was last reported, and each vehicle's latest frame stamp, for
+  // ForgetStaleTrackKeys; frames since it last ran.
+  std::map<TrackKey, int64_t> track_last_seen_ns_;
+  std::map<std::string, int64_t> vehicle_stamp_ns_;
+  int frames_since_key_sweep_ = 0;
   int64_t next_certain_id_ = 1;
   int64_t next_uncertain_id_ = 1;                // magnitude of the next negative id
   std::vector<Eigen::Vector3f> scratch_points_;  // Filter()'s scratch on the calling thread
@@ -1033,7 +1044,40 @@ absl::StatusOr<MapUpdate> MapCreator::Impl::Update(const FrameObservation& frame
   for (const auto& [id, reason] : changes.removed) {
     if (!changes.created.count(id)) update.removed.push_back(RemovedObject{id, reason});
   }
+  vehicle_stamp_ns_[frame.vehicle_id] = frame.stamp_ns;
+  for (const TrackObservation& track : frame.tracks) {
+    track_last_seen_ns_[TrackKey{frame.vehicle_id, track.track_id}] = frame.stamp_ns;
+  }
+  if (++frames_since_key_sweep_ >= kFramesPerTrackKeySweep) {
+    ForgetStaleTrackKeys();
+    frames_since_key_sweep_ = 0;
+  }
   return update;
+}
+
+void MapCreator::Impl::ForgetStaleTrackKeys() {
+  const auto retention_ns = static_cast<int64_t>(options_.track_key_retention_s * 1e9);
+  std::vector<TrackKey> stale;  // ascending, as the map iterates
+  for (auto it = track_last_seen_ns_.begin(); it != track_last_seen_ns_.end();) {
+    const int64_t latest_ns = vehicle_stamp_ns_[it->first.vehicle_id];
+    // Also a pair seen "after" its vehicle's latest frame: the vehicle's clock started again.
+    if (it->second < latest_ns - retention_ns || it->second > latest_ns) {
+      certain_owner_.erase(it->first);
+      uncertain_owner_.erase(it->first);
+      stale.push_back(it->first);
+      it = track_last_seen_ns_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  if (stale.empty()) return;
+  for (MapObject& object : objects_) {
+    object.tracks.erase(std::remove_if(object.tracks.begin(), object.tracks.end(),
+                                       [&stale](const TrackKey& key) {
+                                         return std::binary_search(stale.begin(), stale.end(), key);
+                                       }),
+                        object.tracks.end());
+  }
 }
 
 absl::Status MapCreator::Impl::Restore(std::vector<MapObject> objects, const NextMapIds& next_ids) {
@@ -1067,6 +1111,9 @@ absl::Status MapCreator::Impl::Restore(std::vector<MapObject> objects, const Nex
   objects_ = std::move(objects);
   certain_owner_.clear();
   uncertain_owner_.clear();
+  track_last_seen_ns_.clear();
+  vehicle_stamp_ns_.clear();
+  frames_since_key_sweep_ = 0;
   for (MapObject& object : objects_) {
     std::sort(object.vehicle_ids.begin(), object.vehicle_ids.end());
     object.vehicle_ids.erase(std::unique(object.vehicle_ids.begin(), object.vehicle_ids.end()),
@@ -1076,7 +1123,13 @@ absl::Status MapCreator::Impl::Restore(std::vector<MapObject> objects, const Nex
     if (object.yaw_votes.squaredNorm() < kTinySquaredNorm) {
       object.yaw_votes = YawVote(object.cuboid.yaw_rad, std::max<double>(1.0, object.points_world.size()));
     }
-    for (const TrackKey& key : object.tracks) (object.certain() ? certain_owner_ : uncertain_owner_)[key] = object.id;
+    for (const TrackKey& key : object.tracks) {
+      (object.certain() ? certain_owner_ : uncertain_owner_)[key] = object.id;
+      int64_t& last_seen_ns = track_last_seen_ns_[key];
+      last_seen_ns = std::max(last_seen_ns, object.last_stamp_ns);
+      int64_t& vehicle_ns = vehicle_stamp_ns_[key.vehicle_id];
+      vehicle_ns = std::max(vehicle_ns, object.last_stamp_ns);
+    }
   }
   next_certain_id_ = std::max(max_certain + 1, next_ids.certain);
   next_uncertain_id_ = std::max(max_uncertain + 1, next_ids.uncertain);

@@ -110,6 +110,9 @@ absl::Status ValidateMapCreatorOptions(const MapCreatorOptions& options) {
     return OutOfRange("plane_fit_attempts", options.plane_fit_attempts, ">= 1");
   }
   if (options.filter_threads < 1) return OutOfRange("filter_threads", options.filter_threads, ">= 1");
+  if (!Positive(options.track_key_retention_s)) {
+    return OutOfRange("track_key_retention_s", options.track_key_retention_s, "> 0 seconds");
+  }
   if (!Positive(options.opposite_face_max_thickness_m)) {
     return OutOfRange("opposite_face_max_thickness_m", options.opposite_face_max_thickness_m, "> 0 metres");
   }

@@ -174,6 +174,13 @@ struct MapCreatorOptions {
   // 0 disables).
   double close_discard_distance_m = 1.5;
   double close_discard_max_view_angle_deg = 45.0;  // 0..90
+
+  // The map remembers which (vehicle, track) pairs it merged into which object, for the rules above; a pair
+  // whose track the vehicle has not reported for this long (its frames' stamps, seconds, > 0) is forgotten,
+  // so a long session does not keep one entry per track ever seen. The tracker drops a lost track after its
+  // buffer (1 s at the simulator's 10 Hz camera) and never gives its id again, so a forgotten pair is never
+  // asked for.
+  double track_key_retention_s = 120.0;
 };
 
 // OK, or INVALID_ARGUMENT naming the first field out of range.

@@ -142,6 +142,32 @@ TEST(MapCreatorTest, BoxSeenAgainAfterARevisitWithAnotherTrackIdIsMergedNotDoubl
   EXPECT_NEAR(map.objects()[0].cuboid.center_m.y(), 0.0, 0.1);
 }
 
+// A (vehicle, track) pair not reported for track_key_retention_s of its vehicle's frames is forgotten: the
+// object no longer lists it (nor do the owner tables, which nothing outside shows), so a long session does not
+// keep an entry per track ever seen. A pair still being reported, or another vehicle's, is kept.
+TEST(MapCreatorTest, TracksNotReportedForTheRetentionAreForgotten) {
+  MapCreatorOptions options;
+  options.track_key_retention_s = 1.0;
+  MapCreator map(options);
+  Feeder feeder(&map, {Box(3.0, 0.0, 0.5, 0.5, 0.6, 0.4), Box(3.0, 3.0, 0.5, 0.5, 0.6, 0.4)});
+  feeder.See("agv1", CameraAt(1.5, -0.3), {0}, {3}, 0.9f);
+  feeder.See("agv2", CameraAt(1.5, 3.0), {1}, {8}, 0.9f);
+  ASSERT_EQ(map.objects().size(), 2u);
+  ASSERT_EQ(map.objects()[0].tracks.size(), 1u);
+  // agv1 drives on, its track 3 gone, for more than the retention and more than a sweep's frames; agv2 sends
+  // nothing more.
+  const int frames = static_cast<int>(2.0 * 1e9 / kFrameStepNs) + 100;
+  for (int frame = 0; frame < frames; ++frame) feeder.Pass("agv1", CameraAt(-5.0, 4.0, M_PI));
+  EXPECT_TRUE(map.objects()[0].tracks.empty());
+  EXPECT_EQ(map.objects()[1].tracks.size(), 1u) << "agv2's own frames have not moved on";
+  EXPECT_EQ(map.certain_count(), 2) << "forgetting a track forgets no box";
+  // The box is still merged into when agv1 sees it again with a new track.
+  const MapUpdate again = feeder.See("agv1", CameraAt(1.6, -0.2), {0}, {90}, 0.9f);
+  ASSERT_EQ(again.tracks.size(), 1u);
+  EXPECT_EQ(again.tracks[0].decision, TrackDecision::kMerged) << again.tracks[0].detail;
+  EXPECT_EQ(map.certain_count(), 2);
+}
+
 TEST(MapCreatorTest, TwoVehiclesSeeingTheSameBoxGiveOneObject) {
   MapCreator map(MapCreatorOptions{});
   Feeder feeder(&map, {Box(3.0, 0.0, 0.5, 0.5, 0.6, 0.4), Box(3.0, 3.0, 0.5, 0.5, 0.6, 0.4)});
