@@ -351,7 +351,9 @@ absl::StatusOr<Warehouse> GenerateWarehouse(uint64_t seed, const WarehouseOption
   const double band_y = y_last_aisle_end + 0.5 * o.obstacle_band_m;
   for (int i = 0; i < o.num_columns; ++i) {
     const double x = x_rack_start + (i + 0.5) * rack_length_m / o.num_columns;
-    b.Add(&w, MakeCuboid(x, band_y, 0.5 * h, kColumnSideM, kColumnSideM, h), Material::kWall, kColumnColor);
+    const Cuboid column = MakeCuboid(x, band_y, 0.5 * h, kColumnSideM, kColumnSideM, h);
+    b.Add(&w, column, Material::kWall, kColumnColor);
+    w.columns.push_back(column);
   }
   for (int i = 0; i < o.num_clutter; ++i) {
     double cx = 0.0;
@@ -485,6 +487,8 @@ nlohmann::json LayoutToJson(const Warehouse& w) {
     aisles.push_back({{"aisle", a.aisle}, {"center_y_m", a.center_y_m}, {"x_min_m", a.x_min_m},
                       {"x_max_m", a.x_max_m}, {"width_m", a.width_m}});
   }
+  nlohmann::json columns = nlohmann::json::array();
+  for (const Cuboid& column : w.columns) columns.push_back(CuboidToJson(column));
   nlohmann::json locations = nlohmann::json::array();
   for (const RackLocation& l : w.locations) {
     locations.push_back({{"location_code", l.location_code}, {"aisle", l.aisle}, {"rack", l.rack},
@@ -499,6 +503,7 @@ nlohmann::json LayoutToJson(const Warehouse& w) {
                  {"max_m", {w.static_scene.floor_max_m.x(), w.static_scene.floor_max_m.y()}}}},
       {"location_code_format", "A<aisle>-R<rack>-L<level>-B<bin>"},
       {"racks", racks},
+      {"columns", columns},
       {"aisles", aisles},
       {"locations", locations}};
 }

@@ -130,6 +130,8 @@ struct Warehouse {
   // Everything that never moves: walls, floor marks, racks, pallets, boxes, clutter, columns.
   Scene static_scene;
   std::vector<RackRow> racks;
+  // The building's columns (in the obstacle band), world frame: part of the static map a layout gives.
+  std::vector<Cuboid> columns;
   std::vector<Aisle> aisles;
   std::vector<RackLocation> locations;
   std::vector<BoxTruth> boxes;
@@ -149,7 +151,8 @@ absl::StatusOr<Warehouse> GenerateWarehouse(uint64_t seed, WarehousePreset prese
 
 // JSON helpers, all lengths in metres and angles in radians.
 nlohmann::json CuboidToJson(const Cuboid& cuboid);
-// The layout a WMS imports: racks, aisles and every location with its code and world cuboid.
+// The layout a WMS imports: the floor, racks, building columns, aisles and every location with its code and
+// world cuboid.
 nlohmann::json LayoutToJson(const Warehouse& warehouse);
 // The static ground truth: every box with id, world cuboid and location code, plus the vehicle scripts.
 nlohmann::json GroundTruthToJson(const Warehouse& warehouse);

@@ -92,6 +92,9 @@ TEST(WorldTest, LayoutJsonListsEveryLocation) {
   EXPECT_EQ(layout["locations"].size(), w->locations.size());
   EXPECT_EQ(layout["racks"].size(), 2u);
   EXPECT_EQ(layout["locations"][0]["volume"]["size_m"].size(), 3u);
+  // The small preset's one building column, as the static map lists it.
+  ASSERT_EQ(layout["columns"].size(), 1u);
+  EXPECT_EQ(layout["columns"][0]["center_m"][1].get<double>(), w->columns[0].center_m.y());
   const nlohmann::json truth = GroundTruthToJson(*w);
   EXPECT_EQ(truth["boxes"].size(), w->boxes.size());
 }

@@ -256,6 +256,11 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
       detector_options.keep_out_zones.push_back(wall);
     }
     detector_options.floor = FloorRectangle{floor_min, floor_max};
+    for (const Cuboid& column : (*simulator)->warehouse().columns) {
+      detector_options.keep_out_zones.push_back(
+          KeepOutZone{Pose2{column.center_m.x(), column.center_m.y(), column.yaw_rad}, column.size_m.x(),
+                      column.size_m.y()});
+    }
   }
   auto detector = VehicleDetector::Create(detector_options);
   if (!detector.ok()) return Fail(detector.status());

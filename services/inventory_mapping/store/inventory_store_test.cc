@@ -876,6 +876,19 @@ TEST(WarehouseLayoutTest, ParsesTheSimulatorLayoutFormat) {
   EXPECT_TRUE(with_floor->has_floor);
   EXPECT_DOUBLE_EQ(with_floor->floor_max_m.x(), 24.8);
   EXPECT_DOUBLE_EQ(with_floor->floor_max_m.y(), 17.8);
+  EXPECT_TRUE(with_floor->columns.empty());
+
+  // The building's columns, when listed; a column that is no cuboid is named.
+  std::string with_columns = json;
+  with_columns.insert(1, R"("columns": [{"center_m": [12.4, 17.0, 4.0], "size_m": [0.5, 0.5, 8.0], "yaw_rad": 0}], )");
+  absl::StatusOr<WarehouseLayout> columned = ParseLayoutJson(with_columns);
+  ASSERT_TRUE(columned.ok()) << columned.status();
+  ASSERT_EQ(columned->columns.size(), 1u);
+  EXPECT_DOUBLE_EQ(columned->columns[0].center_m.x(), 12.4);
+  EXPECT_DOUBLE_EQ(columned->columns[0].size_m.y(), 0.5);
+  std::string bad_column = json;
+  bad_column.insert(1, R"("columns": [{"center_m": [12.4, 17.0]}], )");
+  EXPECT_THAT(ParseLayoutJson(bad_column).status().message(), HasSubstr("columns[0]"));
 }
 
 // As spreadsheets write them: a UTF-8 byte order mark, quoted fields, CRLF line ends.

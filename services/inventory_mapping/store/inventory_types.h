@@ -126,6 +126,8 @@ struct WarehouseLayout {
   bool has_floor = false;
   Eigen::Vector2d floor_min_m = Eigen::Vector2d::Zero();
   Eigen::Vector2d floor_max_m = Eigen::Vector2d::Zero();
+  // The building's columns, world frame, when the layout lists them (the simulator's does; not stored).
+  std::vector<Cuboid> columns;
 };
 
 struct ItemCount {

@@ -255,6 +255,15 @@ absl::StatusOr<WarehouseLayout> ParseLayoutJson(absl::string_view json_text) {
     }
     layout.has_floor = true;
   }
+  if (root.contains("columns")) {
+    const Json& columns = root.at("columns");
+    if (!columns.is_array()) return absl::InvalidArgumentError("'columns' must be an array of cuboids");
+    for (size_t i = 0; i < columns.size(); ++i) {
+      absl::StatusOr<Cuboid> column = CuboidFromJson(columns[i], absl::StrCat("columns[", i, "]"));
+      if (!column.ok()) return column.status();
+      layout.columns.push_back(*column);
+    }
+  }
   absl::Status unique = CheckUniqueLocations(layout);
   if (!unique.ok()) return unique;
   return layout;

@@ -78,6 +78,10 @@ absl::Status ApplyLayout(const std::string& layout_path, DetectorOptions* detect
     zones.push_back(KeepOutZone{Pose2{footprint.center_m.x(), footprint.center_m.y(), footprint.yaw_rad},
                                 footprint.size_m.x(), footprint.size_m.y()});
   }
+  for (const Cuboid& column : layout->columns) {
+    zones.push_back(KeepOutZone{Pose2{column.center_m.x(), column.center_m.y(), column.yaw_rad}, column.size_m.x(),
+                                column.size_m.y()});
+  }
   detector->floor.reset();
   if (layout->has_floor) {
     for (const KeepOutZone& wall : KeepOutZonesOutsideFloor(layout->floor_min_m, layout->floor_max_m)) {

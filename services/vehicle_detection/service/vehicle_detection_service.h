@@ -40,8 +40,8 @@ absl::StatusOr<v1::VehicleDetectionOptions> ResolveServiceOptions(v1::VehicleDet
 // does not parse).
 absl::StatusOr<DetectorOptions> ToDetectorOptions(const v1::VehicleDetectionOptions& options);
 // Sets the static map of a layout file (JSON, or CSV by its .csv extension) into `detector`: the rack
-// footprints as keep-out zones and, when the layout has its floor rectangle, the zones outside it and the
-// floor itself (DetectorOptions::floor). NOT_FOUND / INVALID_ARGUMENT as ToDetectorOptions.
+// footprints and the building's columns as keep-out zones and, when the layout has its floor rectangle, the
+// zones outside it and the floor itself (DetectorOptions::floor). NOT_FOUND / INVALID_ARGUMENT as ToDetectorOptions.
 absl::Status ApplyLayout(const std::string& layout_path, DetectorOptions* detector);
 
 // One frame's cloud and pose, decoded and checked: INVALID_ARGUMENT naming `what` (e.g. "scans[3]") for a

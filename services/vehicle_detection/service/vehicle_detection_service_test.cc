@@ -83,10 +83,12 @@ TEST(VehicleDetectionServiceTest, ALayoutsRacksBecomeKeepOutZonesAndABadLayoutIs
   EXPECT_DOUBLE_EQ(detector->keep_out_zones[0].width_m, 1.1);
   EXPECT_FALSE(detector->floor.has_value());  // this layout has no floor rectangle
 
-  // With the floor rectangle (the simulator's layout has it) its outside is kept out too: four zones more.
+  // With the floor rectangle (the simulator's layout has it) its outside is kept out too, four zones more, and
+  // so is the building's column: one more.
   const std::string floored_path = dir.File("vdet_floored_layout.json");
   std::ofstream(floored_path) << R"({"format": "rackscan.warehouse_layout.v1", "frame": "map",
       "floor": {"min_m": [0, 0], "max_m": [24.8, 17.8]},
+      "columns": [{"center_m": [12.4, 17.0, 4.0], "size_m": [0.5, 0.5, 8.0], "yaw_rad": 0}],
       "racks": [{"rack": 1, "front_aisle": 1, "back_aisle": 2,
                  "footprint": {"center_m": [10, 3, 2.4], "size_m": [10.8, 1.1, 4.8], "yaw_rad": 0.1}}],
       "locations": [{"location_code": "A01-R01-L1-B01", "aisle": 1, "rack": 1, "level": 1, "bin": 1,
@@ -94,7 +96,9 @@ TEST(VehicleDetectionServiceTest, ALayoutsRacksBecomeKeepOutZonesAndABadLayoutIs
   options.set_layout_path(floored_path);
   absl::StatusOr<DetectorOptions> floored = ToDetectorOptions(options);
   ASSERT_TRUE(floored.ok()) << floored.status();
-  EXPECT_EQ(floored->keep_out_zones.size(), 5u);
+  ASSERT_EQ(floored->keep_out_zones.size(), 6u);
+  EXPECT_DOUBLE_EQ(floored->keep_out_zones[1].center_map.x_m, 12.4);  // after the rack
+  EXPECT_DOUBLE_EQ(floored->keep_out_zones[1].length_m, 0.5);
   ASSERT_TRUE(floored->floor.has_value());  // and the walls' returns are left out of the objects
   EXPECT_EQ(floored->floor->min_m, Eigen::Vector2d(0.0, 0.0));
   EXPECT_EQ(floored->floor->max_m, Eigen::Vector2d(24.8, 17.8));
