@@ -10,6 +10,7 @@
 //     watch --session NAME [--max_s S]
 //     start --warehouse W [--zone Z] [--vehicle agv-1 ...]
 //     end --session NAME
+//     delete --session NAME
 //
 // Every RPC carries a deadline (--deadline_s, default 10 s; watch: --max_s, default 3600 s). Exit codes: 0 ok,
 // 2 usage, 3 unreachable or deadline, 4 not found, 5 invalid argument or failed precondition, 1 other.
@@ -60,6 +61,7 @@ constexpr char kUsage[] =
     "  watch --session NAME [--max_s S]                       print changes until Ctrl-C or the session ends\n"
     "  start --warehouse W [--zone Z] [--vehicle agv-1 ...]   start a counting session\n"
     "  end --session NAME                                     end a session\n"
+    "  delete --session NAME                                  delete an ended session and all it stored\n"
     "Session names are warehouses/W/sessions/S (as printed by start and sessions).\n"
     "Exit codes: 0 ok, 2 usage, 3 unreachable/deadline, 4 not found, 5 invalid argument/failed precondition, "
     "1 other.\n";
@@ -147,6 +149,7 @@ class WmsClient {
     if (command == "watch") return Watch(args);
     if (command == "start") return Start(args);
     if (command == "end") return End(args);
+    if (command == "delete") return Delete(args);
     return Usage(absl::StrCat("unknown subcommand '", command, "'"));
   }
 
@@ -505,6 +508,22 @@ class WmsClient {
     return cli::kExitOk;
   }
 
+  int Delete(const ParsedArgs& args) {
+    v1::DeleteSessionRequest request;
+    request.set_name(args.Get("session"));
+    grpc::ClientContext context;
+    Prepare(&context);
+    v1::DeleteSessionResponse response;
+    const grpc::Status status = stub_->DeleteSession(&context, request, &response);
+    if (!status.ok()) return Fail(status);
+    if (json_) {
+      std::cout << json{{"deleted", request.name()}}.dump() << "\n";
+    } else {
+      std::cout << "deleted " << request.name() << "\n";
+    }
+    return cli::kExitOk;
+  }
+
   cli::Endpoint endpoint_;
   double deadline_s_;
   bool json_;
@@ -529,6 +548,7 @@ const std::map<std::string, CommandSpec>& Commands() {
       {"watch", {{"session", "max_s"}, {"session"}}},
       {"start", {{"warehouse", "zone", "vehicle"}, {"warehouse"}}},
       {"end", {{"session"}, {"session"}}},
+      {"delete", {{"session"}, {"session"}}},
   };
   return *commands;
 }

@@ -151,12 +151,18 @@ TEST_F(ClientsIntegrationTest, WmsRunsASessionFromStartToEndWithTheDocumentedExi
   EXPECT_EQ(Wms({"render", "--session", session, "--out", png, "--pixels-per-metre", "-3"}, &out), 2) << out;
   EXPECT_THAT(out, HasSubstr("--pixels-per-metre must be a positive number"));
 
+  EXPECT_EQ(Wms({"delete", "--session", session}, &out), 5) << out;  // still open
+  EXPECT_THAT(out, HasSubstr("end it before deleting it"));
   ASSERT_EQ(Wms({"end", "--session", session}, &out), 0) << out;
   EXPECT_THAT(out, HasSubstr("ended " + session));
 
   EXPECT_EQ(Wms({"end", "--session", session}, &out), 5) << out;
   EXPECT_THAT(out, HasSubstr("FAILED_PRECONDITION"));
   EXPECT_THAT(out, HasSubstr("already ended"));
+  ASSERT_EQ(Wms({"delete", "--session", session}, &out), 0) << out;
+  EXPECT_THAT(out, HasSubstr("deleted " + session));
+  EXPECT_EQ(Wms({"delete", "--session", session}, &out), 4) << out;  // gone
+  EXPECT_THAT(out, HasSubstr("NOT_FOUND"));
 
   EXPECT_EQ(Wms({"counts", "--session", "warehouses/main/sessions/no-such-session"}, &out), 4) << out;
   EXPECT_THAT(out, HasSubstr("NOT_FOUND"));

@@ -94,6 +94,16 @@ class InventoryIntegrationTest : public ::testing::Test {
     return StartSession(request, session);
   }
 
+  // DeleteSession with a 10 s deadline.
+  grpc::Status DeleteSession(const std::string& name) {
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::DeleteSessionRequest request;
+    request.set_name(name);
+    v1::DeleteSessionResponse response;
+    return stub_->DeleteSession(&context, request, &response);
+  }
+
   // GetSession with a 10 s deadline.
   grpc::Status GetSession(const std::string& name, v1::GetSessionResponse* response) {
     grpc::ClientContext context;
@@ -391,6 +401,13 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
       EXPECT_GT(id_of(name), largest_id_before_kill) << name;
     }
   }
+  {
+    // An open session is not deleted, and keeps its items.
+    const grpc::Status refused = DeleteSession(session.name());
+    EXPECT_EQ(refused.error_code(), grpc::FAILED_PRECONDITION);
+    EXPECT_THAT(refused.error_message(), HasSubstr("end it before deleting it"));
+    EXPECT_GE(CountTotal(session.name()), counted_before_kill);
+  }
   // A watcher of the session sees it end, and its stream finishes.
   bool watcher_saw_the_end = false;
   grpc::Status watch_status;
@@ -454,6 +471,19 @@ TEST_F(InventoryIntegrationTest, SessionsQueriesErrorsKillAndResume) {
     const grpc::Status status = stub_->EndSession(&context, request, &response);
     EXPECT_EQ(status.error_code(), grpc::FAILED_PRECONDITION);
     EXPECT_THAT(status.error_message(), HasSubstr("session '" + session.name() + "' has already ended"));
+  }
+  {
+    // The ended session is deleted with what was stored for it; then it is unknown.
+    ASSERT_TRUE(DeleteSession(session.name()).ok());
+    v1::GetSessionResponse response;
+    EXPECT_EQ(GetSession(session.name(), &response).error_code(), grpc::NOT_FOUND);
+    EXPECT_EQ(DeleteSession(session.name()).error_code(), grpc::NOT_FOUND);
+    grpc::ClientContext context;
+    context.set_deadline(In(10));
+    v1::CountItemsRequest request;
+    request.set_session(session.name());
+    v1::CountItemsResponse counts;
+    EXPECT_EQ(stub_->CountItems(&context, request, &counts).error_code(), grpc::NOT_FOUND);
   }
   inventory_->Signal(SIGTERM);
   EXPECT_EQ(inventory_->WaitForExit(std::chrono::seconds(15)).value_or(-1), 0);

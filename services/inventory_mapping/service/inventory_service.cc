@@ -426,6 +426,12 @@ grpc::Status InventoryMappingService::ListSessions(grpc::ServerContext*, const v
   return grpc::Status::OK;
 }
 
+grpc::Status InventoryMappingService::DeleteSession(grpc::ServerContext*, const v1::DeleteSessionRequest* request,
+                                                    v1::DeleteSessionResponse*) {
+  std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
+  return ToGrpcStatus(store_->DeleteSession(request->name()));
+}
+
 grpc::Status InventoryMappingService::EndSession(grpc::ServerContext*, const v1::EndSessionRequest* request,
                                                  v1::EndSessionResponse* response) {
   std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);

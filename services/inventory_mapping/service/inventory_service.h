@@ -38,6 +38,8 @@ class InventoryMappingService final : public v1::InventoryMappingService::Servic
   grpc::Status GetSession(grpc::ServerContext*, const v1::GetSessionRequest*, v1::GetSessionResponse*) override;
   grpc::Status ListSessions(grpc::ServerContext*, const v1::ListSessionsRequest*, v1::ListSessionsResponse*) override;
   grpc::Status EndSession(grpc::ServerContext*, const v1::EndSessionRequest*, v1::EndSessionResponse*) override;
+  grpc::Status DeleteSession(grpc::ServerContext*, const v1::DeleteSessionRequest*,
+                             v1::DeleteSessionResponse*) override;
   grpc::Status CountItems(grpc::ServerContext*, const v1::CountItemsRequest*, v1::CountItemsResponse*) override;
   grpc::Status ListItems(grpc::ServerContext*, const v1::ListItemsRequest*, v1::ListItemsResponse*) override;
   grpc::Status ListUncertainAreas(grpc::ServerContext*, const v1::ListUncertainAreasRequest*,
@@ -96,7 +98,7 @@ class InventoryMappingService final : public v1::InventoryMappingService::Servic
   std::atomic<bool> stopping_{false};
   std::atomic<uint64_t> frames_mapped_{0};
 
-  // Serializes StartSession and EndSession, so that a session that ended is never activated afterwards (the
+  // Serializes StartSession, EndSession and DeleteSession, so that a session that ended is never activated afterwards (the
   // start activates it after committing it, outside session_mutex_).
   std::mutex lifecycle_mutex_;
   std::mutex session_mutex_;  // guards active_ and serializes the pipeline

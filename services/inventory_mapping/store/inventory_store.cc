@@ -951,6 +951,26 @@ absl::StatusOr<SessionRecord> InventoryStore::EndSession(absl::string_view name,
   return ReadSession(*writer_, key->key);
 }
 
+absl::Status InventoryStore::DeleteSession(absl::string_view name) {
+  std::lock_guard<std::mutex> lock(write_mutex_);
+  absl::StatusOr<SessionKey> key = LookUpSession(*writer_, name);
+  if (!key.ok()) return key.status();
+  if (key->state != SessionState::kEnded) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("session '", name, "' is open; end it before deleting it"));
+  }
+  WriteTransaction transaction(*writer_);
+  absl::Status status = transaction.Begin();
+  if (!status.ok()) return status;
+  // Every other table's rows of the session go with it (ON DELETE CASCADE; the writer enables foreign keys).
+  absl::StatusOr<Statement> remove = writer_->Prepare("DELETE FROM sessions WHERE session_key = ?");
+  if (!remove.ok()) return remove.status();
+  remove->Bind(1, key->key);
+  status = remove->Run();
+  if (!status.ok()) return status;
+  return transaction.Commit();
+}
+
 absl::Status InventoryStore::AddSessionVehicles(absl::string_view name, const std::vector<std::string>& vehicle_ids) {
   for (const std::string& vehicle : vehicle_ids) {
     absl::Status status = CheckVehicleId(vehicle, "AddSessionVehicles", /*allow_empty=*/false);

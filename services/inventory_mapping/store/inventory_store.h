@@ -92,6 +92,9 @@ class InventoryStore {
   absl::StatusOr<std::vector<SessionRecord>> ListOpenSessions();
   // OPEN -> ENDED. FAILED_PRECONDITION when already ended, NOT_FOUND when unknown.
   absl::StatusOr<SessionRecord> EndSession(absl::string_view name, absl::Time now = absl::Now());
+  // Removes an ENDED session and every row stored for it, in one transaction. FAILED_PRECONDITION for an OPEN
+  // session (end it first), NOT_FOUND when unknown.
+  absl::Status DeleteSession(absl::string_view name);
   // Adds vehicles to an OPEN session (a vehicle joining the fleet mid-session); known ones are ignored.
   absl::Status AddSessionVehicles(absl::string_view name, const std::vector<std::string>& vehicle_ids);
 

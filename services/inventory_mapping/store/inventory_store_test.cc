@@ -1182,6 +1182,57 @@ void WaitForQueries(const std::atomic<int>& queries, int more) {
   while (queries.load() < target && std::chrono::steady_clock::now() < deadline) std::this_thread::yield();
 }
 
+// An ended session is deleted with every row stored for it, in every table; another session's rows stay. An
+// open session is refused (end it first), an unknown one is NOT_FOUND.
+TEST_F(InventoryStoreTest, DeletesAnEndedSessionWithEverythingStoredForIt) {
+  ASSERT_TRUE(store_->ImportLayout(kWarehouse, TestLayout()).ok());
+  const std::string doomed = StartSession();
+  const auto fill = [this](const std::string& session) {
+    FrameBatch batch;
+    for (int i = 0; i < 3; ++i) batch.upsert_items.push_back(Item(i + 1, Box(1 + 2 * i, 5, 1), 0.9));
+    UncertainAreaRecord area;
+    area.area_id = -1;
+    area.cuboid = Box(3, 9, 1);
+    area.confidence = 0.4;
+    area.vehicle_id = "agv-1";
+    area.last_seen = absl::FromUnixSeconds(1000);
+    batch.upsert_uncertain_areas.push_back(area);
+    batch.object_points.push_back(ObjectPoints{1, 0.05, {Eigen::Vector3f(1, 5, 1), Eigen::Vector3f(1, 5, 1.1f)}});
+    batch.poses.push_back(PoseSample{"agv-1", absl::FromUnixSeconds(1000), Pose2{1.0, 2.0, 0.0}});
+    ASSERT_TRUE(store_->ApplyFrameBatch(session, batch).ok());
+  };
+  fill(doomed);
+  const absl::Status open_refused = store_->DeleteSession(doomed);
+  EXPECT_EQ(open_refused.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(open_refused.message(), HasSubstr("end it before deleting it"));
+  ASSERT_TRUE(store_->EndSession(doomed).ok());
+  const std::string kept = StartSession();
+  fill(kept);
+  const std::string doomed_id = doomed.substr(doomed.rfind('/') + 1);
+  const int64_t doomed_key =
+      RawQueryInt(path_, absl::StrCat("SELECT session_key FROM sessions WHERE session_id = '", doomed_id, "'"));
+  ASSERT_GT(doomed_key, 0);
+  const std::vector<std::string> session_tables = {
+      "session_vehicles", "items", "uncertain_areas", "object_points", "pose_samples", "zone_counts",
+      "rack_counts", "location_counts", "zone_band_counts", "rack_band_counts"};
+  for (const std::string& table : session_tables) {
+    EXPECT_GT(RawQueryInt(path_, absl::StrCat("SELECT COUNT(*) FROM ", table, " WHERE session_key = ", doomed_key)), 0)
+        << table << " has no row to delete: the test shows nothing for it";
+  }
+  ASSERT_TRUE(store_->DeleteSession(doomed).ok());
+  EXPECT_EQ(store_->GetSession(doomed).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(store_->DeleteSession(doomed).code(), absl::StatusCode::kNotFound);
+  for (const std::string& table : session_tables) {
+    EXPECT_EQ(RawQueryInt(path_, absl::StrCat("SELECT COUNT(*) FROM ", table, " WHERE session_key = ", doomed_key)), 0)
+        << table;
+  }
+  EXPECT_EQ(store_->CountItems(kept, GroupBy::kNone, "")->total, 3u);
+  EXPECT_EQ(store_->ListUncertainAreas(kept, 10, "")->entries.size(), 1u);
+  EXPECT_EQ(store_->GetTrajectories(kept)->size(), 1u);
+  EXPECT_EQ(store_->DeleteSession("warehouses/w1/sessions/nope").code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(store_->DeleteSession("not a name").code(), absl::StatusCode::kInvalidArgument);
+}
+
 TEST_F(InventoryStoreTest, ReadersSeeWholeBatchesWhileTheWriterWrites) {
   ASSERT_TRUE(store_->ImportLayout(kWarehouse, TestLayout()).ok());
   const std::string session = StartSession();
