@@ -258,18 +258,22 @@ TEST_F(SpeechIntegrationTest, PushToTalkStreamYieldsTheSpokenCommand) {
   EXPECT_THAT(responses[0].result().outcome(), HasSubstr("dispatch not requested"));
 }
 
-// A navigation stand-in on loopback whose Move answers only once a Stop has come (or after kLongestMoveS), and
-// whose Stop and SetMode answer at once. It logs every call as it arrives ("move", "stop", "mode") and a Move's
-// end ("move done").
+// A navigation stand-in on loopback whose Move answers only kMoveAfterStopMs after a Stop has come (or after
+// kLongestMoveS), however long the recogniser takes to hear the stop, and whose Stop and SetMode answer at once.
+// The Stop's own answer goes back long before the Move's. It logs every call as it arrives ("move", "stop",
+// "mode") and a Move's end ("move done").
 class SlowMoveNavigation final : public v1::NavigationService::Service {
  public:
   static constexpr int kLongestMoveS = 10;
+  static constexpr int kMoveAfterStopMs = 1000;
   grpc::Status Move(grpc::ServerContext*, const v1::MoveRequest*, v1::MoveResponse*) override {
     Log("move");
+    bool stopped = false;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      stopped_.wait_for(lock, std::chrono::seconds(kLongestMoveS), [this] { return stops_ > 0; });
+      stopped = stopped_.wait_for(lock, std::chrono::seconds(kLongestMoveS), [this] { return stops_ > 0; });
     }
+    if (stopped) std::this_thread::sleep_for(std::chrono::milliseconds(kMoveAfterStopMs));
     Log("move done");
     return grpc::Status::OK;
   }
@@ -397,7 +401,7 @@ class SpeechStreamDispatchTest : public ::testing::Test {
 };
 
 // An open-microphone stream "hey forklift, go left ... hey forklift, stop" while navigation holds the Move until
-// a Stop comes: the STOP is answered (dispatched) before the Move's answer comes, and sent again once the Move has
+// a second after a Stop comes: the STOP is answered (dispatched) before the Move's answer comes, and sent again once the Move has
 // returned, since navigation may apply the Move after the first STOP. Until 2026-12-25 the stream dispatched in
 // order on its reading thread, so the STOP waited for the Move; then, for a while, the STOP was sent only once.
 TEST_F(SpeechStreamDispatchTest, AStopIsDispatchedAtOnceAndAgainAfterTheCommandInFlight) {
