@@ -362,6 +362,20 @@ TEST_F(SensingIntegrationTest, ShutdownDoesNotWaitForAPublisher) {
   EXPECT_EQ(exit_code.value_or(-1), 0) << "no exit within 30 s of SIGTERM: the shutdown waited for the publisher";
 }
 
+// The same with a publisher that sent one frame and then waits with its stream open: the stream is cancelled
+// while its handler waits for the next frame, and sensing exits.
+TEST_F(SensingIntegrationTest, ShutdownDoesNotWaitForAnIdlePublisher) {
+  shutdown_grace_s_ = 60;  // a shutdown that waited for the stream would outlast the 30 s the test waits
+  const ServerPorts ports = StartSensing();
+  std::atomic<int> acks{0};
+  FramePublisher publisher(ports.grpc_address, FastReconnect(), [&](const v1::PublishFramesResponse&) { ++acks; });
+  ASSERT_TRUE(publisher.Publish(Frame(1), In(10)).ok());
+  ASSERT_TRUE(WaitFor([&] { return acks.load() >= 1; }, std::chrono::seconds(10)));
+  sensing_->Signal(SIGTERM);
+  EXPECT_EQ(sensing_->WaitForExit(std::chrono::seconds(30)).value_or(-1), 0)
+      << "no exit within 30 s of SIGTERM: the shutdown waited for the idle publisher";
+}
+
 TEST_F(SensingIntegrationTest, BadConfigStopsStartupAndNamesTheField) {
   const std::string config = dir_ + "/bad.pbtxt";
   std::ofstream(config) << "default_queue_frames: 99999\n";
