@@ -38,6 +38,11 @@ absl::Status CheckPositiveInt(const std::string& name, int value, int high) {
 
 }  // namespace
 
+KeepOutZone KeepOutZoneOf(const Cuboid& footprint) {
+  return KeepOutZone{Pose2{footprint.center_m.x(), footprint.center_m.y(), footprint.yaw_rad}, footprint.size_m.x(),
+                     footprint.size_m.y()};
+}
+
 std::vector<KeepOutZone> KeepOutZonesOutsideFloor(const Eigen::Vector2d& floor_min_m, const Eigen::Vector2d& floor_max_m) {
   const Eigen::Vector2d size = floor_max_m - floor_min_m;
   const Eigen::Vector2d centre = 0.5 * (floor_min_m + floor_max_m);

@@ -161,6 +161,9 @@ struct KeepOutZone {
   double width_m = 0.0;
 };
 
+// The floor-plane footprint of a static cuboid (a rack, a building column) as a keep-out zone.
+KeepOutZone KeepOutZoneOf(const Cuboid& footprint);
+
 // Keep-out zones covering everything outside the floor rectangle [floor_min_m, floor_max_m] (map frame) out to
 // kOutsideFloorDepthM beyond it: the walls and what lies past them, where no vehicle's centre can be. Each
 // side's zone reaches past the corners, so every point outside the rectangle (within that depth) lies in one.

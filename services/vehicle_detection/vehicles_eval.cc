@@ -242,9 +242,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   if (*max_velocity_change_mps != 0.0) detector_options.motion.max_velocity_change_mps = *max_velocity_change_mps;
   if (keep_out == "racks" || keep_out == "layout") {
     for (const sim::RackRow& rack : (*simulator)->warehouse().racks) {
-      detector_options.keep_out_zones.push_back(KeepOutZone{
-          Pose2{rack.footprint.center_m.x(), rack.footprint.center_m.y(), rack.footprint.yaw_rad},
-          rack.footprint.size_m.x(), rack.footprint.size_m.y()});
+      detector_options.keep_out_zones.push_back(KeepOutZoneOf(rack.footprint));
     }
   } else if (keep_out != "none") {
     return Fail(absl::InvalidArgumentError("--keep-out must be layout, racks or none; got '" + keep_out + "'"));
@@ -257,9 +255,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
     }
     detector_options.floor = FloorRectangle{floor_min, floor_max};
     for (const Cuboid& column : (*simulator)->warehouse().columns) {
-      detector_options.keep_out_zones.push_back(
-          KeepOutZone{Pose2{column.center_m.x(), column.center_m.y(), column.yaw_rad}, column.size_m.x(),
-                      column.size_m.y()});
+      detector_options.keep_out_zones.push_back(KeepOutZoneOf(column));
     }
   }
   auto detector = VehicleDetector::Create(detector_options);

@@ -73,15 +73,8 @@ absl::Status ApplyLayout(const std::string& layout_path, DetectorOptions* detect
     return absl::InvalidArgumentError(absl::StrCat("layout_path '", layout_path, "': ", layout.status().message()));
   }
   std::vector<KeepOutZone> zones;
-  for (const inventory::LayoutRack& rack : layout->racks) {
-    const Cuboid& footprint = rack.footprint;
-    zones.push_back(KeepOutZone{Pose2{footprint.center_m.x(), footprint.center_m.y(), footprint.yaw_rad},
-                                footprint.size_m.x(), footprint.size_m.y()});
-  }
-  for (const Cuboid& column : layout->columns) {
-    zones.push_back(KeepOutZone{Pose2{column.center_m.x(), column.center_m.y(), column.yaw_rad}, column.size_m.x(),
-                                column.size_m.y()});
-  }
+  for (const inventory::LayoutRack& rack : layout->racks) zones.push_back(KeepOutZoneOf(rack.footprint));
+  for (const Cuboid& column : layout->columns) zones.push_back(KeepOutZoneOf(column));
   detector->floor.reset();
   if (layout->has_floor) {
     for (const KeepOutZone& wall : KeepOutZonesOutsideFloor(layout->floor_min_m, layout->floor_max_m)) {
