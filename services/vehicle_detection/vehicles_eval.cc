@@ -1,6 +1,6 @@
 // rackscan-eval vehicles --seed S --scenario open|occluded|crowded [--virtual-scan improved|original]
 //   [--scans N] [--keep-out none|racks|layout] [--vehicle-length M --vehicle-width M] [--max-misses N]
-//   [--max-velocity-change MPS] [--details] [--trace-dir DIR] --json
+//   [--max-velocity-change MPS] [--detector-seed N] [--details] [--trace-dir DIR] --json
 // (--details: false_positive_details and miss_details, what lay near each false positive and each miss, and
 // true_positive_details, each match's errors and the kind of vehicle it matched; --keep-out: the static map's
 // zones the detector gets, racks the rack footprints, layout those and the outside of the floor, the walls)
@@ -202,7 +202,10 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   const absl::StatusOr<int64_t> max_misses = args.GetInt("max-misses", -1);
   // Motion consistency: the velocity change a tentative track may show on its next scan, m/s; 0 keeps the preset's.
   const absl::StatusOr<double> max_velocity_change_mps = args.GetDouble("max-velocity-change", 0.0);
-  for (const absl::Status& status : {seed.status(), scans.status(), vehicle_length_m.status(), vehicle_width_m.status(),
+  // The detector's samplers' seed, by default the scenario's --seed. Another value gives a null run: the same
+  // world and detector with other random draws, which shows how far a run moves by chance alone.
+  const absl::StatusOr<int64_t> detector_seed = args.GetSeed("detector-seed", seed.ok() ? *seed : 1);
+  for (const absl::Status& status : {seed.status(), scans.status(), detector_seed.status(), vehicle_length_m.status(), vehicle_width_m.status(),
                                      max_misses.status(), max_velocity_change_mps.status(), args.Finish()}) {
     if (!status.ok()) return Fail(status);
   }
@@ -235,7 +238,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   } else {
     return Fail(absl::InvalidArgumentError("--virtual-scan must be improved or original; got '" + virtual_scan + "'"));
   }
-  detector_options.seed = static_cast<uint64_t>(*seed);
+  detector_options.seed = static_cast<uint64_t>(*detector_seed);
   if (*vehicle_length_m != 0.0) detector_options.model.length_m = *vehicle_length_m;
   if (*vehicle_width_m != 0.0) detector_options.model.width_m = *vehicle_width_m;
   if (*max_misses >= 0) detector_options.tracker.max_misses = static_cast<int>(*max_misses);
@@ -462,6 +465,7 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   summary["velocity_rmse_mps"] = rms(velocity_sq, true_positives);
   summary["ms_per_scan"] = detector_ms / processed;
   summary["seed"] = *seed;
+  summary["detector_seed"] = *detector_seed;
   if (with_details) {
     summary["false_positive_details"] = false_positive_details;
     summary["miss_details"] = miss_details;
