@@ -57,13 +57,15 @@ DetectorOptions WarehouseForkliftOptions() {
   DetectorOptions options;
   // The part of a warehouse truck the lidar sees: above the ground threshold, so without a forklift's forks.
   // The simulator's trucks show 1.62 x 1.15 m (forklift: chassis and mast; its 2.3 m footprint includes the
-  // forks 5-10 cm above the floor), 1.8 x 0.95 m (tugger) and 1.2 x 0.8 m (cart); 1.8 x 1.0 m is the largest of
-  // them. The earlier 2.4 x 1.1 m, taken for a forklift's body, was fitted behind the forklift's mast (its
-  // centre 0.3-0.6 m behind the truth) and beyond the others' near faces: on the fresh seeds 27-28 it gave
-  // P / R 0.967 / 0.805 and velocity RMSE 0.258 m/s against 0.976 / 0.858 and 0.182 (README, Performance).
-  // Before it, 3.0 x 1.2 m put the fitted centre of smaller vehicles more than the 1 m gate off.
+  // forks 5-10 cm above the floor), 1.8 x 0.95 m (tugger) and 1.2 x 0.8 m (cart). The model is the smallest
+  // rectangle that holds each of them, 1.8 x 1.15 m. Until 2026-12-25 it was 1.8 x 1.0 m, which left a
+  // forklift's sides outside it, so the fit turned the rectangle to take them in: forklifts driving straight
+  // were reported up to 50 degrees off (docs/vehicle_detection_history.md, twelfth session). The earlier
+  // 2.4 x 1.1 m, taken for a forklift's body, was fitted behind the forklift's mast (its centre 0.3-0.6 m
+  // behind the truth) and beyond the others' near faces. Before it, 3.0 x 1.2 m put the fitted centre of
+  // smaller vehicles more than the 1 m gate off.
   constexpr double kForkliftLengthM = 1.8;
-  constexpr double kForkliftWidthM = 1.0;
+  constexpr double kForkliftWidthM = 1.15;
   constexpr double kForkliftMaxSpeedMps = 5.0;
   constexpr double kWarehouseRangeM = 40.0;
   options.model.length_m = kForkliftLengthM;
@@ -83,8 +85,10 @@ DetectorOptions WarehouseForkliftOptions() {
   options.max_object_extent_m = 5.0;
   options.ground.max_range_m = kWarehouseRangeM;
   options.clustering.max_range_m = kWarehouseRangeM;
-  constexpr double kKeepOutFitToleranceM = 0.1;
-  options.keep_out_margin_m = 0.5 * kForkliftWidthM - kKeepOutFitToleranceM;
+  // Half the narrowest truck's width (the cart's 0.8 m): no truck's centre comes nearer a rack than that. It was
+  // 0.5 x 1.0 m - 0.1 m before the model was widened, the same 0.4 m.
+  constexpr double kNarrowestTruckWidthM = 0.8;
+  options.keep_out_margin_m = 0.5 * kNarrowestTruckWidthM;
   return options;
 }
 

@@ -195,8 +195,8 @@ struct DetectorOptions {
   std::vector<KeepOutZone> keep_out_zones;
   // The zones are grown by this much on every side when a centre is tested: a vehicle's centre stays at
   // least half its width away from a rack, so a centre closer than that is a rack edge seen from a moving
-  // viewpoint, not a vehicle. The forklift preset: half its 1.1 m width less 0.1 m for fit and localization
-  // errors. Metres, >= 0.
+  // viewpoint, not a vehicle. The forklift preset: half the narrowest truck's width (a cart's 0.8 m). Metres,
+  // >= 0.
   double keep_out_margin_m = 0.0;
   // The building's floor (an addition to the paper, from the static map): obstacle returns outside it, or within
   // floor_edge_margin_m inside its edge, are the walls and what stands past them, and are left out of the
@@ -210,7 +210,8 @@ struct DetectorOptions {
   uint64_t seed = 1;                         // Seeds every sampler; results are deterministic given it.
 };
 
-// A forklift-sized rectangle (3.0 m x 1.2 m incl. forks) with a +-5 m/s velocity prior, 40 m range.
+// The seen body of a warehouse truck (1.8 m x 1.15 m, without a forklift's forks) with a +-5 m/s velocity prior,
+// 40 m range.
 DetectorOptions WarehouseForkliftOptions();
 // A passenger car (4.5 m x 1.8 m) with the paper's +-35 m/s velocity prior.
 DetectorOptions RoadCarOptions();

@@ -48,19 +48,27 @@ TEST(VehicleFitterTest, RecoversThePoseOfALShapedCarWithinCentimetres) {
   }
 }
 
-TEST(VehicleFitterTest, RecoversAForkliftWithTheWarehousePreset) {
+TEST(VehicleFitterTest, RecoversTheSimulatorsForkliftWithTheWarehousePreset) {
   const DetectorOptions options = WarehouseForkliftOptions();
   const VehicleFitter fitter(VirtualScanType::kImproved, options.model, options.scaling_series);
-  // Seen at 31 degrees azimuth with its length 20 degrees off the line of sight, so both the end and the side
-  // show. (Seen end-on, yaw near the azimuth, a 2.4 x 1.1 m body is ambiguous by 90 degrees for one fit; the
-  // detector keeps the rotated fit as a second hypothesis and the direction of motion decides.)
-  constexpr double kYawRad = 0.2;
-  testing::SyntheticBox box{Pose2{5.0, 3.0, kYawRad}, options.model.length_m, options.model.width_m, 2.1, 0.0};
-  const ScanEvidence evidence = VisibleSides(box, 4);
-  const VehicleFit fit = fitter.FitCluster(evidence, evidence.points_map_m, 4);
-  // 8 cm measured: the short body shows fewer side points than the earlier 3.0 m preset's (6 cm bound).
-  EXPECT_LT(std::hypot(fit.pose_map.x_m - 5.0, fit.pose_map.y_m - 3.0), 0.1);
-  EXPECT_LT(YawErrorDeg(fit.pose_map.yaw_rad, kYawRad), 2.0);
+  // The simulator's forklift as the lidar sees it (1.62 x 1.15 m: chassis and mast, the forks under the ground
+  // threshold), at 31 degrees azimuth with its side well in view. (Seen nearly end-on, a body this close to
+  // square is ambiguous by 90 degrees for one fit; the detector keeps the rotated fit as a second hypothesis and
+  // the direction of motion decides.) Measured over these 8 scans: mean centre error 4 cm with the 1.8 x 1.15 m
+  // preset, 12 cm with the earlier 1.8 x 1.0 m, whose sides the forklift's points overhang.
+  constexpr double kYawRad = 2.0;
+  constexpr double kForkliftSeenLengthM = 1.62;
+  constexpr double kForkliftSeenWidthM = 1.15;
+  double summed_centre_error_m = 0.0;
+  constexpr int kScans = 8;
+  for (uint64_t seed = 1; seed <= kScans; ++seed) {
+    testing::SyntheticBox box{Pose2{5.0, 3.0, kYawRad}, kForkliftSeenLengthM, kForkliftSeenWidthM, 2.1, 0.0};
+    const ScanEvidence evidence = VisibleSides(box, seed);
+    const VehicleFit fit = fitter.FitCluster(evidence, evidence.points_map_m, seed);
+    summed_centre_error_m += std::hypot(fit.pose_map.x_m - 5.0, fit.pose_map.y_m - 3.0);
+    EXPECT_LT(YawErrorDeg(fit.pose_map.yaw_rad, kYawRad), 2.0) << "seed " << seed;
+  }
+  EXPECT_LT(summed_centre_error_m / kScans, 0.08);
 }
 
 struct SlideScene {
