@@ -487,11 +487,17 @@ void VehicleDetector::UpdateTracks(const Frame& current, const Frame* evidence_r
       }
       track.confirmed = true;
     }
+    // The body turned by this much since the last scan (the fit searched only near the track's yaw, so it is
+    // small); a vehicle's velocity turns with its body. Without this the filter learnt a turn from the
+    // positions alone, lagged the body by 45 degrees and more through a U-turn, and the reported heading, the
+    // rectangle axis nearer the velocity, took the wrong axis (history file, twelfth session).
+    const double body_turn_rad = WrapAngleRad(fit.pose_map.yaw_rad - track.pose_map.yaw_rad);
+    track.filter.RotateVelocity(body_turn_rad);
     track.filter.Update(fitted, FittedCentreCovariance(fit.pose_map, evidence.points_map_m, m, t.position_noise_m));
     track.velocity_mps = track.filter.velocity();
     // Keep the yaw continuous with the track (the fit searched only near it).
     track.pose_map = Pose2{track.filter.position().x(), track.filter.position().y(),
-                           track.pose_map.yaw_rad + WrapAngleRad(fit.pose_map.yaw_rad - track.pose_map.yaw_rad)};
+                           track.pose_map.yaw_rad + body_turn_rad};
     track.pose_map.yaw_rad = WrapAngleRad(track.pose_map.yaw_rad);
     track.misses = 0;
     track.support_points = fit.support_points;
