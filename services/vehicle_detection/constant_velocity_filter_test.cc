@@ -61,7 +61,8 @@ TEST(ConstantVelocityFilterTest, TurningTheVelocityWithTheBodyRemovesTheLagInATu
   const int scans = static_cast<int>(M_PI / kYawRateRadps / kScanIntervalS);
   for (int i = 0; i < scans; ++i) {
     const double turn_rad = kYawRateRadps * kScanIntervalS;
-    position += kSpeedMps * kScanIntervalS * Eigen::Vector2d(std::cos(yaw + 0.5 * turn_rad), std::sin(yaw + 0.5 * turn_rad));
+    const double mid_interval_yaw = yaw + 0.5 * turn_rad;
+    position += kSpeedMps * kScanIntervalS * Eigen::Vector2d(std::cos(mid_interval_yaw), std::sin(mid_interval_yaw));
     yaw += turn_rad;
     const Eigen::Vector2d measured = position + Eigen::Vector2d(noise(rng), noise(rng));
     for (ConstantVelocityFilter* filter : {&turned, &plain}) filter->Predict(kScanIntervalS, process);

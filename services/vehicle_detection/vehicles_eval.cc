@@ -205,8 +205,9 @@ int RunVehiclesEval(const eval::EvalArgs& args) {
   // The detector's samplers' seed, by default the scenario's --seed. Another value gives a null run: the same
   // world and detector with other random draws, which shows how far a run moves by chance alone.
   const absl::StatusOr<int64_t> detector_seed = args.GetSeed("detector-seed", seed.ok() ? *seed : 1);
-  for (const absl::Status& status : {seed.status(), scans.status(), detector_seed.status(), vehicle_length_m.status(), vehicle_width_m.status(),
-                                     max_misses.status(), max_velocity_change_mps.status(), args.Finish()}) {
+  for (const absl::Status& status : {seed.status(), scans.status(), detector_seed.status(), vehicle_length_m.status(),
+                                     vehicle_width_m.status(), max_misses.status(), max_velocity_change_mps.status(),
+                                     args.Finish()}) {
     if (!status.ok()) return Fail(status);
   }
   if (*scans < 3) return Fail(absl::InvalidArgumentError("--scans must be at least 3"));

@@ -120,5 +120,30 @@ TEST(VehiclesEvalTest, AVelocityChangeTheDetectorRefusesFailsNamingTheField) {
   ExpectRefusedNaming("--max-velocity-change fast", "--max-velocity-change");
 }
 
+// --detector-seed gives the same world with the detector's other random draws: by default the scenario's seed, so
+// naming that seed changes nothing; another seed is echoed, and a negative one is refused.
+TEST(VehiclesEvalTest, TheDetectorSeedDefaultsToTheScenariosAndIsEchoed) {
+  ASSERT_NE(std::getenv("RACKSCAN_BIN_DIR"), nullptr) << "run through ctest";
+  auto run_with = [](const std::string& extra) {
+    const eval::EvalProcessResult run = eval::RunEvalProcess(
+        "vehicles", "--seed 3 --scenario crowded --scans 20 --json " + extra, /*with_stderr=*/false);
+    EXPECT_EQ(run.exit_code, 0) << run.output;
+    return nlohmann::json::parse(eval::LastLine(run.output), nullptr, /*allow_exceptions=*/false);
+  };
+  const nlohmann::json plain = run_with("");
+  const nlohmann::json named = run_with("--detector-seed 3");
+  const nlohmann::json other = run_with("--detector-seed 7919");
+  ASSERT_TRUE(plain.is_object() && named.is_object() && other.is_object());
+  EXPECT_EQ(plain["detector_seed"], 3);
+  EXPECT_EQ(other["detector_seed"], 7919);
+  EXPECT_EQ(other["seed"], 3);
+  for (const char* field : {"true_positives", "false_positives", "observed_moving_vehicles"}) {
+    EXPECT_EQ(named[field], plain[field]) << field;
+  }
+  // The world is the scenario's whatever the detector draws.
+  EXPECT_EQ(other["observed_moving_vehicles"], plain["observed_moving_vehicles"]);
+  ExpectRefusedNaming("--detector-seed -1", "--detector-seed");
+}
+
 }  // namespace
 }  // namespace rackscan::vehicle_detection
