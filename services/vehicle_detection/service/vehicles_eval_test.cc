@@ -140,8 +140,9 @@ TEST(VehiclesEvalTest, TheDetectorSeedDefaultsToTheScenariosAndIsEchoed) {
   for (const char* field : {"true_positives", "false_positives", "observed_moving_vehicles"}) {
     EXPECT_EQ(named[field], plain[field]) << field;
   }
-  // The world is the scenario's whatever the detector draws.
+  // The world is the scenario's whatever the detector draws; the fits are not (deterministic: both seeds fixed).
   EXPECT_EQ(other["observed_moving_vehicles"], plain["observed_moving_vehicles"]);
+  EXPECT_NE(other["position_rmse_m"], plain["position_rmse_m"]);
   ExpectRefusedNaming("--detector-seed -1", "--detector-seed");
 }
 
