@@ -360,20 +360,20 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
     if (!track.confirmed || !track.supported_this_scan) continue;
     const double speed = track.velocity_mps.norm();
     if (speed < options_.motion.min_speed_mps) continue;
-    DynamicVehicle vehicle;
-    vehicle.id = track.id;
-    vehicle.pose_map = track.pose_map;
     const double velocity_direction_rad = std::atan2(track.velocity_mps.y(), track.velocity_mps.x());
     // Vehicles do not drive sideways. A velocity as far from the rectangle's width axis as from its length axis
     // says nothing about which of the two is the heading, and such a state is more often a false track: the
     // track lives on but is not reported until its velocity runs along one axis again (history file, twelfth
-    // session: 0.8 % of true and 8-16 % of false positives, and a third of the squared heading error).
+    // session: about 1 % of the true and 8-16 % of the false positives, a third of the squared heading error).
     const double off_length_axis_rad =
         std::abs(WrapAngleRad(2.0 * (track.pose_map.yaw_rad - velocity_direction_rad))) / 2.0;
     if (std::min(off_length_axis_rad, 0.5 * M_PI - off_length_axis_rad) > kSidewaysMotionRad) {
       ++statistics.withheld_sideways;
       continue;
     }
+    DynamicVehicle vehicle;
+    vehicle.id = track.id;
+    vehicle.pose_map = track.pose_map;
     vehicle.pose_map.yaw_rad = AlignHeading(track.pose_map.yaw_rad, velocity_direction_rad);
     // Reported only: the track keeps the fitted centre, which its next search starts from.
     const ScanEvidence around = Gather(*frame, Eigen::Vector2d(track.pose_map.x_m, track.pose_map.y_m),
