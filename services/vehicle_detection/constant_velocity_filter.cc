@@ -1,7 +1,6 @@
 #include "services/vehicle_detection/constant_velocity_filter.h"
 
 #include <Eigen/Dense>
-#include <Eigen/Geometry>
 
 namespace rackscan::vehicle_detection {
 
@@ -40,14 +39,6 @@ void ConstantVelocityFilter::Update(const Eigen::Vector2d& measured_position,
   // Joseph-free form; symmetrised against rounding.
   Eigen::Matrix4d updated = covariance_ - gain * covariance_.topRows<2>();
   covariance_ = 0.5 * (updated + updated.transpose());
-}
-
-void ConstantVelocityFilter::RotateVelocity(double angle_rad) {
-  const Eigen::Matrix2d rotation = Eigen::Rotation2Dd(angle_rad).toRotationMatrix();
-  Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();
-  transform.bottomRightCorner<2, 2>() = rotation;
-  state_ = transform * state_;
-  covariance_ = transform * covariance_ * transform.transpose();
 }
 
 }  // namespace rackscan::vehicle_detection

@@ -26,9 +26,6 @@ class ConstantVelocityFilter {
   void Predict(double dt_s, const ConstantVelocityNoise& noise);
   // Folds in a measured position whose error has `measurement_covariance` (m^2).
   void Update(const Eigen::Vector2d& measured_position, const Eigen::Matrix2d& measurement_covariance);
-  // Turns the velocity by `angle_rad` (counter-clockwise), its covariance with it; the speed and the position
-  // stay. A vehicle drives along its body, so when its body is seen to turn, its velocity turns with it.
-  void RotateVelocity(double angle_rad);
 
   Eigen::Vector2d position() const { return state_.head<2>(); }
   Eigen::Vector2d velocity() const { return state_.tail<2>(); }

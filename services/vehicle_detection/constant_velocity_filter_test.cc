@@ -22,60 +22,6 @@ TEST(ConstantVelocityFilterTest, PredictMovesTheStateAlongItsVelocity) {
   EXPECT_GT(filter.covariance()(0, 0), position_variance_before);
 }
 
-TEST(ConstantVelocityFilterTest, RotateVelocityTurnsTheVelocityAndItsCovarianceOnly) {
-  Eigen::Matrix2d velocity_covariance;
-  velocity_covariance << 0.04, 0.0, 0.0, 0.01;  // 0.2 m/s along x, 0.1 m/s along y
-  ConstantVelocityFilter filter(Eigen::Vector2d(1.0, 2.0), Eigen::Vector2d(1.0, 0.0), Isotropic(0.1),
-                                velocity_covariance);
-  filter.RotateVelocity(0.5 * M_PI);
-  EXPECT_NEAR(filter.velocity().x(), 0.0, 1e-12);
-  EXPECT_NEAR(filter.velocity().y(), 1.0, 1e-12);
-  EXPECT_NEAR(filter.position().x(), 1.0, 1e-12);
-  EXPECT_NEAR(filter.position().y(), 2.0, 1e-12);
-  // The velocity's long axis turned with it; the position block did not change.
-  EXPECT_NEAR(filter.covariance()(2, 2), 0.01, 1e-12);
-  EXPECT_NEAR(filter.covariance()(3, 3), 0.04, 1e-12);
-  EXPECT_NEAR(filter.covariance()(0, 0), 0.01, 1e-12);
-}
-
-// A vehicle driving a half circle at 1 m/s, its centre measured with a fit's noise: told how its body turns,
-// the filter's velocity follows the turn; left alone, it lags (it learns the turn from the positions only).
-TEST(ConstantVelocityFilterTest, TurningTheVelocityWithTheBodyRemovesTheLagInATurn) {
-  constexpr double kSpeedMps = 1.0;
-  constexpr double kYawRateRadps = 0.7;  // 40 degrees a second, a tugger's U-turn
-  constexpr double kPositionSigmaM = 0.15;
-  std::mt19937_64 rng(20261225);
-  std::normal_distribution<double> noise(0.0, kPositionSigmaM);
-  const ConstantVelocityNoise process{1.0};
-  ConstantVelocityFilter turned(Eigen::Vector2d::Zero(), Eigen::Vector2d(kSpeedMps, 0.0), Isotropic(0.15),
-                                Isotropic(0.1));
-  ConstantVelocityFilter plain = turned;
-  Eigen::Vector2d position = Eigen::Vector2d::Zero();
-  double yaw = 0.0;
-  double turned_squared_deg = 0.0;
-  double plain_squared_deg = 0.0;
-  auto error_deg = [](const ConstantVelocityFilter& filter, double truth_rad) {
-    const double direction = std::atan2(filter.velocity().y(), filter.velocity().x());
-    return std::remainder(truth_rad - direction, 2.0 * M_PI) * 180.0 / M_PI;
-  };
-  const int scans = static_cast<int>(M_PI / kYawRateRadps / kScanIntervalS);
-  for (int i = 0; i < scans; ++i) {
-    const double turn_rad = kYawRateRadps * kScanIntervalS;
-    const double mid_interval_yaw = yaw + 0.5 * turn_rad;
-    position += kSpeedMps * kScanIntervalS * Eigen::Vector2d(std::cos(mid_interval_yaw), std::sin(mid_interval_yaw));
-    yaw += turn_rad;
-    const Eigen::Vector2d measured = position + Eigen::Vector2d(noise(rng), noise(rng));
-    for (ConstantVelocityFilter* filter : {&turned, &plain}) filter->Predict(kScanIntervalS, process);
-    turned.RotateVelocity(turn_rad);
-    for (ConstantVelocityFilter* filter : {&turned, &plain}) filter->Update(measured, Isotropic(kPositionSigmaM));
-    turned_squared_deg += std::pow(error_deg(turned, yaw), 2);
-    plain_squared_deg += std::pow(error_deg(plain, yaw), 2);
-  }
-  const double turned_rms_deg = std::sqrt(turned_squared_deg / scans);
-  const double plain_rms_deg = std::sqrt(plain_squared_deg / scans);
-  EXPECT_LT(turned_rms_deg, 0.5 * plain_rms_deg) << turned_rms_deg << " against " << plain_rms_deg;
-}
-
 // Noisy centres of a vehicle at 1 m/s: the filtered velocity is several times closer to the truth than the raw
 // scan-to-scan differences a tracker would otherwise use.
 TEST(ConstantVelocityFilterTest, FilteredVelocityBeatsRawDifferencesOnNoisyPositions) {

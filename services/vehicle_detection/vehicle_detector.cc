@@ -360,20 +360,10 @@ absl::StatusOr<DetectionResult> VehicleDetector::ProcessScan(const PointCloud& c
     if (!track.confirmed || !track.supported_this_scan) continue;
     const double speed = track.velocity_mps.norm();
     if (speed < options_.motion.min_speed_mps) continue;
-    const double velocity_direction_rad = std::atan2(track.velocity_mps.y(), track.velocity_mps.x());
-    // Vehicles do not drive sideways. A velocity as far from the rectangle's width axis as from its length axis
-    // says nothing about which of the two is the heading, and such a state is more often a false track: the
-    // track lives on but is not reported until its velocity runs along one axis again (history file, twelfth
-    // session: about 1 % of the true and 8-16 % of the false positives, a third of the squared heading error).
-    const double off_length_axis_rad =
-        std::abs(WrapAngleRad(2.0 * (track.pose_map.yaw_rad - velocity_direction_rad))) / 2.0;
-    if (std::min(off_length_axis_rad, 0.5 * M_PI - off_length_axis_rad) > kSidewaysMotionRad) {
-      ++statistics.withheld_sideways;
-      continue;
-    }
     DynamicVehicle vehicle;
     vehicle.id = track.id;
     vehicle.pose_map = track.pose_map;
+    const double velocity_direction_rad = std::atan2(track.velocity_mps.y(), track.velocity_mps.x());
     vehicle.pose_map.yaw_rad = AlignHeading(track.pose_map.yaw_rad, velocity_direction_rad);
     // Reported only: the track keeps the fitted centre, which its next search starts from.
     const ScanEvidence around = Gather(*frame, Eigen::Vector2d(track.pose_map.x_m, track.pose_map.y_m),
@@ -497,17 +487,11 @@ void VehicleDetector::UpdateTracks(const Frame& current, const Frame* evidence_r
       }
       track.confirmed = true;
     }
-    // The body turned by this much since the last scan (the fit searched only near the track's yaw, so it is
-    // small); a vehicle's velocity turns with its body. Without this the filter learnt a turn from the
-    // positions alone, lagged the body by 45 degrees and more through a U-turn, and the reported heading, the
-    // rectangle axis nearer the velocity, took the wrong axis (history file, twelfth session).
-    const double body_turn_rad = WrapAngleRad(fit.pose_map.yaw_rad - track.pose_map.yaw_rad);
-    track.filter.RotateVelocity(body_turn_rad);
     track.filter.Update(fitted, FittedCentreCovariance(fit.pose_map, evidence.points_map_m, m, t.position_noise_m));
     track.velocity_mps = track.filter.velocity();
     // Keep the yaw continuous with the track (the fit searched only near it).
     track.pose_map = Pose2{track.filter.position().x(), track.filter.position().y(),
-                           track.pose_map.yaw_rad + body_turn_rad};
+                           track.pose_map.yaw_rad + WrapAngleRad(fit.pose_map.yaw_rad - track.pose_map.yaw_rad)};
     track.pose_map.yaw_rad = WrapAngleRad(track.pose_map.yaw_rad);
     track.misses = 0;
     track.support_points = fit.support_points;

@@ -88,9 +88,6 @@ struct ScanStatistics {
   int rejected_by_keep_out = 0;      // Candidates and tracks whose centre lay in a keep-out zone.
   int tentative_tracks = 0;
   int confirmed_tracks = 0;
-  // Confirmed tracks fast enough to report but not reported this scan: their velocity ran sideways to their
-  // rectangle (more than 30 degrees from both axes), so their heading was undetermined.
-  int withheld_sideways = 0;
 };
 
 struct DetectionResult {

@@ -88,35 +88,6 @@ TEST(VehicleDetectorTest, DetectsAMovingCarOnTheThirdScanWithItsVelocity) {
   EXPECT_EQ(results.back().vehicles[0].id, vehicle.id);
 }
 
-// Vehicles do not drive sideways: a box sliding at 45 degrees to its sides (no heading fits its motion) is
-// tracked but never reported, while the same box driving along its length is.
-TEST(VehicleDetectorTest, AVelocityAsFarFromBothAxesAsCanBeIsNotReported) {
-  constexpr double kHeadingRad = -0.5;
-  constexpr double kSpeedMps = 8.0;
-  int reported_along = 0;
-  int reported_diagonal = 0;
-  int tracked_diagonal = 0;
-  for (const double motion_off_heading_rad : {0.0, 0.25 * M_PI}) {
-    auto detector = MakeDetector(RoadCarOptions());
-    MovingBox car;
-    car.box.pose_map = Pose2{12.0, 6.0, kHeadingRad};
-    const double direction_rad = kHeadingRad + motion_off_heading_rad;
-    car.velocity_mps = Eigen::Vector2d(kSpeedMps * std::cos(direction_rad), kSpeedMps * std::sin(direction_rad));
-    const auto results = RunScans(detector.get(), {car}, 8, Pose2{}, Eigen::Vector2d::Zero(), 11);
-    for (const DetectionResult& result : results) {
-      if (motion_off_heading_rad == 0.0) {
-        reported_along += static_cast<int>(result.vehicles.size());
-      } else {
-        reported_diagonal += static_cast<int>(result.vehicles.size());
-        tracked_diagonal += result.statistics.withheld_sideways;
-      }
-    }
-  }
-  EXPECT_GE(reported_along, 5);
-  EXPECT_EQ(reported_diagonal, 0);
-  EXPECT_GE(tracked_diagonal, 1) << "the diagonal box should be tracked and withheld, not lost";
-}
-
 TEST(VehicleDetectorTest, DetectsAForkliftDrivingAtWalkingPaceWhileTheEgoVehicleMoves) {
   auto detector = MakeDetector(WarehouseForkliftOptions());
   MovingBox forklift;
