@@ -232,6 +232,13 @@ double IntervalIou(double a_low, double a_high, double b_low, double b_high) {
   return intersection > 0.0 && united > 0.0 ? intersection / united : 0.0;
 }
 
+// The overlap of two intervals over the shorter one: 1 when one holds the other, 0 when they do not overlap.
+double IntervalOverlapOfShorter(double a_low, double a_high, double b_low, double b_high) {
+  const double intersection = std::min(a_high, b_high) - std::max(a_low, b_low);
+  const double shorter = std::min(a_high - a_low, b_high - b_low);
+  return intersection > 0.0 && shorter > 0.0 ? intersection / shorter : 0.0;
+}
+
 // One plane of a track's points: indices into the cloud it was fitted to and the unit normal (camera frame,
 // pointing to the camera's side of the plane).
 struct FittedPlane {
@@ -815,9 +822,15 @@ int MapCreator::Impl::FindOppositeFace(const std::vector<Eigen::Vector3f>& face_
     if (behind_near < options_.opposite_face_max_thickness_m || behind_far > options_.opposite_face_max_distance_m) {
       continue;
     }
-    const double iou = IntervalIou(face.low[axes.across], face.high[axes.across], other.low[axes.across],
-                                   other.high[axes.across]) *
-                       IntervalIou(face.low.z(), face.high.z(), other.low.z(), other.high.z());
+    // A face seen in part across (through the gap beside its box) still reaches the box's top.
+    const bool partial_view = options_.opposite_face_partial_views &&
+                              std::abs(face.high.z() - other.high.z()) <= options_.opposite_face_top_tolerance_m;
+    const double across = partial_view
+                              ? IntervalOverlapOfShorter(face.low[axes.across], face.high[axes.across],
+                                                         other.low[axes.across], other.high[axes.across])
+                              : IntervalIou(face.low[axes.across], face.high[axes.across], other.low[axes.across],
+                                            other.high[axes.across]);
+    const double iou = across * IntervalIou(face.low.z(), face.high.z(), other.low.z(), other.high.z());
     if (iou >= best_iou) {
       best_iou = iou;
       best_index = static_cast<int>(i);

@@ -138,6 +138,9 @@ absl::Status ValidateMapCreatorOptions(const MapCreatorOptions& options) {
       options.join_overlap_threshold > 1.0) {
     return OutOfRange("join_overlap_threshold", options.join_overlap_threshold, "in (0, 1]");
   }
+  if (!std::isfinite(options.opposite_face_top_tolerance_m) || options.opposite_face_top_tolerance_m < 0.0) {
+    return OutOfRange("opposite_face_top_tolerance_m", options.opposite_face_top_tolerance_m, ">= 0 metres");
+  }
   if (!std::isfinite(options.sliver_top_tolerance_m) || options.sliver_top_tolerance_m < 0.0) {
     return OutOfRange("sliver_top_tolerance_m", options.sliver_top_tolerance_m, ">= 0");
   }

@@ -115,16 +115,26 @@ struct MapCreatorOptions {
   // the other side of the same box, when there is one: an object seen on one face only (its points at most
   // opposite_face_max_thickness_m thick along the detection's face normal), wholly behind the detection's face
   // and at most opposite_face_max_distance_m from it, whose face covers nearly the same rectangle (the
-  // intersection over union of the two faces' extents across the normal and in height at least
-  // opposite_face_min_iou). A box seen from both ends of an aisle, or from both aisles when it is deeper than
-  // min_object_depth_m covers, then counts once. The same test also runs between map objects: a counted
-  // object still seen on one face only that grows (by a merge) into the other face of another counted
-  // object's box is joined to it, the older id kept (RemovalReason::kJoinedOppositeFace), since a face first
-  // seen in part can be too small for the test when the other face is first seen.
+  // product of the two faces' agreement across the normal and their intersection over union in height at least
+  // opposite_face_min_iou; the agreement across is an intersection over union too, or with
+  // opposite_face_partial_views the overlap over the shorter extent). A box seen from both ends of an aisle,
+  // or from both aisles when it is deeper than min_object_depth_m covers, then counts once. The same test also
+  // runs between map objects: a counted object still seen on one face only that grows (by a merge) into the
+  // other face of another counted object's box is joined to it, the older id kept
+  // (RemovalReason::kJoinedOppositeFace), since a face first seen in part can be too small for the test when
+  // the other face is first seen.
   bool merge_opposite_faces = true;
   double opposite_face_max_thickness_m = 0.25;  // > 0; covers the spread of localisation along the normal
   double opposite_face_max_distance_m = 1.0;    // > 0; the largest box dimension expected
   double opposite_face_min_iou = 0.5;           // (0, 1]
+  // When the two faces' tops agree within opposite_face_top_tolerance_m, the agreement across the normal is
+  // the overlap over the shorter of the two extents, not their intersection over union: a box's side face is
+  // seen from an aisle through the gap beside the box, only the part nearer that aisle, so of the two side
+  // faces one is often seen in part and the other whole (on the simulated route most double counts left were
+  // such pairs); cut across, not in height, so it still reaches the box's top. Only objects seen on one face
+  // qualify (the thickness test), so a neighbour seen from the front is never folded in.
+  bool opposite_face_partial_views = true;
+  double opposite_face_top_tolerance_m = 0.1;  // >= 0
 
   // Overlap test: a detection is merged into the map object it overlaps most when the overlap volume is at
   // least this fraction of the smaller of the two cuboid volumes (0..1].

@@ -229,6 +229,41 @@ TEST(MapCreatorTest, DeepBoxSeenFromBothSidesIsOneObjectByItsOppositeFaces) {
   }
 }
 
+// The same deep box, its far face seen past something that hides two thirds of it (y < 0.1 m of its -0.3 to
+// 0.3 m): the two faces' extents across the normal have an intersection over union of a third, and only the
+// overlap over the shorter one, opposite_face_partial_views, takes them for the two sides of one box. A face
+// cut in height as well (its top hidden) is not such a view, and stays apart.
+TEST(MapCreatorTest, OppositeFaceSeenInPartIsJoinedByItsOverlapOverTheShorterFace) {
+  const Cuboid deep_box = Box(3.0, 0.0, 0.5, 0.95, 0.6, 0.4);
+  // Between the box's +x face (x = 3.475) and the camera at x = 4.5: rays to the face at y < 0.1 pass x = 4.0 at
+  // y < 0.049 ...
+  const Cuboid occluder = Box(4.0, -0.225, 0.5, 0.1, 0.55, 1.0);
+  // ... and, from the camera 0.6 m up, rays to the face above z = 0.56 pass x = 4.0 above z = 0.58: its top
+  // 0.14 m hidden, more than opposite_face_top_tolerance_m.
+  const Cuboid top_board = Box(4.0, 0.0, 0.79, 0.1, 2.0, 0.42);
+  struct Case {
+    bool partial_views;
+    bool top_hidden;
+    int counted;
+  };
+  for (const Case& c : {Case{true, false, 1}, Case{false, false, 2}, Case{true, true, 2}}) {
+    MapCreatorOptions options;
+    options.opposite_face_partial_views = c.partial_views;
+    MapCreator map(options);
+    Feeder feeder(&map, c.top_hidden ? std::vector<Cuboid>{deep_box, occluder, top_board}
+                                     : std::vector<Cuboid>{deep_box, occluder});
+    feeder.See("agv1", CameraAt(1.5, 0.0), {0}, {1}, 0.9f);
+    const MapUpdate update = feeder.See("agv2", CameraAt(4.5, 0.0, M_PI), {0}, {1}, 0.9f);
+    ASSERT_EQ(update.tracks.size(), 1u);
+    const std::string label = absl::StrCat("partial_views ", c.partial_views, ", top hidden ", c.top_hidden);
+    EXPECT_EQ(map.certain_count(), c.counted) << label;
+    if (c.counted == 1) {
+      EXPECT_EQ(update.tracks[0].decision, TrackDecision::kMerged) << label;
+      EXPECT_NEAR(map.objects()[0].cuboid.size_m.x(), 0.95, kCuboidToleranceM) << label;
+    }
+  }
+}
+
 // The 0.95 m deep box at x = 3 of the join tests, counted as objects 1 (agv1) and 2 (agv2) and seen a third
 // time: `update` folded object 2 into object 1 for `reason`, and object 1 holds the whole box.
 void ExpectTheDeepBoxJoinedIntoTheOlder(const MapCreator& map, const MapUpdate& update, RemovalReason reason) {
@@ -277,11 +312,14 @@ TEST(MapCreatorTest, CountedObjectsThatComeToOverlapAreJoined) {
 // The deep box again, but a board hides most of its first face from the first camera: the two faces seen
 // first cover too different rectangles to be joined, so the far face becomes a second object. Seen again
 // from a pose the board does not block, the first face grows into the far face's rectangle, and the two
-// objects are joined into the older one.
+// objects are joined into the older one. The faces are compared by their intersection over union here: with
+// opposite_face_partial_views a face seen in part within the other is joined at once (the test above), and
+// the join between map objects is left for faces whose first views do not overlap enough at all.
 TEST(MapCreatorTest, FaceThatGrowsIntoTheOppositeFaceOfAnotherObjectIsJoinedToIt) {
   for (const bool merge_opposite_faces : {true, false}) {
     MapCreatorOptions options;
     options.merge_opposite_faces = merge_opposite_faces;
+    options.opposite_face_partial_views = false;
     MapCreator map(options);
     const Cuboid board = Box(2.0, -0.1675, 0.5, 0.02, 0.365, 1.0);  // hides y < 0.03 of the near face from (1.5, 0)
     Feeder feeder(&map, {Box(3.0, 0.0, 0.5, 0.95, 0.6, 0.4), board});
@@ -303,9 +341,11 @@ TEST(MapCreatorTest, FaceThatGrowsIntoTheOppositeFaceOfAnotherObjectIsJoinedToIt
 
 // Two tracks of one frame on the same face: the first still sees it in part (behind the board) and merges into
 // the near-face object, the second sees it whole, and its merge joins that object to the far face's. Both
-// tracks' results then name the object that holds them.
+// tracks' results then name the object that holds them. Intersection over union, as in the test above.
 TEST(MapCreatorTest, TracksOfAFrameNameTheObjectTheirFaceWasJoinedInto) {
-  MapCreator map(MapCreatorOptions{});
+  MapCreatorOptions options;
+  options.opposite_face_partial_views = false;
+  MapCreator map(options);
   const Cuboid box = Box(3.0, 0.0, 0.5, 0.95, 0.6, 0.4);
   const Cuboid board = Box(2.0, -0.1675, 0.5, 0.02, 0.365, 1.0);
   const SyntheticCamera camera;
@@ -827,6 +867,8 @@ TEST(MapCreatorTest, InvalidOptionsAreRefusedNamingTheField) {
            {"opposite_face_min_iou", [](MapCreatorOptions* o) { o->opposite_face_min_iou = 0.0; }},
            {"join_overlap_threshold", [](MapCreatorOptions* o) { o->join_overlap_threshold = 0.0; }},
            {"filter_threads", [](MapCreatorOptions* o) { o->filter_threads = 0; }},
+           {"opposite_face_top_tolerance_m",
+            [](MapCreatorOptions* o) { o->opposite_face_top_tolerance_m = std::nan(""); }},
            {"sliver_top_tolerance_m", [](MapCreatorOptions* o) { o->sliver_top_tolerance_m = -0.01; }},
            {"support_margin_m", [](MapCreatorOptions* o) { o->support_margin_m = -0.01; }},
            {"position.max_rising_behind_fraction",

@@ -10,7 +10,9 @@
 //                           [--overlap-threshold F]                     (the merge test's overlap fraction)
 //                           [--min-face-size M] [--max-face-size M] [--plane-fit-attempts N]   (face fitting)
 //                           [--min-object-depth M] [--opposite-faces 0|1] [--opposite-face-min-iou F]
-//                                               (one box seen on two faces)
+//                           [--opposite-partial 0|1]   (one box seen on two faces; 0: the faces' extents
+//                                               across compared by intersection over union, not by the
+//                                               overlap over the shorter)
 //                           [--top-slivers 0|1] [--sliver-max-height-fraction F]   (a face's top strip
 //                                               joined to the box it tops)
 //                           [--track-cloud pixels|returns] [--min-points N]   (a track's point cloud)
@@ -96,6 +98,7 @@ struct EvalConfig {
   double min_object_depth_m = std::nan("");  // MapCreatorOptions::min_object_depth_m override
   double opposite_faces = std::nan("");      // MapCreatorOptions::merge_opposite_faces override (0 or 1)
   double opposite_face_min_iou = std::nan("");  // MapCreatorOptions::opposite_face_min_iou override
+  double opposite_partial = std::nan("");    // MapCreatorOptions::opposite_face_partial_views override (0 or 1)
   double top_slivers = std::nan("");         // MapCreatorOptions::join_top_slivers override (0 or 1)
   double sliver_max_height_fraction = std::nan("");  // MapCreatorOptions::sliver_max_height_fraction override
   std::string track_cloud = "pixels";    // "pixels" or "returns" (PipelineOptions::track_cloud)
@@ -259,6 +262,7 @@ absl::StatusOr<PipelineOptions> BuildPipelineOptions(const EvalConfig& config) {
   if (!std::isnan(config.min_object_depth_m)) options.map.min_object_depth_m = config.min_object_depth_m;
   if (!std::isnan(config.opposite_faces)) options.map.merge_opposite_faces = config.opposite_faces != 0.0;
   if (!std::isnan(config.opposite_face_min_iou)) options.map.opposite_face_min_iou = config.opposite_face_min_iou;
+  if (!std::isnan(config.opposite_partial)) options.map.opposite_face_partial_views = config.opposite_partial != 0.0;
   if (!std::isnan(config.top_slivers)) options.map.join_top_slivers = config.top_slivers != 0.0;
   if (!std::isnan(config.ignore_support)) options.map.inlier_fraction_ignores_support = config.ignore_support != 0.0;
   if (!std::isnan(config.sliver_max_height_fraction)) {
@@ -617,6 +621,7 @@ absl::StatusOr<EvalConfig> ReadConfig(const eval::EvalArgs& args) {
                                                        {"min-object-depth", &config.min_object_depth_m},
                                                        {"opposite-faces", &config.opposite_faces},
                                                        {"opposite-face-min-iou", &config.opposite_face_min_iou},
+                                                       {"opposite-partial", &config.opposite_partial},
                                                        {"top-slivers", &config.top_slivers},
                                                        {"sliver-max-height-fraction", &config.sliver_max_height_fraction},
                                                        {"min-points", &config.min_points},
