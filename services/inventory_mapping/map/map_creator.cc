@@ -807,7 +807,7 @@ int MapCreator::Impl::FindOppositeFace(const std::vector<Eigen::Vector3f>& face_
   const double face_plane = axes.outward > 0.0 ? face.high[axes.normal] : face.low[axes.normal];
   const double search_radius_m = options_.opposite_face_max_distance_m + cuboid.size_m.head<2>().norm();
   int best_index = -1;
-  double best_iou = options_.opposite_face_min_iou;
+  double best_agreement = options_.opposite_face_min_iou;
   for (size_t i = 0; i < objects_.size(); ++i) {
     const MapObject& object = objects_[i];
     if (static_cast<int>(i) == skip_index || !object.certain() || object.points_world.empty()) continue;
@@ -830,9 +830,9 @@ int MapCreator::Impl::FindOppositeFace(const std::vector<Eigen::Vector3f>& face_
                                                          other.low[axes.across], other.high[axes.across])
                               : IntervalIou(face.low[axes.across], face.high[axes.across], other.low[axes.across],
                                             other.high[axes.across]);
-    const double iou = across * IntervalIou(face.low.z(), face.high.z(), other.low.z(), other.high.z());
-    if (iou >= best_iou) {
-      best_iou = iou;
+    const double agreement = across * IntervalIou(face.low.z(), face.high.z(), other.low.z(), other.high.z());
+    if (agreement >= best_agreement) {
+      best_agreement = agreement;
       best_index = static_cast<int>(i);
     }
   }

@@ -130,9 +130,10 @@ struct MapCreatorOptions {
   // When the two faces' tops agree within opposite_face_top_tolerance_m, the agreement across the normal is
   // the overlap over the shorter of the two extents, not their intersection over union: a box's side face is
   // seen from an aisle through the gap beside the box, only the part nearer that aisle, so of the two side
-  // faces one is often seen in part and the other whole (on the simulated route most double counts left were
-  // such pairs); cut across, not in height, so it still reaches the box's top. Only objects seen on one face
-  // qualify (the thickness test), so a neighbour seen from the front is never folded in.
+  // faces one is often seen in part and the other whole (on the simulated route, 5 of the 11 double counts of
+  // seeds 167, 171 and 172 were such pairs); cut across, not in height, so it still reaches the box's top. Only
+  // objects seen on one face qualify (the thickness test), so this rule never folds in a neighbour seen from
+  // the front.
   bool opposite_face_partial_views = true;
   double opposite_face_top_tolerance_m = 0.1;  // >= 0
 
